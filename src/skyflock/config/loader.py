@@ -1,0 +1,163 @@
+"""Read scenarios from TOML files or shipped presets, apply ``--set`` overrides, report errors.
+
+All failures become :class:`skyflock.errors.ConfigError` with a one-line message that
+names the field, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import annotated_types
+import tomli_w
+from pydantic import BaseModel, ValidationError
+
+from skyflock.config.schema import CONTROLLERS, Scenario
+from skyflock.errors import ConfigError
+
+PRESET_PACKAGE = "skyflock.config.presets"
+
+
+def list_presets() -> dict[str, str]:
+    """Map of preset name to its one-line description (the TOML's first comment)."""
+    out = {}
+    for entry in sorted(resources.files(PRESET_PACKAGE).iterdir(), key=lambda p: p.name):
+        if entry.name.endswith(".toml"):
+            first = entry.read_text().splitlines()[0] if entry.read_text() else ""
+            out[entry.name[:-5]] = first.lstrip("# ").strip()
+    return out
+
+
+def read_source(source: str | Path) -> dict[str, Any]:
+    """Raw dict of a preset name or a TOML file path."""
+    path = Path(source)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ConfigError("scenario", str(source), "an existing TOML file or a preset name")
+        text = path.read_text()
+    else:
+        name = str(source)
+        presets = list_presets()
+        if name not in presets:
+            raise ConfigError("scenario", name, f"a TOML file or one of: {', '.join(presets)}")
+        text = resources.files(PRESET_PACKAGE).joinpath(f"{name}.toml").read_text()
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("scenario", str(source), f"a valid TOML file ({exc})") from None
+
+
+def parse_override(item: str) -> tuple[list[str], Any]:
+    """Split ``section.key=value``; the value is read as a TOML literal, else as a string."""
+    if "=" not in item:
+        raise ConfigError("--set", item, "section.key=value")
+    path, raw = item.split("=", 1)
+    keys = path.strip().split(".")
+    if len(keys) < 2 or not all(keys):
+        raise ConfigError("--set", item, "section.key=value")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return keys, value
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """Return a copy of ``data`` with each ``section.key=value`` set."""
+    out = _deep_copy(data)
+    for item in overrides:
+        keys, value = parse_override(item)
+        node = out
+        for key in keys[:-1]:
+            child = node.setdefault(key, {})
+            if not isinstance(child, dict):
+                raise ConfigError(".".join(keys), value, f"{key} is a value, not a section")
+            node = child
+        node[keys[-1]] = value
+    return out
+
+
+def load_scenario(source: str | Path = "default", overrides: list[str] | None = None) -> Scenario:
+    """Load a preset or TOML file, apply overrides, validate."""
+    return validate(apply_overrides(read_source(source), overrides or []))
+
+
+def validate(data: dict[str, Any]) -> Scenario:
+    """Validate a raw dict into a :class:`Scenario`, raising :class:`ConfigError`."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise _to_config_error(exc, data) from None
+
+
+def dump_toml(scenario: Scenario) -> str:
+    """The scenario as TOML text (round-trips through :func:`validate`)."""
+    return tomli_w.dumps(scenario.model_dump(mode="json"))
+
+
+def _deep_copy(data: dict[str, Any]) -> dict[str, Any]:
+    return {k: _deep_copy(v) if isinstance(v, dict) else v for k, v in data.items()}
+
+
+def _to_config_error(exc: ValidationError, data: dict[str, Any]) -> ConfigError:
+    err = exc.errors()[0]
+    loc = [str(p) for p in err["loc"] if not isinstance(p, int)]
+    ctx = err.get("ctx") or {}
+    original = ctx.get("error")
+    if hasattr(original, "field"):
+        return ConfigError(original.field, original.value, original.allowed)
+    field = ".".join(loc) or "scenario"
+    value = err.get("input")
+    if err["type"] == "extra_forbidden":
+        return ConfigError(field, value, f"known keys: {', '.join(_known_keys(loc[:-1], data))}")
+    if original is not None:
+        return ConfigError(field, value, str(original))
+    return ConfigError(field, value, _allowed_text(loc, data, err["msg"]))
+
+
+def _model_at(loc: list[str], data: dict[str, Any]) -> type[BaseModel] | None:
+    model: type[BaseModel] = Scenario
+    node: Any = data
+    for part in loc:
+        if part == "controller":
+            name = node.get("controller", {}).get("name", "vasarhelyi")
+            model = CONTROLLERS.get(name)
+            if model is None:
+                return None
+            node = node.get("controller", {})
+            continue
+        info = model.model_fields.get(part)
+        if info is None or not isinstance(info.annotation, type):
+            return None
+        if not issubclass(info.annotation, BaseModel):
+            return None
+        model = info.annotation
+        node = node.get(part, {}) if isinstance(node, dict) else {}
+    return model
+
+
+def _known_keys(loc: list[str], data: dict[str, Any]) -> list[str]:
+    model = _model_at(loc, data)
+    return list(model.model_fields) if model else []
+
+
+def _allowed_text(loc: list[str], data: dict[str, Any], msg: str) -> str:
+    """Describe a field's allowed range from its annotation and constraints."""
+    model = _model_at(loc[:-1], data)
+    info = model.model_fields.get(loc[-1]) if model and loc else None
+    if info is None:
+        return msg
+    parts = []
+    for meta in info.metadata:
+        for attr, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+            if isinstance(meta, getattr(annotated_types, attr.capitalize())):
+                parts.append(f"{sym} {getattr(meta, attr)}")
+    kind = getattr(info.annotation, "__name__", str(info.annotation))
+    rng = " and ".join(parts)
+    text = f"{kind} {rng}".strip() if rng else msg
+    if "finite" in msg:
+        text = f"a finite {text}"
+    return f"{text} ({info.description})" if info.description else text

@@ -1,0 +1,266 @@
+"""The scenario schema: one typed, versioned, validated description of a run.
+
+Every field states its unit (SI) and allowed range. Unknown keys are errors.
+Cross-field rules (whole numbers of steps, arena containing the placement) are checked
+in :class:`Scenario` after the fields themselves.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+SCHEMA_VERSION = 1
+
+
+class Section(BaseModel):
+    """Base of every config section: frozen, no unknown keys, no NaN or infinity."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+Pos = Annotated[float, Field(gt=0)]
+NonNeg = Annotated[float, Field(ge=0)]
+
+
+class Swarm(Section):
+    """Who flies and where they start."""
+
+    count: int = Field(100, gt=0, le=10_000_000, description="Number of drones N.")
+    placement: Literal["square", "disc", "grid"] = Field(
+        "square",
+        description="Initial positions: uniform in a square (cube in 3-D) or a disc (ball), "
+        "or a jittered grid, centred on the origin.",
+    )
+    extent: float = Field(
+        200.0, gt=0, description="Side of the square/grid or diameter of the disc, in m."
+    )
+    min_separation: float = Field(
+        5.0, ge=0, description="Smallest initial distance between two drones, in m."
+    )
+    speed: float = Field(1.0, ge=0, description="Initial speed of every drone, in m/s.")
+    heading: Literal["random", "aligned"] = Field(
+        "random", description="Initial velocity directions: uniform random or all along +x."
+    )
+
+
+class Arena(Section):
+    """Horizontal boundary of the flight area (walls act through shill agents)."""
+
+    shape: Literal["none", "square", "circle"] = Field(
+        "none", description="Arena shape; in 3-D the walls are vertical, z is unbounded."
+    )
+    size: float = Field(
+        460.0, gt=0, description="Side of the square or diameter of the circle, in m."
+    )
+
+
+class Sensing(Section):
+    """Sensor refresh and the GPS error process (DESIGN section 2, steps 1 and 4)."""
+
+    refresh_period: float = Field(
+        0.2, gt=0, description="t_s: the view and command are recomputed every t_s, in s."
+    )
+    gps_noise: float = Field(
+        0.005,
+        ge=0,
+        description="sigma_gps: noise strength of the GPS error process, in m^2/s^2 "
+        "(the stationary variance of the velocity error per axis in the continuous limit).",
+    )
+    gps_damping: float = Field(
+        0.1, gt=0, description="lambda: damping of the GPS error rate, in 1/s."
+    )
+    gps_spring: float = Field(
+        0.005, gt=0, description="k: weak spring pulling the GPS position error to 0, in 1/s^2."
+    )
+
+
+class Comms(Section):
+    """Inter-drone links (DESIGN section 2, steps 2 and 3)."""
+
+    range: float = Field(100.0, gt=0, description="c_r: communication range, in m.")
+    delay: float = Field(
+        1.0, ge=0, description="t_del: age of neighbours' data when it is used, in s."
+    )
+    link: Literal["disk", "lossy"] = Field(
+        "disk",
+        description="disk: link iff distance <= range; lossy: also dropped with probability "
+        "loss_probability*(r/loss_range)^2 (capped at 1), one draw per link per refresh.",
+    )
+    loss_probability: float = Field(
+        0.5, ge=0, le=1, description="p of the lossy link model (dimensionless)."
+    )
+    loss_range: float = Field(
+        100.0, gt=0, description="r_loss of the lossy link model, in m."
+    )
+
+
+class Vehicle(Section):
+    """Inertia and limits of one drone (DESIGN section 2, step 6)."""
+
+    tau: float = Field(1.0, gt=0, description="Velocity time constant tau, in s.")
+    a_max: float = Field(6.0, gt=0, description="Maximum acceleration magnitude, in m/s^2.")
+    v_max: float = Field(12.0, gt=0, description="Maximum speed of the airframe, in m/s.")
+    collision_distance: float = Field(
+        3.0, gt=0, description="r_coll: two drones closer than this collide, in m."
+    )
+
+
+class Noise(Section):
+    """Outer noise: velocity diffusion from the environment (DESIGN section 2, step 8)."""
+
+    outer: float = Field(
+        0.2,
+        ge=0,
+        description="sigma_out: v += sqrt(2*sigma_out*dt)*xi per axis, in m^2/s^3.",
+    )
+
+
+class Mission(Section):
+    """What the flock is asked to do."""
+
+    kind: Literal["none", "target"] = Field(
+        "none", description="none: free flocking; target: fly to a fixed point and hold there."
+    )
+    target: tuple[float, ...] = Field(
+        (0.0, 0.0), description="Target point, in m (2 or 3 coordinates, as run.dims)."
+    )
+    radius: float = Field(
+        10.0, ge=0, description="R of the smooth cut-off s(x, R, d): speed is 0 within R, in m."
+    )
+    slowdown: float = Field(
+        50.0, gt=0, description="d of s(x, R, d): width of the slow-down band, in m."
+    )
+
+
+class Run(Section):
+    """Time stepping, recording and randomness."""
+
+    dt: float = Field(0.01, gt=0, le=1.0, description="Integration step, in s.")
+    duration: float = Field(600.0, gt=0, description="Simulated time, in s.")
+    seed: int = Field(0, ge=0, description="Root seed: it determines the whole run.")
+    record_interval: float = Field(
+        1.0, gt=0, description="Time between recorded snapshots, in s."
+    )
+    dims: Literal[2, 3] = Field(2, description="Spatial dimensions.")
+
+
+class ControllerConfig(Section):
+    """Base of every controller's parameters; `name` selects the controller."""
+
+    name: str
+
+
+class Vasarhelyi(ControllerConfig):
+    """Parameters of the Vásárhelyi et al. 2018 flocking model (Sci. Robot. 3:eaat3536)."""
+
+    name: Literal["vasarhelyi"] = "vasarhelyi"
+    v_flock: float = Field(4.0, gt=0, description="Preferred flocking speed, in m/s.")
+    r0_rep: float = Field(25.0, gt=0, description="Repulsion range, in m.")
+    p_rep: float = Field(0.13, ge=0, description="Repulsion gain, in 1/s.")
+    v_rep_max: float = Field(10.0, gt=0, description="Cap on one pair's repulsion, in m/s.")
+    r0_frict: float = Field(
+        85.3, ge=0, description="Alignment (friction) range, an absolute distance, in m."
+    )
+    c_frict: float = Field(0.05, ge=0, description="Alignment gain C_frict (dimensionless).")
+    v_frict: float = Field(0.63, ge=0, description="Velocity slack of alignment, in m/s.")
+    p_frict: float = Field(3.2, gt=0, description="Braking-curve gain of alignment, in 1/s.")
+    a_frict: float = Field(
+        4.16, gt=0, description="Braking-curve acceleration of alignment, in m/s^2."
+    )
+    r0_shill: float = Field(0.3, ge=0, description="Wall (shill) slack distance, in m.")
+    v_shill: float = Field(13.6, ge=0, description="Speed of the shill agents, in m/s.")
+    p_shill: float = Field(3.55, gt=0, description="Braking-curve gain of walls, in 1/s.")
+    a_shill: float = Field(
+        3.02, gt=0, description="Braking-curve acceleration of walls, in m/s^2."
+    )
+    v_max: float = Field(6.0, gt=0, description="Cap on the desired speed, in m/s.")
+    speed_limit: Literal["cap", "normalize"] = Field(
+        "cap",
+        description="cap: |v_d| <= v_max (2018 paper); normalize: |v_d| = v_flock always "
+        "(the authors' reference code).",
+    )
+
+
+CONTROLLERS: dict[str, type[ControllerConfig]] = {"vasarhelyi": Vasarhelyi}
+
+
+class Scenario(Section):
+    """A complete run description (schema version 1)."""
+
+    version: Literal[1] = Field(SCHEMA_VERSION, description="Schema version.")
+    swarm: Swarm = Swarm()
+    arena: Arena = Arena()
+    sensing: Sensing = Sensing()
+    comms: Comms = Comms()
+    vehicle: Vehicle = Vehicle()
+    noise: Noise = Noise()
+    controller: ControllerConfig = Vasarhelyi()
+    mission: Mission = Mission()
+    run: Run = Run()
+
+    @field_validator("controller", mode="before")
+    @classmethod
+    def _pick_controller(cls, value: Any) -> Any:
+        if isinstance(value, ControllerConfig):
+            return value
+        if not isinstance(value, dict):
+            raise _CrossError("controller", value, "a table with a 'name' key")
+        name = value.get("name", "vasarhelyi")
+        model = CONTROLLERS.get(name)
+        if model is None:
+            raise _CrossError("controller.name", name, f"one of: {', '.join(CONTROLLERS)}")
+        return model.model_validate(value)
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> Scenario:
+        check_whole_steps("sensing.refresh_period", self.sensing.refresh_period, self.run.dt)
+        check_whole_steps("comms.delay", self.comms.delay, self.run.dt)
+        check_whole_steps("run.record_interval", self.run.record_interval, self.run.dt)
+        check_whole_steps("run.duration", self.run.duration, self.run.dt)
+        if len(self.mission.target) != self.run.dims:
+            raise _CrossError(
+                "mission.target", self.mission.target, f"{self.run.dims} coordinates (run.dims)"
+            )
+        half_reach = placement_half_diagonal(self.swarm.placement, self.swarm.extent)
+        if self.arena.shape == "square" and self.swarm.extent > self.arena.size:
+            raise _CrossError(
+                "arena.size",
+                self.arena.size,
+                f">= swarm.extent = {self.swarm.extent} m (the placement must fit inside)",
+            )
+        if self.arena.shape == "circle" and 2 * half_reach > self.arena.size:
+            raise _CrossError(
+                "arena.size",
+                self.arena.size,
+                f">= {2 * half_reach:.6g} m, the diameter that holds the "
+                f"{self.swarm.placement} placement of extent {self.swarm.extent} m",
+            )
+        return self
+
+    @property
+    def steps(self) -> int:
+        """Number of integration steps."""
+        return round(self.run.duration / self.run.dt)
+
+
+class _CrossError(ValueError):
+    """A cross-field rule failed; carries the field path for the error message."""
+
+    def __init__(self, field: str, value: object, allowed: str):
+        self.field, self.value, self.allowed = field, value, allowed
+        super().__init__(f"{field}: got {value!r}; allowed: {allowed}")
+
+
+def placement_half_diagonal(placement: str, extent: float) -> float:
+    """Largest horizontal distance from the centre to a placed drone, in m."""
+    return extent / 2 if placement == "disc" else extent * math.sqrt(2) / 2
+
+
+def check_whole_steps(field: str, value: float, dt: float) -> None:
+    """Raise unless ``value`` is a whole number of steps of length ``dt``."""
+    steps = value / dt
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        raise _CrossError(field, value, f"a whole multiple of run.dt = {dt} s")
