@@ -92,9 +92,7 @@ class Comms(Section):
     loss_probability: float = Field(
         0.5, ge=0, le=1, description="p of the lossy link model (dimensionless)."
     )
-    loss_range: float = Field(
-        100.0, gt=0, description="r_loss of the lossy link model, in m."
-    )
+    loss_range: float = Field(100.0, gt=0, description="r_loss of the lossy link model, in m.")
 
 
 class Vehicle(Section):
@@ -141,9 +139,7 @@ class Run(Section):
     dt: float = Field(0.01, gt=0, le=1.0, description="Integration step, in s.")
     duration: float = Field(600.0, gt=0, description="Simulated time, in s.")
     seed: int = Field(0, ge=0, description="Root seed: it determines the whole run.")
-    record_interval: float = Field(
-        1.0, gt=0, description="Time between recorded snapshots, in s."
-    )
+    record_interval: float = Field(1.0, gt=0, description="Time between recorded snapshots, in s.")
     dims: Literal[2, 3] = Field(2, description="Spatial dimensions.")
 
 
@@ -173,9 +169,7 @@ class Vasarhelyi(ControllerConfig):
     r0_shill: float = Field(0.3, ge=0, description="Wall (shill) slack distance, in m.")
     v_shill: float = Field(13.6, ge=0, description="Speed of the shill agents, in m/s.")
     p_shill: float = Field(3.55, gt=0, description="Braking-curve gain of walls, in 1/s.")
-    a_shill: float = Field(
-        3.02, gt=0, description="Braking-curve acceleration of walls, in m/s^2."
-    )
+    a_shill: float = Field(3.02, gt=0, description="Braking-curve acceleration of walls, in m/s^2.")
     v_max: float = Field(6.0, gt=0, description="Cap on the desired speed, in m/s.")
     speed_limit: Literal["cap", "normalize"] = Field(
         "cap",

@@ -1,0 +1,34 @@
+"""The library's front door: ``simulate(config) -> Trajectory``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from skyflock.config import Scenario, load_scenario
+from skyflock.record import Trajectory, to_trajectory
+
+
+def simulate(
+    config: Scenario | str | Path = "default",
+    overrides: list[str] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    metrics: bool = True,
+) -> Trajectory:
+    """Run a scenario (object, preset name or TOML path) and return its trajectory.
+
+    With ``metrics`` the per-time order parameters (``skyflock.metrics``) are added.
+    """
+    from skyflock.sim.run import run
+
+    sc = config if isinstance(config, Scenario) else load_scenario(config, overrides)
+    if isinstance(config, Scenario) and overrides:
+        from skyflock.config import apply_overrides, validate
+
+        sc = validate(apply_overrides(config.model_dump(mode="json"), overrides))
+    traj = to_trajectory(run(sc, progress))
+    if metrics:
+        from skyflock.metrics import add_time_series
+
+        traj = add_time_series(traj)
+    return traj

@@ -1,0 +1,110 @@
+"""A Trajectory is an ``xarray.Dataset`` with dims (time, agent, axis).
+
+Variables: ``pos`` (m), ``vel`` (m/s), ``active`` (bool), the kernel counters per record
+interval, and per-time metrics added by ``skyflock.metrics``. Attributes hold the full
+scenario as TOML, the root seed and the skyflock version, so a file says how it was made.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from skyflock import __version__
+from skyflock.config import Scenario, dump_toml, validate
+from skyflock.sim import state as S
+from skyflock.sim.run import Recording
+
+Trajectory = xr.Dataset
+
+AXES = ("x", "y", "z")
+
+
+def to_trajectory(rec: Recording) -> Trajectory:
+    """Wrap a :class:`Recording` into a Dataset (arrays are not copied)."""
+    sc = rec.scenario
+    dim = rec.pos.shape[2]
+    c = rec.counters
+    refreshes = c[:, S.ACC_REFRESHES]
+    agents = np.maximum(rec.active.sum(axis=1), 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        in_range = c[:, S.ACC_PAIRS_IN_RANGE] / (refreshes * agents)
+        heard = c[:, S.ACC_LINKS_OK] / (refreshes * agents)
+        success = c[:, S.ACC_LINKS_OK] / c[:, S.ACC_PAIRS_IN_RANGE]
+    interval = [("time",), {"interval": "sum or mean over the record interval ending at time"}]
+    ds = xr.Dataset(
+        {
+            "pos": (("time", "agent", "axis"), rec.pos, {"units": "m"}),
+            "vel": (("time", "agent", "axis"), rec.vel, {"units": "m/s"}),
+            "active": (("time", "agent"), rec.active),
+            "collision_steps": (
+                *interval[0:1],
+                c[:, S.ACC_COLL_STEPS],
+                {"long_name": "colliding pairs summed over the steps of the interval"},
+            ),
+            "collision_events": (
+                *interval[0:1],
+                c[:, S.ACC_COLL_EVENTS],
+                {"long_name": "pairs that came closer than r_coll during the interval"},
+            ),
+            "neighbors_in_range": (
+                *interval[0:1],
+                in_range,
+                {"long_name": "mean agents within comm range per agent and refresh"},
+            ),
+            "neighbors_heard": (
+                *interval[0:1],
+                heard,
+                {"long_name": "mean neighbours whose message arrived, per agent and refresh"},
+            ),
+            "link_success": (
+                *interval[0:1],
+                success,
+                {"long_name": "fraction of in-range links that delivered"},
+            ),
+        },
+        coords={
+            "time": ("time", rec.times, {"units": "s"}),
+            "agent": np.arange(rec.pos.shape[1]),
+            "axis": list(AXES[:dim]),
+        },
+        attrs={
+            "scenario": dump_toml(sc),
+            "seed": sc.run.seed,
+            "skyflock_version": __version__,
+            "steps_per_record": round(sc.run.record_interval / sc.run.dt),
+        },
+    )
+    return ds
+
+
+def scenario_of(traj: Trajectory) -> Scenario:
+    """The scenario a trajectory was made from (from its attributes)."""
+    import tomllib
+
+    return validate(tomllib.loads(traj.attrs["scenario"]))
+
+
+def save_trajectory(traj: Trajectory, path: str | Path) -> Path:
+    """Write to NetCDF (h5netcdf engine); booleans are stored as int8."""
+    path = Path(path)
+    out = traj.copy()
+    for name, var in out.data_vars.items():
+        if var.dtype == bool:
+            out[name] = var.astype(np.int8)
+            out[name].attrs["skyflock_bool"] = 1
+    out.to_netcdf(path, engine="h5netcdf")
+    return path
+
+
+def load_trajectory(path: str | Path) -> Trajectory:
+    """Read a trajectory written by :func:`save_trajectory`."""
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        traj = ds.load()
+    for name, var in traj.data_vars.items():
+        if var.attrs.get("skyflock_bool"):
+            traj[name] = var.astype(bool)
+            del traj[name].attrs["skyflock_bool"]
+    return traj

@@ -1,0 +1,33 @@
+"""One root seed -> a ``numpy.random.SeedSequence`` tree -> named, independent streams.
+
+A stream is identified by its name (and optional extra keys such as a replicate index),
+never by the order in which streams are requested, so adding a stage or running on more
+workers never changes the numbers another stage sees.
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+STREAMS = ("placement", "heading", "gps", "links", "outer_noise")
+
+
+def _name_key(name: str) -> int:
+    return zlib.crc32(name.encode())
+
+
+def seed_sequence(root_seed: int, name: str, *keys: int) -> np.random.SeedSequence:
+    """The SeedSequence of stream ``name`` (and sub-keys) under ``root_seed``."""
+    return np.random.SeedSequence(root_seed, spawn_key=(_name_key(name), *keys))
+
+
+def stream(root_seed: int, name: str, *keys: int) -> np.random.Generator:
+    """A PCG64 generator for stream ``name`` under ``root_seed``."""
+    return np.random.Generator(np.random.PCG64(seed_sequence(root_seed, name, *keys)))
+
+
+def stream_key(root_seed: int, name: str) -> int:
+    """A 63-bit integer key for counter-based draws inside compiled kernels."""
+    return int(seed_sequence(root_seed, name).generate_state(1, np.uint64)[0] >> np.uint64(1))

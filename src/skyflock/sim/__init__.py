@@ -1,0 +1,4 @@
+"""The simulation core: state arrays, the step pipeline and ``run``.
+
+Nothing here imports from a layer above (metrics, viz, experiments).
+"""

@@ -1,0 +1,26 @@
+"""Link models (DESIGN section 2, step 3): whether i hears j at one refresh.
+
+The link is tested on the current true distance. ``disk``: r <= range. ``lossy``: in
+range, and kept unless a uniform draw falls below p*(r/r_loss)^2 (capped at 1). The draw
+is counter-based on (stream key, refresh index, receiver, sender): one per link per refresh.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from skyflock.sim.rngkernel import hash_uniform
+
+LINKS = {"disk": 0, "lossy": 1}
+DISK, LOSSY = LINKS["disk"], LINKS["lossy"]
+
+
+@njit(cache=True)
+def link_ok(kind, r, comm_range, loss_p, loss_range, key, refresh, receiver, sender):
+    """True when a message from ``sender`` reaches ``receiver`` (r: true distance, m)."""
+    if r > comm_range:
+        return False
+    if kind == LOSSY:
+        drop = min(loss_p * (r / loss_range) ** 2, 1.0)
+        return hash_uniform(key, refresh, receiver, sender) >= drop
+    return True

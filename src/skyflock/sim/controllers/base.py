@@ -1,0 +1,56 @@
+"""Controller registry and the common protocol.
+
+A controller is a compiled kernel with the signature
+
+    kernel(own_pos, own_vel, nb_pos, nb_vel, params, arena, mission, out) -> None
+
+own_pos, own_vel: (D,) the agent's measured state (m, m/s); nb_pos, nb_vel: (k, D) its
+neighbours' received (delayed, noisy) states; params: (P,) float64 from ``pack``;
+arena: ARENA layout; mission: MISSION layout; out: (D,) written with the command.
+``output`` says whether the command is a desired velocity (m/s) or an acceleration
+(m/s^2); accelerations become v_d = v_meas + tau*u in the core (DESIGN section 2, step 5).
+
+Registering needs a :class:`ControllerSpec` here and a branch in ``dispatch.py``;
+the time loop itself never changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from skyflock.config.schema import ControllerConfig
+
+# arena array: [shape, size]; shape 0 none, 1 square (side, m), 2 circle (diameter, m)
+ARENA_SHAPES = {"none": 0, "square": 1, "circle": 2}
+# mission array: [kind, radius (m), slowdown (m), target x, y, z (m)]; kind 0 none, 1 target
+MISSION_KINDS = {"none": 0, "target": 1}
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One registered controller."""
+
+    name: str
+    ident: int
+    output: str  # "velocity" or "acceleration"
+    pack: Callable[[ControllerConfig], np.ndarray]
+    doc: str
+
+
+REGISTRY: dict[str, ControllerSpec] = {}
+
+
+def register(spec: ControllerSpec) -> ControllerSpec:
+    """Add a controller; names and ids must be unique."""
+    if spec.name in REGISTRY or any(s.ident == spec.ident for s in REGISTRY.values()):
+        raise ValueError(f"controller {spec.name!r} (id {spec.ident}) registered twice")
+    REGISTRY[spec.name] = spec
+    return spec
+
+
+def get(name: str) -> ControllerSpec:
+    """The registered controller ``name``."""
+    return REGISTRY[name]

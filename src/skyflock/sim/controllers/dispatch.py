@@ -1,0 +1,19 @@
+"""Compiled dispatch from a controller id to its kernel (see ``base`` for the protocol)."""
+
+from __future__ import annotations
+
+from numba import njit
+
+from skyflock.sim.controllers import vasarhelyi
+
+
+@njit(cache=True)
+def command(ident, own_pos, own_vel, nb_pos, nb_vel, params, arena, mission, out):
+    """Run controller ``ident``; returns False when ``ident`` is unknown."""
+    if ident == vasarhelyi.IDENT:
+        vasarhelyi.desired_velocity(own_pos, own_vel, nb_pos, nb_vel, params, arena, mission, out)
+        return True
+    return False
+
+
+DISPATCHED = {vasarhelyi.IDENT}

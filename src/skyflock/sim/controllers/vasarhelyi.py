@@ -1,0 +1,122 @@
+"""Vásárhelyi et al. 2018 flocking (Sci. Robot. 3:eaat3536), as a desired-velocity kernel.
+
+v_d = self-propulsion + repulsion + alignment (friction) + walls (shill agents), then the
+speed limit. With a target, self-propulsion points to it with speed v_flock*s(x, R, d).
+
+- repulsion: sum_j min(p_rep (r0_rep - r_ij), v_rep_max) (x_i - x_j)/r_ij for r_ij < r0_rep;
+- alignment: v_ij = |v_i - v_j|, v_max_ij = max(v_frict, D(r_ij - r0_frict, a_frict, p_frict));
+  where v_ij > v_max_ij, add c_frict (v_ij - v_max_ij) (v_j - v_i)/v_ij. r0_frict is an
+  absolute distance (not relative to r0_rep);
+- walls: a shill agent at the nearest wall point moving inwards at v_shill, same law with
+  coefficient 1 and slack D(r - r0_shill, a_shill, p_shill); r is the signed distance to
+  the wall (negative outside), so an agent outside the arena gets the full correction;
+- speed limit: ``cap`` scales |v_d| down to v_max; ``normalize`` sets |v_d| to the
+  preferred speed (v_flock, times s near a target), as the authors' reference code does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from skyflock.config.schema import Vasarhelyi
+from skyflock.sim.controllers.base import ControllerSpec, register
+from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
+
+IDENT = 0
+(V_FLOCK, R0_REP, P_REP, V_REP_MAX, R0_FRICT, C_FRICT, V_FRICT, P_FRICT, A_FRICT,
+ R0_SHILL, V_SHILL, P_SHILL, A_SHILL, V_MAX, MODE) = range(15)  # fmt: skip
+SPEED_LIMITS = {"cap": 0, "normalize": 1}
+
+
+def pack(cfg: Vasarhelyi) -> np.ndarray:
+    """Parameter vector in the kernel's index order."""
+    return np.array(
+        [cfg.v_flock, cfg.r0_rep, cfg.p_rep, cfg.v_rep_max, cfg.r0_frict, cfg.c_frict,
+         cfg.v_frict, cfg.p_frict, cfg.a_frict, cfg.r0_shill, cfg.v_shill, cfg.p_shill,
+         cfg.a_shill, cfg.v_max, SPEED_LIMITS[cfg.speed_limit]], dtype=np.float64
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def _friction(v_own, v_other, r, r0, c, slack, p, a, out):
+    """Add c*(|dv| - v_allowed)(v_other - v_own)/|dv| where |dv| exceeds v_allowed."""
+    dim = v_own.shape[0]
+    dv2 = 0.0
+    for k in range(dim):
+        d = v_own[k] - v_other[k]
+        dv2 += d * d
+    dv = np.sqrt(dv2)
+    allowed = max(slack, braking_curve(r - r0, a, p))
+    if dv > allowed:
+        f = c * (dv - allowed) / dv
+        for k in range(dim):
+            out[k] += f * (v_other[k] - v_own[k])
+
+
+@njit(cache=True)
+def _walls(x, v, prm, arena, out):
+    shape = arena[0]
+    half = 0.5 * arena[1]
+    dim = x.shape[0]
+    shill = np.zeros(dim)
+    r0, vs, p, a = prm[R0_SHILL], prm[V_SHILL], prm[P_SHILL], prm[A_SHILL]
+    if shape == 1.0:
+        for axis in range(2):
+            for side in (-1.0, 1.0):
+                shill[:] = 0.0
+                shill[axis] = -side * vs
+                _friction(v, shill, half - side * x[axis], r0, 1.0, 0.0, p, a, out)
+    elif shape == 2.0:
+        rho = np.sqrt(x[0] * x[0] + x[1] * x[1])
+        if rho > 0.0:
+            shill[0] = -vs * x[0] / rho
+            shill[1] = -vs * x[1] / rho
+            _friction(v, shill, half - rho, r0, 1.0, 0.0, p, a, out)
+
+
+@njit(cache=True)
+def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
+    """Desired velocity (D,) in m/s of one agent; see the module docstring."""
+    dim = own_pos.shape[0]
+    # self-propulsion (towards the target if there is one)
+    preferred = prm[V_FLOCK]
+    direction = np.zeros(dim)
+    norm2 = 0.0
+    if mission[0] == 1.0:
+        for k in range(dim):
+            direction[k] = mission[3 + k] - own_pos[k]
+            norm2 += direction[k] ** 2
+        preferred *= smooth_cutoff(np.sqrt(norm2), mission[1], mission[2])
+    else:
+        for k in range(dim):
+            direction[k] = own_vel[k]
+            norm2 += own_vel[k] ** 2
+    norm = np.sqrt(norm2)
+    for k in range(dim):
+        out[k] = preferred * direction[k] / norm if norm > 0.0 else 0.0
+    for j in range(nb_pos.shape[0]):
+        r2 = 0.0
+        for k in range(dim):
+            r2 += (own_pos[k] - nb_pos[j, k]) ** 2
+        r = np.sqrt(r2)
+        if 0.0 < r < prm[R0_REP]:
+            push = min(prm[P_REP] * (prm[R0_REP] - r), prm[V_REP_MAX]) / r
+            for k in range(dim):
+                out[k] += push * (own_pos[k] - nb_pos[j, k])
+        _friction(own_vel, nb_vel[j], r, prm[R0_FRICT], prm[C_FRICT], prm[V_FRICT],
+                  prm[P_FRICT], prm[A_FRICT], out)  # fmt: skip
+    _walls(own_pos, own_vel, prm, arena, out)
+    speed = 0.0
+    for k in range(dim):
+        speed += out[k] * out[k]
+    speed = np.sqrt(speed)
+    limit = prm[V_MAX] if prm[MODE] == 0.0 else preferred
+    if speed > 0.0 and (speed > limit or prm[MODE] == 1.0):
+        for k in range(dim):
+            out[k] *= limit / speed
+
+
+SPEC = register(
+    ControllerSpec(name="vasarhelyi", ident=IDENT, output="velocity", pack=pack, doc=__doc__ or "")
+)

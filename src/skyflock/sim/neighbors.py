@@ -1,0 +1,165 @@
+"""Neighbour search: a uniform cell list (fast path) and all-pairs (test reference).
+
+A grid is a tuple ``(lo, size, dims, start, order)``: lower corner (D,) in m, cell side
+in m, cells per axis (D,), CSR offsets into ``order`` per flattened cell, and the active
+agents sorted by cell (stable in agent index, so traversal order is deterministic).
+Only active agents are put in the grid. The cell side is at least the search radius,
+so the 3^D cells around an agent hold every agent within that radius.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def build_grid(pos, active, radius, max_cells):
+    """Cell list of the active agents with cells of side >= ``radius``.
+
+    Args:
+        pos: (N, D) positions in m.
+        active: (N,) bool.
+        radius: search radius in m (> 0).
+        max_cells: cap on the number of cells; the side grows to respect it.
+    """
+    n, dim = pos.shape
+    lo = np.full(dim, np.inf)
+    hi = np.full(dim, -np.inf)
+    n_active = 0
+    for i in range(n):
+        if active[i]:
+            n_active += 1
+            for a in range(dim):
+                lo[a] = min(lo[a], pos[i, a])
+                hi[a] = max(hi[a], pos[i, a])
+    if n_active == 0:
+        lo[:] = 0.0
+        hi[:] = 0.0
+    size = radius
+    dims = np.ones(dim, np.int64)
+    while True:
+        total = 1
+        for a in range(dim):
+            dims[a] = int((hi[a] - lo[a]) / size) + 1
+            total *= dims[a]
+        if total <= max_cells:
+            break
+        size *= 1.5
+    start = np.zeros(total + 1, np.int64)
+    cell = np.full(n, -1, np.int64)
+    for i in range(n):
+        if active[i]:
+            c = cell_index(pos[i], lo, size, dims)
+            cell[i] = c
+            start[c + 1] += 1
+    for c in range(total):
+        start[c + 1] += start[c]
+    cursor = start[:-1].copy()
+    order = np.empty(n_active, np.int64)
+    for i in range(n):
+        c = cell[i]
+        if c >= 0:
+            order[cursor[c]] = i
+            cursor[c] += 1
+    return lo, size, dims, start, order
+
+
+@njit(cache=True, inline="always")
+def cell_coord(x, lo, size, dims, a):
+    c = int((x - lo[a]) / size)
+    return min(max(c, 0), dims[a] - 1)
+
+
+@njit(cache=True)
+def cell_index(p, lo, size, dims):
+    flat = 0
+    for a in range(p.shape[0]):
+        flat = flat * dims[a] + cell_coord(p[a], lo, size, dims, a)
+    return flat
+
+
+@njit(cache=True)
+def candidates(p, exclude, grid, out):
+    """Write into ``out`` every grid agent in the 3^D cells around point ``p``.
+
+    Agent ``exclude`` is skipped. Returns the count. ``out`` must hold N entries.
+    """
+    lo, size, dims, start, order = grid
+    dim = p.shape[0]
+    cx = cell_coord(p[0], lo, size, dims, 0)
+    cy = cell_coord(p[1], lo, size, dims, 1)
+    cz = cell_coord(p[2], lo, size, dims, 2) if dim == 3 else 0
+    nz = dims[2] if dim == 3 else 1
+    z_lo = max(cz - 1, 0)
+    z_hi = min(cz + 1, nz - 1)
+    count = 0
+    for x in range(max(cx - 1, 0), min(cx + 1, dims[0] - 1) + 1):
+        for y in range(max(cy - 1, 0), min(cy + 1, dims[1] - 1) + 1):
+            for z in range(z_lo, z_hi + 1):
+                c = (x * dims[1] + y) * nz + z if dim == 3 else x * dims[1] + y
+                for t in range(start[c], start[c + 1]):
+                    j = order[t]
+                    if j != exclude:
+                        out[count] = j
+                        count += 1
+    return count
+
+
+@njit(cache=True, inline="always")
+def distance(a, b):
+    s = 0.0
+    for k in range(a.shape[0]):
+        d = a[k] - b[k]
+        s += d * d
+    return np.sqrt(s)
+
+
+@njit(cache=True)
+def pairs_within(pos, active, radius):
+    """All pairs i < j of active agents with distance <= ``radius``, via the cell list.
+
+    Returns (i, j, r): int64 (P,), int64 (P,), float64 (P,) in m, sorted by (i, j).
+    """
+    n = pos.shape[0]
+    grid = build_grid(pos, active, radius, 4 * n + 64)
+    cand = np.empty(n, np.int64)
+    counts = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        if active[i]:
+            c = candidates(pos[i], i, grid, cand)
+            for t in range(c):
+                j = cand[t]
+                if j > i and distance(pos[i], pos[j]) <= radius:
+                    counts[i + 1] += 1
+    for i in range(n):
+        counts[i + 1] += counts[i]
+    ii = np.empty(counts[n], np.int64)
+    jj = np.empty(counts[n], np.int64)
+    rr = np.empty(counts[n])
+    for i in range(n):
+        if active[i]:
+            c = candidates(pos[i], i, grid, cand)
+            k = counts[i]
+            first = k
+            for t in range(c):
+                j = cand[t]
+                r = distance(pos[i], pos[j])
+                if j > i and r <= radius:
+                    ii[k] = i
+                    jj[k] = j
+                    rr[k] = r
+                    k += 1
+            idx = np.argsort(jj[first:k], kind="mergesort")
+            jj[first:k] = jj[first:k][idx]
+            rr[first:k] = rr[first:k][idx]
+    return ii, jj, rr
+
+
+def pairs_within_brute(pos: np.ndarray, active: np.ndarray, radius: float):
+    """All-pairs reference of :func:`pairs_within` (O(N^2) memory and time)."""
+    idx = np.flatnonzero(active)
+    p = pos[idx]
+    d = np.sqrt(((p[:, None, :] - p[None, :, :]) ** 2).sum(-1))
+    a, b = np.nonzero(np.triu(d <= radius, k=1))
+    return idx[a], idx[b], d[a, b]

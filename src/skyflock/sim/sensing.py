@@ -1,0 +1,58 @@
+"""The GPS error process (inner noise), DESIGN section 2 step 4.
+
+Per agent and axis, a damped oscillator driven by white noise, stepped every t_s = h:
+
+    rate <- rate - lambda*h*rate - k*h*err + sqrt(2*lambda*sigma_gps*h) * xi
+    err  <- err + h*rate
+
+``err`` (m) is added to the measured position, ``rate`` (m/s) to the measured velocity.
+In the continuous limit the stationary variances per axis are Var(rate) = sigma_gps and
+Var(err) = sigma_gps / k; :func:`stationary_covariance` gives the exact values of the
+discrete process, which is what the simulator starts from and what the tests check.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+def transition(h: float, damping: float, spring: float, noise: float):
+    """Matrices (A, b) of one step [err, rate] <- A [err, rate] + b xi."""
+    c = np.sqrt(2.0 * damping * noise * h)
+    a = np.array(
+        [[1.0 - spring * h * h, h * (1.0 - damping * h)], [-spring * h, 1.0 - damping * h]]
+    )
+    return a, np.array([h * c, c])
+
+
+def stationary_covariance(h: float, damping: float, spring: float, noise: float) -> np.ndarray:
+    """Exact stationary covariance (2, 2) of [err, rate] for the discrete process.
+
+    Solves P = A P A^T + b b^T. Units: m^2, m^2/s, m^2/s^2.
+    """
+    a, b = transition(h, damping, spring, noise)
+    lhs = np.eye(4) - np.kron(a, a)
+    p = np.linalg.solve(lhs, np.outer(b, b).ravel()).reshape(2, 2)
+    return 0.5 * (p + p.T)
+
+
+def initial_errors(rng: np.random.Generator, shape, h, damping, spring, noise):
+    """Draw (err, rate) arrays of ``shape`` from the stationary distribution."""
+    cov = stationary_covariance(h, damping, spring, noise)
+    if noise == 0.0:
+        return np.zeros(shape), np.zeros(shape)
+    chol = np.linalg.cholesky(cov)
+    z = rng.standard_normal((2, *shape))
+    return chol[0, 0] * z[0], chol[1, 0] * z[0] + chol[1, 1] * z[1]
+
+
+@njit(cache=True)
+def gps_step(err, rate, xi, h, damping, spring, gain):
+    """Advance one GPS error process in place; ``gain`` = sqrt(2*lambda*sigma_gps*h)."""
+    n, dim = err.shape
+    for i in range(n):
+        for a in range(dim):
+            r = rate[i, a] - damping * h * rate[i, a] - spring * h * err[i, a] + gain * xi[i, a]
+            rate[i, a] = r
+            err[i, a] += h * r

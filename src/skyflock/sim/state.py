@@ -1,0 +1,67 @@
+"""Parameters apart from state; state as arrays per field (STYLE 1).
+
+``Model`` holds the frozen numbers of the agent model (compiled code reads its fields by
+name). ``State`` holds the per-agent arrays that the step pipeline updates in place.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Model(NamedTuple):
+    """Scalar parameters of the agent model, SI units (DESIGN section 2)."""
+
+    dt: float  # s
+    tau: float  # s
+    a_max: float  # m/s^2
+    v_max: float  # m/s, airframe limit
+    refresh_steps: int  # t_s / dt
+    delay_steps: int  # t_del / dt
+    comm_range: float  # m
+    link: int  # comms.LINKS code
+    loss_p: float
+    loss_range: float  # m
+    link_key: int  # stream key of the link draws
+    gps_h: float  # s, GPS process step (= t_s)
+    gps_damping: float  # 1/s
+    gps_spring: float  # 1/s^2
+    gps_gain: float  # m/s per sqrt-step: sqrt(2*lambda*sigma_gps*t_s)
+    outer_gain: float  # m/s: sqrt(2*sigma_out*dt)
+    collision_distance: float  # m
+    skin: float  # m, Verlet skin of the collision candidate list
+    controller: int  # registry id
+    accel_output: bool  # the controller returns an acceleration
+
+
+class State(NamedTuple):
+    """Per-agent arrays. N agents, D axes, H history slots."""
+
+    pos: np.ndarray  # (N, D) m, true position
+    vel: np.ndarray  # (N, D) m/s, true velocity
+    active: np.ndarray  # (N,) bool
+    command: np.ndarray  # (N, D) m/s, desired velocity held between refreshes
+    own_err: np.ndarray  # (N, D) m, GPS error of the agent's own measurement
+    own_rate: np.ndarray  # (N, D) m/s
+    sent_err: np.ndarray  # (N, D) m, GPS error of the broadcast copy
+    sent_rate: np.ndarray  # (N, D) m/s
+    hist_pos: np.ndarray  # (H, N, D) m, broadcast positions waiting to be received
+    hist_vel: np.ndarray  # (H, N, D) m/s
+    prev_pos: np.ndarray  # (N, D) m, positions at the start of the step
+    built_pos: np.ndarray  # (N, D) m, positions when the collision list was built
+
+
+def history_slots(delay_steps: int, refresh_steps: int) -> int:
+    """Ring size: a snapshot is written t_del before the refresh that reads it.
+
+    Only snapshots that some refresh will read are stored: one per refresh, and
+    floor(t_del / t_s) + 1 of them are in flight at once.
+    """
+    return delay_steps // refresh_steps + 1
+
+
+# accumulator slots filled by the kernels between two recordings
+ACC_PAIRS_IN_RANGE, ACC_LINKS_OK, ACC_REFRESHES, ACC_COLL_STEPS, ACC_COLL_EVENTS = range(5)
+ACC_SIZE = 5
