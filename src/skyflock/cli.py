@@ -1,0 +1,130 @@
+"""The ``skyflock`` command line: a thin layer over library functions.
+
+Heavy modules (numba kernels, xarray, matplotlib) are imported inside the commands, so
+``skyflock --help`` is instant. Config errors print one line and exit with code 2.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from skyflock.errors import ConfigError
+
+app = typer.Typer(
+    help="skyflock: decentralized multi-UAV flocking simulator.", no_args_is_help=True
+)
+
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option("--set", "-s", help="Override a value: section.key=value (repeatable)."),
+]
+
+
+def _config_errors(func):
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        try:
+            return func(*args, **kwargs)
+        except ConfigError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(code=2) from None
+
+    return wrapper
+
+
+@app.command()
+@_config_errors
+def run(
+    scenario: Annotated[str, typer.Argument(help="Preset name or TOML file.")] = "default",
+    set_: SetOption = None,
+    out: Annotated[Path | None, typer.Option(help="Output folder (default: under runs/).")] = None,
+    quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
+) -> None:
+    """Run one scenario; write trajectory.nc, metrics.json and overview.png."""
+    from skyflock.config import load_scenario
+    from skyflock.runner import run_and_save
+
+    sc = load_scenario(scenario, set_ or [])
+    out = out or default_out_dir(scenario, sc.run.seed)
+    paths, summary = run_and_save(sc, out, progress=not quiet)
+    _print_summary(summary)
+    for label, path in paths.items():
+        typer.echo(f"{label:>10}: {path}")
+
+
+@app.command()
+def presets() -> None:
+    """List the shipped presets."""
+    from skyflock.config import list_presets
+
+    for name, text in list_presets().items():
+        typer.echo(f"{name:<12} {text}")
+
+
+@app.command()
+@_config_errors
+def validate(
+    scenario: Annotated[str, typer.Argument(help="Preset name or TOML file.")],
+    set_: SetOption = None,
+) -> None:
+    """Check a scenario and print it, fully resolved, as TOML."""
+    from skyflock.config import dump_toml, load_scenario
+
+    typer.echo(dump_toml(load_scenario(scenario, set_ or [])), nl=False)
+
+
+@app.command()
+def plot(run_dir: Annotated[Path, typer.Argument(help="A folder written by `run`.")]) -> None:
+    """Redraw overview.png of a run folder from its trajectory.nc."""
+    from skyflock.record import load_trajectory
+    from skyflock.viz.overview import overview
+
+    path = run_dir / "overview.png"
+    overview(load_trajectory(run_dir / "trajectory.nc"), path)
+    typer.echo(f"overview: {path}")
+
+
+def default_out_dir(scenario: str, seed: int) -> Path:
+    """runs/<scenario>-seed<seed>-<timestamp>."""
+    import time
+
+    stem = Path(scenario).stem
+    return Path("runs") / f"{stem}-seed{seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def _print_summary(summary: dict[str, float]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"Steady state (t >= {summary['steady_from_s']:g} s)")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    rows = [
+        ("phi_corr (velocity correlation)", "phi_corr", "{:.3f}"),
+        ("phi_corr within clusters", "phi_corr_cluster", "{:.3f}"),
+        ("phi_vel (mean speed, m/s)", "phi_vel", "{:.2f}"),
+        ("phi_coll (collision ratio)", "phi_coll", "{:.2e}"),
+        ("collisions in the run", "collision_events_total", "{:d}"),
+        ("min distance in the run (m)", "min_distance_run", "{:.2f}"),
+        ("clusters (mean)", "n_clusters", "{:.2f}"),
+        ("disconnected agents (mean)", "n_disconnected", "{:.2f}"),
+        ("phi_wall (m)", "phi_wall", "{:.2f}"),
+        ("neighbours in range", "neighbors_in_range", "{:.1f}"),
+        ("fitness (Vasarhelyi 2018)", "fitness", "{:.3f}"),
+    ]
+    for label, key, fmt in rows:
+        table.add_row(label, fmt.format(summary[key]))
+    Console(file=sys.stdout).print(table)
+
+
+def main() -> None:  # pragma: no cover
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,18 @@
+"""Metrics: pure functions of a trajectory."""
+
+from skyflock.metrics.graph import components, graph_metrics
+from skyflock.metrics.order import phi_coll, phi_corr, phi_vel, phi_wall
+from skyflock.metrics.summary import add_time_series, fitness, steady_window, summary
+
+__all__ = [
+    "add_time_series",
+    "components",
+    "fitness",
+    "graph_metrics",
+    "phi_coll",
+    "phi_corr",
+    "phi_vel",
+    "phi_wall",
+    "steady_window",
+    "summary",
+]

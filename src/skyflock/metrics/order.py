@@ -1,0 +1,71 @@
+"""Order parameters of Vásárhelyi et al. 2018 (Sci. Robot. 3:eaat3536, Materials and
+Methods) as pure functions of a trajectory, each returning a DataArray over ``time``.
+
+Only active agents count. Where the paper leaves a normalisation open, the choice is
+stated in the docstring and in docs/model.md.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from skyflock.metrics.graph import unit_vectors
+from skyflock.record import Trajectory, scenario_of
+
+
+def _active_count(traj: Trajectory) -> np.ndarray:
+    return traj.active.values.sum(axis=1)
+
+
+def phi_vel(traj: Trajectory) -> xr.DataArray:
+    """Mean speed of the active agents, in m/s."""
+    speed = np.linalg.norm(traj.vel.values, axis=-1)
+    act = traj.active.values
+    with np.errstate(invalid="ignore"):
+        val = (speed * act).sum(axis=1) / _active_count(traj)
+    return xr.DataArray(val, coords={"time": traj.time}, attrs={"units": "m/s"})
+
+
+def phi_corr(traj: Trajectory) -> xr.DataArray:
+    """Global velocity correlation: mean of v_i.v_j/(|v_i||v_j|) over ordered pairs i != j.
+
+    Computed in O(N) as (|sum_i u_i|^2 - N) / (N (N - 1)) with u_i the unit velocities.
+    """
+    u = unit_vectors(traj.vel.values) * traj.active.values[..., None]
+    n = _active_count(traj)
+    s2 = (u.sum(axis=1) ** 2).sum(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        val = np.where(n > 1, (s2 - n) / (n * (n - 1)), np.nan)
+    return xr.DataArray(val, coords={"time": traj.time})
+
+
+def outside_distance(pos: np.ndarray, shape: str, size: float) -> np.ndarray:
+    """Horizontal distance (m) of each position (..., D) outside the arena (0 inside)."""
+    half = 0.5 * size
+    if shape == "square":
+        excess = np.clip(np.abs(pos[..., :2]) - half, 0.0, None)
+        return np.linalg.norm(excess, axis=-1)
+    if shape == "circle":
+        return np.clip(np.linalg.norm(pos[..., :2], axis=-1) - half, 0.0, None)
+    return np.zeros(pos.shape[:-1])
+
+
+def phi_wall(traj: Trajectory) -> xr.DataArray:
+    """Mean distance of the active agents outside the arena, in m (0 without an arena)."""
+    arena = scenario_of(traj).arena
+    out = outside_distance(traj.pos.values, arena.shape, arena.size) * traj.active.values
+    with np.errstate(invalid="ignore"):
+        val = out.sum(axis=1) / _active_count(traj)
+    return xr.DataArray(val, coords={"time": traj.time}, attrs={"units": "m"})
+
+
+def phi_coll(traj: Trajectory) -> xr.DataArray:
+    """Collision ratio: colliding pairs per step over all pairs N(N-1)/2, averaged over
+    the steps of each record interval (every step counts, not only the snapshots)."""
+    n = _active_count(traj).astype(float)
+    steps = traj.attrs["steps_per_record"]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        val = traj.collision_steps.values / (steps * n * (n - 1) / 2)
+    val[0] = 0.0
+    return xr.DataArray(val, coords={"time": traj.time})

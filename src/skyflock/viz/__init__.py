@@ -1,0 +1,1 @@
+"""Figures of trajectories and metrics (matplotlib, imported on use)."""

@@ -1,0 +1,83 @@
+"""The run overview figure: trajectories coloured by time, order parameters, distances."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.collections import LineCollection
+
+from skyflock.metrics import add_time_series
+from skyflock.record import Trajectory, scenario_of
+
+
+def overview(traj: Trajectory, path: str | Path | None = None):
+    """Draw the overview; save it to ``path`` when given. Returns the figure."""
+    if "phi_corr" not in traj:
+        traj = add_time_series(traj)
+    sc = scenario_of(traj)
+    plt.rcParams.update({"font.size": 11})
+    fig = plt.figure(figsize=(13, 6.5), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.15, 1])
+    ax_xy = fig.add_subplot(grid[:, 0])
+    _trajectories(ax_xy, traj, sc)
+    ax_order = fig.add_subplot(grid[0, 1])
+    t = traj.time.values
+    ax_order.plot(t, traj.phi_corr, label=r"$\varphi_{corr}$ (velocity correlation)")
+    ax_order.set_ylabel(r"$\varphi_{corr}$")
+    ax_order.set_ylim(-0.05, 1.05)
+    ax_speed = ax_order.twinx()
+    ax_speed.plot(t, traj.phi_vel, color="tab:orange", label=r"$\varphi_{vel}$ (mean speed)")
+    ax_speed.set_ylabel(r"$\varphi_{vel}$ (m/s)")
+    lines = ax_order.get_lines() + ax_speed.get_lines()
+    ax_order.legend(lines, [ln.get_label() for ln in lines], loc="lower right")
+    ax_order.set_title("Order parameters")
+    ax_order.grid(alpha=0.3)
+    ax_dist = fig.add_subplot(grid[1, 1], sharex=ax_order)
+    ax_dist.plot(t, traj.min_distance, label="minimum pair distance")
+    ax_dist.plot(t, traj.nn_mean, label="mean nearest-neighbour distance")
+    ax_dist.axhline(sc.vehicle.collision_distance, color="red", ls="--",
+                    label=f"collision distance ({sc.vehicle.collision_distance:g} m)")  # fmt: skip
+    ax_dist.set_xlabel("time (s)")
+    ax_dist.set_ylabel("distance (m)")
+    ax_dist.set_ylim(bottom=0)
+    ax_dist.legend(loc="upper right")
+    ax_dist.grid(alpha=0.3)
+    fig.suptitle(
+        f"skyflock: {sc.swarm.count} drones, {sc.controller.name}, "
+        f"delay {sc.comms.delay:g} s, range {sc.comms.range:g} m, seed {sc.run.seed}"
+    )
+    if path is not None:
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return fig
+
+
+def _trajectories(ax, traj: Trajectory, sc) -> None:
+    pos = traj.pos.values[..., :2]
+    t = traj.time.values
+    norm = plt.Normalize(t[0], t[-1])
+    for i in range(pos.shape[1]):
+        seg = np.stack([pos[:-1, i], pos[1:, i]], axis=1)
+        lc = LineCollection(seg, cmap="viridis", norm=norm, linewidths=0.6, alpha=0.8)
+        lc.set_array(t[1:])
+        ax.add_collection(lc)
+    ax.scatter(pos[-1, :, 0], pos[-1, :, 1], s=8, color="black", zorder=3, label="final position")
+    if sc.arena.shape == "square":
+        h = sc.arena.size / 2
+        ax.plot([-h, h, h, -h, -h], [-h, -h, h, h, -h], color="gray", lw=1.5, label="arena")
+    elif sc.arena.shape == "circle":
+        ax.add_patch(plt.Circle((0, 0), sc.arena.size / 2, fill=False, color="gray", lw=1.5))
+    if sc.mission.kind == "target":
+        ax.plot(*sc.mission.target[:2], marker="*", ms=14, color="red", ls="", label="target")
+    ax.autoscale_view()
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("Trajectories (colour: time)")
+    ax.legend(loc="upper right", fontsize=9)
+    plt.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, label="time (s)")
