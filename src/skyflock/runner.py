@@ -20,10 +20,7 @@ def run_and_save(sc: Scenario, out: Path, progress: bool = True):
 
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.toml").write_text(dump_toml(sc))
-    if progress:
-        traj = _with_progress(sc, simulate)
-    else:
-        traj = simulate(sc)
+    traj = _with_progress(sc, simulate) if progress else simulate(sc)
     summ = summary(traj)
     paths = {
         "trajectory": save_trajectory(traj, out / "trajectory.nc"),

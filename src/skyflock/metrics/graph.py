@@ -44,16 +44,71 @@ def components(n, ii, jj):
     return labels
 
 
-def _corr_within(units: np.ndarray, labels: np.ndarray) -> float:
-    """Mean cosine over ordered pairs i != j in the same cluster (NaN if there are none)."""
+@njit(cache=True)
+def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
+    """Graph metrics of one snapshot into out_i (4,) and out_f (4,); see graph_metrics."""
+    n, dim = pos.shape
+    ii, jj, rr = pairs_within(pos, active, radius)
+    labels = components(n, ii, jj)
     n_lab = labels.max() + 1
-    sums = np.zeros((n_lab, units.shape[1]))
-    np.add.at(sums, labels, units)
-    sizes = np.bincount(labels, minlength=n_lab)
-    pairs = (sizes * (sizes - 1)).sum()
-    if pairs == 0:
-        return float("nan")
-    return float(((sums**2).sum() - sizes.sum()) / pairs)
+    sizes = np.zeros(n_lab, np.int64)
+    sums = np.zeros((n_lab, dim))
+    n_active = 0
+    for i in range(n):
+        if active[i]:
+            n_active += 1
+            sizes[labels[i]] += 1
+            norm = 0.0
+            for a in range(dim):
+                norm += vel[i, a] ** 2
+            norm = np.sqrt(norm)
+            if norm > 0.0:
+                for a in range(dim):
+                    sums[labels[i], a] += vel[i, a] / norm
+    nn = np.full(n, np.inf)
+    for t in range(ii.shape[0]):
+        nn[ii[t]] = min(nn[ii[t]], rr[t])
+        nn[jj[t]] = min(nn[jj[t]], rr[t])
+    n_clusters, smallest, largest, pairs, dot = 0, n, 0, 0, 0.0
+    for c in range(n_lab):
+        if sizes[c] > 0:
+            n_clusters += 1
+            smallest = min(smallest, sizes[c])
+            largest = max(largest, sizes[c])
+            pairs += sizes[c] * (sizes[c] - 1)
+            for a in range(dim):
+                dot += sums[c, a] ** 2
+            dot -= sizes[c]
+    n_disc, nn_sum, nn_max, n_nn = 0, 0.0, 0.0, 0
+    for i in range(n):
+        if active[i]:
+            if np.isinf(nn[i]):
+                n_disc += 1
+            else:
+                n_nn += 1
+                nn_sum += nn[i]
+                nn_max = max(nn_max, nn[i])
+    out_i[0], out_i[1], out_i[2], out_i[3] = (
+        n_clusters,
+        smallest if n_clusters else 0,
+        largest,
+        n_disc,
+    )
+    out_f[0] = dot / pairs if pairs > 0 else np.nan
+    out_f[1] = rr.min() if rr.shape[0] > 0 else np.nan
+    out_f[2] = nn_sum / n_nn if n_nn > 0 else np.nan
+    out_f[3] = nn_max if n_nn > 0 else np.nan
+    return n_active
+
+
+@njit(cache=True)
+def _all_snapshots(pos, vel, active, radius):
+    n_t = pos.shape[0]
+    out_i = np.zeros((n_t, 4), np.int64)
+    out_f = np.full((n_t, 4), np.nan)
+    for t in range(n_t):
+        _snapshot_stats(pos[t], vel[t], active[t], radius, out_i[t], out_f[t])
+    return out_i, out_f
 
 
 def graph_metrics(traj: Trajectory, radius: float | None = None) -> xr.Dataset:
@@ -61,40 +116,22 @@ def graph_metrics(traj: Trajectory, radius: float | None = None) -> xr.Dataset:
 
     Returns a Dataset over ``time`` with: ``n_clusters``, ``min_cluster_size``,
     ``largest_cluster``, ``n_disconnected`` (agents with nobody within ``radius``),
-    ``phi_corr_cluster`` (velocity correlation within clusters), ``min_distance``,
-    ``nn_mean``, ``nn_max`` (nearest-neighbour distances in m, over agents that have a
-    neighbour within ``radius``; NaN when none has).
+    ``phi_corr_cluster`` (mean cosine of velocities over ordered pairs in the same
+    cluster), ``min_distance``, ``nn_mean``, ``nn_max`` (nearest-neighbour distances in
+    m, over agents with a neighbour within ``radius``; NaN when none has one).
     """
     if radius is None:
         radius = scenario_of(traj).comms.range
-    pos, vel, act = traj.pos.values, traj.vel.values, traj.active.values
-    n_t = pos.shape[0]
-    names = ("n_clusters", "min_cluster_size", "largest_cluster", "n_disconnected")
-    ints = {k: np.zeros(n_t, np.int64) for k in names}
-    floats = {k: np.full(n_t, np.nan) for k in ("phi_corr_cluster", "min_distance", "nn_mean",
-                                                 "nn_max")}  # fmt: skip
-    for t in range(n_t):
-        idx = np.flatnonzero(act[t])
-        if idx.size == 0:
-            continue
-        ii, jj, rr = pairs_within(pos[t, idx], np.ones(idx.size, np.bool_), radius)
-        labels = components(idx.size, ii, jj)
-        sizes = np.bincount(labels)
-        ints["n_clusters"][t] = sizes.size
-        ints["min_cluster_size"][t] = sizes.min()
-        ints["largest_cluster"][t] = sizes.max()
-        nn = np.full(idx.size, np.inf)
-        np.minimum.at(nn, ii, rr)
-        np.minimum.at(nn, jj, rr)
-        ints["n_disconnected"][t] = int(np.isinf(nn).sum())
-        units = unit_vectors(vel[t, idx])
-        floats["phi_corr_cluster"][t] = _corr_within(units, labels)
-        if rr.size:
-            finite = nn[np.isfinite(nn)]
-            floats["min_distance"][t] = rr.min()
-            floats["nn_mean"][t] = finite.mean()
-            floats["nn_max"][t] = finite.max()
-    data = {k: ("time", v) for k, v in {**ints, **floats}.items()}
+    out_i, out_f = _all_snapshots(
+        np.ascontiguousarray(traj.pos.values),
+        np.ascontiguousarray(traj.vel.values),
+        np.ascontiguousarray(traj.active.values),
+        float(radius),
+    )
+    ints = ("n_clusters", "min_cluster_size", "largest_cluster", "n_disconnected")
+    floats = ("phi_corr_cluster", "min_distance", "nn_mean", "nn_max")
+    data = {k: ("time", out_i[:, c]) for c, k in enumerate(ints)}
+    data.update({k: ("time", out_f[:, c]) for c, k in enumerate(floats)})
     ds = xr.Dataset(data, coords={"time": traj.time})
     for k in ("min_distance", "nn_mean", "nn_max"):
         ds[k].attrs["units"] = "m"

@@ -14,7 +14,7 @@ import xarray as xr
 
 from skyflock import __version__
 from skyflock.config import Scenario, dump_toml, validate
-from skyflock.sim import state as S
+from skyflock.sim import state
 from skyflock.sim.run import Recording
 
 Trajectory = xr.Dataset
@@ -27,12 +27,12 @@ def to_trajectory(rec: Recording) -> Trajectory:
     sc = rec.scenario
     dim = rec.pos.shape[2]
     c = rec.counters
-    refreshes = c[:, S.ACC_REFRESHES]
+    refreshes = c[:, state.ACC_REFRESHES]
     agents = np.maximum(rec.active.sum(axis=1), 1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        in_range = c[:, S.ACC_PAIRS_IN_RANGE] / (refreshes * agents)
-        heard = c[:, S.ACC_LINKS_OK] / (refreshes * agents)
-        success = c[:, S.ACC_LINKS_OK] / c[:, S.ACC_PAIRS_IN_RANGE]
+        in_range = c[:, state.ACC_PAIRS_IN_RANGE] / (refreshes * agents)
+        heard = c[:, state.ACC_LINKS_OK] / (refreshes * agents)
+        success = c[:, state.ACC_LINKS_OK] / c[:, state.ACC_PAIRS_IN_RANGE]
     interval = [("time",), {"interval": "sum or mean over the record interval ending at time"}]
     ds = xr.Dataset(
         {
@@ -41,12 +41,12 @@ def to_trajectory(rec: Recording) -> Trajectory:
             "active": (("time", "agent"), rec.active),
             "collision_steps": (
                 *interval[0:1],
-                c[:, S.ACC_COLL_STEPS],
+                c[:, state.ACC_COLL_STEPS],
                 {"long_name": "colliding pairs summed over the steps of the interval"},
             ),
             "collision_events": (
                 *interval[0:1],
-                c[:, S.ACC_COLL_EVENTS],
+                c[:, state.ACC_COLL_EVENTS],
                 {"long_name": "pairs that came closer than r_coll during the interval"},
             ),
             "neighbors_in_range": (

@@ -188,6 +188,7 @@ def initial_state(sc: Scenario, m: Model) -> State:
         sent_rate=sent_rate,
         hist_pos=np.repeat((pos + sent_err)[None], slots, axis=0),
         hist_vel=np.repeat((vel + sent_rate)[None], slots, axis=0),
+        new_vel=vel.copy(),
         prev_pos=pos.copy(),
         built_pos=pos.copy(),
     )

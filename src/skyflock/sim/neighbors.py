@@ -1,10 +1,12 @@
 """Neighbour search: a uniform cell list (fast path) and all-pairs (test reference).
 
-A grid is a tuple ``(lo, size, dims, start, order)``: lower corner (D,) in m, cell side
-in m, cells per axis (D,), CSR offsets into ``order`` per flattened cell, and the active
-agents sorted by cell (stable in agent index, so traversal order is deterministic).
-Only active agents are put in the grid. The cell side is at least the search radius,
-so the 3^D cells around an agent hold every agent within that radius.
+A grid is a tuple ``(lo, size, dims, start, order, reach)``: lower corner (D,) in m, cell
+side in m, cells per axis (D,), CSR offsets into ``order`` per flattened cell, the active
+agents sorted by cell (stable in agent index, so traversal order is deterministic), and
+the number of cells to scan on each side. Only active agents are put in the grid. Cells
+are half the search radius (fewer candidates than radius-sized cells) unless the cap on
+the number of cells makes them larger; ``reach * size >= radius`` always holds, so the
+scanned block holds every agent within the radius.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from numba import njit
 
 @njit(cache=True)
 def build_grid(pos, active, radius, max_cells):
-    """Cell list of the active agents with cells of side >= ``radius``.
+    """Cell list of the active agents for searches within ``radius``.
 
     Args:
         pos: (N, D) positions in m.
@@ -36,7 +38,7 @@ def build_grid(pos, active, radius, max_cells):
     if n_active == 0:
         lo[:] = 0.0
         hi[:] = 0.0
-    size = radius
+    size = 0.5 * radius
     dims = np.ones(dim, np.int64)
     while True:
         total = 1
@@ -62,7 +64,8 @@ def build_grid(pos, active, radius, max_cells):
         if c >= 0:
             order[cursor[c]] = i
             cursor[c] += 1
-    return lo, size, dims, start, order
+    reach = int(np.ceil(radius / size - 1e-9))
+    return lo, size, dims, start, order, reach
 
 
 @njit(cache=True, inline="always")
@@ -81,29 +84,38 @@ def cell_index(p, lo, size, dims):
 
 @njit(cache=True)
 def candidates(p, exclude, grid, out):
-    """Write into ``out`` every grid agent in the 3^D cells around point ``p``.
+    """Write into ``out`` every grid agent in the block of cells around point ``p``.
 
     Agent ``exclude`` is skipped. Returns the count. ``out`` must hold N entries.
     """
-    lo, size, dims, start, order = grid
+    lo, size, dims, start, order, reach = grid
     dim = p.shape[0]
     cx = cell_coord(p[0], lo, size, dims, 0)
     cy = cell_coord(p[1], lo, size, dims, 1)
     cz = cell_coord(p[2], lo, size, dims, 2) if dim == 3 else 0
     nz = dims[2] if dim == 3 else 1
-    z_lo = max(cz - 1, 0)
-    z_hi = min(cz + 1, nz - 1)
+    z_lo = max(cz - reach, 0)
+    z_hi = min(cz + reach, nz - 1)
     count = 0
-    for x in range(max(cx - 1, 0), min(cx + 1, dims[0] - 1) + 1):
-        for y in range(max(cy - 1, 0), min(cy + 1, dims[1] - 1) + 1):
+    for x in range(max(cx - reach, 0), min(cx + reach, dims[0] - 1) + 1):
+        for y in range(max(cy - reach, 0), min(cy + reach, dims[1] - 1) + 1):
             for z in range(z_lo, z_hi + 1):
-                c = (x * dims[1] + y) * nz + z if dim == 3 else x * dims[1] + y
+                c = (x * dims[1] + y) * nz + z
                 for t in range(start[c], start[c + 1]):
                     j = order[t]
                     if j != exclude:
                         out[count] = j
                         count += 1
     return count
+
+
+@njit(cache=True, inline="always")
+def distance2(a, b):
+    s = 0.0
+    for k in range(a.shape[0]):
+        d = a[k] - b[k]
+        s += d * d
+    return s
 
 
 @njit(cache=True, inline="always")

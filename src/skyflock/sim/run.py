@@ -6,7 +6,8 @@ pre-drawn noise stays below ~16 MB), never once per step.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -66,21 +67,12 @@ def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Rec
         final=st,
     )
     _snapshot(rec, 0, st)
-    noise_gen = rng.stream(sc.run.seed, "outer_noise")
-    gps_gen = rng.stream(sc.run.seed, "gps", 1)
-    chunk_cap = max(1, NOISE_BUDGET // (n * dim))
+    chunks = chunk_plan(total, every, max(1, NOISE_BUDGET // (n * dim)))
+    draws = _prefetch(_noise_chunks(sc, m, chunks, n, dim))
     ii, jj = collision_candidates(m, st)
     acc = np.zeros(ACC_SIZE, dtype=np.int64)
     threads = numba.get_num_threads()
-    k = 0
-    while k < total:
-        n_steps = min(every - k % every, chunk_cap, total - k)
-        noise = (
-            noise_gen.standard_normal((n_steps, n, dim))
-            if m.outer_gain > 0
-            else np.empty((0, n, dim))
-        )
-        gps = gps_gen.standard_normal((refreshes_in(k, n_steps, m.refresh_steps), 2, n, dim))
+    for (k, n_steps), (noise, gps) in zip(chunks, draws, strict=True):
         ii, jj = advance(
             m, st, k, n_steps, params, arena, mission, noise, gps, ii, jj, acc, threads
         )
@@ -93,6 +85,41 @@ def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Rec
         if progress is not None:
             progress(k, total)
     return rec
+
+
+def chunk_plan(total: int, every: int, cap: int) -> list[tuple[int, int]]:
+    """(first step, length) of each compiled chunk: never across a record point."""
+    plan, k = [], 0
+    while k < total:
+        n_steps = min(every - k % every, cap, total - k)
+        plan.append((k, n_steps))
+        k += n_steps
+    return plan
+
+
+def _noise_chunks(sc: Scenario, m: Model, chunks, n: int, dim: int):
+    """Standard normals for each chunk, drawn in step order from the named streams."""
+    noise_gen = rng.stream(sc.run.seed, "outer_noise")
+    gps_gen = rng.stream(sc.run.seed, "gps", 1)
+    for k, n_steps in chunks:
+        shape = (n_steps, n, dim) if m.outer_gain > 0 else (0, n, dim)
+        noise = noise_gen.standard_normal(shape)
+        gps = gps_gen.standard_normal((refreshes_in(k, n_steps, m.refresh_steps), 2, n, dim))
+        yield noise, gps
+
+
+def _prefetch(items: Iterator):
+    """Yield from ``items``, computing the next item in a thread meanwhile.
+
+    numpy draws without the GIL and the compiled chunk runs without it, so drawing the
+    next chunk's noise overlaps with simulating this one. The draws happen in the same
+    order as without prefetching, so the numbers are identical.
+    """
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        future = pool.submit(next, items, None)
+        while (item := future.result()) is not None:
+            future = pool.submit(next, items, None)
+            yield item
 
 
 def _snapshot(rec: Recording, t: int, st: State) -> None:

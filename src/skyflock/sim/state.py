@@ -49,6 +49,7 @@ class State(NamedTuple):
     sent_rate: np.ndarray  # (N, D) m/s
     hist_pos: np.ndarray  # (H, N, D) m, broadcast positions waiting to be received
     hist_vel: np.ndarray  # (H, N, D) m/s
+    new_vel: np.ndarray  # (N, D) m/s, scratch: velocities at the end of the step
     prev_pos: np.ndarray  # (N, D) m, positions at the start of the step
     built_pos: np.ndarray  # (N, D) m, positions when the collision list was built
 

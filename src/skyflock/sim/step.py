@@ -15,12 +15,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from skyflock.sim import state as S
-from skyflock.sim.comms import link_ok
+from skyflock.sim import state
+from skyflock.sim.comms import DISK, link_ok
 from skyflock.sim.controllers.dispatch import command
-from skyflock.sim.neighbors import build_grid, candidates, distance, pairs_within
+from skyflock.sim.neighbors import build_grid, candidates, distance, distance2, pairs_within
 from skyflock.sim.sensing import gps_step
-from skyflock.sim.vehicle import vehicle_update
+from skyflock.sim.vehicle import vehicle_step
 
 
 @njit(cache=True)
@@ -30,81 +30,132 @@ def broadcast(m, st, slot):
     st.hist_vel[slot] = st.vel + st.sent_rate
 
 
-@njit(cache=True, parallel=True)
-def refresh_commands(m, st, refresh, params, arena, mission, acc, n_threads):
-    """Recompute every active agent's command from its view (DESIGN section 2, steps 2-5).
-
-    Links are tested on the current true distance; the data used are the neighbours'
-    broadcasts from t - t_del. Agents are split in blocks over threads; each agent's
-    result depends only on its own view, so the output is independent of threading.
-    """
-    n, dim = st.pos.shape
-    slot = refresh % st.hist_pos.shape[0]
-    sent_pos = st.hist_pos[slot]
-    sent_vel = st.hist_vel[slot]
-    grid = build_grid(st.pos, st.active, m.comm_range, 4 * n + 64)
-    n_blocks = max(1, min(4 * n_threads, n // 32))
-    # plain locals: numba's parallel loops do not write through NamedTuple fields
-    pos, vel, active, cmd = st.pos, st.vel, st.active, st.command
-    own_err, own_rate = st.own_err, st.own_rate
-    in_range = np.zeros(n_blocks, np.int64)
-    heard = np.zeros(n_blocks, np.int64)
-    for b in prange(n_blocks):
-        cand = np.empty(n, np.int64)
-        nb_pos = np.empty((n, dim))
-        nb_vel = np.empty((n, dim))
-        own_pos = np.empty(dim)
-        own_vel = np.empty(dim)
-        out = np.empty(dim)
-        for i in range(b * n // n_blocks, (b + 1) * n // n_blocks):
-            if not active[i]:
-                continue
-            c = candidates(pos[i], i, grid, cand)
-            k = 0
-            for t in range(c):
-                j = cand[t]
-                r = distance(pos[i], pos[j])
-                if r <= m.comm_range:
-                    in_range[b] += 1
-                    if link_ok(m.link, r, m.comm_range, m.loss_p, m.loss_range, m.link_key,
-                               refresh, i, j):  # fmt: skip
-                        nb_pos[k] = sent_pos[j]
-                        nb_vel[k] = sent_vel[j]
-                        k += 1
-            heard[b] += k
-            for a in range(dim):
-                own_pos[a] = pos[i, a] + own_err[i, a]
-                own_vel[a] = vel[i, a] + own_rate[i, a]
-            command(m.controller, own_pos, own_vel, nb_pos[:k], nb_vel[:k], params, arena,
-                    mission, out)  # fmt: skip
-            for a in range(dim):
-                cmd[i, a] = own_vel[a] + m.tau * out[a] if m.accel_output else out[a]
-    acc[S.ACC_PAIRS_IN_RANGE] += in_range.sum()
-    acc[S.ACC_LINKS_OK] += heard.sum()
-    acc[S.ACC_REFRESHES] += 1
+PARALLEL_MIN_AGENTS = 2000  # below this, thread start-up costs more than it saves
 
 
 @njit(cache=True)
-def move(m, st, noise, s):
-    """Vehicle update, outer noise and position update of every active agent.
+def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params, arena,
+                   mission, cmd):  # fmt: skip
+    """Views and commands of agents first..last-1; returns (pairs in range, links heard).
 
-    ``noise[s]``: (N, D) standard normals; ``noise`` is empty when sigma_out = 0.
+    Links are tested on the current true distance; the data used are the neighbours'
+    broadcasts from t - t_del, the agent's own state is current plus its own GPS error.
+    Each agent's command depends only on its own view, so blocks can run in any order.
     """
     n, dim = st.pos.shape
-    v_meas = np.empty(dim)
-    v_new = np.empty(dim)
-    use_noise = noise.shape[0] > 0
+    pos, vel, active, own_err, own_rate = st.pos, st.vel, st.active, st.own_err, st.own_rate
+    cand = np.empty(n, np.int64)
+    nb_pos = np.empty((n, dim))
+    nb_vel = np.empty((n, dim))
+    own_pos = np.empty(dim)
+    own_vel = np.empty(dim)
+    out = np.empty(dim)
+    range2 = m.comm_range * m.comm_range
+    in_range = 0
+    heard = 0
+    for i in range(first, last):
+        if not active[i]:
+            continue
+        c = candidates(pos[i], i, grid, cand)
+        k = 0
+        for t in range(c):
+            j = cand[t]
+            r2 = distance2(pos[i], pos[j])
+            if r2 <= range2:
+                in_range += 1
+                if m.link == DISK or link_ok(
+                    m.link,
+                    np.sqrt(r2),
+                    m.comm_range,
+                    m.loss_p,
+                    m.loss_range,
+                    m.link_key,
+                    refresh,
+                    i,
+                    j,
+                ):
+                    for a in range(dim):
+                        nb_pos[k, a] = sent_pos[j, a]
+                        nb_vel[k, a] = sent_vel[j, a]
+                    k += 1
+        heard += k
+        for a in range(dim):
+            own_pos[a] = pos[i, a] + own_err[i, a]
+            own_vel[a] = vel[i, a] + own_rate[i, a]
+        command(m.controller, own_pos, own_vel, nb_pos[:k], nb_vel[:k], params, arena,
+                mission, out)  # fmt: skip
+        for a in range(dim):
+            cmd[i, a] = own_vel[a] + m.tau * out[a] if m.accel_output else out[a]
+    return in_range, heard
+
+
+@njit(cache=True)
+def refresh_commands(m, st, refresh, params, arena, mission, acc, n_threads):
+    """Recompute every active agent's held command (DESIGN section 2, steps 2-5).
+
+    With n_threads > 1 and enough agents, blocks of agents run on threads; the result
+    is bit-identical to the serial one.
+    """
+    n = st.pos.shape[0]
+    slot = refresh % st.hist_pos.shape[0]
+    sent_pos, sent_vel = st.hist_pos[slot], st.hist_vel[slot]
+    grid = build_grid(st.pos, st.active, m.comm_range, 4 * n + 64)
+    if n_threads > 1 and n >= PARALLEL_MIN_AGENTS:
+        in_range, heard = _refresh_parallel(
+            m,
+            st,
+            sent_pos,
+            sent_vel,
+            grid,
+            refresh,
+            params,
+            arena,
+            mission,
+            st.command,
+            4 * n_threads,
+        )
+    else:
+        in_range, heard = refresh_agents(m, st, sent_pos, sent_vel, grid, 0, n, refresh,
+                                         params, arena, mission, st.command)  # fmt: skip
+    acc[state.ACC_PAIRS_IN_RANGE] += in_range
+    acc[state.ACC_LINKS_OK] += heard
+    acc[state.ACC_REFRESHES] += 1
+
+
+@njit(cache=True, parallel=True)
+def _refresh_parallel(m, st, sent_pos, sent_vel, grid, refresh, params, arena, mission, cmd,
+                      n_blocks):  # fmt: skip
+    n = st.pos.shape[0]
+    in_range = np.zeros(n_blocks, np.int64)
+    heard = np.zeros(n_blocks, np.int64)
+    for b in prange(n_blocks):
+        in_range[b], heard[b] = refresh_agents(
+            m, st, sent_pos, sent_vel, grid, b * n // n_blocks, (b + 1) * n // n_blocks,
+            refresh, params, arena, mission, cmd,
+        )  # fmt: skip
+    return in_range.sum(), heard.sum()
+
+
+@njit(cache=True)
+def outer_noise(vel, active, xi, gain):
+    """v += sqrt(2 sigma_out dt) xi for every active agent (xi: (N, D) standard normals)."""
+    n, dim = vel.shape
+    for i in range(n):
+        if active[i]:
+            for a in range(dim):
+                vel[i, a] += gain * xi[i, a]
+
+
+@njit(cache=True)
+def move_positions(pos, prev, vel, active, dt):
+    """x <- x + v_old dt for active agents; keeps the old positions in ``prev``."""
+    n, dim = pos.shape
     for i in range(n):
         for a in range(dim):
-            st.prev_pos[i, a] = st.pos[i, a]
-        if not st.active[i]:
-            continue
-        for a in range(dim):
-            v_meas[a] = st.vel[i, a] + st.own_rate[i, a]
-        vehicle_update(st.vel[i], v_meas, st.command[i], m.dt, m.tau, m.a_max, m.v_max, v_new)
-        for a in range(dim):
-            st.pos[i, a] += st.vel[i, a] * m.dt
-            st.vel[i, a] = v_new[a] + (m.outer_gain * noise[s, i, a] if use_noise else 0.0)
+            prev[i, a] = pos[i, a]
+        if active[i]:
+            for a in range(dim):
+                pos[i, a] += vel[i, a] * dt
 
 
 @njit(cache=True)
@@ -135,12 +186,12 @@ def count_collisions(m, st, ii, jj, acc):
     for t in range(ii.shape[0]):
         i, j = ii[t], jj[t]
         if st.active[i] and st.active[j] and distance(st.pos[i], st.pos[j]) < rc:
-            acc[S.ACC_COLL_STEPS] += 1
+            acc[state.ACC_COLL_STEPS] += 1
             if distance(st.prev_pos[i], st.prev_pos[j]) >= rc:
-                acc[S.ACC_COLL_EVENTS] += 1
+                acc[state.ACC_COLL_EVENTS] += 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def advance(m, st, k0, n_steps, params, arena, mission, noise, gps_noise, ii, jj, acc, n_threads):
     """Run steps k0 .. k0 + n_steps - 1 in compiled code.
 
@@ -165,7 +216,12 @@ def advance(m, st, k0, n_steps, params, arena, mission, noise, gps_noise, ii, jj
             broadcast(m, st, ((k + d_steps) // r_steps) % slots)
         if is_refresh:
             refresh_commands(m, st, k // r_steps, params, arena, mission, acc, n_threads)
-        move(m, st, noise, s)
+        vehicle_step(st.vel, st.own_rate, st.command, st.active, m.dt, m.tau, m.a_max,
+                     m.v_max, st.new_vel)  # fmt: skip
+        if noise.shape[0] > 0:
+            outer_noise(st.new_vel, st.active, noise[s], m.outer_gain)
+        move_positions(st.pos, st.prev_pos, st.vel, st.active, m.dt)
+        st.vel[:] = st.new_vel
         if needs_rebuild(m, st):
             ii, jj = collision_candidates(m, st)
         count_collisions(m, st, ii, jj, acc)

@@ -10,21 +10,31 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, inline="always")
-def vehicle_update(v, v_meas, v_des, dt, tau, a_max, v_max, out):
-    """Write into ``out`` (D,) the velocity after one step, in m/s; before outer noise."""
-    dim = v.shape[0]
-    dv2 = 0.0
-    for a in range(dim):
-        out[a] = (dt / tau) * (v_des[a] - v_meas[a])
-        dv2 += out[a] * out[a]
-    dv = np.sqrt(dv2)
-    scale = a_max * dt / dv if dv > a_max * dt else 1.0
-    s2 = 0.0
-    for a in range(dim):
-        out[a] = v[a] + out[a] * scale
-        s2 += out[a] * out[a]
-    speed = np.sqrt(s2)
-    if speed > v_max:
+@njit(cache=True)
+def vehicle_step(vel, rate, command, active, dt, tau, a_max, v_max, out):
+    """Write into ``out`` (N, D) every active agent's velocity after one step, before noise.
+
+    vel: (N, D) true velocity; rate: (N, D) GPS velocity error, so the measured velocity
+    is vel + rate; command: (N, D) held desired velocity. All in m/s.
+    """
+    n, dim = vel.shape
+    gain = dt / tau
+    limit = a_max * dt
+    for i in range(n):
+        if not active[i]:
+            continue
+        dv2 = 0.0
         for a in range(dim):
-            out[a] *= v_max / speed
+            d = gain * (command[i, a] - vel[i, a] - rate[i, a])
+            out[i, a] = d
+            dv2 += d * d
+        scale = limit / np.sqrt(dv2) if dv2 > limit * limit else 1.0
+        s2 = 0.0
+        for a in range(dim):
+            v = vel[i, a] + out[i, a] * scale
+            out[i, a] = v
+            s2 += v * v
+        if s2 > v_max * v_max:
+            shrink = v_max / np.sqrt(s2)
+            for a in range(dim):
+                out[i, a] *= shrink

@@ -1,0 +1,116 @@
+"""Core benchmark: agent-steps per second and peak memory against swarm size.
+
+Each size runs in its own process (clean peak RSS). The default preset's full model is
+used: delay 1 s, refresh 0.2 s, GPS and outer noise, collision counting, recording and
+the per-time metrics once per simulated second. The arena and the placement are scaled
+with sqrt(N / 100) so that the density stays that of the default preset.
+
+Usage:  python benchmarks/bench_core.py [--sizes 100,1000,10000,100000] [--json PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+# simulated seconds per size: enough agent-steps for a stable rate, bounded wall time
+DURATIONS = {100: 600.0, 1000: 120.0, 10_000: 20.0, 100_000: 5.0}
+
+
+def overrides(n: int, duration: float) -> list[str]:
+    scale = (n / 100) ** 0.5
+    return [
+        f"swarm.count={n}",
+        f"arena.size={460.0 * scale}",
+        f"swarm.extent={200.0 * scale}",
+        f"run.duration={duration}",
+    ]
+
+
+def child(n: int, duration: float) -> None:
+    """Run one size (warm cache assumed) and print a JSON line."""
+    import resource
+
+    from skyflock.api import simulate
+    from skyflock.config import load_scenario
+
+    sc = load_scenario("default", overrides(n, duration))
+    simulate(load_scenario("tiny"))  # load compiled kernels from the cache
+    t0 = time.perf_counter()
+    traj = simulate(sc, metrics=False)
+    t_sim = time.perf_counter() - t0
+    from skyflock.metrics import add_time_series
+
+    t1 = time.perf_counter()
+    add_time_series(traj)
+    t_metrics = time.perf_counter() - t1
+    agent_steps = n * sc.steps
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # MiB on Linux
+    print(json.dumps({
+        "N": n, "duration_s": duration, "agent_steps": agent_steps,
+        "sim_s": t_sim, "metrics_s": t_metrics,
+        "agent_steps_per_s": agent_steps / (t_sim + t_metrics),
+        "sim_only_agent_steps_per_s": agent_steps / t_sim,
+        "peak_rss_mib": peak,
+    }))  # fmt: skip
+
+
+def timed(cmd: list[str], env: dict[str, str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def compile_times() -> dict[str, float]:
+    """Wall time of `skyflock run default` with an empty and with a warm numba cache."""
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        cmd = [sys.executable, "-m", "skyflock.cli", "run", "default", "--quiet", "--out", out]
+        cold = timed(cmd, env)
+        warm = timed(cmd, env)
+    return {"cli_default_600s_cold_s": cold, "cli_default_600s_warm_s": warm,
+            "compile_s_estimate": cold - warm}  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="100,1000,10000,100000")
+    ap.add_argument("--json", default="benchmarks/results/core.json")
+    ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--duration", type=float, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        child(args.child, args.duration)
+        return
+    import numba
+
+    info = {"machine": platform.machine(), "cpus": os.cpu_count(),
+            "python": platform.python_version(), "numba": numba.__version__,
+            "threads": numba.get_num_threads()}  # fmt: skip
+    info.update(compile_times())
+    rows = []
+    for n in [int(s) for s in args.sizes.split(",")]:
+        dur = DURATIONS.get(n, 10.0)
+        cmd = [sys.executable, __file__, "--child", str(n), "--duration", str(dur)]
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+        rows.append(json.loads(out.strip().splitlines()[-1]))
+        r = rows[-1]
+        print(f"N={n:>7}  {r['agent_steps_per_s'] / 1e6:6.2f} M agent-steps/s "
+              f"(sim only {r['sim_only_agent_steps_per_s'] / 1e6:6.2f} M)  "
+              f"peak {r['peak_rss_mib']:7.0f} MiB  [{dur:g} s simulated]", flush=True)  # fmt: skip
+    print(f"skyflock run default (600 s, N=100): cold {info['cli_default_600s_cold_s']:.1f} s "
+          f"(compilation included), warm {info['cli_default_600s_warm_s']:.1f} s")  # fmt: skip
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps({"info": info, "rows": rows}, indent=2))
+    print(f"written: {args.json}")
+
+
+if __name__ == "__main__":
+    main()
