@@ -34,13 +34,17 @@ def list_presets() -> dict[str, str]:
 def read_source(source: str | Path) -> dict[str, Any]:
     """Raw dict of a preset name or a TOML file path."""
     path = Path(source)
-    if path.suffix == ".toml" or path.exists():
+    presets = list_presets()
+    is_path = path.suffix == ".toml" or len(path.parts) > 1 or str(source) not in presets
+    if is_path and (path.exists() or path.suffix == ".toml"):
         if not path.is_file():
             raise ConfigError("scenario", str(source), "an existing TOML file or a preset name")
-        text = path.read_text()
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise ConfigError("scenario", str(source), "a UTF-8 TOML file") from None
     else:
         name = str(source)
-        presets = list_presets()
         if name not in presets:
             raise ConfigError("scenario", name, f"a TOML file or one of: {', '.join(presets)}")
         text = resources.files(PRESET_PACKAGE).joinpath(f"{name}.toml").read_text()

@@ -10,7 +10,15 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializeAsAny,
+    StrictInt,
+    field_validator,
+    model_validator,
+)
 
 SCHEMA_VERSION = 1
 
@@ -28,7 +36,7 @@ NonNeg = Annotated[float, Field(ge=0)]
 class Swarm(Section):
     """Who flies and where they start."""
 
-    count: int = Field(100, gt=0, le=10_000_000, description="Number of drones N.")
+    count: StrictInt = Field(100, gt=0, le=10_000_000, description="Number of drones N.")
     placement: Literal["square", "disc", "grid"] = Field(
         "square",
         description="Initial positions: uniform in a square (cube in 3-D) or a disc (ball), "
@@ -138,7 +146,7 @@ class Run(Section):
 
     dt: float = Field(0.01, gt=0, le=1.0, description="Integration step, in s.")
     duration: float = Field(600.0, gt=0, description="Simulated time, in s.")
-    seed: int = Field(0, ge=0, description="Root seed: it determines the whole run.")
+    seed: StrictInt = Field(0, ge=0, description="Root seed: it determines the whole run.")
     record_interval: float = Field(1.0, gt=0, description="Time between recorded snapshots, in s.")
     dims: Literal[2, 3] = Field(2, description="Spatial dimensions.")
 
@@ -191,7 +199,7 @@ class Scenario(Section):
     comms: Comms = Comms()
     vehicle: Vehicle = Vehicle()
     noise: Noise = Noise()
-    controller: ControllerConfig = Vasarhelyi()
+    controller: SerializeAsAny[ControllerConfig] = Vasarhelyi()
     mission: Mission = Mission()
     run: Run = Run()
 
@@ -256,5 +264,5 @@ def placement_half_diagonal(placement: str, extent: float) -> float:
 def check_whole_steps(field: str, value: float, dt: float) -> None:
     """Raise unless ``value`` is a whole number of steps of length ``dt``."""
     steps = value / dt
-    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+    if abs(steps - round(steps)) > 1e-6:
         raise _CrossError(field, value, f"a whole multiple of run.dt = {dt} s")

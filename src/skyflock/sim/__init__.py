@@ -2,3 +2,7 @@
 
 Nothing here imports from a layer above (metrics, viz, experiments).
 """
+
+from skyflock.kernel_cache import ensure_fresh
+
+ensure_fresh()

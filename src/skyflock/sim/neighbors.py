@@ -39,15 +39,18 @@ def build_grid(pos, active, radius, max_cells):
         lo[:] = 0.0
         hi[:] = 0.0
     size = 0.5 * radius
-    dims = np.ones(dim, np.int64)
-    while True:
-        total = 1
+    while True:  # grow the cells until they fit the cap (float product: no overflow)
+        total_f = 1.0
         for a in range(dim):
-            dims[a] = int((hi[a] - lo[a]) / size) + 1
-            total *= dims[a]
-        if total <= max_cells:
+            total_f *= np.floor((hi[a] - lo[a]) / size) + 1.0
+        if total_f <= max_cells:
             break
-        size *= 1.5
+        size *= max(1.1, (total_f / max_cells) ** (1.0 / dim))
+    dims = np.ones(dim, np.int64)
+    total = 1
+    for a in range(dim):
+        dims[a] = int((hi[a] - lo[a]) / size) + 1
+        total *= dims[a]
     start = np.zeros(total + 1, np.int64)
     cell = np.full(n, -1, np.int64)
     for i in range(n):

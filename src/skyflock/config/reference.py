@@ -1,0 +1,122 @@
+"""The configuration reference in Markdown, generated from the scenario schema.
+
+Run ``python -m skyflock.config.reference > docs/configuration.md`` (or ``make docs``).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Literal, get_args, get_origin
+
+import annotated_types
+from pydantic import BaseModel
+from pydantic.fields import FieldInfo
+
+from skyflock.config.schema import CONTROLLERS, Scenario
+
+HEADER = (
+    "# Configuration reference\n\n"
+    "*Generated from the schema (`skyflock.config.schema`) by "
+    "`python -m skyflock.config.reference > docs/configuration.md` (`make docs`); "
+    "do not edit by hand.*\n\n"
+    "A scenario is a TOML file with the sections below. Units are SI; each description "
+    "gives its unit. Unknown keys are errors, every float must be finite, and a value out "
+    "of range is reported with its dotted key, the value and the allowed range.\n"
+)
+
+CROSS_RULES = (
+    "`sensing.refresh_period`, `comms.delay`, `run.record_interval` and `run.duration` must "
+    "each be a whole multiple of `run.dt` (to within 1e-6 max(1, value/dt) steps).",
+    "`mission.target` must have `run.dims` coordinates.",
+    "The arena must contain the initial placement (horizontally; in 3-D the walls are "
+    "vertical). Square arena: `swarm.extent` <= `arena.size`. Circle arena: `arena.size` >= "
+    "`swarm.extent` for the `disc` placement and >= sqrt(2) `swarm.extent` for `square` and "
+    "`grid`.",
+    "`controller.name` selects the controller and with it the keys allowed in `[controller]`.",
+    "When the run starts (not at validation): `swarm.min_separation` must be small enough "
+    "to place `swarm.count` drones in the placement, and at most the spacing of a `grid`.",
+)
+
+# keys whose schema field has no description
+FALLBACK = {"controller.name": "Selects the controller (see the cross-field rules)."}
+
+_BOUNDS = (
+    (annotated_types.Gt, "gt", ">"),
+    (annotated_types.Ge, "ge", "≥"),
+    (annotated_types.Lt, "lt", "<"),
+    (annotated_types.Le, "le", "≤"),
+)
+
+
+def _cell(text: str) -> str:
+    """Escape text for a Markdown table cell."""
+    return text.replace("|", "\\|").replace("*", "\\*")
+
+
+def _literal(value: Any) -> str:
+    """A value written as in TOML, in backticks."""
+    if isinstance(value, tuple):
+        return "`[" + ", ".join(json.dumps(v) for v in value) + "]`"
+    return f"`{json.dumps(value)}`"
+
+
+def type_text(annotation: Any) -> str:
+    """Human-readable type; Literal choices are listed."""
+    if get_origin(annotation) is Literal:
+        return "one of " + ", ".join(_literal(v) for v in get_args(annotation))
+    if get_origin(annotation) is tuple:
+        return f"list of {get_args(annotation)[0].__name__}"
+    return getattr(annotation, "__name__", str(annotation))
+
+
+def range_text(info: FieldInfo) -> str:
+    """Allowed range from the field's gt/ge/lt/le constraints, or an em dash."""
+    parts = [
+        f"{sym} {getattr(meta, attr)}"
+        for kind, attr, sym in _BOUNDS
+        for meta in info.metadata
+        if isinstance(meta, kind)
+    ]
+    return ", ".join(parts) or "—"
+
+
+def table(prefix: str, model: type[BaseModel]) -> str:
+    """Markdown table of a model's scalar fields, keys prefixed with ``prefix``."""
+    rows = ["| key | type | default | allowed | description |", "|---|---|---|---|---|"]
+    for name, info in model.model_fields.items():
+        if isinstance(info.annotation, type) and issubclass(info.annotation, BaseModel):
+            continue
+        cells = (
+            f"`{prefix}{name}`",
+            type_text(info.annotation),
+            _literal(info.default),
+            range_text(info),
+            _cell(info.description or FALLBACK.get(prefix + name, "")),
+        )
+        rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def _doc(model: type[BaseModel]) -> str:
+    return (model.__doc__ or "").strip().splitlines()[0]
+
+
+def markdown() -> str:
+    """The whole configuration reference as Markdown text."""
+    out = [HEADER, "## Top level\n", table("", Scenario)]
+    for section, info in Scenario.model_fields.items():
+        model = info.annotation
+        if section == "controller":
+            for name, ctrl in CONTROLLERS.items():
+                out.append(f'\n## [controller] with name = "{name}"\n\n{_doc(ctrl)}\n')
+                out.append(table("controller.", ctrl))
+        elif isinstance(model, type) and issubclass(model, BaseModel):
+            out.append(f"\n## [{section}]\n\n{_doc(model)}\n")
+            out.append(table(f"{section}.", model))
+    out.append("\n## Cross-field rules\n")
+    out.extend(f"- {rule}" for rule in CROSS_RULES)
+    return "\n".join(out) + "\n"
+
+
+if __name__ == "__main__":
+    print(markdown(), end="")

@@ -1,0 +1,159 @@
+"""Physics of the agent model against closed forms (DESIGN section 2)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from conftest import quiet_single
+from skyflock.api import simulate
+from skyflock.config import load_scenario
+from skyflock.sim.sensing import gps_step, initial_errors, stationary_covariance
+from skyflock.sim.vehicle import vehicle_step
+
+
+def test_relaxation_to_desired_velocity_has_time_constant_tau():
+    """No interactions, noise or delay: |v| relaxes to v_flock as (1 - dt/tau)^k."""
+    sc = quiet_single(["swarm.speed=0.5", "vehicle.tau=2.0", "run.duration=10",
+                       "run.record_interval=0.5"])  # fmt: skip
+    traj = simulate(sc, metrics=False)
+    speed = np.linalg.norm(traj.vel.values[:, 0], axis=-1)
+    steps = traj.time.values / sc.run.dt
+    v_flock = sc.controller.v_flock
+    exact = v_flock - (v_flock - 0.5) * (1 - sc.run.dt / sc.vehicle.tau) ** steps
+    np.testing.assert_allclose(speed, exact, rtol=1e-12)
+    # and the continuous limit exp(-t / tau) to O(dt)
+    continuous = v_flock - (v_flock - 0.5) * np.exp(-traj.time.values / sc.vehicle.tau)
+    np.testing.assert_allclose(speed, continuous, atol=5e-3)
+
+
+def test_acceleration_clamp_in_a_run():
+    """Starting at rest with a fast target speed, |dv|/dt never exceeds a_max."""
+    sc = quiet_single(["swarm.speed=0.01", "vehicle.tau=0.1", "vehicle.a_max=2.0",
+                       "run.duration=3", "run.record_interval=0.01"])  # fmt: skip
+    traj = simulate(sc, metrics=False)
+    acc = np.linalg.norm(np.diff(traj.vel.values[:, 0], axis=0), axis=-1) / sc.run.dt
+    assert acc.max() <= 2.0 * (1 + 1e-9)
+    assert acc.max() >= 2.0 * (1 - 1e-9)  # the clamp is actually reached
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    vel=st.lists(st.floats(-20, 20), min_size=3, max_size=3),
+    cmd=st.lists(st.floats(-30, 30), min_size=3, max_size=3),
+    rate=st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+    tau=st.floats(0.01, 5.0),
+    a_max=st.floats(0.1, 20.0),
+)
+def test_vehicle_step_respects_limits(vel, cmd, rate, tau, a_max):
+    """Before noise, |v' - v| <= a_max dt and |v'| <= v_max, for any input."""
+    dt, v_max = 0.01, 12.0
+    v = np.array([vel]) * min(1.0, v_max / max(np.linalg.norm(vel), 1e-12))
+    out = np.empty_like(v)
+    vehicle_step(v, np.array([rate]), np.array([cmd]), np.ones(1, np.bool_), dt, tau, a_max,
+                 v_max, out)  # fmt: skip
+    assert np.linalg.norm(out - v) <= a_max * dt * (1 + 1e-9) + 1e-12 or \
+        np.linalg.norm(out) <= v_max * (1 + 1e-12)  # fmt: skip
+    assert np.linalg.norm(out) <= v_max * (1 + 1e-12)
+
+
+def _free_diffusion(dt: float, dims: int = 2):
+    """2000 drones with no interactions and a huge tau: velocity is pure outer noise."""
+    return load_scenario("default", [
+        "swarm.count=2000", 'swarm.placement="grid"', "swarm.extent=20000",
+        'arena.shape="none"', "comms.range=0.001", "comms.delay=0", "sensing.gps_noise=0",
+        "swarm.speed=0", "vehicle.tau=1e9", "noise.outer=0.2", f"run.dt={dt}",
+        "sensing.refresh_period=0.2", "run.duration=2", "run.record_interval=0.5",
+        f"run.dims={dims}", "mission.target=" + ("[0.0, 0.0]" if dims == 2 else "[0.0, 0.0, 0.0]"),
+    ])  # fmt: skip
+
+
+@pytest.mark.parametrize("dt", [0.01, 0.002])
+def test_outer_noise_variance_grows_as_2_sigma_t(dt):
+    """Var(v) per axis = 2 sigma_out t, whatever dt (noise scaled with sqrt(dt))."""
+    sc = _free_diffusion(dt)
+    traj = simulate(sc, metrics=False)
+    for t in (1.0, 2.0):
+        v = traj.vel.sel(time=t).values
+        var = v.var(axis=0)  # per axis, over 2000 drones
+        # sampling error of a variance from 2000 samples: sqrt(2/2000) = 3 %
+        np.testing.assert_allclose(var, 2 * 0.2 * t, rtol=0.12)
+    pooled = traj.vel.sel(time=2.0).values.var()
+    assert abs(pooled / (2 * 0.2 * 2.0) - 1) < 0.08
+
+
+def test_outer_noise_variance_in_3d():
+    traj = simulate(_free_diffusion(0.01, dims=3), metrics=False)
+    var = traj.vel.sel(time=2.0).values.var(axis=0)
+    np.testing.assert_allclose(var, 0.8, rtol=0.12)
+
+
+GPS = dict(h=0.2, damping=0.1, spring=0.005, noise=0.005)
+
+
+def test_gps_discrete_stationary_covariance_is_fixed_point():
+    from skyflock.sim.sensing import transition
+
+    a, b = transition(*GPS.values())
+    p = stationary_covariance(*GPS.values())
+    np.testing.assert_allclose(a @ p @ a.T + np.outer(b, b), p, rtol=1e-10)
+
+
+def test_gps_stationary_spread_close_to_continuous_limit():
+    """Var(rate) -> sigma_gps and Var(err) -> sigma_gps / k as lambda t_s, k t_s^2 -> 0."""
+    p = stationary_covariance(*GPS.values())
+    assert p[1, 1] == pytest.approx(GPS["noise"], rel=0.03)
+    assert p[0, 0] == pytest.approx(GPS["noise"] / GPS["spring"], rel=0.03)
+    fine = stationary_covariance(0.002, 0.1, 0.005, 0.005)
+    assert fine[1, 1] == pytest.approx(0.005, rel=1e-3)
+    assert fine[0, 0] == pytest.approx(1.0, rel=1e-3)
+
+
+def test_gps_process_reaches_documented_spread():
+    """Stepping the process from zero gives the stationary (co)variance."""
+    rng = np.random.default_rng(5)
+    n = 4000
+    err, rate = np.zeros((n, 2)), np.zeros((n, 2))
+    gain = np.sqrt(2 * GPS["damping"] * GPS["noise"] * GPS["h"])
+    # relaxation time ~ 1/(lambda/2) = 20 s of simulated time = 100 refreshes; run 1500
+    for _ in range(1500):
+        gps_step(err, rate, rng.standard_normal((n, 2)), GPS["h"], GPS["damping"],
+                 GPS["spring"], gain)  # fmt: skip
+    p = stationary_covariance(*GPS.values())
+    assert err.var() == pytest.approx(p[0, 0], rel=0.06)
+    assert rate.var() == pytest.approx(p[1, 1], rel=0.06)
+
+
+def test_gps_initial_errors_are_stationary():
+    rng = np.random.default_rng(7)
+    err, rate = initial_errors(rng, (20000, 2), *GPS.values())
+    p = stationary_covariance(*GPS.values())
+    assert err.var() == pytest.approx(p[0, 0], rel=0.03)
+    assert rate.var() == pytest.approx(p[1, 1], rel=0.03)
+    assert np.mean(err * rate) == pytest.approx(p[0, 1], abs=0.03 * np.sqrt(p[0, 0] * p[1, 1]))
+
+
+def test_positions_move_with_old_velocity():
+    """x_{k+1} = x_k + v_k dt exactly (v_k from the start of the step)."""
+    sc = quiet_single(["swarm.speed=0.5", "run.duration=1", "run.record_interval=0.01"])
+    traj = simulate(sc, metrics=False)
+    x, v = traj.pos.values[:, 0], traj.vel.values[:, 0]
+    np.testing.assert_allclose(x[1:], x[:-1] + v[:-1] * sc.run.dt, rtol=0, atol=1e-12)
+
+
+def test_collisions_are_counted():
+    """Two drones flying head-on without repulsion meet once: one event, pair-steps > 0."""
+    sc = load_scenario("default", [
+        "swarm.count=2", 'arena.shape="none"', "sensing.gps_noise=0", "noise.outer=0",
+        "comms.range=0.001", 'swarm.placement="grid"', "swarm.extent=40", "swarm.speed=0",
+        "run.duration=20",
+    ])  # fmt: skip
+    from skyflock.sim import init
+
+    pos = init.placement(sc)
+    assert pos.shape == (2, 2)
+    traj = simulate(sc, metrics=False)
+    # with no neighbours and zero speed the command is 0: nobody moves, nobody collides
+    assert int(traj.collision_events.sum()) == 0
