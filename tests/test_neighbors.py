@@ -1,0 +1,93 @@
+"""Cell list against the all-pairs reference; union-find clusters against a BFS."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from skyflock.metrics.graph import components
+from skyflock.sim.neighbors import build_grid, candidates, pairs_within, pairs_within_brute
+
+
+def _swarms(dim: int):
+    n = st.integers(1, 150)
+    return n.flatmap(lambda k: st.tuples(
+        arrays(np.float64, (k, dim), elements=st.floats(-500, 500)),
+        arrays(np.bool_, (k,)),
+        st.floats(0.5, 300.0),
+    ))  # fmt: skip
+
+
+def _same(a, b):
+    ia, ja, ra = a
+    ib, jb, rb = b
+    assert np.array_equal(ia, ib) and np.array_equal(ja, jb)
+    np.testing.assert_allclose(ra, rb, rtol=1e-12)
+
+
+@settings(max_examples=150, deadline=None)
+@given(_swarms(2))
+def test_pairs_within_matches_all_pairs_2d(case):
+    pos, active, radius = case
+    _same(pairs_within(pos, active, radius), pairs_within_brute(pos, active, radius))
+
+
+@settings(max_examples=100, deadline=None)
+@given(_swarms(3))
+def test_pairs_within_matches_all_pairs_3d(case):
+    pos, active, radius = case
+    _same(pairs_within(pos, active, radius), pairs_within_brute(pos, active, radius))
+
+
+def test_clustered_and_spread_swarm():
+    """Dense clumps far apart: the cell cap enlarges cells, results stay exact."""
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(-1e6, 1e6, (20, 2))
+    pos = (centres[:, None, :] + rng.normal(0, 5, (20, 50, 2))).reshape(-1, 2)
+    active = rng.random(len(pos)) > 0.05
+    _same(pairs_within(pos, active, 4.0), pairs_within_brute(pos, active, 4.0))
+
+
+def test_candidates_cover_the_radius():
+    rng = np.random.default_rng(1)
+    pos = rng.uniform(0, 100, (400, 2))
+    active = np.ones(400, np.bool_)
+    grid = build_grid(pos, active, 7.0, 4 * 400 + 64)
+    out = np.empty(400, np.int64)
+    for i in range(0, 400, 37):
+        got = set(out[: candidates(pos[i], i, grid, out)].tolist())
+        near = set(np.flatnonzero(np.linalg.norm(pos - pos[i], axis=1) <= 7.0).tolist()) - {i}
+        assert near <= got
+        assert i not in got
+
+
+def _bfs_components(n, ii, jj):
+    adj = [[] for _ in range(n)]
+    for a, b in zip(ii, jj, strict=True):
+        adj[a].append(b)
+        adj[b].append(a)
+    label = [-1] * n
+    nxt = 0
+    for s in range(n):
+        if label[s] < 0:
+            stack = [s]
+            label[s] = nxt
+            while stack:
+                u = stack.pop()
+                for v in adj[u]:
+                    if label[v] < 0:
+                        label[v] = nxt
+                        stack.append(v)
+            nxt += 1
+    return np.array(label)
+
+
+@settings(max_examples=100, deadline=None)
+@given(_swarms(2))
+def test_union_find_matches_bfs(case):
+    pos, _, radius = case
+    active = np.ones(len(pos), np.bool_)
+    ii, jj, _ = pairs_within(pos, active, radius)
+    assert np.array_equal(components(len(pos), ii, jj), _bfs_components(len(pos), ii, jj))
