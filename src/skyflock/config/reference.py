@@ -26,7 +26,7 @@ HEADER = (
 
 CROSS_RULES = (
     "`sensing.refresh_period`, `comms.delay`, `run.record_interval` and `run.duration` must "
-    "each be a whole multiple of `run.dt` (to within 1e-6 max(1, value/dt) steps).",
+    "each be a whole multiple of `run.dt` (to within 1e-6 of a step).",
     "`mission.target` must have `run.dims` coordinates.",
     "The arena must contain the initial placement (horizontally; in 3-D the walls are "
     "vertical). Square arena: `swarm.extent` <= `arena.size`. Circle arena: `arena.size` >= "
@@ -60,8 +60,11 @@ def _literal(value: Any) -> str:
     return f"`{json.dumps(value)}`"
 
 
-def type_text(annotation: Any) -> str:
-    """Human-readable type; Literal choices are listed."""
+def type_text(info: FieldInfo) -> str:
+    """Human-readable type; Literal choices are listed, strict types say so."""
+    annotation = info.annotation
+    if any(getattr(meta, "strict", False) for meta in info.metadata):
+        return f"{annotation.__name__} (strict: no float)"
     if get_origin(annotation) is Literal:
         return "one of " + ", ".join(_literal(v) for v in get_args(annotation))
     if get_origin(annotation) is tuple:
@@ -88,7 +91,7 @@ def table(prefix: str, model: type[BaseModel]) -> str:
             continue
         cells = (
             f"`{prefix}{name}`",
-            type_text(info.annotation),
+            type_text(info),
             _literal(info.default),
             range_text(info),
             _cell(info.description or FALLBACK.get(prefix + name, "")),

@@ -1,0 +1,57 @@
+"""Emergent behaviour of full runs (fixed seeds; thresholds documented in docs/model.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from skyflock.api import simulate
+from skyflock.config import list_presets, load_scenario
+from skyflock.metrics import summary
+
+ORDER_THRESHOLD = 0.7  # phi_corr over the last third of the 600 s default run
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_default_preset_forms_an_ordered_collision_free_flock(seed):
+    s = summary(simulate("default", [f"run.seed={seed}"]))
+    assert s["phi_corr"] > ORDER_THRESHOLD
+    assert s["collision_events_total"] == 0
+    assert s["n_clusters"] == pytest.approx(1.0)
+    assert s["phi_wall"] < 1.0  # m
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_alignment_range_below_repulsion_range_gives_no_order(seed):
+    """r0_frict < r0_rep: alignment only acts inside the repulsion zone; no order emerges."""
+    s = summary(simulate("default", [f"run.seed={seed}", "controller.r0_frict=10"]))
+    assert abs(s["phi_corr"]) < 0.1
+
+
+def test_target_mission_gathers_the_flock_near_the_target():
+    sc = load_scenario("tiny", ['mission.kind="target"', "mission.target=[60.0, 40.0]",
+                                "mission.radius=15", "mission.slowdown=30", "run.duration=120",
+                                'arena.shape="none"'])  # fmt: skip
+    traj = simulate(sc)
+    centroid = traj.pos.isel(time=-1).mean("agent").values
+    assert np.linalg.norm(centroid - np.array([60.0, 40.0])) < 30.0
+    assert float(traj.phi_vel.isel(time=slice(-10, None)).mean()) < 1.5  # holding, not passing
+
+
+def test_3d_run_is_finite_and_flocks():
+    sc = load_scenario("tiny", ["run.dims=3", "mission.target=[0.0, 0.0, 0.0]",
+                                "run.duration=60"])  # fmt: skip
+    traj = simulate(sc)
+    assert traj.pos.shape[2] == 3
+    assert np.isfinite(traj.pos.values).all()
+    assert int(traj.collision_events.sum()) == 0
+
+
+@pytest.mark.parametrize("name", sorted(list_presets()))
+def test_every_preset_runs_at_tiny_size(name):
+    sc = load_scenario(name, ["run.duration=3"])
+    traj = simulate(sc)
+    assert traj.sizes["time"] == 4
+    assert np.isfinite(traj.phi_corr.values[1:]).all()

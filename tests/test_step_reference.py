@@ -1,0 +1,176 @@
+"""The compiled step pipeline against a plain-Python reference, and reproducibility."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+
+from skyflock.api import simulate
+from skyflock.config import load_scenario
+from skyflock.sim import controllers, run
+from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
+from skyflock.sim.rngkernel import hash_uniform
+from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
+from skyflock.sim.step import advance, collision_candidates
+
+
+def braking(r, a, p):
+    if r <= 0:
+        return 0.0
+    return r * p if r < a / p**2 else np.sqrt(2 * a * r - a * a / p**2)
+
+
+def vasarhelyi_reference(x, v, nb_x, nb_v, c, arena_shape, arena_size):
+    """Vásárhelyi et al. 2018 desired velocity, written from the equations (no mission)."""
+    out = c.v_flock * v / np.linalg.norm(v) if np.linalg.norm(v) > 0 else np.zeros_like(v)
+    for xj, vj in zip(nb_x, nb_v, strict=True):
+        r = np.linalg.norm(x - xj)
+        if 0 < r < c.r0_rep:
+            out = out + min(c.p_rep * (c.r0_rep - r), c.v_rep_max) * (x - xj) / r
+        dv = np.linalg.norm(v - vj)
+        allowed = max(c.v_frict, braking(r - c.r0_frict, c.a_frict, c.p_frict))
+        if dv > allowed:
+            out = out + c.c_frict * (dv - allowed) * (vj - v) / dv
+    walls = []
+    if arena_shape == "square":
+        for axis in range(2):
+            for side in (-1, 1):
+                shill = np.zeros_like(x)
+                shill[axis] = -side * c.v_shill
+                walls.append((arena_size / 2 - side * x[axis], shill))
+    for dist, shill in walls:
+        dv = np.linalg.norm(v - shill)
+        allowed = braking(dist - c.r0_shill, c.a_shill, c.p_shill)
+        if dv > allowed:
+            out = out + (dv - allowed) * (shill - v) / dv
+    speed = np.linalg.norm(out)
+    return out * c.v_max / speed if speed > c.v_max else out
+
+
+def reference_run(sc, n_steps, noise, gps):
+    """Plain-Python run of the agent model (DESIGN section 2), full history kept."""
+    m = build_model(sc)
+    st = initial_state(sc, m)
+    pos, vel, cmd = st.pos.copy(), st.vel.copy(), st.command.copy()
+    own_e, own_r, sent_e, sent_r = (a.copy() for a in (st.own_err, st.own_rate, st.sent_err,
+                                                         st.sent_rate))  # fmt: skip
+    first_message = (pos + sent_e, vel + sent_r)
+    sent = {}
+    h, lam, k_s, gain = m.gps_h, m.gps_damping, m.gps_spring, m.gps_gain
+    coll_steps = coll_events = 0
+    used = 0
+    for k in range(n_steps):
+        refresh = k % m.refresh_steps == 0
+        if refresh:
+            for e, r, xi in ((own_e, own_r, gps[used, 0]), (sent_e, sent_r, gps[used, 1])):
+                r += -lam * h * r - k_s * h * e + gain * xi
+                e += h * r
+            used += 1
+        sent[k] = (pos + sent_e, vel + sent_r)
+        if refresh:
+            src_x, src_v = sent.get(k - m.delay_steps, first_message)
+            for i in range(len(pos)):
+                heard = []
+                for j in range(len(pos)):
+                    r = np.linalg.norm(pos[i] - pos[j])
+                    if j == i or r > m.comm_range:
+                        continue
+                    if sc.comms.link == "lossy":
+                        drop = min(m.loss_p * (r / m.loss_range) ** 2, 1.0)
+                        if hash_uniform(m.link_key, k // m.refresh_steps, i, j) < drop:
+                            continue
+                    heard.append(j)
+                cmd[i] = vasarhelyi_reference(pos[i] + own_e[i], vel[i] + own_r[i],
+                                              src_x[heard], src_v[heard], sc.controller,
+                                              sc.arena.shape, sc.arena.size)  # fmt: skip
+        new_v = vel.copy()
+        for i in range(len(pos)):
+            dv = (m.dt / m.tau) * (cmd[i] - vel[i] - own_r[i])
+            if np.linalg.norm(dv) > m.a_max * m.dt:
+                dv *= m.a_max * m.dt / np.linalg.norm(dv)
+            new_v[i] = vel[i] + dv
+            if np.linalg.norm(new_v[i]) > m.v_max:
+                new_v[i] *= m.v_max / np.linalg.norm(new_v[i])
+        new_v += m.outer_gain * noise[k]
+        prev = pos.copy()
+        pos = pos + vel * m.dt
+        vel = new_v
+        for i in range(len(pos)):
+            for j in range(i + 1, len(pos)):
+                if np.linalg.norm(pos[i] - pos[j]) < m.collision_distance:
+                    coll_steps += 1
+                    coll_events += np.linalg.norm(prev[i] - prev[j]) >= m.collision_distance
+    return pos, vel, cmd, coll_steps, coll_events
+
+
+def compiled_run(sc, n_steps, noise, gps):
+    m = build_model(sc)
+    st = initial_state(sc, m)
+    params = controllers.get(sc.controller.name).pack(sc.controller)
+    acc = np.zeros(ACC_SIZE, np.int64)
+    ii, jj = collision_candidates(m, st)
+    advance(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), noise, gps, ii, jj,
+            acc, numba.get_num_threads())  # fmt: skip
+    return st.pos, st.vel, st.command, acc[ACC_COLL_STEPS], acc[ACC_COLL_EVENTS]
+
+
+CASES = {
+    "delay_longer_than_refresh": ["comms.delay=0.12", "sensing.refresh_period=0.05"],
+    "no_delay": ["comms.delay=0", "sensing.refresh_period=0.03"],
+    "delay_not_multiple_of_refresh": ["comms.delay=0.07", "sensing.refresh_period=0.03"],
+    "lossy_links": ["comms.delay=0.05", 'comms.link="lossy"', "comms.loss_range=30"],
+    "close_quarters": ["swarm.min_separation=1", "swarm.extent=12", "comms.delay=0.02",
+                       "controller.p_rep=0"],
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_compiled_steps_match_python_reference(case):
+    sc = load_scenario("tiny", ["swarm.count=7", "arena.size=100", "swarm.extent=60",
+                                "sensing.gps_noise=0.05", *CASES[case]])  # fmt: skip
+    n_steps = 61
+    m = build_model(sc)
+    rng = np.random.default_rng(11)
+    noise = rng.standard_normal((n_steps, 7, 2))
+    gps = rng.standard_normal((run.refreshes_in(0, n_steps, m.refresh_steps), 2, 7, 2))
+    ref = reference_run(sc, n_steps, noise, gps)
+    got = compiled_run(sc, n_steps, noise, gps)
+    for a, b in zip(got[:3], ref[:3], strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-10)
+    assert (got[3], got[4]) == (ref[3], ref[4])
+    if case == "close_quarters":
+        assert ref[3] > 0  # the collision counter is exercised
+
+
+def test_same_seed_is_bit_identical_and_seed_matters():
+    a = simulate("tiny", ["run.seed=4"], metrics=False)
+    b = simulate("tiny", ["run.seed=4"], metrics=False)
+    c = simulate("tiny", ["run.seed=5"], metrics=False)
+    assert np.array_equal(a.pos.values, b.pos.values)
+    assert np.array_equal(a.vel.values, b.vel.values)
+    assert not np.array_equal(a.pos.values, c.pos.values)
+
+
+def test_chunking_does_not_change_the_numbers(monkeypatch):
+    sc = load_scenario("tiny", ["run.duration=5"])
+    a = simulate(sc, metrics=False)
+    monkeypatch.setattr(run, "NOISE_BUDGET", 7 * 24)  # chunks of 7 steps
+    b = simulate(sc, metrics=False)
+    assert np.array_equal(a.pos.values, b.pos.values)
+
+
+def test_thread_count_does_not_change_the_numbers():
+    """Above PARALLEL_MIN_AGENTS the refresh runs on threads: same numbers as serial."""
+    sc = load_scenario("default", ["swarm.count=2500", "arena.size=2300", "swarm.extent=1000",
+                                   "run.duration=2", 'comms.link="lossy"'])  # fmt: skip
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        a = simulate(sc, metrics=False)
+        numba.set_num_threads(max(2, before))
+        b = simulate(sc, metrics=False)
+    finally:
+        numba.set_num_threads(before)
+    assert np.array_equal(a.pos.values, b.pos.values)
+    assert np.array_equal(a.vel.values, b.vel.values)
