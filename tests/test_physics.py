@@ -143,17 +143,34 @@ def test_positions_move_with_old_velocity():
     np.testing.assert_allclose(x[1:], x[:-1] + v[:-1] * sc.run.dt, rtol=0, atol=1e-12)
 
 
-def test_collisions_are_counted():
-    """Two drones flying head-on without repulsion meet once: one event, pair-steps > 0."""
-    sc = load_scenario("default", [
-        "swarm.count=2", 'arena.shape="none"', "sensing.gps_noise=0", "noise.outer=0",
-        "comms.range=0.001", 'swarm.placement="grid"', "swarm.extent=40", "swarm.speed=0",
-        "run.duration=20",
-    ])  # fmt: skip
-    from skyflock.sim import init
+def test_head_on_pass_is_one_collision_event():
+    """Two drones fly through each other (no interactions): one event, exact pair-steps."""
+    import numba
 
-    pos = init.placement(sc)
-    assert pos.shape == (2, 2)
-    traj = simulate(sc, metrics=False)
-    # with no neighbours and zero speed the command is 0: nobody moves, nobody collides
-    assert int(traj.collision_events.sum()) == 0
+    from skyflock.sim import controllers
+    from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
+    from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
+    from skyflock.sim.step import advance, collision_candidates
+
+    sc = quiet_single(["swarm.count=2", "comms.range=0.001", 'swarm.placement="grid"',
+                       "swarm.extent=40", "run.duration=10"])  # fmt: skip
+    m = build_model(sc)
+    st = initial_state(sc, m)
+    st.pos[:] = [[-20.0, 0.3], [20.0, 0.0]]
+    st.vel[:] = [[4.0, 0.0], [-4.0, 0.0]]
+    st.command[:] = st.vel
+    st.hist_vel[:] = st.vel
+    acc = np.zeros(ACC_SIZE, np.int64)
+    ii, jj = collision_candidates(m, st)
+    params = controllers.get("vasarhelyi").pack(sc.controller)
+    n_steps = 1000
+    advance(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc),
+            np.empty((0, 2, 2)), np.zeros((50, 2, 2, 2)), ii, jj, acc,
+            numba.get_num_threads())  # fmt: skip
+    # relative x after k steps: 40 - 8 * 0.01 * k; in contact while sqrt(dx^2 + 0.3^2) < 3
+    k = np.arange(1, n_steps + 1)
+    dx = 40.0 - 8.0 * sc.run.dt * k
+    expected = int((np.hypot(dx, 0.3) < 3.0).sum())
+    assert acc[ACC_COLL_EVENTS] == 1
+    assert acc[ACC_COLL_STEPS] == expected
+    assert expected > 50

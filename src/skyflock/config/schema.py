@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -181,8 +182,9 @@ class Vasarhelyi(ControllerConfig):
     v_max: float = Field(6.0, gt=0, description="Cap on the desired speed, in m/s.")
     speed_limit: Literal["cap", "normalize"] = Field(
         "cap",
-        description="cap: |v_d| <= v_max (2018 paper); normalize: |v_d| = v_flock always "
-        "(the authors' reference code).",
+        description="cap: |v_d| <= v_max (2018 paper); normalize: |v_d| = the preferred speed "
+        "(v_flock, times s(x, R, d) near a target; cap at v_max where that is 0), as the "
+        "authors' reference code does.",
     )
 
 
@@ -222,6 +224,7 @@ class Scenario(Section):
         check_whole_steps("comms.delay", self.comms.delay, self.run.dt)
         check_whole_steps("run.record_interval", self.run.record_interval, self.run.dt)
         check_whole_steps("run.duration", self.run.duration, self.run.dt)
+        check_gps_stable(self.sensing)
         if len(self.mission.target) != self.run.dims:
             raise _CrossError(
                 "mission.target", self.mission.target, f"{self.run.dims} coordinates (run.dims)"
@@ -259,6 +262,20 @@ class _CrossError(ValueError):
 def placement_half_diagonal(placement: str, extent: float) -> float:
     """Largest horizontal distance from the centre to a placed drone, in m."""
     return extent / 2 if placement == "disc" else extent * math.sqrt(2) / 2
+
+
+def check_gps_stable(sensing: Sensing) -> None:
+    """Raise unless the discrete GPS error process (stepped every t_s) is stable."""
+    h, lam, k = sensing.refresh_period, sensing.gps_damping, sensing.gps_spring
+    a = np.array([[1.0 - k * h * h, h * (1.0 - lam * h)], [-k * h, 1.0 - lam * h]])
+    if np.abs(np.linalg.eigvals(a)).max() >= 1.0:
+        raise _CrossError(
+            "sensing.gps_damping",
+            lam,
+            f"a value for which the GPS error process is stable at refresh_period = {h} s "
+            f"(roughly gps_damping * refresh_period < 2 and gps_spring * refresh_period^2 "
+            f"small)",
+        )
 
 
 def check_whole_steps(field: str, value: float, dt: float) -> None:

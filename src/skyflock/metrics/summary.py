@@ -55,7 +55,7 @@ def fitness(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
         "F_coll": A_TOL**2 / (float(w.phi_coll.mean()) + A_TOL) ** 2,
         "F_disc": A_TOL**2 / (float((w.n_disconnected / n).mean()) + A_TOL) ** 2,
         "F_wall": math.exp(-(float(w.phi_wall.mean()) ** 2) / R_TOL**2),
-        "F_corr": max(float(w.phi_corr_cluster.mean()), 0.0),
+        "F_corr": max(float(np.nan_to_num(w.phi_corr_cluster.mean())), 0.0),
     }
     parts["fitness"] = float(np.prod(list(parts.values())))
     return parts

@@ -11,7 +11,9 @@ speed limit. With a target, self-propulsion points to it with speed v_flock*s(x,
   coefficient 1 and slack D(r - r0_shill, a_shill, p_shill); r is the signed distance to
   the wall (negative outside), so an agent outside the arena gets the full correction;
 - speed limit: ``cap`` scales |v_d| down to v_max; ``normalize`` sets |v_d| to the
-  preferred speed (v_flock, times s near a target), as the authors' reference code does.
+  preferred speed (v_flock, times s near a target), as the authors' reference code does;
+  where the preferred speed is 0 (inside R of the target) it caps at v_max instead, so
+  repulsion still acts while the flock holds at the target.
 """
 
 from __future__ import annotations
@@ -46,61 +48,69 @@ def _friction(v_own, v_other, r, r0, c, slack, p, a, out):
     for k in range(dim):
         d = v_own[k] - v_other[k]
         dv2 += d * d
-    dv = np.sqrt(dv2)
     allowed = max(slack, braking_curve(r - r0, a, p))
-    if dv > allowed:
+    if dv2 > allowed * allowed:
+        dv = np.sqrt(dv2)
         f = c * (dv - allowed) / dv
         for k in range(dim):
             out[k] += f * (v_other[k] - v_own[k])
 
 
+@njit(cache=True, inline="always")
+def _wall(v, ux, uy, dist, prm, out):
+    """Shill agent moving at v_shill along the inward unit vector (ux, uy), ``dist`` away."""
+    vs = prm[V_SHILL]
+    dx, dy = v[0] - vs * ux, v[1] - vs * uy
+    dv2 = dx * dx + dy * dy
+    for k in range(2, v.shape[0]):
+        dv2 += v[k] * v[k]
+    allowed = braking_curve(dist - prm[R0_SHILL], prm[A_SHILL], prm[P_SHILL])
+    if dv2 > allowed * allowed:
+        dv = np.sqrt(dv2)
+        f = (dv - allowed) / dv
+        out[0] -= f * dx
+        out[1] -= f * dy
+        for k in range(2, v.shape[0]):
+            out[k] -= f * v[k]
+
+
 @njit(cache=True)
 def _walls(x, v, prm, arena, out):
-    shape = arena[0]
+    """Walls as shill agents; signed distance to the wall (negative outside the arena)."""
     half = 0.5 * arena[1]
-    dim = x.shape[0]
-    shill = np.zeros(dim)
-    r0, vs, p, a = prm[R0_SHILL], prm[V_SHILL], prm[P_SHILL], prm[A_SHILL]
-    if shape == 1.0:
-        for axis in range(2):
-            for side in (-1.0, 1.0):
-                shill[:] = 0.0
-                shill[axis] = -side * vs
-                _friction(v, shill, half - side * x[axis], r0, 1.0, 0.0, p, a, out)
-    elif shape == 2.0:
+    if arena[0] == 1.0:
+        _wall(v, -1.0, 0.0, half - x[0], prm, out)
+        _wall(v, 1.0, 0.0, half + x[0], prm, out)
+        _wall(v, 0.0, -1.0, half - x[1], prm, out)
+        _wall(v, 0.0, 1.0, half + x[1], prm, out)
+    elif arena[0] == 2.0:
         rho = np.sqrt(x[0] * x[0] + x[1] * x[1])
         if rho > 0.0:
-            shill[0] = -vs * x[0] / rho
-            shill[1] = -vs * x[1] / rho
-            _friction(v, shill, half - rho, r0, 1.0, 0.0, p, a, out)
+            _wall(v, -x[0] / rho, -x[1] / rho, half - rho, prm, out)
 
 
 @njit(cache=True)
 def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]
-    # self-propulsion (towards the target if there is one)
+    # self-propulsion (towards the target if there is one); direction built in ``out``
     preferred = prm[V_FLOCK]
-    direction = np.zeros(dim)
     norm2 = 0.0
-    if mission[0] == 1.0:
-        for k in range(dim):
-            direction[k] = mission[3 + k] - own_pos[k]
-            norm2 += direction[k] ** 2
-        preferred *= smooth_cutoff(np.sqrt(norm2), mission[1], mission[2])
-    else:
-        for k in range(dim):
-            direction[k] = own_vel[k]
-            norm2 += own_vel[k] ** 2
-    norm = np.sqrt(norm2)
     for k in range(dim):
-        out[k] = preferred * direction[k] / norm if norm > 0.0 else 0.0
+        out[k] = mission[3 + k] - own_pos[k] if mission[0] == 1.0 else own_vel[k]
+        norm2 += out[k] * out[k]
+    norm = np.sqrt(norm2)
+    if mission[0] == 1.0:
+        preferred *= smooth_cutoff(norm, mission[1], mission[2])
+    for k in range(dim):
+        out[k] = preferred * out[k] / norm if norm > 0.0 else 0.0
+    r0_rep2 = prm[R0_REP] * prm[R0_REP]
     for j in range(nb_pos.shape[0]):
         r2 = 0.0
         for k in range(dim):
             r2 += (own_pos[k] - nb_pos[j, k]) ** 2
         r = np.sqrt(r2)
-        if 0.0 < r < prm[R0_REP]:
+        if 0.0 < r2 < r0_rep2:
             push = min(prm[P_REP] * (prm[R0_REP] - r), prm[V_REP_MAX]) / r
             for k in range(dim):
                 out[k] += push * (own_pos[k] - nb_pos[j, k])
@@ -111,8 +121,9 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
     for k in range(dim):
         speed += out[k] * out[k]
     speed = np.sqrt(speed)
-    limit = prm[V_MAX] if prm[MODE] == 0.0 else preferred
-    if speed > 0.0 and (speed > limit or prm[MODE] == 1.0):
+    normalize = prm[MODE] == 1.0 and preferred > 0.0
+    limit = preferred if normalize else prm[V_MAX]
+    if speed > 0.0 and (speed > limit or normalize):
         for k in range(dim):
             out[k] *= limit / speed
 
