@@ -29,6 +29,7 @@ IDENT = 0
 (V_FLOCK, R0_REP, P_REP, V_REP_MAX, R0_FRICT, C_FRICT, V_FRICT, P_FRICT, A_FRICT,
  R0_SHILL, V_SHILL, P_SHILL, A_SHILL, V_MAX, MODE) = range(15)  # fmt: skip
 SPEED_LIMITS = {"cap": 0, "normalize": 1}
+TINY = 1e-9  # m/s or m: below this a heading is undefined and self-propulsion is 0
 
 
 def pack(cfg: Vasarhelyi) -> np.ndarray:
@@ -103,7 +104,7 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
     if mission[0] == 1.0:
         preferred *= smooth_cutoff(norm, mission[1], mission[2])
     for k in range(dim):
-        out[k] = preferred * out[k] / norm if norm > 0.0 else 0.0
+        out[k] = preferred * out[k] / norm if norm > TINY else 0.0
     r0_rep2 = prm[R0_REP] * prm[R0_REP]
     for j in range(nb_pos.shape[0]):
         r2 = 0.0
