@@ -20,9 +20,15 @@ def _swarms(dim: int):
     ))  # fmt: skip
 
 
+def _sorted(pairs):
+    i, j, r = pairs
+    order = np.lexsort((j, i))
+    return i[order], j[order], r[order]
+
+
 def _same(a, b):
-    ia, ja, ra = a
-    ib, jb, rb = b
+    ia, ja, ra = _sorted(a)
+    ib, jb, rb = _sorted(b)
     assert np.array_equal(ia, ib) and np.array_equal(ja, jb)
     np.testing.assert_allclose(ra, rb, rtol=1e-12)
 

@@ -145,8 +145,6 @@ def test_positions_move_with_old_velocity():
 
 def test_head_on_pass_is_one_collision_event():
     """Two drones fly through each other (no interactions): one event, exact pair-steps."""
-    import numba
-
     from skyflock.sim import controllers
     from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
     from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
@@ -165,8 +163,7 @@ def test_head_on_pass_is_one_collision_event():
     params = controllers.get("vasarhelyi").pack(sc.controller)
     n_steps = 1000
     advance(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc),
-            np.empty((0, 2, 2)), np.zeros((50, 2, 2, 2)), ii, jj, acc,
-            numba.get_num_threads())  # fmt: skip
+            np.empty((0, 2, 2)), np.zeros((50, 2, 2, 2)), ii, jj, acc, 0, False)  # fmt: skip
     # relative x after k steps: 40 - 8 * 0.01 * k; in contact while sqrt(dx^2 + 0.3^2) < 3
     k = np.arange(1, n_steps + 1)
     dx = 40.0 - 8.0 * sc.run.dt * k

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 import pytest
 
@@ -111,7 +110,7 @@ def compiled_run(sc, n_steps, noise, gps):
     acc = np.zeros(ACC_SIZE, np.int64)
     ii, jj = collision_candidates(m, st)
     advance(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), noise, gps, ii, jj,
-            acc, numba.get_num_threads())  # fmt: skip
+            acc, 0, False)  # fmt: skip
     return st.pos, st.vel, st.command, acc[ACC_COLL_STEPS], acc[ACC_COLL_EVENTS]
 
 
@@ -164,13 +163,9 @@ def test_thread_count_does_not_change_the_numbers():
     """Above PARALLEL_MIN_AGENTS the refresh runs on threads: same numbers as serial."""
     sc = load_scenario("default", ["swarm.count=2500", "arena.size=2300", "swarm.extent=1000",
                                    "run.duration=2", 'comms.link="lossy"'])  # fmt: skip
-    before = numba.get_num_threads()
-    try:
-        numba.set_num_threads(1)
-        a = simulate(sc, metrics=False)
-        numba.set_num_threads(max(2, before))
-        b = simulate(sc, metrics=False)
-    finally:
-        numba.set_num_threads(before)
+    assert sc.swarm.count >= run.PARALLEL_MIN_AGENTS
+    a = simulate(sc, metrics=False, threads=1)
+    b = simulate(sc, metrics=False, threads=3)
     assert np.array_equal(a.pos.values, b.pos.values)
     assert np.array_equal(a.vel.values, b.vel.values)
+    assert np.array_equal(a.neighbors_heard.values[1:], b.neighbors_heard.values[1:])

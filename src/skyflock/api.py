@@ -14,10 +14,12 @@ def simulate(
     overrides: list[str] | None = None,
     progress: Callable[[int, int], None] | None = None,
     metrics: bool = True,
+    threads: int | None = None,
 ) -> Trajectory:
     """Run a scenario (object, preset name or TOML path) and return its trajectory.
 
     With ``metrics`` the per-time order parameters (``skyflock.metrics``) are added.
+    ``threads`` (default: $SKYFLOCK_THREADS or the usable cores) only changes speed.
     """
     from skyflock.sim.run import run
 
@@ -26,7 +28,7 @@ def simulate(
         from skyflock.config import apply_overrides, validate
 
         sc = validate(apply_overrides(config.model_dump(mode="json"), overrides))
-    traj = to_trajectory(run(sc, progress))
+    traj = to_trajectory(run(sc, progress, threads))
     if metrics:
         from skyflock.metrics import add_time_series
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from skyflock import rng
 from skyflock.config.schema import Scenario
@@ -11,6 +10,7 @@ from skyflock.errors import ConfigError
 from skyflock.sim import controllers
 from skyflock.sim.comms import LINKS
 from skyflock.sim.controllers.base import ARENA_SHAPES, MISSION_KINDS
+from skyflock.sim.neighbors import pairs_within
 from skyflock.sim.sensing import initial_errors
 from skyflock.sim.state import Model, State, history_slots
 
@@ -64,24 +64,43 @@ def placement(sc: Scenario) -> np.ndarray:
     gen = rng.stream(sc.run.seed, "placement")
     if sw.placement == "grid":
         return _grid(sw.count, dim, sw.extent, sw.min_separation, gen)
-    accepted = np.empty((sw.count, dim))
-    n_ok, tries = 0, 0
-    budget = 100 * sw.count + 10_000
-    while n_ok < sw.count and tries < budget:
-        batch = max(1024, 2 * (sw.count - n_ok))
-        pts = gen.uniform(-0.5 * sw.extent, 0.5 * sw.extent, (batch, dim))
-        if sw.placement == "disc":
-            pts = pts[np.einsum("ij,ij->i", pts, pts) <= (0.5 * sw.extent) ** 2]
-        n_ok = _accept(accepted, n_ok, pts, sw.min_separation, sw.extent)
-        tries += batch
-    if n_ok < sw.count:
-        raise ConfigError(
-            "swarm.min_separation",
-            sw.min_separation,
-            f"small enough to place {sw.count} drones in a {sw.placement} of extent "
-            f"{sw.extent} m (only {n_ok} fitted)",
-        )
-    return accepted
+    pts = _draw(gen, sw.placement, sw.count, dim, sw.extent)
+    for _ in range(200):
+        clash = _clashing(pts, sw.min_separation)
+        if not clash.any():
+            return pts
+        pts[clash] = _draw(gen, sw.placement, int(clash.sum()), dim, sw.extent)
+    raise ConfigError(
+        "swarm.min_separation",
+        sw.min_separation,
+        f"small enough to place {sw.count} drones in a {sw.placement} of extent "
+        f"{sw.extent} m ({int(clash.sum())} still too close after 200 redraws)",
+    )
+
+
+def _draw(gen: np.random.Generator, shape: str, count: int, dim: int, extent: float):
+    """``count`` points uniform in the square/cube or disc/ball of the given extent (m)."""
+    out = np.empty((0, dim))
+    while len(out) < count:
+        pts = gen.uniform(-0.5 * extent, 0.5 * extent, (2 * count + 16, dim))
+        if shape == "disc":
+            pts = pts[np.einsum("ij,ij->i", pts, pts) <= (0.5 * extent) ** 2]
+        out = np.concatenate([out, pts])
+    return out[:count]
+
+
+def _clashing(pts: np.ndarray, min_sep: float) -> np.ndarray:
+    """Mask of the points to redraw: the later one of every pair closer than ``min_sep``.
+
+    Keeping the earlier point of each pair leaves a set with no pair closer than
+    ``min_sep``; the redrawn points are checked again against everyone.
+    """
+    if min_sep <= 0:
+        return np.zeros(len(pts), bool)
+    _, jj, rr = pairs_within(pts, np.ones(len(pts), np.bool_), min_sep)
+    mask = np.zeros(len(pts), bool)
+    mask[jj[rr < min_sep]] = True
+    return mask
 
 
 def _grid(count, dim, extent, min_sep, gen):
@@ -94,65 +113,6 @@ def _grid(count, dim, extent, min_sep, gen):
     idx = np.stack(np.unravel_index(np.arange(count), (side,) * dim), axis=1)
     jitter = gen.uniform(-0.5, 0.5, (count, dim)) * (spacing - min_sep)
     return (idx + 0.5) * spacing - 0.5 * extent + jitter
-
-
-@njit(cache=True)
-def _accept(accepted, n_ok, pts, min_sep, extent):
-    """Random sequential adsorption: keep candidates at least ``min_sep`` from all kept."""
-    n, dim = accepted.shape
-    cell = max(min_sep, extent / 512.0)
-    per = int(extent / cell) + 1
-    total = per**dim
-    head = np.full(total, -1, np.int64)
-    nxt = np.full(n, -1, np.int64)
-    coords = np.empty(dim, np.int64)
-
-    def flat(c):
-        f = 0
-        for a in range(dim):
-            f = f * per + c[a]
-        return f
-
-    for t in range(n_ok):
-        for a in range(dim):
-            coords[a] = min(int((accepted[t, a] + 0.5 * extent) / cell), per - 1)
-        f = flat(coords)
-        nxt[t] = head[f]
-        head[f] = t
-    probe = np.empty(dim, np.int64)
-    for q in range(pts.shape[0]):
-        if n_ok == n:
-            break
-        for a in range(dim):
-            coords[a] = min(int((pts[q, a] + 0.5 * extent) / cell), per - 1)
-        ok = True
-        for off in range(3**dim):
-            rem = off
-            inside = True
-            for a in range(dim):
-                probe[a] = coords[a] + rem % 3 - 1
-                rem //= 3
-                if probe[a] < 0 or probe[a] >= per:
-                    inside = False
-            if not inside:
-                continue
-            t = head[flat(probe)]
-            while t >= 0 and ok:
-                d2 = 0.0
-                for a in range(dim):
-                    d2 += (pts[q, a] - accepted[t, a]) ** 2
-                if d2 < min_sep * min_sep:
-                    ok = False
-                t = nxt[t]
-            if not ok:
-                break
-        if ok:
-            accepted[n_ok] = pts[q]
-            f = flat(coords)
-            nxt[n_ok] = head[f]
-            head[f] = n_ok
-            n_ok += 1
-    return n_ok
 
 
 def initial_velocities(sc: Scenario) -> np.ndarray:

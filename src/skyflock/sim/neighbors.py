@@ -26,8 +26,11 @@ def build_grid(pos, active, radius, max_cells):
         max_cells: cap on the number of cells; the side grows to respect it.
     """
     n, dim = pos.shape
-    lo = np.full(dim, np.inf)
-    hi = np.full(dim, -np.inf)
+    lo = np.empty(dim)
+    hi = np.empty(dim)
+    for a in range(dim):
+        lo[a] = np.inf
+        hi[a] = -np.inf
     n_active = 0
     for i in range(n):
         if active[i]:
@@ -36,8 +39,9 @@ def build_grid(pos, active, radius, max_cells):
                 lo[a] = min(lo[a], pos[i, a])
                 hi[a] = max(hi[a], pos[i, a])
     if n_active == 0:
-        lo[:] = 0.0
-        hi[:] = 0.0
+        for a in range(dim):
+            lo[a] = 0.0
+            hi[a] = 0.0
     size = 0.5 * radius
     while True:  # grow the cells until they fit the cap (float product: no overflow)
         total_f = 1.0
@@ -52,7 +56,9 @@ def build_grid(pos, active, radius, max_cells):
         dims[a] = int((hi[a] - lo[a]) / size) + 1
         total *= dims[a]
     start = np.zeros(total + 1, np.int64)
-    cell = np.full(n, -1, np.int64)
+    cell = np.empty(n, np.int64)
+    for i in range(n):
+        cell[i] = -1
     for i in range(n):
         if active[i]:
             c = cell_index(pos[i], lo, size, dims)
@@ -60,7 +66,9 @@ def build_grid(pos, active, radius, max_cells):
             start[c + 1] += 1
     for c in range(total):
         start[c + 1] += start[c]
-    cursor = start[:-1].copy()
+    cursor = np.empty(total, np.int64)
+    for c in range(total):
+        cursor[c] = start[c]
     order = np.empty(n_active, np.int64)
     for i in range(n):
         c = cell[i]
@@ -134,7 +142,8 @@ def distance(a, b):
 def pairs_within(pos, active, radius):
     """All pairs i < j of active agents with distance <= ``radius``, via the cell list.
 
-    Returns (i, j, r): int64 (P,), int64 (P,), float64 (P,) in m, sorted by (i, j).
+    Returns (i, j, r): int64 (P,), int64 (P,), float64 (P,) in m, ordered by i, then by
+    cell-list traversal (deterministic).
     """
     n = pos.shape[0]
     grid = build_grid(pos, active, radius, 4 * n + 64)
@@ -156,7 +165,6 @@ def pairs_within(pos, active, radius):
         if active[i]:
             c = candidates(pos[i], i, grid, cand)
             k = counts[i]
-            first = k
             for t in range(c):
                 j = cand[t]
                 r = distance(pos[i], pos[j])
@@ -165,9 +173,6 @@ def pairs_within(pos, active, radius):
                     jj[k] = j
                     rr[k] = r
                     k += 1
-            idx = np.argsort(jj[first:k], kind="mergesort")
-            jj[first:k] = jj[first:k][idx]
-            rr[first:k] = rr[first:k][idx]
     return ii, jj, rr
 
 

@@ -6,11 +6,12 @@ pre-drawn noise stays below ~16 MB), never once per step.
 
 from __future__ import annotations
 
+import itertools
+import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from skyflock import rng
@@ -18,7 +19,14 @@ from skyflock.config.schema import Scenario
 from skyflock.sim import controllers
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
 from skyflock.sim.state import ACC_SIZE, Model, State
-from skyflock.sim.step import advance, collision_candidates
+from skyflock.sim.step import (
+    advance,
+    collision_candidates,
+    count_links,
+    refresh_agents,
+    refresh_view,
+    sense,
+)
 
 NOISE_BUDGET = 2_000_000  # float64 numbers of pre-drawn outer noise per chunk
 
@@ -46,8 +54,26 @@ def refreshes_in(k: int, n: int, every: int) -> int:
     return (k + n - 1) // every - (k - 1) // every
 
 
-def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Recording:
-    """Simulate a scenario and record it (no metrics; see ``skyflock.simulate``)."""
+PARALLEL_MIN_AGENTS = 2000  # below this a thread hand-off per refresh costs more than it saves
+
+
+def default_threads() -> int:
+    """Threads for the refresh of large swarms: $SKYFLOCK_THREADS, else the usable cores."""
+    env = os.environ.get("SKYFLOCK_THREADS")
+    return max(1, int(env)) if env else max(1, len(os.sched_getaffinity(0)))
+
+
+def run(
+    sc: Scenario,
+    progress: Callable[[int, int], None] | None = None,
+    threads: int | None = None,
+) -> Recording:
+    """Simulate a scenario and record it (no metrics; see ``skyflock.simulate``).
+
+    Swarms of at least PARALLEL_MIN_AGENTS agents split each refresh over ``threads``
+    threads; every agent's command depends only on its own view, so the numbers are
+    identical whatever the thread count.
+    """
     m = build_model(sc)
     st = initial_state(sc, m)
     params = controllers.get(sc.controller.name).pack(sc.controller)
@@ -67,31 +93,54 @@ def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Rec
         final=st,
     )
     _snapshot(rec, 0, st)
-    chunks = chunk_plan(total, every, max(1, NOISE_BUDGET // (n * dim)))
+    threads = threads or default_threads()
+    threaded = threads > 1 and n >= PARALLEL_MIN_AGENTS
+    cap = max(1, NOISE_BUDGET // (n * dim))
+    chunks = chunk_plan(total, every, min(cap, m.refresh_steps) if threaded else cap)
     draws = _prefetch(_noise_chunks(sc, m, chunks, n, dim))
     ii, jj = collision_candidates(m, st)
     acc = np.zeros(ACC_SIZE, dtype=np.int64)
-    threads = numba.get_num_threads()
-    for (k, n_steps), (noise, gps) in zip(chunks, draws, strict=True):
-        ii, jj = advance(
-            m, st, k, n_steps, params, arena, mission, noise, gps, ii, jj, acc, threads
-        )
-        k += n_steps
-        if k % every == 0:
-            t = k // every
-            _snapshot(rec, t, st)
-            rec.counters[t] = acc
-            acc[:] = 0
-        if progress is not None:
-            progress(k, total)
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        for (k, n_steps), (noise, gps) in zip(chunks, draws, strict=True):
+            used, sensed = 0, False
+            if threaded and k % m.refresh_steps == 0:
+                used = sense(m, st, k, gps, 0)
+                _threaded_refresh(pool, threads, m, st, k // m.refresh_steps, params, arena,
+                                  mission, acc)  # fmt: skip
+                sensed = True
+            ii, jj = advance(m, st, k, n_steps, params, arena, mission, noise, gps, ii, jj, acc,
+                             used, sensed)  # fmt: skip
+            k += n_steps
+            if k % every == 0:
+                t = k // every
+                _snapshot(rec, t, st)
+                rec.counters[t] = acc
+                acc[:] = 0
+            if progress is not None:
+                progress(k, total)
     return rec
 
 
+def _threaded_refresh(pool, threads, m, st, refresh, params, arena, mission, acc) -> None:
+    """The refresh stage with blocks of agents on threads (the kernels release the GIL)."""
+    sent_pos, sent_vel, grid = refresh_view(m, st, refresh)
+    bounds = np.linspace(0, st.pos.shape[0], 4 * threads + 1).astype(np.int64)
+    args = (sent_pos, sent_vel, grid)
+    tail = (refresh, params, arena, mission, st.command)
+    jobs = [
+        pool.submit(refresh_agents, m, st, *args, lo, hi, *tail)
+        for lo, hi in itertools.pairwise(bounds)
+    ]
+    counts = np.array([job.result() for job in jobs]).sum(axis=0)
+    count_links(acc, counts[0], counts[1])
+
+
 def chunk_plan(total: int, every: int, cap: int) -> list[tuple[int, int]]:
-    """(first step, length) of each compiled chunk: never across a record point."""
+    """(first step, length) of each compiled chunk: never across a record point, and
+    never across a multiple of ``cap`` steps."""
     plan, k = [], 0
     while k < total:
-        n_steps = min(every - k % every, cap, total - k)
+        n_steps = min(every - k % every, cap - k % cap, total - k)
         plan.append((k, n_steps))
         k += n_steps
     return plan

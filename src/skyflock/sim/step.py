@@ -13,7 +13,7 @@ One step, all agents from one snapshot (synchronous update):
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from skyflock.sim import state
 from skyflock.sim.comms import DISK, link_ok
@@ -24,16 +24,25 @@ from skyflock.sim.vehicle import vehicle_step
 
 
 @njit(cache=True)
-def broadcast(m, st, slot):
-    """Store true state + broadcast GPS error of every agent into history ``slot``."""
-    st.hist_pos[slot] = st.pos + st.sent_err
-    st.hist_vel[slot] = st.vel + st.sent_rate
-
-
-PARALLEL_MIN_AGENTS = 2000  # below this, thread start-up costs more than it saves
+def copy_into(dst, src):
+    """dst[...] = src for two (N, D) arrays, as a plain loop (cheap to compile)."""
+    n, dim = src.shape
+    for i in range(n):
+        for a in range(dim):
+            dst[i, a] = src[i, a]
 
 
 @njit(cache=True)
+def broadcast(m, st, slot):
+    """Store true state + broadcast GPS error of every agent into history ``slot``."""
+    n, dim = st.pos.shape
+    for i in range(n):
+        for a in range(dim):
+            st.hist_pos[slot, i, a] = st.pos[i, a] + st.sent_err[i, a]
+            st.hist_vel[slot, i, a] = st.vel[i, a] + st.sent_rate[i, a]
+
+
+@njit(cache=True, nogil=True)
 def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params, arena,
                    mission, cmd):  # fmt: skip
     """Views and commands of agents first..last-1; returns (pairs in range, links heard).
@@ -89,51 +98,49 @@ def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params
     return in_range, heard
 
 
-@njit(cache=True)
-def refresh_commands(m, st, refresh, params, arena, mission, acc, n_threads):
-    """Recompute every active agent's held command (DESIGN section 2, steps 2-5).
-
-    With n_threads > 1 and enough agents, blocks of agents run on threads; the result
-    is bit-identical to the serial one.
-    """
-    n = st.pos.shape[0]
+@njit(cache=True, nogil=True)
+def refresh_view(m, st, refresh):
+    """What refresh ``refresh`` reads: the delayed broadcasts and a cell list of true positions."""
     slot = refresh % st.hist_pos.shape[0]
-    sent_pos, sent_vel = st.hist_pos[slot], st.hist_vel[slot]
-    grid = build_grid(st.pos, st.active, m.comm_range, 4 * n + 64)
-    if n_threads > 1 and n >= PARALLEL_MIN_AGENTS:
-        in_range, heard = _refresh_parallel(
-            m,
-            st,
-            sent_pos,
-            sent_vel,
-            grid,
-            refresh,
-            params,
-            arena,
-            mission,
-            st.command,
-            4 * n_threads,
-        )
-    else:
-        in_range, heard = refresh_agents(m, st, sent_pos, sent_vel, grid, 0, n, refresh,
-                                         params, arena, mission, st.command)  # fmt: skip
+    grid = build_grid(st.pos, st.active, m.comm_range, 4 * st.pos.shape[0] + 64)
+    return st.hist_pos[slot], st.hist_vel[slot], grid
+
+
+@njit(cache=True)
+def count_links(acc, in_range, heard):
     acc[state.ACC_PAIRS_IN_RANGE] += in_range
     acc[state.ACC_LINKS_OK] += heard
     acc[state.ACC_REFRESHES] += 1
 
 
-@njit(cache=True, parallel=True)
-def _refresh_parallel(m, st, sent_pos, sent_vel, grid, refresh, params, arena, mission, cmd,
-                      n_blocks):  # fmt: skip
-    n = st.pos.shape[0]
-    in_range = np.zeros(n_blocks, np.int64)
-    heard = np.zeros(n_blocks, np.int64)
-    for b in prange(n_blocks):
-        in_range[b], heard[b] = refresh_agents(
-            m, st, sent_pos, sent_vel, grid, b * n // n_blocks, (b + 1) * n // n_blocks,
-            refresh, params, arena, mission, cmd,
-        )  # fmt: skip
-    return in_range.sum(), heard.sum()
+@njit(cache=True)
+def refresh_commands(m, st, refresh, params, arena, mission, acc):
+    """Recompute every active agent's held command (DESIGN section 2, steps 2-5), serially.
+
+    ``run`` splits the same work over threads for large swarms (bit-identical result).
+    """
+    sent_pos, sent_vel, grid = refresh_view(m, st, refresh)
+    in_range, heard = refresh_agents(m, st, sent_pos, sent_vel, grid, 0, st.pos.shape[0],
+                                     refresh, params, arena, mission, st.command)  # fmt: skip
+    count_links(acc, in_range, heard)
+
+
+@njit(cache=True, nogil=True)
+def sense(m, st, k, gps_noise, used):
+    """Stages 1-2 of step k: GPS errors (at a refresh) and the broadcast for t + t_del.
+
+    ``gps_noise[used]`` feeds the GPS processes; returns the updated ``used``.
+    """
+    r_steps, d_steps = m.refresh_steps, m.delay_steps
+    if k % r_steps == 0:
+        gps_step(st.own_err, st.own_rate, gps_noise[used, 0], m.gps_h, m.gps_damping,
+                 m.gps_spring, m.gps_gain)  # fmt: skip
+        gps_step(st.sent_err, st.sent_rate, gps_noise[used, 1], m.gps_h, m.gps_damping,
+                 m.gps_spring, m.gps_gain)  # fmt: skip
+        used += 1
+    if (k + d_steps) % r_steps == 0:
+        broadcast(m, st, ((k + d_steps) // r_steps) % st.hist_pos.shape[0])
+    return used
 
 
 @njit(cache=True)
@@ -162,7 +169,7 @@ def move_positions(pos, prev, vel, active, dt):
 def collision_candidates(m, st):
     """Verlet list: pairs within r_coll + skin now (rebuilt when anyone moved skin/2)."""
     ii, jj, _ = pairs_within(st.pos, st.active, m.collision_distance + m.skin)
-    st.built_pos[:] = st.pos
+    copy_into(st.built_pos, st.pos)
     return ii, jj
 
 
@@ -191,38 +198,37 @@ def count_collisions(m, st, ii, jj, acc):
                 acc[state.ACC_COLL_EVENTS] += 1
 
 
+@njit(cache=True)
+def motion(m, st, noise, s, ii, jj, acc):
+    """Stages 4-6: vehicle, outer noise, positions, collisions. Returns the Verlet list."""
+    vehicle_step(st.vel, st.own_rate, st.command, st.active, m.dt, m.tau, m.a_max, m.v_max,
+                 st.new_vel)  # fmt: skip
+    if noise.shape[0] > 0:
+        outer_noise(st.new_vel, st.active, noise[s], m.outer_gain)
+    move_positions(st.pos, st.prev_pos, st.vel, st.active, m.dt)
+    copy_into(st.vel, st.new_vel)
+    if needs_rebuild(m, st):
+        ii, jj = collision_candidates(m, st)
+    count_collisions(m, st, ii, jj, acc)
+    return ii, jj
+
+
 @njit(cache=True, nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, noise, gps_noise, ii, jj, acc, n_threads):
+def advance(m, st, k0, n_steps, params, arena, mission, noise, gps_noise, ii, jj, acc, used,
+            first_sensed):  # fmt: skip
     """Run steps k0 .. k0 + n_steps - 1 in compiled code.
 
     noise: (n_steps, N, D) standard normals (or (0, N, D) when sigma_out = 0);
-    gps_noise: (R, 2, N, D) standard normals, one slice per refresh in the chunk
-    (own and broadcast processes). ii, jj: the current collision candidate list.
-    Returns the (possibly rebuilt) candidate list.
+    gps_noise: (R, 2, N, D) standard normals, one slice per refresh in the chunk (own and
+    broadcast processes), of which ``used`` are already consumed. ii, jj: the collision
+    candidate list. With ``first_sensed``, stages 1-3 of step k0 were done by the caller
+    (the threaded refresh of large swarms). Returns the (possibly rebuilt) candidate list.
     """
-    r_steps, d_steps = m.refresh_steps, m.delay_steps
-    slots = st.hist_pos.shape[0]
-    used = 0
     for s in range(n_steps):
         k = k0 + s
-        is_refresh = k % r_steps == 0
-        if is_refresh:
-            gps_step(st.own_err, st.own_rate, gps_noise[used, 0], m.gps_h, m.gps_damping,
-                     m.gps_spring, m.gps_gain)  # fmt: skip
-            gps_step(st.sent_err, st.sent_rate, gps_noise[used, 1], m.gps_h, m.gps_damping,
-                     m.gps_spring, m.gps_gain)  # fmt: skip
-            used += 1
-        if (k + d_steps) % r_steps == 0:
-            broadcast(m, st, ((k + d_steps) // r_steps) % slots)
-        if is_refresh:
-            refresh_commands(m, st, k // r_steps, params, arena, mission, acc, n_threads)
-        vehicle_step(st.vel, st.own_rate, st.command, st.active, m.dt, m.tau, m.a_max,
-                     m.v_max, st.new_vel)  # fmt: skip
-        if noise.shape[0] > 0:
-            outer_noise(st.new_vel, st.active, noise[s], m.outer_gain)
-        move_positions(st.pos, st.prev_pos, st.vel, st.active, m.dt)
-        st.vel[:] = st.new_vel
-        if needs_rebuild(m, st):
-            ii, jj = collision_candidates(m, st)
-        count_collisions(m, st, ii, jj, acc)
+        if s > 0 or not first_sensed:
+            used = sense(m, st, k, gps_noise, used)
+            if k % m.refresh_steps == 0:
+                refresh_commands(m, st, k // m.refresh_steps, params, arena, mission, acc)
+        ii, jj = motion(m, st, noise, s, ii, jj, acc)
     return ii, jj
