@@ -56,22 +56,11 @@ def test_translation_invariance(view, shift):
 
 
 @settings(max_examples=200, deadline=None)
-@given(views(2), st.integers(0, 10_000))
-def test_rotation_equivariance_2d(view, seed):
-    own_p, own_v, nb_p, nb_v = view
+@given(st.sampled_from([2, 3]).flatmap(lambda d: st.tuples(views(d), st.integers(0, 10_000))))
+def test_rotation_equivariance(case):
+    (own_p, own_v, nb_p, nb_v), seed = case
     assume(separated(own_p, nb_p))
-    rot = random_rotation(seed, 2)
-    a = run_controller(own_p, own_v, nb_p, nb_v)
-    b = run_controller(rot @ own_p, rot @ own_v, nb_p @ rot.T, nb_v @ rot.T)
-    np.testing.assert_allclose(rot @ a, b, atol=1e-8)
-
-
-@settings(max_examples=100, deadline=None)
-@given(views(3), st.integers(0, 10_000))
-def test_rotation_equivariance_3d(view, seed):
-    own_p, own_v, nb_p, nb_v = view
-    assume(separated(own_p, nb_p))
-    rot = random_rotation(seed, 3)
+    rot = random_rotation(seed, own_p.shape[0])
     a = run_controller(own_p, own_v, nb_p, nb_v)
     b = run_controller(rot @ own_p, rot @ own_v, nb_p @ rot.T, nb_v @ rot.T)
     np.testing.assert_allclose(rot @ a, b, atol=1e-8)

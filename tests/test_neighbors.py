@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -97,3 +98,43 @@ def test_union_find_matches_bfs(case):
     active = np.ones(len(pos), np.bool_)
     ii, jj, _ = pairs_within(pos, active, radius)
     assert np.array_equal(components(len(pos), ii, jj), _bfs_components(len(pos), ii, jj))
+
+
+def test_graph_metrics_match_brute_force():
+    import xarray as xr
+
+    from skyflock.metrics.graph import graph_metrics
+
+    rng = np.random.default_rng(8)
+    n_t, n = 6, 120
+    pos = rng.uniform(0, 300, (n_t, n, 2))
+    vel = rng.normal(0, 1, (n_t, n, 2))
+    active = rng.random((n_t, n)) > 0.1
+    traj = xr.Dataset(
+        {"pos": (("time", "agent", "axis"), pos), "vel": (("time", "agent", "axis"), vel),
+         "active": (("time", "agent"), active)},
+        coords={"time": np.arange(n_t, dtype=float)},
+    )  # fmt: skip
+    radius = 25.0
+    got = graph_metrics(traj, radius)
+    for t in range(n_t):
+        idx = np.flatnonzero(active[t])
+        p, v = pos[t, idx], vel[t, idx]
+        d = np.linalg.norm(p[:, None] - p[None], axis=-1)
+        np.fill_diagonal(d, np.inf)
+        ii, jj = np.nonzero(np.triu(d <= radius, k=1))
+        labels = _bfs_components(len(idx), ii, jj)
+        sizes = np.bincount(labels)
+        nn = d.min(axis=1)
+        linked = nn <= radius
+        u = v / np.linalg.norm(v, axis=1, keepdims=True)
+        same = (labels[:, None] == labels[None]) & ~np.eye(len(idx), dtype=bool)
+        corr = (u @ u.T)[same].mean()
+        assert got.n_clusters[t] == sizes.size
+        assert got.min_cluster_size[t] == sizes.min()
+        assert got.largest_cluster[t] == sizes.max()
+        assert got.n_disconnected[t] == (~linked).sum()
+        assert float(got.min_distance[t]) == pytest.approx(nn.min())
+        assert float(got.nn_mean[t]) == pytest.approx(nn[linked].mean())
+        assert float(got.nn_max[t]) == pytest.approx(nn[linked].max())
+        assert float(got.phi_corr_cluster[t]) == pytest.approx(corr)

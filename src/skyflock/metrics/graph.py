@@ -2,7 +2,7 @@
 
 Clusters are the connected components of the graph whose edges are the pairs of active
 agents closer than a radius (default: the communication range), found by union-find over
-the cell-list pairs: O(N k) per snapshot, never O(N^2).
+the cell-list pairs in one pass that stores nothing: O(N k) per snapshot, never O(N^2).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import xarray as xr
 from numba import njit
 
 from skyflock.record import Trajectory, scenario_of
-from skyflock.sim.neighbors import pairs_within
+from skyflock.sim.neighbors import build_grid, candidates, distance
 
 
 @njit(cache=True)
@@ -26,14 +26,19 @@ def _find(parent, i):
 
 
 @njit(cache=True)
-def components(n, ii, jj):
-    """Component label (N,) of every node of the graph with edges (ii, jj); labels 0..C-1."""
-    parent = np.arange(n)
-    for t in range(ii.shape[0]):
-        a, b = _find(parent, ii[t]), _find(parent, jj[t])
-        if a != b:
-            parent[max(a, b)] = min(a, b)
-    labels = np.full(n, -1, np.int64)
+def _union(parent, a, b):
+    ra, rb = _find(parent, a), _find(parent, b)
+    if ra != rb:
+        parent[max(ra, rb)] = min(ra, rb)
+
+
+@njit(cache=True)
+def _labels(parent):
+    """Component labels 0..C-1 from a union-find forest, in order of first appearance."""
+    n = parent.shape[0]
+    labels = np.empty(n, np.int64)
+    for i in range(n):
+        labels[i] = -1
     next_label = 0
     for i in range(n):
         r = _find(parent, i)
@@ -45,12 +50,42 @@ def components(n, ii, jj):
 
 
 @njit(cache=True)
+def components(n, ii, jj):
+    """Component label (N,) of every node of the graph with edges (ii, jj); labels 0..C-1."""
+    parent = np.arange(n)
+    for t in range(ii.shape[0]):
+        _union(parent, ii[t], jj[t])
+    return _labels(parent)
+
+
+@njit(cache=True)
 def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
     """Graph metrics of one snapshot into out_i (4,) and out_f (4,); see graph_metrics."""
     n, dim = pos.shape
-    ii, jj, rr = pairs_within(pos, active, radius)
-    labels = components(n, ii, jj)
-    n_lab = labels.max() + 1
+    # one pass over the cell-list pairs: union-find and nearest neighbours, nothing stored
+    grid = build_grid(pos, active, radius, 4 * n + 64)
+    cand = np.empty(n, np.int64)
+    parent = np.arange(n)
+    nn = np.empty(n)
+    for i in range(n):
+        nn[i] = np.inf
+    closest = np.inf
+    for i in range(n):
+        if not active[i]:
+            continue
+        for t in range(candidates(pos[i], i, grid, cand)):
+            j = cand[t]
+            if j > i:
+                r = distance(pos[i], pos[j])
+                if r <= radius:
+                    _union(parent, i, j)
+                    nn[i] = min(nn[i], r)
+                    nn[j] = min(nn[j], r)
+                    closest = min(closest, r)
+    labels = _labels(parent)
+    n_lab = 0
+    for i in range(n):
+        n_lab = max(n_lab, labels[i] + 1)
     sizes = np.zeros(n_lab, np.int64)
     sums = np.zeros((n_lab, dim))
     n_active = 0
@@ -65,10 +100,6 @@ def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
             if norm > 0.0:
                 for a in range(dim):
                     sums[labels[i], a] += vel[i, a] / norm
-    nn = np.full(n, np.inf)
-    for t in range(ii.shape[0]):
-        nn[ii[t]] = min(nn[ii[t]], rr[t])
-        nn[jj[t]] = min(nn[jj[t]], rr[t])
     n_clusters, smallest, largest, pairs, dot = 0, n, 0, 0, 0.0
     for c in range(n_lab):
         if sizes[c] > 0:
@@ -95,7 +126,7 @@ def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
         n_disc,
     )
     out_f[0] = dot / pairs if pairs > 0 else np.nan
-    out_f[1] = rr.min() if rr.shape[0] > 0 else np.nan
+    out_f[1] = closest if n_nn > 0 else np.nan
     out_f[2] = nn_sum / n_nn if n_nn > 0 else np.nan
     out_f[3] = nn_max if n_nn > 0 else np.nan
     return n_active

@@ -131,11 +131,7 @@ def distance2(a, b):
 
 @njit(cache=True, inline="always")
 def distance(a, b):
-    s = 0.0
-    for k in range(a.shape[0]):
-        d = a[k] - b[k]
-        s += d * d
-    return np.sqrt(s)
+    return np.sqrt(distance2(a, b))
 
 
 @njit(cache=True)
