@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from skyflock import rng
 from skyflock.config.schema import Scenario
@@ -10,7 +11,6 @@ from skyflock.errors import ConfigError
 from skyflock.sim import controllers
 from skyflock.sim.comms import LINKS
 from skyflock.sim.controllers.base import ARENA_SHAPES, MISSION_KINDS
-from skyflock.sim.neighbors import pairs_within
 from skyflock.sim.sensing import initial_errors
 from skyflock.sim.state import Model, State, history_slots
 
@@ -64,18 +64,20 @@ def placement(sc: Scenario) -> np.ndarray:
     gen = rng.stream(sc.run.seed, "placement")
     if sw.placement == "grid":
         return _grid(sw.count, dim, sw.extent, sw.min_separation, gen)
-    pts = _draw(gen, sw.placement, sw.count, dim, sw.extent)
-    for _ in range(200):
-        clash = _clashing(pts, sw.min_separation)
-        if not clash.any():
-            return pts
-        pts[clash] = _draw(gen, sw.placement, int(clash.sum()), dim, sw.extent)
-    raise ConfigError(
-        "swarm.min_separation",
-        sw.min_separation,
-        f"small enough to place {sw.count} drones in a {sw.placement} of extent "
-        f"{sw.extent} m ({int(clash.sum())} still too close after 200 redraws)",
-    )
+    accepted = np.empty((sw.count, dim))
+    n_ok, tries = 0, 0
+    while n_ok < sw.count and tries < 50 * sw.count + 10_000:
+        batch = _draw(gen, sw.placement, 2 * (sw.count - n_ok) + 64, dim, sw.extent)
+        n_ok = _sequential_accept(accepted, n_ok, batch, sw.min_separation, sw.extent)
+        tries += len(batch)
+    if n_ok < sw.count:
+        raise ConfigError(
+            "swarm.min_separation",
+            sw.min_separation,
+            f"small enough to place {sw.count} drones in a {sw.placement} of extent "
+            f"{sw.extent} m (only {n_ok} fitted)",
+        )
+    return accepted
 
 
 def _draw(gen: np.random.Generator, shape: str, count: int, dim: int, extent: float):
@@ -89,18 +91,49 @@ def _draw(gen: np.random.Generator, shape: str, count: int, dim: int, extent: fl
     return out[:count]
 
 
-def _clashing(pts: np.ndarray, min_sep: float) -> np.ndarray:
-    """Mask of the points to redraw: the later one of every pair closer than ``min_sep``.
+@njit(cache=True)
+def _sequential_accept(accepted, n_ok, pts, min_sep, extent):
+    """Random sequential adsorption: keep each candidate at least ``min_sep`` from all kept.
 
-    Keeping the earlier point of each pair leaves a set with no pair closer than
-    ``min_sep``; the redrawn points are checked again against everyone.
+    A grid of linked lists (cells >= min_sep) holds the kept points; returns the new count.
     """
-    if min_sep <= 0:
-        return np.zeros(len(pts), bool)
-    _, jj, rr = pairs_within(pts, np.ones(len(pts), np.bool_), min_sep)
-    mask = np.zeros(len(pts), bool)
-    mask[jj[rr < min_sep]] = True
-    return mask
+    n, dim = accepted.shape
+    per = max(1, min(int(extent / max(min_sep, 1e-12)) + 1, int((4 * n + 64) ** (1 / dim))))
+    size = extent / per
+    head = np.full(per**dim, -1, np.int64)
+    nxt = np.empty(n, np.int64)
+    kept = n_ok  # points already kept before this batch: only indexed, never tested
+    for t in range(kept + pts.shape[0]):
+        if n_ok == n:
+            break
+        p = accepted[t] if t < kept else pts[t - kept]
+        cx = min(int((p[0] + 0.5 * extent) / size), per - 1)
+        cy = min(int((p[1] + 0.5 * extent) / size), per - 1)
+        cz = min(int((p[2] + 0.5 * extent) / size), per - 1) if dim == 3 else 0
+        fresh = t >= kept
+        ok = True
+        if fresh:
+            for x in range(max(cx - 1, 0), min(cx + 2, per)):
+                for y in range(max(cy - 1, 0), min(cy + 2, per)):
+                    for z in range(max(cz - 1, 0), min(cz + 2, per) if dim == 3 else 1):
+                        q = head[(x * per + y) * per + z if dim == 3 else x * per + y]
+                        while q >= 0 and ok:
+                            d2 = 0.0
+                            for a in range(dim):
+                                d2 += (p[a] - accepted[q, a]) ** 2
+                            ok = d2 >= min_sep * min_sep
+                            q = nxt[q]
+            if not ok:
+                continue
+            for a in range(dim):
+                accepted[n_ok, a] = p[a]
+        slot = n_ok if fresh else t
+        c = (cx * per + cy) * per + cz if dim == 3 else cx * per + cy
+        nxt[slot] = head[c]
+        head[c] = slot
+        if fresh:
+            n_ok += 1
+    return n_ok
 
 
 def _grid(count, dim, extent, min_sep, gen):
