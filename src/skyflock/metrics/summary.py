@@ -36,7 +36,8 @@ def add_time_series(traj: Trajectory) -> Trajectory:
 def steady_window(traj: Trajectory, fraction: float = STEADY_FRACTION) -> Trajectory:
     """The records with time >= (1 - fraction) * duration."""
     t_end = float(traj.time[-1])
-    return traj.sel(time=slice(t_end * (1.0 - fraction), None))
+    start = t_end * (1.0 - fraction) - 1e-9 * max(1.0, t_end)  # 600 s -> from 400 s, not 401
+    return traj.sel(time=slice(start, None))
 
 
 def fitness(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, float]:
