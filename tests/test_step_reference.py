@@ -169,3 +169,24 @@ def test_thread_count_does_not_change_the_numbers():
     assert np.array_equal(a.pos.values, b.pos.values)
     assert np.array_equal(a.vel.values, b.vel.values)
     assert np.array_equal(a.neighbors_heard.values[1:], b.neighbors_heard.values[1:])
+
+
+def test_interrupted_run_keeps_what_was_recorded(monkeypatch):
+    """Ctrl-C (KeyboardInterrupt) with keep_partial: the records so far, marked incomplete."""
+    calls = {"n": 0}
+
+    def progress(k, total):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise KeyboardInterrupt
+
+    sc = load_scenario("tiny")
+    traj = simulate(sc, progress=progress, keep_partial=True)
+    assert traj.attrs["complete"] == 0
+    assert traj.sizes["time"] == 6  # t = 0 and the five records before the interrupt
+    full = simulate(sc)
+    assert full.attrs["complete"] == 1
+    np.testing.assert_array_equal(traj.pos.values, full.pos.values[:6])
+    calls["n"] = 0
+    with pytest.raises(KeyboardInterrupt):
+        simulate(sc, progress=progress)

@@ -15,11 +15,14 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     metrics: bool = True,
     threads: int | None = None,
+    keep_partial: bool = False,
 ) -> Trajectory:
     """Run a scenario (object, preset name or TOML path) and return its trajectory.
 
     With ``metrics`` the per-time order parameters (``skyflock.metrics``) are added.
     ``threads`` (default: $SKYFLOCK_THREADS or the usable cores) only changes speed.
+    With ``keep_partial``, Ctrl-C returns the part recorded so far (``attrs["complete"]``
+    is then 0) instead of raising.
     """
     from skyflock.sim.run import run
 
@@ -28,7 +31,7 @@ def simulate(
         from skyflock.config import apply_overrides, validate
 
         sc = validate(apply_overrides(config.model_dump(mode="json"), overrides))
-    traj = to_trajectory(run(sc, progress, threads))
+    traj = to_trajectory(run(sc, progress, threads, keep_partial))
     if metrics:
         from skyflock.metrics import add_time_series
 

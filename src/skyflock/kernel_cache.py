@@ -58,3 +58,8 @@ def _module_names() -> set[str]:
     for folder in KERNEL_DIRS:
         names.update(p.stem for p in (PACKAGE / folder).glob("*.py"))
     return names
+
+
+def is_warm() -> bool:
+    """True when the main time-loop kernel is already in numba's on-disk cache."""
+    return any(any(d.glob("step.advance-*.nbi")) for d in _cache_dirs() if d.is_dir())

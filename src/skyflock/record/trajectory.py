@@ -23,7 +23,12 @@ AXES = ("x", "y", "z")
 
 
 def to_trajectory(rec: Recording) -> Trajectory:
-    """Wrap a :class:`Recording` into a Dataset (arrays are not copied)."""
+    """Wrap a :class:`Recording` into a Dataset (arrays are not copied).
+
+    An interrupted recording keeps only its records and has ``attrs["complete"] = 0``.
+    """
+    complete = rec.complete
+    rec = rec.filled()
     sc = rec.scenario
     dim = rec.pos.shape[2]
     c = rec.counters
@@ -75,6 +80,7 @@ def to_trajectory(rec: Recording) -> Trajectory:
             "seed": sc.run.seed,
             "skyflock_version": __version__,
             "steps_per_record": round(sc.run.record_interval / sc.run.dt),
+            "complete": int(complete),
         },
     )
     return ds

@@ -47,6 +47,18 @@ class Recording:
     counters: np.ndarray  # (T, ACC_SIZE) int64
     model: Model
     final: State
+    recorded: int = 1  # records filled so far; all of them unless interrupted
+
+    @property
+    def complete(self) -> bool:
+        """True when every record of the run was made."""
+        return self.recorded == self.times.shape[0]
+
+    def filled(self) -> Recording:
+        """This recording cut to the records actually made."""
+        r = self.recorded
+        return Recording(self.scenario, self.times[:r], self.pos[:r], self.vel[:r],
+                         self.active[:r], self.counters[:r], self.model, self.final, r)  # fmt: skip
 
 
 def refreshes_in(k: int, n: int, every: int) -> int:
@@ -67,8 +79,12 @@ def run(
     sc: Scenario,
     progress: Callable[[int, int], None] | None = None,
     threads: int | None = None,
+    keep_partial: bool = False,
 ) -> Recording:
     """Simulate a scenario and record it (no metrics; see ``skyflock.simulate``).
+
+    With ``keep_partial``, Ctrl-C ends the run early and returns the records made so far
+    (``Recording.complete`` is then False) instead of raising KeyboardInterrupt.
 
     Swarms of at least PARALLEL_MIN_AGENTS agents split each refresh over ``threads``
     threads; every agent's command depends only on its own view, so the numbers are
@@ -100,24 +116,28 @@ def run(
     draws = _prefetch(_noise_chunks(sc, m, chunks, n, dim))
     ii, jj = collision_candidates(m, st)
     acc = np.zeros(ACC_SIZE, dtype=np.int64)
-    with ThreadPoolExecutor(max_workers=threads) as pool:
-        for (k, n_steps), (noise, gps) in zip(chunks, draws, strict=True):
-            used, sensed = 0, False
-            if threaded and k % m.refresh_steps == 0:
-                used = sense(m, st, k, gps, 0)
-                _threaded_refresh(pool, threads, m, st, k // m.refresh_steps, params, arena,
-                                  mission, acc)  # fmt: skip
-                sensed = True
-            ii, jj = advance(m, st, k, n_steps, params, arena, mission, noise, gps, ii, jj, acc,
-                             used, sensed)  # fmt: skip
-            k += n_steps
-            if k % every == 0:
-                t = k // every
-                _snapshot(rec, t, st)
-                rec.counters[t] = acc
-                acc[:] = 0
-            if progress is not None:
-                progress(k, total)
+    try:
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            for (k, n_steps), (noise, gps) in zip(chunks, draws, strict=True):
+                used, sensed = 0, False
+                if threaded and k % m.refresh_steps == 0:
+                    used = sense(m, st, k, gps, 0)
+                    _threaded_refresh(pool, threads, m, st, k // m.refresh_steps, params, arena,
+                                      mission, acc)  # fmt: skip
+                    sensed = True
+                ii, jj = advance(m, st, k, n_steps, params, arena, mission, noise, gps, ii, jj,
+                                 acc, used, sensed)  # fmt: skip
+                k += n_steps
+                if k % every == 0:
+                    _snapshot(rec, k // every, st)
+                    rec.counters[k // every] = acc
+                    acc[:] = 0
+                    rec.recorded = k // every + 1
+                if progress is not None:
+                    progress(k, total)
+    except KeyboardInterrupt:
+        if not keep_partial:
+            raise
     return rec
 
 
