@@ -29,12 +29,14 @@ def overview(traj: Trajectory, path: str | Path | None = None):
     t = traj.time.values
     ax_order.plot(t, traj.phi_corr, label=r"$\varphi_{corr}$ (velocity correlation)")
     ax_order.set_ylabel(r"$\varphi_{corr}$")
-    ax_order.set_ylim(-0.05, 1.05)
     ax_speed = ax_order.twinx()
     ax_speed.plot(t, traj.phi_vel, color="tab:orange", label=r"$\varphi_{vel}$ (mean speed)")
     ax_speed.set_ylabel(r"$\varphi_{vel}$ (m/s)")
     lines = ax_order.get_lines() + ax_speed.get_lines()
-    ax_order.legend(lines, [ln.get_label() for ln in lines], loc="lower right")
+    ax_speed.set_ylim(0, 1.35 * max(float(np.nanmax(traj.phi_vel.values)), 1e-9))
+    ax_order.set_ylim(-0.05, 1.35)
+    ax_order.legend(lines, [ln.get_label() for ln in lines], loc="upper left", ncols=2,
+                    fontsize=9)  # fmt: skip
     ax_order.set_title("Order parameters")
     ax_order.grid(alpha=0.3)
     ax_dist = fig.add_subplot(grid[1, 1], sharex=ax_order)
@@ -44,8 +46,9 @@ def overview(traj: Trajectory, path: str | Path | None = None):
                     label=f"collision distance ({sc.vehicle.collision_distance:g} m)")  # fmt: skip
     ax_dist.set_xlabel("time (s)")
     ax_dist.set_ylabel("distance (m)")
-    ax_dist.set_ylim(bottom=0)
-    ax_dist.legend(loc="upper right")
+    top = np.nanmax(traj.nn_mean.values) if np.isfinite(traj.nn_mean.values).any() else 10.0
+    ax_dist.set_ylim(0, 1.5 * max(top, sc.vehicle.collision_distance))
+    ax_dist.legend(loc="upper right", ncols=2, fontsize=9)
     ax_dist.grid(alpha=0.3)
     fig.suptitle(
         f"skyflock: {sc.swarm.count} drones, {sc.controller.name}, "
@@ -63,10 +66,13 @@ def _trajectories(ax, traj: Trajectory, sc) -> None:
     norm = plt.Normalize(t[0], t[-1])
     for i in range(pos.shape[1]):
         seg = np.stack([pos[:-1, i], pos[1:, i]], axis=1)
-        lc = LineCollection(seg, cmap="viridis", norm=norm, linewidths=0.6, alpha=0.8)
+        lc = LineCollection(seg, cmap="viridis", norm=norm, linewidths=0.5, alpha=0.5)
         lc.set_array(t[1:])
         ax.add_collection(lc)
-    ax.scatter(pos[-1, :, 0], pos[-1, :, 1], s=8, color="black", zorder=3, label="final position")
+    vel = traj.vel.values[-1, :, :2]
+    ax.quiver(pos[-1, :, 0], pos[-1, :, 1], vel[:, 0], vel[:, 1], color="black", zorder=3,
+              angles="xy", scale_units="inches", scale=25, width=0.003,
+              label="final position and velocity")  # fmt: skip
     if sc.arena.shape == "square":
         h = sc.arena.size / 2
         ax.plot([-h, h, h, -h, -h], [-h, -h, h, h, -h], color="gray", lw=1.5, label="arena")
