@@ -55,3 +55,16 @@ def test_every_preset_runs_at_tiny_size(name):
     traj = simulate(sc)
     assert traj.sizes["time"] == 4
     assert np.isfinite(traj.phi_corr.values[1:]).all()
+
+
+@pytest.mark.slow
+def test_free_preset_migrates_as_one_flock():
+    traj = simulate("free")
+    s = summary(traj)
+    assert s["phi_corr"] > 0.9
+    assert s["n_clusters"] == pytest.approx(1.0)
+    assert s["collision_events_total"] == 0
+    travelled = float(
+        traj.pos.isel(time=-1).mean("agent")[0] - traj.pos.isel(time=0).mean("agent")[0]
+    )
+    assert travelled > 0.8 * 600 * 4.0 * 0.8  # most of v_flock * T towards +x
