@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 import xarray as xr
-from numba import njit
 
 from skyflock.record import Trajectory, scenario_of
+from skyflock.sim.jit import kernel
 from skyflock.sim.neighbors import build_grid, candidates, distance
 
 
-@njit(cache=True)
+@kernel
 def _find(parent, i):
     root = i
     while parent[root] != root:
@@ -25,14 +25,14 @@ def _find(parent, i):
     return root
 
 
-@njit(cache=True)
+@kernel
 def _union(parent, a, b):
     ra, rb = _find(parent, a), _find(parent, b)
     if ra != rb:
         parent[max(ra, rb)] = min(ra, rb)
 
 
-@njit(cache=True)
+@kernel
 def _labels(parent):
     """Component labels 0..C-1 from a union-find forest, in order of first appearance."""
     n = parent.shape[0]
@@ -49,7 +49,7 @@ def _labels(parent):
     return labels
 
 
-@njit(cache=True)
+@kernel
 def components(n, ii, jj):
     """Component label (N,) of every node of the graph with edges (ii, jj); labels 0..C-1."""
     parent = np.arange(n)
@@ -58,7 +58,7 @@ def components(n, ii, jj):
     return _labels(parent)
 
 
-@njit(cache=True)
+@kernel
 def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
     """Graph metrics of one snapshot into out_i (4,) and out_f (4,); see graph_metrics."""
     n, dim = pos.shape
@@ -132,7 +132,7 @@ def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
     return n_active
 
 
-@njit(cache=True)
+@kernel
 def _all_snapshots(pos, vel, active, radius):
     n_t = pos.shape[0]
     out_i = np.zeros((n_t, 4), np.int64)

@@ -7,15 +7,14 @@ is counter-based on (stream key, refresh index, receiver, sender): one per link 
 
 from __future__ import annotations
 
-from numba import njit
-
+from skyflock.sim.jit import kernel
 from skyflock.sim.rngkernel import hash_uniform
 
 LINKS = {"disk": 0, "lossy": 1}
 DISK, LOSSY = LINKS["disk"], LINKS["lossy"]
 
 
-@njit(cache=True)
+@kernel
 def link_ok(kind, r, comm_range, loss_p, loss_range, key, refresh, receiver, sender):
     """True when a message from ``sender`` reaches ``receiver`` (r: true distance, m)."""
     if r > comm_range:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from skyflock import rng
 from skyflock.config.schema import Scenario
@@ -11,6 +10,7 @@ from skyflock.errors import ConfigError
 from skyflock.sim import controllers
 from skyflock.sim.comms import LINKS
 from skyflock.sim.controllers.base import ARENA_SHAPES, MISSION_KINDS
+from skyflock.sim.jit import kernel
 from skyflock.sim.sensing import initial_errors
 from skyflock.sim.state import Model, State, history_slots
 
@@ -91,7 +91,7 @@ def _draw(gen: np.random.Generator, shape: str, count: int, dim: int, extent: fl
     return out[:count]
 
 
-@njit(cache=True)
+@kernel
 def _sequential_accept(accepted, n_ok, pts, min_sep, extent):
     """Random sequential adsorption: keep each candidate at least ``min_sep`` from all kept.
 

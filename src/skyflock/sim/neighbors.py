@@ -12,10 +12,11 @@ scanned block holds every agent within the radius.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from skyflock.sim.jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def build_grid(pos, active, radius, max_cells):
     """Cell list of the active agents for searches within ``radius``.
 
@@ -79,13 +80,13 @@ def build_grid(pos, active, radius, max_cells):
     return lo, size, dims, start, order, reach
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def cell_coord(x, lo, size, dims, a):
     c = int((x - lo[a]) / size)
     return min(max(c, 0), dims[a] - 1)
 
 
-@njit(cache=True)
+@kernel
 def cell_index(p, lo, size, dims):
     flat = 0
     for a in range(p.shape[0]):
@@ -93,7 +94,7 @@ def cell_index(p, lo, size, dims):
     return flat
 
 
-@njit(cache=True)
+@kernel
 def candidates(p, exclude, grid, out):
     """Write into ``out`` every grid agent in the block of cells around point ``p``.
 
@@ -120,7 +121,7 @@ def candidates(p, exclude, grid, out):
     return count
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def distance2(a, b):
     s = 0.0
     for k in range(a.shape[0]):
@@ -129,12 +130,12 @@ def distance2(a, b):
     return s
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def distance(a, b):
     return np.sqrt(distance2(a, b))
 
 
-@njit(cache=True)
+@kernel
 def pairs_within(pos, active, radius):
     """All pairs i < j of active agents with distance <= ``radius``, via the cell list.
 

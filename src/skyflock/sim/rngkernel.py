@@ -8,21 +8,22 @@ The mixer is SplitMix64's finaliser.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from skyflock.sim.jit import kernel
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _mix(z):
     z = (z ^ (z >> np.uint64(30))) * _M1
     z = (z ^ (z >> np.uint64(27))) * _M2
     return z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True)
+@kernel
 def hash_uniform(key, a, b, c):
     """Uniform draw on [0, 1) from a 63-bit ``key`` and three non-negative counters."""
     z = _mix(np.uint64(key) + _GOLDEN * (np.uint64(a) + np.uint64(1)))

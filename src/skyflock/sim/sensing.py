@@ -14,7 +14,8 @@ discrete process, which is what the simulator starts from and what the tests che
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from skyflock.sim.jit import kernel
 
 
 def transition(h: float, damping: float, spring: float, noise: float):
@@ -47,7 +48,7 @@ def initial_errors(rng: np.random.Generator, shape, h, damping, spring, noise):
     return chol[0, 0] * z[0], chol[1, 0] * z[0] + chol[1, 1] * z[1]
 
 
-@njit(cache=True)
+@kernel
 def gps_step(err, rate, xi, h, damping, spring, gain):
     """Advance one GPS error process in place; ``gain`` = sqrt(2*lambda*sigma_gps*h)."""
     n, dim = err.shape

@@ -13,17 +13,17 @@ One step, all agents from one snapshot (synchronous update):
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from skyflock.sim import state
 from skyflock.sim.comms import DISK, link_ok
 from skyflock.sim.controllers.dispatch import command
-from skyflock.sim.neighbors import build_grid, candidates, distance, distance2, pairs_within
+from skyflock.sim.jit import kernel
+from skyflock.sim.neighbors import build_grid, candidates, distance, pairs_within
 from skyflock.sim.sensing import gps_step
 from skyflock.sim.vehicle import vehicle_step
 
 
-@njit(cache=True)
+@kernel
 def copy_into(dst, src):
     """dst[...] = src for two (N, D) arrays, as a plain loop (cheap to compile)."""
     n, dim = src.shape
@@ -32,7 +32,7 @@ def copy_into(dst, src):
             dst[i, a] = src[i, a]
 
 
-@njit(cache=True)
+@kernel
 def broadcast(m, st, slot):
     """Store true state + broadcast GPS error of every agent into history ``slot``."""
     n, dim = st.pos.shape
@@ -42,7 +42,7 @@ def broadcast(m, st, slot):
             st.hist_vel[slot, i, a] = st.vel[i, a] + st.sent_rate[i, a]
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params, arena,
                    mission, cmd):  # fmt: skip
     """Views and commands of agents first..last-1; returns (pairs in range, links heard).
@@ -69,7 +69,9 @@ def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params
         k = 0
         for t in range(c):
             j = cand[t]
-            r2 = distance2(pos[i], pos[j])
+            r2 = 0.0
+            for a in range(dim):  # scalar loop: no row views in the hottest loop
+                r2 += (pos[i, a] - pos[j, a]) ** 2
             if r2 <= range2:
                 in_range += 1
                 if m.link == DISK or link_ok(
@@ -98,7 +100,7 @@ def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params
     return in_range, heard
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def refresh_view(m, st, refresh):
     """What refresh ``refresh`` reads: the delayed broadcasts and a cell list of true positions."""
     slot = refresh % st.hist_pos.shape[0]
@@ -106,14 +108,14 @@ def refresh_view(m, st, refresh):
     return st.hist_pos[slot], st.hist_vel[slot], grid
 
 
-@njit(cache=True)
+@kernel
 def count_links(acc, in_range, heard):
     acc[state.ACC_PAIRS_IN_RANGE] += in_range
     acc[state.ACC_LINKS_OK] += heard
     acc[state.ACC_REFRESHES] += 1
 
 
-@njit(cache=True)
+@kernel
 def refresh_commands(m, st, refresh, params, arena, mission, acc):
     """Recompute every active agent's held command (DESIGN section 2, steps 2-5), serially.
 
@@ -125,7 +127,7 @@ def refresh_commands(m, st, refresh, params, arena, mission, acc):
     count_links(acc, in_range, heard)
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def sense(m, st, k, gps_noise, used):
     """Stages 1-2 of step k: GPS errors (at a refresh) and the broadcast for t + t_del.
 
@@ -143,7 +145,7 @@ def sense(m, st, k, gps_noise, used):
     return used
 
 
-@njit(cache=True)
+@kernel
 def outer_noise(vel, active, xi, gain):
     """v += sqrt(2 sigma_out dt) xi for every active agent (xi: (N, D) standard normals)."""
     n, dim = vel.shape
@@ -153,7 +155,7 @@ def outer_noise(vel, active, xi, gain):
                 vel[i, a] += gain * xi[i, a]
 
 
-@njit(cache=True)
+@kernel
 def move_positions(pos, prev, vel, active, dt):
     """x <- x + v_old dt for active agents; keeps the old positions in ``prev``."""
     n, dim = pos.shape
@@ -165,7 +167,7 @@ def move_positions(pos, prev, vel, active, dt):
                 pos[i, a] += vel[i, a] * dt
 
 
-@njit(cache=True)
+@kernel
 def collision_candidates(m, st):
     """Verlet list: pairs within r_coll + skin now (rebuilt when anyone moved skin/2)."""
     ii, jj, _ = pairs_within(st.pos, st.active, m.collision_distance + m.skin)
@@ -173,7 +175,7 @@ def collision_candidates(m, st):
     return ii, jj
 
 
-@njit(cache=True)
+@kernel
 def needs_rebuild(m, st):
     half2 = (0.5 * m.skin) ** 2
     n, dim = st.pos.shape
@@ -186,7 +188,7 @@ def needs_rebuild(m, st):
     return False
 
 
-@njit(cache=True)
+@kernel
 def count_collisions(m, st, ii, jj, acc):
     """Add colliding pairs (pair-steps) and new contacts (events) to ``acc``."""
     rc = m.collision_distance
@@ -198,7 +200,7 @@ def count_collisions(m, st, ii, jj, acc):
                 acc[state.ACC_COLL_EVENTS] += 1
 
 
-@njit(cache=True)
+@kernel
 def motion(m, st, noise, s, ii, jj, acc):
     """Stages 4-6: vehicle, outer noise, positions, collisions. Returns the Verlet list."""
     vehicle_step(st.vel, st.own_rate, st.command, st.active, m.dt, m.tau, m.a_max, m.v_max,
@@ -213,7 +215,7 @@ def motion(m, st, noise, s, ii, jj, acc):
     return ii, jj
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def advance(m, st, k0, n_steps, params, arena, mission, noise, gps_noise, ii, jj, acc, used,
             first_sensed):  # fmt: skip
     """Run steps k0 .. k0 + n_steps - 1 in compiled code.

@@ -7,10 +7,11 @@ Virágh et al. 2014, Bioinspir. Biomim. 9:025012 (first-order velocity tracking)
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from skyflock.sim.jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def vehicle_step(vel, rate, command, active, dt, tau, a_max, v_max, out):
     """Write into ``out`` (N, D) every active agent's velocity after one step, before noise.
 

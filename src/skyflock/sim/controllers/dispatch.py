@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from numba import njit
-
 from skyflock.sim.controllers import vasarhelyi
+from skyflock.sim.jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def command(ident, own_pos, own_vel, nb_pos, nb_vel, params, arena, mission, out):
     """Run controller ``ident``; returns False when ``ident`` is unknown."""
     if ident == vasarhelyi.IDENT:

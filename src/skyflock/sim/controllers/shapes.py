@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from skyflock.sim.jit import kernel
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def braking_curve(r, a, p):
     """D(r, a, p): the largest speed from which one can stop within distance r, in m/s.
 
@@ -20,7 +21,7 @@ def braking_curve(r, a, p):
     return np.sqrt(2.0 * a * r - a * a / (p * p))
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def smooth_cutoff(x, radius, width):
     """s(x, R, d): 0 for x <= R, (1 - cos(pi (x - R)/d))/2 on (R, R + d), 1 beyond.
 

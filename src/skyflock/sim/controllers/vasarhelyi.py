@@ -19,11 +19,11 @@ speed limit. With a target, self-propulsion points to it with speed v_flock*s(x,
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from skyflock.config.schema import Vasarhelyi
 from skyflock.sim.controllers.base import ControllerSpec, register
 from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
+from skyflock.sim.jit import kernel
 
 IDENT = 0
 (V_FLOCK, R0_REP, P_REP, V_REP_MAX, R0_FRICT, C_FRICT, V_FRICT, P_FRICT, A_FRICT,
@@ -41,7 +41,7 @@ def pack(cfg: Vasarhelyi) -> np.ndarray:
     )  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _friction(v_own, v_other, r, r0, c, slack, p, a, out):
     """Add c*(|dv| - v_allowed)(v_other - v_own)/|dv| where |dv| exceeds v_allowed."""
     dim = v_own.shape[0]
@@ -57,7 +57,7 @@ def _friction(v_own, v_other, r, r0, c, slack, p, a, out):
             out[k] += f * (v_other[k] - v_own[k])
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _wall(v, ux, uy, dist, prm, out):
     """Shill agent moving at v_shill along the inward unit vector (ux, uy), ``dist`` away."""
     vs = prm[V_SHILL]
@@ -75,7 +75,7 @@ def _wall(v, ux, uy, dist, prm, out):
             out[k] -= f * v[k]
 
 
-@njit(cache=True)
+@kernel
 def _walls(x, v, prm, arena, out):
     """Walls as shill agents; signed distance to the wall (negative outside the arena)."""
     half = 0.5 * arena[1]
@@ -90,7 +90,7 @@ def _walls(x, v, prm, arena, out):
             _wall(v, -x[0] / rho, -x[1] / rho, half - rho, prm, out)
 
 
-@njit(cache=True)
+@kernel
 def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]
@@ -106,11 +106,13 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
     for k in range(dim):
         out[k] = preferred * out[k] / norm if norm > TINY else 0.0
     r0_rep2 = prm[R0_REP] * prm[R0_REP]
+    r0_frict2 = prm[R0_FRICT] * prm[R0_FRICT]
     for j in range(nb_pos.shape[0]):
         r2 = 0.0
         for k in range(dim):
             r2 += (own_pos[k] - nb_pos[j, k]) ** 2
-        r = np.sqrt(r2)
+        # r is needed only for repulsion and beyond r0_frict (where D > 0): skip the sqrt
+        r = np.sqrt(r2) if (r2 < r0_rep2 or r2 > r0_frict2) else prm[R0_FRICT]
         if 0.0 < r2 < r0_rep2:
             push = min(prm[P_REP] * (prm[R0_REP] - r), prm[V_REP_MAX]) / r
             for k in range(dim):
