@@ -54,3 +54,13 @@ def test_history_ring_starts_with_the_initial_broadcast():
     np.testing.assert_allclose(st.hist_pos[0], st.pos + st.sent_err)
     speeds = np.linalg.norm(st.vel, axis=1)
     np.testing.assert_allclose(speeds, sc.swarm.speed)
+
+
+def test_default_preset_placement_respects_min_separation_over_many_seeds():
+    """Regression: cells smaller than min_separation once let close pairs through (seed 41)."""
+    worst = np.inf
+    for seed in range(80):
+        pos = placement(load_scenario("default", [f"run.seed={seed}"]))
+        _, _, r = pairs_within_brute(pos, np.ones(len(pos), bool), 10.0)
+        worst = min(worst, r.min() if len(r) else np.inf)
+    assert worst >= 10.0

@@ -78,22 +78,52 @@ def test_phi_coll_normalisation():
 def test_fitness_by_hand():
     n_t, n = 9, 6
     rng = np.random.default_rng(0)
-    pos = rng.uniform(-20, 20, (n_t, n, 2))  # all within range: one cluster
+    pos = rng.uniform(-20, 20, (n_t, n, 2))  # all within range: one cluster of 6
     vel = np.zeros((n_t, n, 2))
     vel[..., 0] = 3.0  # aligned, speed 3 m/s
     traj = synthetic(pos, vel, collision_steps=np.full(n_t, 3))
     parts = fitness(traj)
-    v_flock = load_scenario("tiny").controller.v_flock
-    assert parts["F_speed"] == pytest.approx(math.exp(-((3.0 - v_flock) ** 2) / V_TOL**2))
+    sc = load_scenario("tiny")
+    v_flock, fifth = sc.controller.v_flock, sc.swarm.count / 5
+    # F1 rises as a half-cosine from v_flock - v_tol to v_flock
+    x = (3.0 - (v_flock - V_TOL)) / V_TOL
+    expected_speed = 0.5 * (1 - math.cos(math.pi * x)) if 0 < x < 1 else float(x >= 1)
+    assert parts["F_speed"] == pytest.approx(expected_speed)
     coll = 3 / (100 * n * (n - 1) / 2)
     assert parts["F_coll"] == pytest.approx(A_TOL**2 / (coll + A_TOL) ** 2)
     assert parts["F_disc"] == pytest.approx(1.0)
     assert parts["F_wall"] == pytest.approx(1.0)
+    assert parts["F_cluster"] == pytest.approx(1.0 if n >= fifth else 0.0)
     assert parts["F_corr"] == pytest.approx(1.0)
-    assert parts["fitness"] == pytest.approx(
-        math.prod(v for k, v in parts.items() if k != "fitness")
-    )
+    product = math.prod(v for k, v in parts.items() if k != "fitness")
+    assert parts["fitness"] == pytest.approx(product)
     assert R_TOL > 0
+
+
+def test_fitness_penalises_disconnection_and_small_clusters():
+    """Two far groups of 3 (of 12 planned): clusters smaller than N/5 lower F_cluster."""
+    n_t = 6
+    pos = np.zeros((n_t, 6, 2))
+    pos[:, :3, 0] = [0.0, 10.0, 20.0]
+    pos[:, 3:, 0] = [500.0, 510.0, 520.0]
+    vel = np.zeros((n_t, 6, 2))
+    vel[..., 0] = 4.0
+    parts = fitness(synthetic(pos, vel))
+    fifth = load_scenario("tiny").swarm.count / 5  # 2.4: min cluster 3 > N/5
+    assert fifth < 3
+    assert parts["F_cluster"] == pytest.approx(1.0)
+    pos[:, 5, 0] = 5000.0  # one drone alone: disconnected, min cluster 1
+    parts = fitness(synthetic(pos, vel))
+    assert parts["F_disc"] == pytest.approx(fifth**2 / (1 + fifth) ** 2)
+    x = (1 - 0.0) / fifth
+    assert parts["F_cluster"] == pytest.approx(0.5 * (1 - math.cos(math.pi * x)))
+
+
+def test_phi_corr_ignores_agents_without_heading():
+    vel = np.zeros((1, 4, 2))
+    vel[0, :2, 0] = 1.0  # two moving along +x, two at rest
+    traj = synthetic(np.zeros((1, 4, 2)) + np.arange(4)[None, :, None], vel)
+    assert phi_corr(traj).values[0] == pytest.approx(1.0)
 
 
 def test_summary_uses_the_last_third():

@@ -190,3 +190,14 @@ def test_interrupted_run_keeps_what_was_recorded(monkeypatch):
     calls["n"] = 0
     with pytest.raises(KeyboardInterrupt):
         simulate(sc, progress=progress)
+
+
+def test_chunk_plan_covers_the_run_and_respects_boundaries():
+    for total, every, cap, boundary in [(600, 100, 16, 20), (61, 7, 5, 3), (10, 10, 100, 10)]:
+        plan = run.chunk_plan(total, every, cap, boundary)
+        starts = [k for k, _ in plan]
+        assert sum(n for _, n in plan) == total and starts[0] == 0
+        assert all(a + n == b for (a, n), b in zip(plan, [*starts[1:], total], strict=True))
+        assert all(n <= cap for _, n in plan)
+        assert set(range(0, total, boundary)) <= set(starts)
+        assert set(range(0, total, every)) <= set(starts)

@@ -27,9 +27,10 @@ def _source_hash() -> str:
 
 
 def _cache_dirs() -> list[Path]:
+    """Folders that may hold skyflock's numba cache files (and only skyflock's)."""
     custom = os.environ.get("NUMBA_CACHE_DIR")
-    if custom:
-        return [p for p in Path(custom).rglob("*") if p.is_dir()] + [Path(custom)]
+    if custom:  # numba mirrors the source tree below it: keep to skyflock's own folders
+        return [p for p in Path(custom).rglob("*") if p.is_dir() and "skyflock" in p.parts]
     return [PACKAGE / folder / "__pycache__" for folder in KERNEL_DIRS]
 
 
@@ -45,7 +46,7 @@ def ensure_fresh() -> None:
         for folder in _cache_dirs():
             if folder.is_dir():
                 for f in folder.glob("*.nb[ic]"):
-                    if f.name.split(".")[0] in _module_names() or "skyflock" in str(f):
+                    if f.name.split(".")[0] in _module_names():
                         f.unlink(missing_ok=True)
         stamp.parent.mkdir(parents=True, exist_ok=True)
         stamp.write_text(digest)

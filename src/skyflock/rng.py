@@ -11,8 +11,6 @@ import zlib
 
 import numpy as np
 
-STREAMS = ("placement", "heading", "gps", "links", "outer_noise")
-
 
 def _name_key(name: str) -> int:
     return zlib.crc32(name.encode())

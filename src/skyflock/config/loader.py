@@ -26,8 +26,8 @@ def list_presets() -> dict[str, str]:
     out = {}
     for entry in sorted(resources.files(PRESET_PACKAGE).iterdir(), key=lambda p: p.name):
         if entry.name.endswith(".toml"):
-            first = entry.read_text().splitlines()[0] if entry.read_text() else ""
-            out[entry.name[:-5]] = first.lstrip("# ").strip()
+            lines = entry.read_text().splitlines()
+            out[entry.name[:-5]] = lines[0].lstrip("# ").strip() if lines else ""
     return out
 
 
@@ -161,7 +161,9 @@ def _allowed_text(loc: list[str], data: dict[str, Any], msg: str) -> str:
                 parts.append(f"{sym} {getattr(meta, attr)}")
     kind = getattr(info.annotation, "__name__", str(info.annotation))
     rng = " and ".join(parts)
-    text = f"{kind} {rng}".strip() if rng else msg
+    text = f"{kind} {rng}".strip() if rng else kind
     if "finite" in msg:
         text = f"a finite {text}"
+    elif not rng:
+        text = msg
     return f"{text} ({info.description})" if info.description else text

@@ -109,7 +109,7 @@ class Vehicle(Section):
 
     tau: float = Field(1.0, gt=0, description="Velocity time constant tau, in s.")
     a_max: float = Field(6.0, gt=0, description="Maximum acceleration magnitude, in m/s^2.")
-    v_max: float = Field(12.0, gt=0, description="Maximum speed of the airframe, in m/s.")
+    v_max: float = Field(12.0, gt=0, le=200, description="Maximum speed of the airframe, in m/s.")
     collision_distance: float = Field(
         3.0, gt=0, description="r_coll: two drones closer than this collide, in m."
     )
@@ -162,7 +162,7 @@ class Vasarhelyi(ControllerConfig):
     """Parameters of the Vásárhelyi et al. 2018 flocking model (Sci. Robot. 3:eaat3536)."""
 
     name: Literal["vasarhelyi"] = "vasarhelyi"
-    v_flock: float = Field(4.0, gt=0, description="Preferred flocking speed, in m/s.")
+    v_flock: float = Field(4.0, gt=0, le=100, description="Preferred flocking speed, in m/s.")
     r0_rep: float = Field(25.0, gt=0, description="Repulsion range, in m.")
     p_rep: float = Field(0.13, ge=0, description="Repulsion gain, in 1/s.")
     v_rep_max: float = Field(10.0, gt=0, description="Cap on one pair's repulsion, in m/s.")
@@ -179,7 +179,7 @@ class Vasarhelyi(ControllerConfig):
     v_shill: float = Field(13.6, ge=0, description="Speed of the shill agents, in m/s.")
     p_shill: float = Field(3.55, gt=0, description="Braking-curve gain of walls, in 1/s.")
     a_shill: float = Field(3.02, gt=0, description="Braking-curve acceleration of walls, in m/s^2.")
-    v_max: float = Field(6.0, gt=0, description="Cap on the desired speed, in m/s.")
+    v_max: float = Field(6.0, gt=0, le=100, description="Cap on the desired speed, in m/s.")
     speed_limit: Literal["cap", "normalize"] = Field(
         "cap",
         description="cap: |v_d| <= v_max (2018 paper); normalize: |v_d| = the preferred speed "
@@ -220,12 +220,22 @@ class Scenario(Section):
 
     @model_validator(mode="after")
     def _cross_checks(self) -> Scenario:
-        check_whole_steps("sensing.refresh_period", self.sensing.refresh_period, self.run.dt)
-        check_whole_steps("comms.delay", self.comms.delay, self.run.dt)
-        check_whole_steps("run.record_interval", self.run.record_interval, self.run.dt)
-        check_whole_steps("run.duration", self.run.duration, self.run.dt)
+        run = self.run
+        check_whole_steps("sensing.refresh_period", self.sensing.refresh_period, run.dt)
+        check_whole_steps("comms.delay", self.comms.delay, run.dt, minimum=0)
+        check_whole_steps("run.record_interval", run.record_interval, run.dt)
+        check_whole_steps("run.duration", run.duration, run.dt)
+        check_whole_steps("run.duration", run.duration, run.record_interval, "run.record_interval")
+        if self.comms.delay > run.duration:
+            raise _CrossError(
+                "comms.delay", self.comms.delay, f"<= run.duration = {run.duration} s"
+            )
+        if run.dt > self.vehicle.tau:
+            raise _CrossError(
+                "run.dt", run.dt, f"<= vehicle.tau = {self.vehicle.tau} s (stable inertia update)"
+            )
         check_gps_stable(self.sensing)
-        if len(self.mission.target) != self.run.dims:
+        if self.mission.kind != "none" and len(self.mission.target) != run.dims:
             raise _CrossError(
                 "mission.target", self.mission.target, f"{self.run.dims} coordinates (run.dims)"
             )
@@ -278,8 +288,11 @@ def check_gps_stable(sensing: Sensing) -> None:
         )
 
 
-def check_whole_steps(field: str, value: float, dt: float) -> None:
-    """Raise unless ``value`` is a whole number of steps of length ``dt``."""
+def check_whole_steps(
+    field: str, value: float, dt: float, unit: str = "run.dt", minimum: int = 1
+) -> None:
+    """Raise unless ``value`` is a whole number (>= ``minimum``) of steps of length ``dt``."""
     steps = value / dt
-    if abs(steps - round(steps)) > 1e-6:
-        raise _CrossError(field, value, f"a whole multiple of run.dt = {dt} s")
+    if abs(steps - round(steps)) > 1e-6 or round(steps) < minimum:
+        least = ", at least one" if minimum else ""
+        raise _CrossError(field, value, f"a whole multiple of {unit} = {dt} s{least}")

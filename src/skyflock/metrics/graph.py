@@ -87,6 +87,7 @@ def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
     for i in range(n):
         n_lab = max(n_lab, labels[i] + 1)
     sizes = np.zeros(n_lab, np.int64)
+    moving = np.zeros(n_lab, np.int64)  # members with a heading (|v| > 0)
     sums = np.zeros((n_lab, dim))
     n_active = 0
     for i in range(n):
@@ -98,6 +99,7 @@ def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
                 norm += vel[i, a] ** 2
             norm = np.sqrt(norm)
             if norm > 0.0:
+                moving[labels[i]] += 1
                 for a in range(dim):
                     sums[labels[i], a] += vel[i, a] / norm
     n_clusters, smallest, largest, pairs, dot = 0, n, 0, 0, 0.0
@@ -106,10 +108,10 @@ def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
             n_clusters += 1
             smallest = min(smallest, sizes[c])
             largest = max(largest, sizes[c])
-            pairs += sizes[c] * (sizes[c] - 1)
+            pairs += moving[c] * (moving[c] - 1)
             for a in range(dim):
                 dot += sums[c, a] ** 2
-            dot -= sizes[c]
+            dot -= moving[c]
     n_disc, nn_sum, nn_max, n_nn = 0, 0.0, 0.0, 0
     for i in range(n):
         if active[i]:

@@ -30,10 +30,11 @@ def phi_vel(traj: Trajectory) -> xr.DataArray:
 def phi_corr(traj: Trajectory) -> xr.DataArray:
     """Global velocity correlation: mean of v_i.v_j/(|v_i||v_j|) over ordered pairs i != j.
 
-    Computed in O(N) as (|sum_i u_i|^2 - N) / (N (N - 1)) with u_i the unit velocities.
+    Computed in O(N) as (|sum_i u_i|^2 - N) / (N (N - 1)) with u_i the unit velocities;
+    N counts the active agents that move (a zero velocity has no direction).
     """
     u = unit_vectors(traj.vel.values) * traj.active.values[..., None]
-    n = _active_count(traj)
+    n = (np.abs(u).sum(axis=-1) > 0).sum(axis=1)  # agents with a heading (|v| > 0)
     s2 = (u.sum(axis=1) ** 2).sum(axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         val = np.where(n > 1, (s2 - n) / (n * (n - 1)), np.nan)

@@ -5,17 +5,16 @@ Steady state is the last third of the run (documented in docs/model.md).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from skyflock.metrics.graph import graph_metrics
 from skyflock.metrics.order import phi_coll, phi_corr, phi_vel, phi_wall
 from skyflock.record import Trajectory, scenario_of
+from skyflock.sim.controllers.shapes import smooth_cutoff
 
 STEADY_FRACTION = 1.0 / 3.0
 
-# Vásárhelyi et al. 2018 fitness tolerances (their Materials and Methods)
+# Vásárhelyi et al. 2018 fitness tolerances (their Materials and Methods, as we read them)
 V_TOL = 1.5  # m/s
 A_TOL = 3e-5  # collision and disconnection ratios
 R_TOL = 10.0  # m
@@ -40,23 +39,42 @@ def steady_window(traj: Trajectory, fraction: float = STEADY_FRACTION) -> Trajec
     return traj.sel(time=slice(start, None))
 
 
+def step_up(phi: float, phi0: float, width: float) -> float:
+    """F1 of Vásárhelyi et al. 2018: 0 below phi0 - width, 1 above phi0, a half-cosine between.
+
+    It is the smooth cut-off s(phi, phi0 - width, width) of the target seeking (Eq. 8).
+    """
+    return float(smooth_cutoff(phi, phi0 - width, width))
+
+
+def peak(phi: float, tol: float) -> float:
+    """F3 of Vásárhelyi et al. 2018: tol^2 / (phi + tol)^2, 1 at phi = 0."""
+    return tol**2 / (phi + tol) ** 2
+
+
 def fitness(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, float]:
     """Vásárhelyi et al. 2018 fitness over the steady window, with its partial factors.
 
-    F = F_speed F_coll F_disc F_wall F_corr with F_speed = exp(-(phi_vel - v_flock)^2 / v_tol^2),
-    F_coll = a_tol^2/(phi_coll + a_tol)^2, F_disc = the same for the disconnected fraction,
-    F_wall = exp(-phi_wall^2 / r_tol^2), F_corr = max(phi_corr_cluster, 0).
+    F = F_speed F_coll F_disc F_wall F_cluster F_corr, from time averages over the window:
+    F_speed = F1(phi_vel, v_flock, v_tol); F_coll = F3(phi_coll, a_tol);
+    F_disc = F3(mean disconnected agents, N/5); F_wall = exp(-phi_wall^2 / r_tol^2);
+    F_cluster = F1(mean minimum cluster size, N/5, N/5); F_corr = max(phi_corr_cluster, 0).
+    See docs/model.md for how this was read from the paper.
     """
     w = steady_window(_with_series(traj), fraction)
     sc = scenario_of(traj)
     v_flock = getattr(sc.controller, "v_flock", float("nan"))
-    n = w.active.values.sum(axis=1).clip(min=1)
+    fifth = sc.swarm.count / 5
+    mean = {k: float(np.nan_to_num(w[k].mean())) for k in
+            ("phi_vel", "phi_coll", "n_disconnected", "phi_wall", "min_cluster_size",
+             "phi_corr_cluster")}  # fmt: skip
     parts = {
-        "F_speed": math.exp(-((float(w.phi_vel.mean()) - v_flock) ** 2) / V_TOL**2),
-        "F_coll": A_TOL**2 / (float(w.phi_coll.mean()) + A_TOL) ** 2,
-        "F_disc": A_TOL**2 / (float((w.n_disconnected / n).mean()) + A_TOL) ** 2,
-        "F_wall": math.exp(-(float(w.phi_wall.mean()) ** 2) / R_TOL**2),
-        "F_corr": max(float(np.nan_to_num(w.phi_corr_cluster.mean())), 0.0),
+        "F_speed": step_up(mean["phi_vel"], v_flock, V_TOL),
+        "F_coll": peak(mean["phi_coll"], A_TOL),
+        "F_disc": peak(mean["n_disconnected"], fifth),
+        "F_wall": float(np.exp(-((mean["phi_wall"] / R_TOL) ** 2))),
+        "F_cluster": step_up(mean["min_cluster_size"], fifth, fifth),
+        "F_corr": max(mean["phi_corr_cluster"], 0.0),
     }
     parts["fitness"] = float(np.prod(list(parts.values())))
     return parts

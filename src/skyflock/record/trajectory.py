@@ -38,34 +38,34 @@ def to_trajectory(rec: Recording) -> Trajectory:
         in_range = c[:, state.ACC_PAIRS_IN_RANGE] / (refreshes * agents)
         heard = c[:, state.ACC_LINKS_OK] / (refreshes * agents)
         success = c[:, state.ACC_LINKS_OK] / c[:, state.ACC_PAIRS_IN_RANGE]
-    interval = [("time",), {"interval": "sum or mean over the record interval ending at time"}]
+    # counters: summed (or averaged) over the record interval that ends at ``time``
     ds = xr.Dataset(
         {
             "pos": (("time", "agent", "axis"), rec.pos, {"units": "m"}),
             "vel": (("time", "agent", "axis"), rec.vel, {"units": "m/s"}),
             "active": (("time", "agent"), rec.active),
             "collision_steps": (
-                *interval[0:1],
+                "time",
                 c[:, state.ACC_COLL_STEPS],
                 {"long_name": "colliding pairs summed over the steps of the interval"},
             ),
             "collision_events": (
-                *interval[0:1],
+                "time",
                 c[:, state.ACC_COLL_EVENTS],
                 {"long_name": "pairs that came closer than r_coll during the interval"},
             ),
             "neighbors_in_range": (
-                *interval[0:1],
+                "time",
                 in_range,
                 {"long_name": "mean agents within comm range per agent and refresh"},
             ),
             "neighbors_heard": (
-                *interval[0:1],
+                "time",
                 heard,
                 {"long_name": "mean neighbours whose message arrived, per agent and refresh"},
             ),
             "link_success": (
-                *interval[0:1],
+                "time",
                 success,
                 {"long_name": "fraction of in-range links that delivered"},
             ),

@@ -19,7 +19,7 @@ def link_ok(kind, r, comm_range, loss_p, loss_range, key, refresh, receiver, sen
     """True when a message from ``sender`` reaches ``receiver`` (r: true distance, m)."""
     if r > comm_range:
         return False
-    if kind == LOSSY:
+    if kind == LOSSY and loss_p > 0.0:  # (p = 0 with r/r_loss = inf would give 0*inf = nan)
         drop = min(loss_p * (r / loss_range) ** 2, 1.0)
         return hash_uniform(key, refresh, receiver, sender) >= drop
     return True

@@ -53,7 +53,8 @@ def arena_array(sc: Scenario) -> np.ndarray:
 def mission_array(sc: Scenario) -> np.ndarray:
     """Mission in the controller protocol's layout (see controllers.base)."""
     target = np.zeros(3)
-    target[: sc.run.dims] = sc.mission.target
+    if sc.mission.kind != "none":
+        target[: sc.run.dims] = sc.mission.target
     head = [MISSION_KINDS[sc.mission.kind], sc.mission.radius, sc.mission.slowdown]
     return np.array([*head, *target], dtype=np.float64)
 
@@ -95,10 +96,13 @@ def _draw(gen: np.random.Generator, shape: str, count: int, dim: int, extent: fl
 def _sequential_accept(accepted, n_ok, pts, min_sep, extent):
     """Random sequential adsorption: keep each candidate at least ``min_sep`` from all kept.
 
-    A grid of linked lists (cells >= min_sep) holds the kept points; returns the new count.
+    A grid of linked lists (cell side >= min_sep) holds the kept points; returns the new count.
     """
     n, dim = accepted.shape
-    per = max(1, min(int(extent / max(min_sep, 1e-12)) + 1, int((4 * n + 64) ** (1 / dim))))
+    # cells of side extent/per >= min_sep (so the 3^D block around a cell holds every kept
+    # point closer than min_sep), and at most ~4N cells
+    cap = int((4 * n + 64) ** (1 / dim))
+    per = max(1, min(int(extent / min_sep), cap)) if min_sep > 0 else 1
     size = extent / per
     head = np.full(per**dim, -1, np.int64)
     nxt = np.empty(n, np.int64)
@@ -112,7 +116,7 @@ def _sequential_accept(accepted, n_ok, pts, min_sep, extent):
         cz = min(int((p[2] + 0.5 * extent) / size), per - 1) if dim == 3 else 0
         fresh = t >= kept
         ok = True
-        if fresh:
+        if fresh and min_sep > 0:
             for x in range(max(cx - 1, 0), min(cx + 2, per)):
                 for y in range(max(cy - 1, 0), min(cy + 2, per)):
                     for z in range(max(cz - 1, 0), min(cz + 2, per) if dim == 3 else 1):
@@ -123,8 +127,9 @@ def _sequential_accept(accepted, n_ok, pts, min_sep, extent):
                                 d2 += (p[a] - accepted[q, a]) ** 2
                             ok = d2 >= min_sep * min_sep
                             q = nxt[q]
-            if not ok:
-                continue
+        if not ok:
+            continue
+        if fresh:
             for a in range(dim):
                 accepted[n_ok, a] = p[a]
         slot = n_ok if fresh else t

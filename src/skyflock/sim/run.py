@@ -112,7 +112,7 @@ def run(
     threads = threads or default_threads()
     threaded = threads > 1 and n >= PARALLEL_MIN_AGENTS
     cap = max(1, NOISE_BUDGET // (n * dim))
-    chunks = chunk_plan(total, every, min(cap, m.refresh_steps) if threaded else cap)
+    chunks = chunk_plan(total, every, cap, m.refresh_steps if threaded else total)
     draws = _prefetch(_noise_chunks(sc, m, chunks, n, dim))
     ii, jj = collision_candidates(m, st)
     acc = np.zeros(ACC_SIZE, dtype=np.int64)
@@ -155,12 +155,16 @@ def _threaded_refresh(pool, threads, m, st, refresh, params, arena, mission, acc
     count_links(acc, counts[0], counts[1])
 
 
-def chunk_plan(total: int, every: int, cap: int) -> list[tuple[int, int]]:
-    """(first step, length) of each compiled chunk: never across a record point, and
-    never across a multiple of ``cap`` steps."""
+def chunk_plan(total: int, every: int, cap: int, boundary: int) -> list[tuple[int, int]]:
+    """(first step, length) of each compiled chunk.
+
+    A chunk never crosses a record point (multiple of ``every``) or a multiple of
+    ``boundary`` (the refresh period when refreshes are threaded, so that every refresh
+    starts a chunk), and is at most ``cap`` steps long.
+    """
     plan, k = [], 0
     while k < total:
-        n_steps = min(every - k % every, cap - k % cap, total - k)
+        n_steps = min(every - k % every, boundary - k % boundary, cap, total - k)
         plan.append((k, n_steps))
         k += n_steps
     return plan

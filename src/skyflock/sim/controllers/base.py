@@ -24,9 +24,11 @@ import numpy as np
 from skyflock.config.schema import ControllerConfig
 
 # arena array: [shape, size]; shape 0 none, 1 square (side, m), 2 circle (diameter, m)
-ARENA_SHAPES = {"none": 0, "square": 1, "circle": 2}
+SQUARE, CIRCLE = 1.0, 2.0
+ARENA_SHAPES = {"none": 0.0, "square": SQUARE, "circle": CIRCLE}
 # mission array: [kind, radius (m), slowdown (m), target x, y, z (m)]; kind 0 none, 1 target
-MISSION_KINDS = {"none": 0, "target": 1}
+TARGET = 1.0
+MISSION_KINDS = {"none": 0.0, "target": TARGET}
 
 
 @dataclass(frozen=True)
@@ -37,7 +39,6 @@ class ControllerSpec:
     ident: int
     output: str  # "velocity" or "acceleration"
     pack: Callable[[ControllerConfig], np.ndarray]
-    doc: str
 
 
 REGISTRY: dict[str, ControllerSpec] = {}

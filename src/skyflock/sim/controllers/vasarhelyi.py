@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock.config.schema import Vasarhelyi
-from skyflock.sim.controllers.base import ControllerSpec, register
+from skyflock.sim.controllers.base import CIRCLE, SQUARE, TARGET, ControllerSpec, register
 from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
 from skyflock.sim.jit import kernel
 
@@ -79,12 +79,12 @@ def _wall(v, ux, uy, dist, prm, out):
 def _walls(x, v, prm, arena, out):
     """Walls as shill agents; signed distance to the wall (negative outside the arena)."""
     half = 0.5 * arena[1]
-    if arena[0] == 1.0:
+    if arena[0] == SQUARE:
         _wall(v, -1.0, 0.0, half - x[0], prm, out)
         _wall(v, 1.0, 0.0, half + x[0], prm, out)
         _wall(v, 0.0, -1.0, half - x[1], prm, out)
         _wall(v, 0.0, 1.0, half + x[1], prm, out)
-    elif arena[0] == 2.0:
+    elif arena[0] == CIRCLE:
         rho = np.sqrt(x[0] * x[0] + x[1] * x[1])
         if rho > 0.0:
             _wall(v, -x[0] / rho, -x[1] / rho, half - rho, prm, out)
@@ -98,10 +98,10 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
     preferred = prm[V_FLOCK]
     norm2 = 0.0
     for k in range(dim):
-        out[k] = mission[3 + k] - own_pos[k] if mission[0] == 1.0 else own_vel[k]
+        out[k] = mission[3 + k] - own_pos[k] if mission[0] == TARGET else own_vel[k]
         norm2 += out[k] * out[k]
     norm = np.sqrt(norm2)
-    if mission[0] == 1.0:
+    if mission[0] == TARGET:
         preferred *= smooth_cutoff(norm, mission[1], mission[2])
     for k in range(dim):
         out[k] = preferred * out[k] / norm if norm > TINY else 0.0
@@ -131,6 +131,4 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
             out[k] *= limit / speed
 
 
-SPEC = register(
-    ControllerSpec(name="vasarhelyi", ident=IDENT, output="velocity", pack=pack, doc=__doc__ or "")
-)
+SPEC = register(ControllerSpec(name="vasarhelyi", ident=IDENT, output="velocity", pack=pack))
