@@ -25,9 +25,14 @@ HEADER = (
 )
 
 CROSS_RULES = (
-    "`sensing.refresh_period`, `comms.delay`, `run.record_interval` and `run.duration` must "
-    "each be a whole multiple of `run.dt` (to within 1e-6 of a step).",
-    "`mission.target` must have `run.dims` coordinates.",
+    "`sensing.refresh_period`, `run.record_interval` and `run.duration` must each be a whole "
+    "multiple of `run.dt` (to within 1e-6 of a step), at least one step; `comms.delay` a whole "
+    "multiple of `run.dt`, possibly 0.",
+    "`run.duration` must be a whole multiple of `run.record_interval`, so the end is recorded.",
+    "`comms.delay` <= `run.duration`, and `run.dt` <= `vehicle.tau`.",
+    "The GPS error process must be stable at `sensing.refresh_period` (roughly "
+    "`gps_damping` * `refresh_period` < 2).",
+    'With `mission.kind` = "target", `mission.target` must have `run.dims` coordinates.',
     "The arena must contain the initial placement (horizontally; in 3-D the walls are "
     "vertical). Square arena: `swarm.extent` <= `arena.size`. Circle arena: `arena.size` >= "
     "`swarm.extent` for the `disc` placement and >= sqrt(2) `swarm.extent` for `square` and "
