@@ -11,11 +11,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import annotated_types
 import tomli_w
 from pydantic import BaseModel, ValidationError
 
-from skyflock.config.schema import CONTROLLERS, Scenario
+from skyflock.config.schema import CONTROLLERS, Scenario, bounds
 from skyflock.errors import ConfigError
 
 PRESET_PACKAGE = "skyflock.config.presets"
@@ -154,11 +153,7 @@ def _allowed_text(loc: list[str], data: dict[str, Any], msg: str) -> str:
     info = model.model_fields.get(loc[-1]) if model and loc else None
     if info is None:
         return msg
-    parts = []
-    for meta in info.metadata:
-        for attr, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
-            if isinstance(meta, getattr(annotated_types, attr.capitalize())):
-                parts.append(f"{sym} {getattr(meta, attr)}")
+    parts = [f"{sym} {limit}" for sym, limit in bounds(info)]
     kind = getattr(info.annotation, "__name__", str(info.annotation))
     rng = " and ".join(parts)
     text = f"{kind} {rng}".strip() if rng else kind

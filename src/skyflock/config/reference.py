@@ -8,11 +8,10 @@ from __future__ import annotations
 import json
 from typing import Any, Literal, get_args, get_origin
 
-import annotated_types
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
-from skyflock.config.schema import CONTROLLERS, Scenario
+from skyflock.config.schema import CONTROLLERS, Scenario, bounds
 
 HEADER = (
     "# Configuration reference\n\n"
@@ -45,13 +44,6 @@ CROSS_RULES = (
 # keys whose schema field has no description
 FALLBACK = {"controller.name": "Selects the controller (see the cross-field rules)."}
 
-_BOUNDS = (
-    (annotated_types.Gt, "gt", ">"),
-    (annotated_types.Ge, "ge", "≥"),
-    (annotated_types.Lt, "lt", "<"),
-    (annotated_types.Le, "le", "≤"),
-)
-
 
 def _cell(text: str) -> str:
     """Escape text for a Markdown table cell."""
@@ -79,13 +71,8 @@ def type_text(info: FieldInfo) -> str:
 
 def range_text(info: FieldInfo) -> str:
     """Allowed range from the field's gt/ge/lt/le constraints, or an em dash."""
-    parts = [
-        f"{sym} {getattr(meta, attr)}"
-        for kind, attr, sym in _BOUNDS
-        for meta in info.metadata
-        if isinstance(meta, kind)
-    ]
-    return ", ".join(parts) or "—"
+    pretty = {">=": "≥", "<=": "≤"}
+    return ", ".join(f"{pretty.get(sym, sym)} {limit}" for sym, limit in bounds(info)) or "—"
 
 
 def table(prefix: str, model: type[BaseModel]) -> str:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
+import annotated_types
 import numpy as np
 from pydantic import (
     BaseModel,
@@ -274,11 +275,25 @@ def placement_half_diagonal(placement: str, extent: float) -> float:
     return extent / 2 if placement == "disc" else extent * math.sqrt(2) / 2
 
 
+def bounds(info) -> list[tuple[str, float]]:
+    """The (symbol, limit) pairs of a field's gt/ge/lt/le constraints, e.g. [(">", 0)]."""
+    kinds = ((annotated_types.Gt, "gt", ">"), (annotated_types.Ge, "ge", ">="),
+             (annotated_types.Lt, "lt", "<"), (annotated_types.Le, "le", "<="))  # fmt: skip
+    return [(sym, getattr(m, attr)) for kind, attr, sym in kinds for m in info.metadata
+            if isinstance(m, kind)]  # fmt: skip
+
+
+def gps_transition(h: float, damping: float, spring: float) -> np.ndarray:
+    """A of one GPS error step [err, rate] <- A [err, rate] + b xi (DESIGN section 2 step 4)."""
+    return np.array(
+        [[1.0 - spring * h * h, h * (1.0 - damping * h)], [-spring * h, 1.0 - damping * h]]
+    )
+
+
 def check_gps_stable(sensing: Sensing) -> None:
     """Raise unless the discrete GPS error process (stepped every t_s) is stable."""
     h, lam, k = sensing.refresh_period, sensing.gps_damping, sensing.gps_spring
-    a = np.array([[1.0 - k * h * h, h * (1.0 - lam * h)], [-k * h, 1.0 - lam * h]])
-    if np.abs(np.linalg.eigvals(a)).max() >= 1.0:
+    if np.abs(np.linalg.eigvals(gps_transition(h, lam, k))).max() >= 1.0:
         raise _CrossError(
             "sensing.gps_damping",
             lam,

@@ -16,9 +16,10 @@ DISK, LOSSY = LINKS["disk"], LINKS["lossy"]
 
 @kernel
 def link_ok(kind, r, comm_range, loss_p, loss_range, key, refresh, receiver, sender):
-    """True when a message from ``sender`` reaches ``receiver`` (r: true distance, m)."""
-    if r > comm_range:
-        return False
+    """True when a message from ``sender`` reaches ``receiver`` (r: true distance, m).
+
+    The caller has already found r <= comm_range; this adds the link model's losses.
+    """
     if kind == LOSSY and loss_p > 0.0:  # (p = 0 with r/r_loss = inf would give 0*inf = nan)
         drop = min(loss_p * (r / loss_range) ** 2, 1.0)
         return hash_uniform(key, refresh, receiver, sender) >= drop

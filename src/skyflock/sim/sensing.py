@@ -15,16 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from skyflock.config.schema import gps_transition
 from skyflock.sim.jit import kernel
 
 
 def transition(h: float, damping: float, spring: float, noise: float):
     """Matrices (A, b) of one step [err, rate] <- A [err, rate] + b xi."""
     c = np.sqrt(2.0 * damping * noise * h)
-    a = np.array(
-        [[1.0 - spring * h * h, h * (1.0 - damping * h)], [-spring * h, 1.0 - damping * h]]
-    )
-    return a, np.array([h * c, c])
+    return gps_transition(h, damping, spring), np.array([h * c, c])
 
 
 def stationary_covariance(h: float, damping: float, spring: float, noise: float) -> np.ndarray:
