@@ -22,6 +22,7 @@ from pathlib import Path
 
 # simulated seconds per size: enough agent-steps for a stable rate, bounded wall time
 DURATIONS = {100: 600.0, 1000: 120.0, 10_000: 20.0, 100_000: 5.0}
+REPEATS = {100: 5, 1000: 3, 10_000: 1, 100_000: 1}  # the median is reported
 
 
 def overrides(n: int, duration: float) -> list[str]:
@@ -34,30 +35,36 @@ def overrides(n: int, duration: float) -> list[str]:
     ]
 
 
-def child(n: int, duration: float) -> None:
-    """Run one size (warm cache assumed) and print a JSON line."""
+def child(n: int, duration: float, repeat: int) -> None:
+    """Run one size ``repeat`` times (warm cache) and print a JSON line with the median."""
     import resource
+    import statistics
 
     from skyflock.api import simulate
     from skyflock.config import load_scenario
+    from skyflock.metrics import add_time_series
 
     sc = load_scenario("default", overrides(n, duration))
     simulate(load_scenario("tiny"))  # load compiled kernels from the cache
-    t0 = time.perf_counter()
-    traj = simulate(sc, metrics=False)
-    t_sim = time.perf_counter() - t0
-    from skyflock.metrics import add_time_series
-
-    t1 = time.perf_counter()
-    add_time_series(traj)
-    t_metrics = time.perf_counter() - t1
+    sims, mets, neighbours = [], [], 0.0
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        traj = simulate(sc, metrics=False)
+        sims.append(time.perf_counter() - t0)
+        t1 = time.perf_counter()
+        add_time_series(traj)
+        mets.append(time.perf_counter() - t1)
+        neighbours = float(traj.neighbors_in_range[1:].mean())
+    totals = [a + b for a, b in zip(sims, mets, strict=True)]
     agent_steps = n * sc.steps
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # MiB on Linux
     print(json.dumps({
-        "N": n, "duration_s": duration, "agent_steps": agent_steps,
-        "sim_s": t_sim, "metrics_s": t_metrics,
-        "agent_steps_per_s": agent_steps / (t_sim + t_metrics),
-        "sim_only_agent_steps_per_s": agent_steps / t_sim,
+        "N": n, "duration_s": duration, "agent_steps": agent_steps, "repeats": repeat,
+        "sim_s": statistics.median(sims), "metrics_s": statistics.median(mets),
+        "agent_steps_per_s": agent_steps / statistics.median(totals),
+        "agent_steps_per_s_all": [agent_steps / t for t in totals],
+        "sim_only_agent_steps_per_s": agent_steps / statistics.median(sims),
+        "mean_neighbors_in_range": neighbours,
         "peak_rss_mib": peak,
     }))  # fmt: skip
 
@@ -85,26 +92,30 @@ def main() -> None:
     ap.add_argument("--json", default="benchmarks/results/core.json")
     ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--duration", type=float, help=argparse.SUPPRESS)
+    ap.add_argument("--repeat", type=int, default=1, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        child(args.child, args.duration)
+        child(args.child, args.duration, args.repeat)
         return
     import numba
 
     info = {"machine": platform.machine(), "cpus": os.cpu_count(),
             "python": platform.python_version(), "numba": numba.__version__,
             "threads": numba.get_num_threads()}  # fmt: skip
-    info.update(compile_times())
     rows = []
     for n in [int(s) for s in args.sizes.split(",")]:
         dur = DURATIONS.get(n, 10.0)
-        cmd = [sys.executable, __file__, "--child", str(n), "--duration", str(dur)]
+        cmd = [sys.executable, __file__, "--child", str(n), "--duration", str(dur),
+               "--repeat", str(REPEATS.get(n, 1))]  # fmt: skip
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         rows.append(json.loads(out.strip().splitlines()[-1]))
         r = rows[-1]
-        print(f"N={n:>7}  {r['agent_steps_per_s'] / 1e6:6.2f} M agent-steps/s "
-              f"(sim only {r['sim_only_agent_steps_per_s'] / 1e6:6.2f} M)  "
-              f"peak {r['peak_rss_mib']:7.0f} MiB  [{dur:g} s simulated]", flush=True)  # fmt: skip
+        spread = ", ".join(f"{x / 1e6:.1f}" for x in r["agent_steps_per_s_all"])
+        print(f"N={n:>7}  {r['agent_steps_per_s'] / 1e6:6.2f} M agent-steps/s median "
+              f"(runs: {spread}; sim only {r['sim_only_agent_steps_per_s'] / 1e6:6.2f} M)  "
+              f"neighbours {r['mean_neighbors_in_range']:5.1f}  "
+              f"peak {r['peak_rss_mib']:5.0f} MiB  [{dur:g} s simulated]", flush=True)  # fmt: skip
+    info.update(compile_times())
     print(f"skyflock run default (600 s, N=100): cold {info['cli_default_600s_cold_s']:.1f} s "
           f"(compilation included), warm {info['cli_default_600s_warm_s']:.1f} s")  # fmt: skip
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
