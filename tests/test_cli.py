@@ -264,3 +264,16 @@ def test_importing_cli_does_not_import_heavy_modules():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == ""
+
+
+def test_readme_error_example_is_what_the_cli_prints():
+    """The README shows a config error; keep it true."""
+    import re
+    import shlex
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    command, expected = re.search(r"\$ skyflock (.+)\n(error: .+)\n", text).groups()
+    result = invoke(*shlex.split(command))
+    assert result.exit_code == 2
+    assert expected in result.output
