@@ -64,3 +64,16 @@ def test_default_preset_placement_respects_min_separation_over_many_seeds():
         _, _, r = pairs_within_brute(pos, np.ones(len(pos), bool), 10.0)
         worst = min(worst, r.min() if len(r) else np.inf)
     assert worst >= 10.0
+
+
+def test_a_run_that_cannot_fit_in_memory_is_a_config_error():
+    from skyflock.sim.run import check_memory, memory_needed
+
+    sc = load_scenario("default", ["swarm.count=10000000", "arena.size=150000",
+                                   "swarm.extent=140000", "run.record_interval=0.01"])  # fmt: skip
+    assert memory_needed(sc) > 1e13  # about 20 TB
+    with pytest.raises(ConfigError) as info:
+        check_memory(sc)
+    assert info.value.field == "run.record_interval"
+    assert "GiB" in str(info.value)
+    check_memory(load_scenario("default"))  # the default run fits

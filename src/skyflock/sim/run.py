@@ -1,7 +1,8 @@
 """``run(scenario) -> Recording``: the time loop, in compiled chunks between recordings.
 
-Python is entered once per chunk (at most one record interval, and small enough that the
-pre-drawn noise stays below ~16 MB), never once per step.
+Python is entered once per chunk (at most one record interval, small enough that the
+pre-drawn noise stays below ~16 MB, and one refresh period when the refresh of a large
+swarm runs on threads), never once per step.
 """
 
 from __future__ import annotations
@@ -16,9 +17,10 @@ import numpy as np
 
 from skyflock import rng
 from skyflock.config.schema import Scenario
+from skyflock.errors import ConfigError
 from skyflock.sim import controllers
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
-from skyflock.sim.state import ACC_SIZE, Model, State
+from skyflock.sim.state import ACC_SIZE, Model, State, history_slots
 from skyflock.sim.step import (
     advance,
     collision_candidates,
@@ -61,6 +63,32 @@ class Recording:
                          self.active[:r], self.counters[:r], self.model, self.final, r)  # fmt: skip
 
 
+def memory_needed(sc: Scenario) -> int:
+    """Bytes of the recording (pos, vel, active per record) and of the delay ring."""
+    n, dim = sc.swarm.count, sc.run.dims
+    records = round(sc.run.duration / sc.run.record_interval) + 1
+    slots = history_slots(round(sc.comms.delay / sc.run.dt), round(sc.sensing.refresh_period
+                                                                     / sc.run.dt))  # fmt: skip
+    return records * n * (2 * dim * 8 + 1) + 2 * slots * n * dim * 8
+
+
+def check_memory(sc: Scenario, fraction: float = 0.8) -> None:
+    """Raise a ConfigError, before allocating, when a run cannot fit in memory."""
+    try:
+        total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # not available: no check
+        return
+    need = memory_needed(sc)
+    if need > fraction * total:
+        raise ConfigError(
+            "run.record_interval",
+            sc.run.record_interval,
+            f"a value (or a smaller swarm.count, run.duration or comms.delay) that fits in "
+            f"memory: the run needs {need / 2**30:.1f} GiB, the machine has "
+            f"{total / 2**30:.1f} GiB",
+        )
+
+
 def refreshes_in(k: int, n: int, every: int) -> int:
     """How many steps k' in [k, k + n) satisfy k' % every == 0."""
     return (k + n - 1) // every - (k - 1) // every
@@ -90,6 +118,7 @@ def run(
     threads; every agent's command depends only on its own view, so the numbers are
     identical whatever the thread count.
     """
+    check_memory(sc)
     m = build_model(sc)
     st = initial_state(sc, m)
     params = controllers.get(sc.controller.name).pack(sc.controller)
