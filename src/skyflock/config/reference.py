@@ -38,7 +38,9 @@ CROSS_RULES = (
     "`grid`.",
     "`controller.name` selects the controller and with it the keys allowed in `[controller]`.",
     "When the run starts (not at validation): `swarm.min_separation` must be small enough "
-    "to place `swarm.count` drones in the placement, and at most the spacing of a `grid`.",
+    "to place `swarm.count` drones in the placement, and at most the spacing of a `grid`; "
+    "the recording (pos, vel, active at every record) and the delay ring must fit in 80 % "
+    "of the machine's memory.",
 )
 
 # keys whose schema field has no description
