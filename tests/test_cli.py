@@ -6,7 +6,6 @@ import json
 import shutil
 import subprocess
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -224,19 +223,17 @@ def test_plot_overwrites_old_overview(tiny_run, tmp_path):
     assert (run_dir / "overview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_help_in_subprocess_is_quick():
-    start = time.perf_counter()
+def test_help_in_subprocess_lists_the_commands():
+    """Speed is a benchmark matter; the import test below checks that --help stays light."""
     proc = subprocess.run(
         [sys.executable, "-m", "skyflock.cli", "--help"],
         capture_output=True,
         text=True,
         timeout=60,
     )
-    elapsed = time.perf_counter() - start
     assert proc.returncode == 0, proc.stderr
     for command in ("run", "presets", "validate", "plot"):
         assert command in proc.stdout
-    assert elapsed < 10.0
 
 
 def test_no_args_shows_help():
