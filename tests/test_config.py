@@ -69,6 +69,31 @@ BAD_VALUES = [
         "whole multiple of run.dt = 0.02",
         id="delay-not-whole-steps-of-other-dt",
     ),
+    pytest.param(
+        ["run.record_interval=3"],
+        "run.duration",
+        "got 20.0",
+        "whole multiple of run.record_interval = 3.0",
+        id="duration-not-whole-records",
+    ),
+    pytest.param(
+        ["sensing.refresh_period=1e-9"],
+        "sensing.refresh_period",
+        "got 1e-09",
+        "at least one",
+        id="refresh-zero-steps",
+    ),
+    pytest.param(["comms.delay=30"], "comms.delay", "got 30", "<= run.duration", id="delay-long"),
+    pytest.param(
+        ["run.dt=0.5", "vehicle.tau=0.2", "sensing.refresh_period=0.5", "comms.delay=0"],
+        "run.dt",
+        "got 0.5",
+        "<= vehicle.tau = 0.2",
+        id="dt-above-tau",
+    ),
+    pytest.param(
+        ["sensing.gps_damping=15"], "sensing.gps_damping", "got 15", "stable", id="gps-unstable"
+    ),
     pytest.param(["noise.outer=nan"], "noise.outer", "got nan", "finite", id="outer-nan"),
     pytest.param(["vehicle.tau=inf"], "vehicle.tau", "got inf", "finite", id="tau-inf"),
     pytest.param(["comms.range=-inf"], "comms.range", "got -inf", "finite", id="range-minus-inf"),
