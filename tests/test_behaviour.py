@@ -53,7 +53,7 @@ def test_3d_run_is_finite_and_flocks():
 def test_every_preset_runs_at_tiny_size(name):
     sc = load_scenario(name, ["run.duration=3"])
     traj = simulate(sc)
-    assert traj.sizes["time"] == 4
+    assert traj.sizes["time"] == round(3 / sc.run.record_interval) + 1
     assert np.isfinite(traj.phi_corr.values[1:]).all()
 
 

@@ -98,7 +98,7 @@ def validate(data: dict[str, Any]) -> Scenario:
 
 def dump_toml(scenario: Scenario) -> str:
     """The scenario as TOML text (round-trips through :func:`validate`)."""
-    return tomli_w.dumps(scenario.model_dump(mode="json"))
+    return tomli_w.dumps(scenario.model_dump(mode="json", exclude_none=True))
 
 
 def _deep_copy(data: dict[str, Any]) -> dict[str, Any]:

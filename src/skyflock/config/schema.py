@@ -189,7 +189,55 @@ class Vasarhelyi(ControllerConfig):
     )
 
 
-CONTROLLERS: dict[str, type[ControllerConfig]] = {"vasarhelyi": Vasarhelyi}
+class OlfatiSaber(ControllerConfig):
+    """Parameters of Olfati-Saber 2006 flocking (IEEE TAC 51(3):401-420, Algorithms 1 and 2).
+
+    The gamma (navigational) term acts only with a mission target; without one this is
+    Algorithm 1. Alpha-lattice values follow the paper's simulations (a = b = 5, eps = 0.1,
+    h = 0.2, d = 7 m, r = 1.2 d).
+    """
+
+    name: Literal["olfati_saber"] = "olfati_saber"
+    a: float = Field(5.0, gt=0, description="Action function parameter a, in m/s^2.")
+    b: float = Field(5.0, gt=0, description="Action function parameter b (b >= a), in m/s^2.")
+    epsilon: float = Field(0.1, gt=0, lt=1, description="sigma-norm parameter (dimensionless).")
+    h: float = Field(0.2, gt=0, lt=1, description="Bump function plateau h (dimensionless).")
+    d: float = Field(7.0, gt=0, description="Desired inter-agent distance d, in m.")
+    r: float = Field(8.4, gt=0, description="Interaction range r > d, in m (1.2 d in the paper).")
+    c1: float = Field(0.2, ge=0, description="Navigational position gain c1, in 1/s^2.")
+    c2: float | None = Field(
+        None, ge=0, description="Navigational velocity gain c2, in 1/s (default 2 sqrt(c1))."
+    )
+    gamma: Literal["linear", "bounded"] = Field(
+        "linear",
+        description="Navigational feedback: -c1 (q - q_r) (linear) or -c1 sigma_1(q - q_r) "
+        "(bounded, sigma_1(z) = z / sqrt(1 + |z|^2)).",
+    )
+    alignment_weight: float = Field(
+        1.0, ge=0, le=1, description="Weight alpha of velocity consensus, in [0, 1]."
+    )
+    tracking_weight: float = Field(
+        1.0, ge=0, le=1, description="Weight beta of the navigational (gamma) term, in [0, 1]."
+    )
+
+    @model_validator(mode="after")
+    def _lattice(self) -> OlfatiSaber:
+        if self.b < self.a:
+            raise _CrossError("controller.b", self.b, f">= controller.a = {self.a}")
+        if self.r <= self.d:
+            raise _CrossError("controller.r", self.r, f"> controller.d = {self.d} m")
+        return self
+
+    @property
+    def velocity_gain(self) -> float:
+        """c2, defaulting to 2 sqrt(c1) (critical damping of the gamma term)."""
+        return self.c2 if self.c2 is not None else 2.0 * math.sqrt(self.c1)
+
+
+CONTROLLERS: dict[str, type[ControllerConfig]] = {
+    "vasarhelyi": Vasarhelyi,
+    "olfati_saber": OlfatiSaber,
+}
 
 
 class Scenario(Section):
@@ -236,6 +284,11 @@ class Scenario(Section):
                 "run.dt", run.dt, f"<= vehicle.tau = {self.vehicle.tau} s (stable inertia update)"
             )
         check_gps_stable(self.sensing)
+        reach = getattr(self.controller, "r", None)
+        if reach is not None and reach > self.comms.range:
+            raise _CrossError(
+                "controller.r", reach, f"<= comms.range = {self.comms.range} m (who can be heard)"
+            )
         if self.mission.kind != "none" and len(self.mission.target) != run.dims:
             raise _CrossError(
                 "mission.target", self.mission.target, f"{self.run.dims} coordinates (run.dims)"

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from skyflock.sim.controllers import vasarhelyi
+from skyflock.sim.controllers import olfati_saber, vasarhelyi
 from skyflock.sim.jit import kernel
 
 
@@ -12,7 +12,10 @@ def command(ident, own_pos, own_vel, nb_pos, nb_vel, params, arena, mission, out
     if ident == vasarhelyi.IDENT:
         vasarhelyi.desired_velocity(own_pos, own_vel, nb_pos, nb_vel, params, arena, mission, out)
         return True
+    if ident == olfati_saber.IDENT:
+        olfati_saber.acceleration(own_pos, own_vel, nb_pos, nb_vel, params, arena, mission, out)
+        return True
     return False
 
 
-DISPATCHED = {vasarhelyi.IDENT}
+DISPATCHED = {vasarhelyi.IDENT, olfati_saber.IDENT}

@@ -1,0 +1,87 @@
+"""Olfati-Saber 2006 metrics of a trajectory: lattice energy, velocity mismatch,
+relative connectivity (IEEE TAC 51(3), Sec. VIII), computed from true positions and
+velocities with the controller's own parameters.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from skyflock.metrics.graph import graph_metrics
+from skyflock.record import Trajectory, scenario_of
+from skyflock.sim.controllers.olfati_saber import action, pack
+from skyflock.sim.neighbors import pairs_within
+
+
+def _params(traj: Trajectory):
+    sc = scenario_of(traj)
+    if sc.controller.name != "olfati_saber":
+        raise ValueError(f"needs an olfati_saber run, not {sc.controller.name!r}")
+    return sc, pack(sc.controller)
+
+
+def pair_potential(prm: np.ndarray, samples: int = 20001):
+    """psi_alpha(z) = integral of phi_alpha from d_alpha to z, tabulated on [0, r_alpha].
+
+    Returns (z grid, psi values); psi is 0 at d_alpha and constant beyond r_alpha.
+    """
+    r_alpha, d_alpha = prm[5], prm[4]
+    z = np.linspace(0.0, r_alpha, samples)
+    phi = np.array([action(v, prm) for v in z])
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (phi[1:] + phi[:-1]) * np.diff(z))])
+    return z, cum - np.interp(d_alpha, z, cum)
+
+
+def lattice_energy(traj: Trajectory) -> xr.DataArray:
+    """H(t) = V(q) + 1/2 sum |p_i - p_r|^2 + U_gamma(q), in m^2/s^2 (unit mass).
+
+    V = sum over pairs within r of psi_alpha(||q_j - q_i||_sigma). U_gamma is the potential of
+    the navigational term (w c1/2 sum |q_i - q_r|^2, or w c1 sum (sqrt(1 + |q_i - q_r|^2) - 1)
+    when bounded), present with a target; without it H is the paper's Algorithm 1 energy.
+    With symmetric links, no delay and no noise, dH/dt <= 0.
+    """
+    sc, prm = _params(traj)
+    grid, psi = pair_potential(prm)
+    eps, reach = sc.controller.epsilon, sc.controller.r
+    pos, vel, act = traj.pos.values, traj.vel.values, traj.active.values
+    target = np.asarray(sc.mission.target, float)
+    tracking = sc.mission.kind == "target" and sc.controller.tracking_weight > 0
+    w_c1 = sc.controller.tracking_weight * sc.controller.c1
+    out = np.empty(pos.shape[0])
+    for t in range(pos.shape[0]):
+        idx = np.flatnonzero(act[t])
+        q, p = pos[t, idx], vel[t, idx]
+        _, _, rr = pairs_within(q, np.ones(len(idx), np.bool_), reach)
+        z = (np.sqrt(1.0 + eps * rr**2) - 1.0) / eps
+        potential = np.interp(z, grid, psi).sum() + (len(idx) * (len(idx) - 1) // 2
+                                                     - len(rr)) * psi[-1]  # fmt: skip
+        kinetic = 0.5 * (p**2).sum()
+        if tracking:
+            off2 = ((q - target) ** 2).sum(axis=1)
+            if sc.controller.gamma == "bounded":
+                kinetic += w_c1 * (np.sqrt(1.0 + off2) - 1.0).sum()
+            else:
+                kinetic += 0.5 * w_c1 * off2.sum()
+        out[t] = potential + kinetic
+    return xr.DataArray(out, coords={"time": traj.time}, attrs={"units": "m^2/s^2"})
+
+
+def velocity_mismatch(traj: Trajectory) -> xr.DataArray:
+    """(1/N) sum_i |p_i - mean p|^2 of the active agents, in m^2/s^2."""
+    v = np.where(traj.active.values[..., None], traj.vel.values, np.nan)
+    dev = v - np.nanmean(v, axis=1, keepdims=True)
+    return xr.DataArray(np.nanmean((dev**2).sum(axis=-1), axis=1), coords={"time": traj.time})
+
+
+def relative_connectivity(traj: Trajectory) -> xr.DataArray:
+    """rank(L) / (N - 1) of the graph of pairs within the interaction range r.
+
+    rank(L) = N - (number of connected components), so 1 means one connected flock.
+    """
+    sc, _ = _params(traj)
+    g = graph_metrics(traj, sc.controller.r)
+    n = traj.active.values.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        val = (n - g.n_clusters.values) / (n - 1)
+    return xr.DataArray(val, coords={"time": traj.time})

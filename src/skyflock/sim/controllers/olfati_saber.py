@@ -1,0 +1,97 @@
+"""Olfati-Saber 2006 flocking (IEEE TAC 51(3):401-420), Algorithms 1 and 2, as an
+acceleration kernel.
+
+With q the (measured) positions, p the velocities and the sigma-norm
+||z||_s = (sqrt(1 + eps |z|^2) - 1) / eps:
+
+    u_i = sum_j phi_a(||q_j - q_i||_s) n_ij                      (alpha-lattice gradient)
+        + w_align sum_j a_ij (p_j - p_i)                         (velocity consensus)
+        + w_track f_gamma(q_i, p_i)                              (gamma agent, with a target)
+
+n_ij = (q_j - q_i) / sqrt(1 + eps |q_j - q_i|^2); a_ij = rho_h(||q_j - q_i||_s / r_a);
+phi_a(z) = rho_h(z / r_a) phi(z - d_a), phi(z) = ((a + b) s1(z + c) + (a - b)) / 2,
+s1(z) = z / sqrt(1 + z^2), c = |a - b| / sqrt(4ab), r_a = ||r||_s, d_a = ||d||_s;
+rho_h(z) = 1 on [0, h), (1 + cos(pi (z - h)/(1 - h)))/2 on [h, 1], 0 beyond.
+f_gamma = -c1 (q_i - q_r) - c2 (p_i - p_r) (linear) or -c1 s1(q_i - q_r) - c2 (p_i - p_r)
+(bounded, s1 applied to the vector). The target is the mission's static point (p_r = 0);
+without a target the gamma term is off (Algorithm 1). The core turns u into the desired
+velocity v_d = v_meas + tau u (DESIGN section 2, step 5).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skyflock.config.schema import OlfatiSaber
+from skyflock.sim.controllers.base import TARGET, ControllerSpec, register
+from skyflock.sim.jit import kernel
+
+IDENT = 1
+(A, B, EPS, H, D_ALPHA, R_ALPHA, C_SHIFT, C1, C2, BOUNDED, W_ALIGN, W_TRACK) = range(12)
+GAMMAS = {"linear": 0.0, "bounded": 1.0}
+
+
+def sigma_norm_of(z: float, eps: float) -> float:
+    """||z||_sigma of a distance z (m)."""
+    return (np.sqrt(1.0 + eps * z * z) - 1.0) / eps
+
+
+def pack(cfg: OlfatiSaber) -> np.ndarray:
+    """Parameter vector in the kernel's index order (sigma-norms precomputed)."""
+    c = abs(cfg.a - cfg.b) / np.sqrt(4.0 * cfg.a * cfg.b)
+    return np.array(
+        [cfg.a, cfg.b, cfg.epsilon, cfg.h, sigma_norm_of(cfg.d, cfg.epsilon),
+         sigma_norm_of(cfg.r, cfg.epsilon), c, cfg.c1, cfg.velocity_gain, GAMMAS[cfg.gamma],
+         cfg.alignment_weight, cfg.tracking_weight], dtype=np.float64,
+    )  # fmt: skip
+
+
+@kernel(inline="always")
+def bump(z, h):
+    """rho_h(z): 1 on [0, h), a half-cosine down to 0 on [h, 1], 0 beyond."""
+    if z < 0.0 or z > 1.0:
+        return 0.0
+    if z < h:
+        return 1.0
+    return 0.5 * (1.0 + np.cos(np.pi * (z - h) / (1.0 - h)))
+
+
+@kernel(inline="always")
+def action(z, prm):
+    """phi_alpha(z) for a sigma-norm distance z."""
+    a, b, c = prm[A], prm[B], prm[C_SHIFT]
+    y = z - prm[D_ALPHA] + c
+    phi = 0.5 * ((a + b) * y / np.sqrt(1.0 + y * y) + (a - b))
+    return bump(z / prm[R_ALPHA], prm[H]) * phi
+
+
+@kernel
+def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
+    """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
+    dim = own_pos.shape[0]
+    eps = prm[EPS]
+    for k in range(dim):
+        out[k] = 0.0
+    for j in range(nb_pos.shape[0]):
+        d2 = 0.0
+        for k in range(dim):
+            d2 += (nb_pos[j, k] - own_pos[k]) ** 2
+        root = np.sqrt(1.0 + eps * d2)
+        z = (root - 1.0) / eps  # sigma-norm of q_j - q_i
+        if z > prm[R_ALPHA]:
+            continue
+        grad = action(z, prm) / root  # phi_alpha times the 1/sqrt(1 + eps|q|^2) of n_ij
+        adj = prm[W_ALIGN] * bump(z / prm[R_ALPHA], prm[H])
+        for k in range(dim):
+            out[k] += grad * (nb_pos[j, k] - own_pos[k]) + adj * (nb_vel[j, k] - own_vel[k])
+    if mission[0] == TARGET and prm[W_TRACK] > 0.0:
+        dist2 = 0.0
+        for k in range(dim):
+            dist2 += (own_pos[k] - mission[3 + k]) ** 2
+        scale = 1.0 / np.sqrt(1.0 + dist2) if prm[BOUNDED] == 1.0 else 1.0
+        for k in range(dim):
+            out[k] -= prm[W_TRACK] * (prm[C1] * scale * (own_pos[k] - mission[3 + k])
+                                      + prm[C2] * own_vel[k])  # fmt: skip
+
+
+SPEC = register(ControllerSpec(name="olfati_saber", ident=IDENT, output="acceleration", pack=pack))

@@ -1,0 +1,163 @@
+"""Olfati-Saber 2006 flocking: kernel against the equations, invariants, energy, behaviour."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from skyflock.api import simulate
+from skyflock.config.schema import OlfatiSaber
+from skyflock.metrics.olfati import (
+    lattice_energy,
+    pair_potential,
+    relative_connectivity,
+    velocity_mismatch,
+)
+from skyflock.sim.controllers.olfati_saber import acceleration, action, pack
+
+NO_ARENA = np.array([0.0, 0.0])
+
+
+def reference_u(q, p, nq, nv, cfg: OlfatiSaber, target=None):
+    """Olfati-Saber 2006 Eq. (23) plus the gamma term, written directly from the paper."""
+    eps = cfg.epsilon
+
+    def snorm(z):
+        return (np.sqrt(1 + eps * np.dot(z, z)) - 1) / eps
+
+    def rho(z):
+        if z < cfg.h:
+            return 1.0
+        return 0.5 * (1 + np.cos(np.pi * (z - cfg.h) / (1 - cfg.h))) if z <= 1 else 0.0
+
+    r_a, d_a = snorm(np.array([cfg.r])), snorm(np.array([cfg.d]))
+    c = abs(cfg.a - cfg.b) / np.sqrt(4 * cfg.a * cfg.b)
+
+    def phi(z):
+        s1 = (z + c) / np.sqrt(1 + (z + c) ** 2)
+        return 0.5 * ((cfg.a + cfg.b) * s1 + (cfg.a - cfg.b))
+
+    u = np.zeros_like(q)
+    for qj, pj in zip(nq, nv, strict=True):
+        z = snorm(qj - q)
+        n_ij = (qj - q) / np.sqrt(1 + eps * np.dot(qj - q, qj - q))
+        u += rho(z / r_a) * phi(z - d_a) * n_ij + cfg.alignment_weight * rho(z / r_a) * (pj - p)
+    if target is not None:
+        off = q - target
+        if cfg.gamma == "bounded":
+            off = off / np.sqrt(1 + np.dot(off, off))
+        u -= cfg.tracking_weight * (cfg.c1 * off + cfg.velocity_gain * p)
+    return u
+
+
+def run_kernel(q, p, nq, nv, cfg, target=None):
+    mission = np.zeros(6)
+    if target is not None:
+        mission[0] = 1.0
+        mission[3 : 3 + len(target)] = target
+    out = np.empty(len(q))
+    acceleration(q, p, nq, nv, pack(cfg), NO_ARENA, mission, out)
+    return out
+
+
+def views(dim):
+    return st.integers(0, 10).flatmap(lambda n: st.tuples(
+        arrays(np.float64, (dim,), elements=st.floats(-10, 10)),
+        arrays(np.float64, (dim,), elements=st.floats(-3, 3)),
+        arrays(np.float64, (n, dim), elements=st.floats(-10, 10)),
+        arrays(np.float64, (n, dim), elements=st.floats(-3, 3)),
+    ))  # fmt: skip
+
+
+CONFIGS = [OlfatiSaber(), OlfatiSaber(a=3.0, b=7.0, gamma="bounded", alignment_weight=0.5,
+                                     tracking_weight=0.5)]  # fmt: skip
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=["paper", "asymmetric-bounded-weighted"])
+def test_kernel_matches_the_equations(cfg):
+    rng = np.random.default_rng(4)
+    for _ in range(40):
+        q, p = rng.uniform(-5, 5, 2), rng.normal(0, 1, 2)
+        nq, nv = q + rng.uniform(-9, 9, (8, 2)), rng.normal(0, 1, (8, 2))
+        target = rng.uniform(-50, 50, 2)
+        np.testing.assert_allclose(run_kernel(q, p, nq, nv, cfg, target),
+                                   reference_u(q, p, nq, nv, cfg, target), atol=1e-10)  # fmt: skip
+        np.testing.assert_allclose(run_kernel(q, p, nq, nv, cfg),
+                                   reference_u(q, p, nq, nv, cfg), atol=1e-10)  # fmt: skip
+
+
+def random_rotation(seed: int, dim: int) -> np.ndarray:
+    q, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(dim, dim)))
+    return q * np.sign(np.diag(r))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.sampled_from([2, 3]).flatmap(lambda d: st.tuples(views(d), st.integers(0, 9999))),
+       arrays(np.float64, (3,), elements=st.floats(-100, 100)))  # fmt: skip
+def test_equivariance(case, shift):
+    (q, p, nq, nv), seed = case
+    assume(len(nq) == 0 or np.linalg.norm(nq - q, axis=1).min() > 1e-6)
+    dim = len(q)
+    cfg, rot, shift = CONFIGS[0], random_rotation(seed, dim), shift[:dim]
+    target = np.full(dim, 20.0)
+    base = run_kernel(q, p, nq, nv, cfg, target)
+    moved = run_kernel(q + shift, p, nq + shift, nv, cfg, target + shift)
+    turned = run_kernel(rot @ q, rot @ p, nq @ rot.T, nv @ rot.T, cfg, rot @ target)
+    order = np.random.default_rng(seed).permutation(len(nq))
+    shuffled = run_kernel(q, p, nq[order], nv[order], cfg, target)
+    np.testing.assert_allclose(moved, base, atol=1e-7)
+    np.testing.assert_allclose(turned, rot @ base, atol=1e-8)
+    np.testing.assert_allclose(shuffled, base, atol=1e-9)
+
+
+def test_pair_potential_is_the_integral_of_the_action():
+    prm = pack(OlfatiSaber())
+    z, psi = pair_potential(prm)
+    d_alpha = prm[4]
+    assert np.interp(d_alpha, z, psi) == pytest.approx(0.0, abs=1e-12)
+    slope = np.gradient(psi, z)
+    phi = np.array([action(v, prm) for v in z])
+    np.testing.assert_allclose(slope[1:-1], phi[1:-1], atol=1e-3)
+    assert psi.min() == pytest.approx(0.0, abs=1e-6)  # the lattice distance is the minimum
+
+
+def _run(seed, *extra):
+    return simulate("olfati2006", [f"run.seed={seed}", "swarm.speed=2.0", *extra], metrics=False)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_energy_is_non_increasing_without_delay_and_noise(seed):
+    for extra in ((), ('mission.kind="none"',), ('controller.gamma="bounded"',)):
+        energy = lattice_energy(_run(seed, *extra)).values
+        assert np.diff(energy).max() <= 1e-6 * energy[0]
+        assert energy[-1] < energy[0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_algorithm_1_fragments_and_algorithm_2_does_not(seed):
+    free = relative_connectivity(_run(seed, 'mission.kind="none"')).values[-1]
+    guided = _run(seed)
+    assert free < 0.8
+    assert relative_connectivity(guided).values[-1] == pytest.approx(1.0)
+
+
+@pytest.mark.slow
+def test_gamma_agent_gives_velocity_agreement_and_reaches_the_target():
+    traj = _run(0)
+    assert velocity_mismatch(traj).values[-1] < 1e-6
+    centroid = traj.pos.isel(time=-1).mean("agent").values
+    np.testing.assert_allclose(centroid, [150.0, 100.0], atol=0.5)
+
+
+def test_realistic_model_turns_accelerations_into_desired_velocities():
+    """With delay, refresh and noise the controller still runs and the flock stays finite."""
+    traj = simulate("olfati2006", ["comms.delay=0.2", "sensing.refresh_period=0.1",
+                                   "noise.outer=0.05", "sensing.gps_noise=0.001",
+                                   "vehicle.a_max=6", "run.duration=20"])  # fmt: skip
+    assert np.isfinite(traj.pos.values).all()
+    assert float(traj.phi_vel.max()) <= 50.0
