@@ -186,5 +186,7 @@ def test_every_registered_controller_runs(name):
     from skyflock.api import simulate
     from skyflock.config import load_scenario
 
-    traj = simulate(load_scenario("tiny", [f'controller.name="{name}"', "run.duration=2"]))
+    sc = load_scenario("tiny", [f'controller.name="{name}"', "run.duration=2",
+                                'mission.kind="target"', "mission.target=[50.0, 0.0]"])  # fmt: skip
+    traj = simulate(sc)
     assert np.isfinite(traj.pos.values).all()

@@ -160,7 +160,7 @@ def test_head_on_pass_is_one_collision_event():
     st.hist_vel[:] = st.vel
     acc = np.zeros(ACC_SIZE, np.int64)
     ii, jj = collision_candidates(m, st)
-    params = controllers.get("vasarhelyi").pack(sc.controller)
+    params = controllers.agent_params(sc)
     n_steps = 1000
     advance(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc),
             np.empty((0, 2, 2)), np.zeros((50, 2, 2, 2)), ii, jj, acc, 0, False)  # fmt: skip

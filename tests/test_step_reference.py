@@ -106,7 +106,7 @@ def reference_run(sc, n_steps, noise, gps):
 def compiled_run(sc, n_steps, noise, gps):
     m = build_model(sc)
     st = initial_state(sc, m)
-    params = controllers.get(sc.controller.name).pack(sc.controller)
+    params = controllers.agent_params(sc)
     acc = np.zeros(ACC_SIZE, np.int64)
     ii, jj = collision_candidates(m, st)
     advance(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), noise, gps, ii, jj,

@@ -234,9 +234,35 @@ class OlfatiSaber(ControllerConfig):
         return self.c2 if self.c2 is not None else 2.0 * math.sqrt(self.c1)
 
 
+class ImplicitLeaders(OlfatiSaber):
+    """Multiple implicit leaders (Su, Wang and Lin 2009, IEEE TSMC-B 39(6):1434-1441).
+
+    Every agent runs the Olfati-Saber alpha-lattice and consensus terms; only the informed
+    agents add the navigational (gamma) term towards their group's target. Messages carry
+    position and velocity only, so nothing marks an informed agent to the others.
+    """
+
+    name: Literal["implicit_leaders"] = "implicit_leaders"
+    informed_fraction: float = Field(
+        0.1, ge=0, le=1, description="Fraction of informed agents (used when no count is given)."
+    )
+    informed_count: int | None = Field(
+        None, ge=0, description="Number of informed agents (overrides informed_fraction)."
+    )
+    selection: Literal["random", "index"] = Field(
+        "random", description="Informed agents drawn at random (stream 'roles') or the first ones."
+    )
+    leader_targets: tuple[tuple[float, ...], ...] = Field(
+        (),
+        description="Targets of the leader groups, in m; informed agents are dealt to the groups "
+        "in turn. Empty: every informed agent tracks mission.target.",
+    )
+
+
 CONTROLLERS: dict[str, type[ControllerConfig]] = {
     "vasarhelyi": Vasarhelyi,
     "olfati_saber": OlfatiSaber,
+    "implicit_leaders": ImplicitLeaders,
 }
 
 
@@ -284,6 +310,8 @@ class Scenario(Section):
                 "run.dt", run.dt, f"<= vehicle.tau = {self.vehicle.tau} s (stable inertia update)"
             )
         check_gps_stable(self.sensing)
+        if isinstance(self.controller, ImplicitLeaders):
+            check_leaders(self)
         reach = getattr(self.controller, "r", None)
         if reach is not None and reach > self.comms.range:
             raise _CrossError(
@@ -321,6 +349,26 @@ class _CrossError(ValueError):
     def __init__(self, field: str, value: object, allowed: str):
         self.field, self.value, self.allowed = field, value, allowed
         super().__init__(f"{field}: got {value!r}; allowed: {allowed}")
+
+
+def check_leaders(sc: Scenario) -> None:
+    """Informed agents need somewhere to go, in the run's dimensions."""
+    c = sc.controller
+    if not c.leader_targets and sc.mission.kind != "target":
+        raise _CrossError(
+            "controller.leader_targets",
+            c.leader_targets,
+            'at least one target, or mission.kind = "target"',
+        )
+    for point in c.leader_targets:
+        if len(point) != sc.run.dims:
+            raise _CrossError(
+                "controller.leader_targets", point, f"{sc.run.dims} coordinates (run.dims)"
+            )
+    if c.informed_count is not None and c.informed_count > sc.swarm.count:
+        raise _CrossError(
+            "controller.informed_count", c.informed_count, f"<= swarm.count = {sc.swarm.count}"
+        )
 
 
 def placement_half_diagonal(placement: str, extent: float) -> float:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from skyflock.config.schema import OlfatiSaber
 from skyflock.metrics.graph import graph_metrics
 from skyflock.record import Trajectory, scenario_of
 from skyflock.sim.controllers.olfati_saber import action, pack
@@ -16,8 +17,8 @@ from skyflock.sim.neighbors import pairs_within
 
 def _params(traj: Trajectory):
     sc = scenario_of(traj)
-    if sc.controller.name != "olfati_saber":
-        raise ValueError(f"needs an olfati_saber run, not {sc.controller.name!r}")
+    if not isinstance(sc.controller, OlfatiSaber):  # implicit_leaders is one too
+        raise ValueError(f"needs an Olfati-Saber lattice run, not {sc.controller.name!r}")
     return sc, pack(sc.controller)
 
 

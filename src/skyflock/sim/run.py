@@ -121,7 +121,7 @@ def run(
     check_memory(sc)
     m = build_model(sc)
     st = initial_state(sc, m)
-    params = controllers.get(sc.controller.name).pack(sc.controller)
+    params = controllers.agent_params(sc)
     arena, mission = arena_array(sc), mission_array(sc)
     n, dim = st.pos.shape
     total = sc.steps

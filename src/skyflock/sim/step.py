@@ -47,6 +47,9 @@ def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params
                    mission, cmd):  # fmt: skip
     """Views and commands of agents first..last-1; returns (pairs in range, links heard).
 
+    ``params`` is (N, P): one parameter row per agent (identical rows unless the controller
+    gives agents roles, as implicit leaders do).
+
     Links are tested on the current true distance; the data used are the neighbours'
     broadcasts from t - t_del, the agent's own state is current plus its own GPS error.
     Each agent's command depends only on its own view, so blocks can run in any order.
@@ -93,7 +96,7 @@ def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params
         for a in range(dim):
             own_pos[a] = pos[i, a] + own_err[i, a]
             own_vel[a] = vel[i, a] + own_rate[i, a]
-        command(m.controller, own_pos, own_vel, nb_pos[:k], nb_vel[:k], params, arena,
+        command(m.controller, own_pos, own_vel, nb_pos[:k], nb_vel[:k], params[i], arena,
                 mission, out)  # fmt: skip
         for a in range(dim):
             cmd[i, a] = own_vel[a] + m.tau * out[a] if m.accel_output else out[a]

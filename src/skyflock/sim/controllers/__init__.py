@@ -1,6 +1,10 @@
 """Controllers: a registry of compiled kernels sharing one protocol (see ``base``)."""
 
-from skyflock.sim.controllers import olfati_saber, vasarhelyi  # noqa: F401  (register)
-from skyflock.sim.controllers.base import REGISTRY, ControllerSpec, get, register
+from skyflock.sim.controllers import (  # noqa: F401  (each module registers itself)
+    implicit_leaders,
+    olfati_saber,
+    vasarhelyi,
+)
+from skyflock.sim.controllers.base import REGISTRY, ControllerSpec, agent_params, get, register
 
-__all__ = ["REGISTRY", "ControllerSpec", "get", "register"]
+__all__ = ["REGISTRY", "ControllerSpec", "agent_params", "get", "register"]

@@ -5,7 +5,9 @@ A controller is a compiled kernel with the signature
     kernel(own_pos, own_vel, nb_pos, nb_vel, params, arena, mission, out) -> None
 
 own_pos, own_vel: (D,) the agent's measured state (m, m/s); nb_pos, nb_vel: (k, D) its
-neighbours' received (delayed, noisy) states; params: (P,) float64 from ``pack``;
+neighbours' received (delayed, noisy) states; params: (P,) float64, the agent's row of
+``agent_params`` (``pack`` tiled over the swarm, or ``pack_agents`` for controllers whose
+agents have roles);
 arena: ARENA layout; mission: MISSION layout; out: (D,) written with the command.
 ``output`` says whether the command is a desired velocity (m/s) or an acceleration
 (m/s^2); accelerations become v_d = v_meas + tau*u in the core (DESIGN section 2, step 5).
@@ -21,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skyflock.config.schema import ControllerConfig
+from skyflock.config.schema import ControllerConfig, Scenario
 
 # arena array: [shape, size]; shape 0 none, 1 square (side, m), 2 circle (diameter, m)
 SQUARE, CIRCLE = 1.0, 2.0
@@ -39,6 +41,7 @@ class ControllerSpec:
     ident: int
     output: str  # "velocity" or "acceleration"
     pack: Callable[[ControllerConfig], np.ndarray]
+    pack_agents: Callable[[Scenario], np.ndarray] | None = None  # (N, P) rows with roles
 
 
 REGISTRY: dict[str, ControllerSpec] = {}
@@ -55,3 +58,11 @@ def register(spec: ControllerSpec) -> ControllerSpec:
 def get(name: str) -> ControllerSpec:
     """The registered controller ``name``."""
     return REGISTRY[name]
+
+
+def agent_params(sc: Scenario) -> np.ndarray:
+    """(N, P) parameter rows of the scenario's controller, one per agent."""
+    spec = get(sc.controller.name)
+    if spec.pack_agents is not None:
+        return np.ascontiguousarray(spec.pack_agents(sc), dtype=np.float64)
+    return np.ascontiguousarray(np.tile(spec.pack(sc.controller), (sc.swarm.count, 1)))

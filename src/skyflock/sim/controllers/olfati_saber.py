@@ -66,8 +66,8 @@ def action(z, prm):
 
 
 @kernel
-def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
-    """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
+def lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out):
+    """Write the alpha-lattice gradient and the weighted consensus term into ``out``."""
     dim = own_pos.shape[0]
     eps = prm[EPS]
     for k in range(dim):
@@ -84,14 +84,27 @@ def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
         adj = prm[W_ALIGN] * bump(z / prm[R_ALPHA], prm[H])
         for k in range(dim):
             out[k] += grad * (nb_pos[j, k] - own_pos[k]) + adj * (nb_vel[j, k] - own_vel[k])
+
+
+@kernel
+def navigation(own_pos, own_vel, target, prm, out):
+    """Add the weighted gamma term towards the static point ``target`` (D,) to ``out``."""
+    dim = own_pos.shape[0]
+    dist2 = 0.0
+    for k in range(dim):
+        dist2 += (own_pos[k] - target[k]) ** 2
+    scale = 1.0 / np.sqrt(1.0 + dist2) if prm[BOUNDED] == 1.0 else 1.0
+    for k in range(dim):
+        out[k] -= prm[W_TRACK] * (prm[C1] * scale * (own_pos[k] - target[k])
+                                  + prm[C2] * own_vel[k])  # fmt: skip
+
+
+@kernel
+def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
+    """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
+    lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out)
     if mission[0] == TARGET and prm[W_TRACK] > 0.0:
-        dist2 = 0.0
-        for k in range(dim):
-            dist2 += (own_pos[k] - mission[3 + k]) ** 2
-        scale = 1.0 / np.sqrt(1.0 + dist2) if prm[BOUNDED] == 1.0 else 1.0
-        for k in range(dim):
-            out[k] -= prm[W_TRACK] * (prm[C1] * scale * (own_pos[k] - mission[3 + k])
-                                      + prm[C2] * own_vel[k])  # fmt: skip
+        navigation(own_pos, own_vel, mission[3:], prm, out)
 
 
 SPEC = register(ControllerSpec(name="olfati_saber", ident=IDENT, output="acceleration", pack=pack))

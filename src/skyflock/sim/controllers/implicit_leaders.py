@@ -1,0 +1,69 @@
+"""Multiple implicit leaders (Su, Wang and Lin 2009), the comparison scheme of the paper's
+Fig. 4, as an acceleration kernel.
+
+u_i = (Olfati-Saber alpha-lattice + consensus)_i + [i informed] w_track f_gamma(q_i, p_i; q_r,g)
+
+Each agent's parameter row is the Olfati-Saber vector followed by [informed, x_r, y_r, z_r]:
+the roles live only in the agents' own parameters, never in the messages.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skyflock import rng
+from skyflock.config.schema import ImplicitLeaders, Scenario
+from skyflock.sim.controllers.base import ControllerSpec, register
+from skyflock.sim.controllers.olfati_saber import W_TRACK, lattice, navigation
+from skyflock.sim.controllers.olfati_saber import pack as pack_lattice
+from skyflock.sim.jit import kernel
+
+IDENT = 2
+INFORMED = 12  # index of the role flag; the target follows at 13..15
+
+
+def informed_agents(sc: Scenario) -> np.ndarray:
+    """Indices of the informed agents (sorted)."""
+    c, n = sc.controller, sc.swarm.count
+    count = c.informed_count if c.informed_count is not None else round(c.informed_fraction * n)
+    if c.selection == "index":
+        return np.arange(count)
+    return np.sort(rng.stream(sc.run.seed, "roles").choice(n, size=count, replace=False))
+
+
+def pack_agents(sc: Scenario) -> np.ndarray:
+    """(N, 16) rows: lattice parameters, then [informed, target x, y, z] per agent."""
+    cfg: ImplicitLeaders = sc.controller
+    n = sc.swarm.count
+    rows = np.zeros((n, INFORMED + 4))
+    rows[:, :INFORMED] = pack_lattice(cfg)
+    targets = cfg.leader_targets or (sc.mission.target,)
+    for k, agent in enumerate(informed_agents(sc)):
+        point = targets[k % len(targets)]
+        rows[agent, INFORMED] = 1.0
+        rows[agent, INFORMED + 1 : INFORMED + 1 + len(point)] = point
+    return rows
+
+
+def pack(cfg: ImplicitLeaders) -> np.ndarray:
+    """A row for an uninformed agent (roles need the scenario: see ``pack_agents``)."""
+    return np.concatenate([pack_lattice(cfg), np.zeros(4)])
+
+
+@kernel
+def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
+    """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
+    lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out)
+    if prm[INFORMED] == 1.0 and prm[W_TRACK] > 0.0:
+        navigation(own_pos, own_vel, prm[INFORMED + 1 :], prm, out)
+
+
+SPEC = register(
+    ControllerSpec(
+        name="implicit_leaders",
+        ident=IDENT,
+        output="acceleration",
+        pack=pack,
+        pack_agents=pack_agents,
+    )
+)

@@ -1,0 +1,73 @@
+"""Multiple implicit leaders (Su, Wang and Lin 2009): roles, and the flock they lead."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from skyflock.api import simulate
+from skyflock.config import load_scenario
+from skyflock.errors import ConfigError
+from skyflock.metrics.olfati import relative_connectivity, velocity_mismatch
+from skyflock.sim.controllers import agent_params
+from skyflock.sim.controllers.implicit_leaders import INFORMED, informed_agents
+
+TARGET = np.array([150.0, 100.0])
+
+
+def test_roles_count_selection_and_groups():
+    sc = load_scenario("implicit_leaders")
+    rows = agent_params(sc)
+    informed = np.flatnonzero(rows[:, INFORMED] == 1.0)
+    assert len(informed) == 10
+    np.testing.assert_array_equal(informed, informed_agents(sc))
+    np.testing.assert_allclose(
+        rows[informed, INFORMED + 1 : INFORMED + 3], np.tile(TARGET, (10, 1))
+    )
+    assert np.all(rows[rows[:, INFORMED] == 0.0, INFORMED + 1 :] == 0.0)
+    other = informed_agents(load_scenario("implicit_leaders", ["run.seed=1"]))
+    assert not np.array_equal(informed, other)
+    by_index = load_scenario("implicit_leaders", ['controller.selection="index"',
+                                                   "controller.informed_count=4"])  # fmt: skip
+    np.testing.assert_array_equal(informed_agents(by_index), np.arange(4))
+    groups = load_scenario(
+        "implicit_leaders",
+        ["controller.informed_count=6", "controller.leader_targets=[[10.0, 0.0], [0.0, 20.0]]"],
+    )
+    targets = agent_params(groups)[informed_agents(groups), INFORMED + 1 : INFORMED + 3]
+    np.testing.assert_allclose(targets[::2], [[10.0, 0.0]] * 3)
+    np.testing.assert_allclose(targets[1::2], [[0.0, 20.0]] * 3)
+
+
+@pytest.mark.parametrize(
+    "overrides, field",
+    [
+        (['mission.kind="none"'], "controller.leader_targets"),
+        (["controller.informed_count=101"], "controller.informed_count"),
+        (["controller.leader_targets=[[1.0, 2.0, 3.0]]"], "controller.leader_targets"),
+    ],
+)
+def test_bad_roles_are_config_errors(overrides, field):
+    with pytest.raises(ConfigError) as info:
+        load_scenario("implicit_leaders", overrides)
+    assert info.value.field == field
+
+
+@pytest.mark.slow
+def test_ten_percent_informed_lead_everyone_to_the_target():
+    traj = simulate("implicit_leaders", ["run.duration=600"], metrics=False)
+    assert relative_connectivity(traj).values[-1] == pytest.approx(1.0)
+    assert velocity_mismatch(traj).values[-1] < 1e-4
+    centroid = traj.pos.isel(time=-1).mean("agent").values
+    assert np.linalg.norm(centroid - TARGET) < 15.0
+    speed = np.linalg.norm(traj.vel.isel(time=-1).values, axis=-1)
+    assert speed.max() < 0.05  # everyone has the leaders' (zero) final velocity
+
+
+@pytest.mark.slow
+def test_without_informed_agents_the_flock_does_not_reach_the_target():
+    traj = simulate("implicit_leaders", ["controller.informed_count=0", "run.duration=200"],
+                    metrics=False)  # fmt: skip
+    centroid = traj.pos.mean("agent").values
+    start, end = (np.linalg.norm(c - TARGET) for c in (centroid[0], centroid[-1]))
+    assert end > 0.95 * start
