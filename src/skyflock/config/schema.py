@@ -235,7 +235,7 @@ class OlfatiSaber(ControllerConfig):
 
 
 class ImplicitLeaders(OlfatiSaber):
-    """Multiple implicit leaders (Su, Wang and Lin 2009, IEEE TSMC-B 39(6):1434-1441).
+    """Multiple implicit leaders (Su, Wang and Lin 2009, IEEE TAC 54(2):293-307).
 
     Every agent runs the Olfati-Saber alpha-lattice and consensus terms; only the informed
     agents add the navigational (gamma) term towards their group's target. Messages carry
