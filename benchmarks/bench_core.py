@@ -6,6 +6,7 @@ the per-time metrics once per simulated second. The arena and the placement are 
 with sqrt(N / 100) so that the density stays that of the default preset.
 
 Usage:  python benchmarks/bench_core.py [--sizes 100,1000,10000,100000] [--json PATH]
+        python benchmarks/bench_core.py --preset olfati2006 --sizes 100,10000 --no-cli
 """
 
 from __future__ import annotations
@@ -23,19 +24,23 @@ from pathlib import Path
 # simulated seconds per size: enough agent-steps for a stable rate, bounded wall time
 DURATIONS = {100: 600.0, 1000: 120.0, 10_000: 20.0, 100_000: 5.0}
 REPEATS = {100: 5, 1000: 3, 10_000: 1, 100_000: 1}  # the median is reported
+PRESET_DURATIONS = {100: 600.0, 1000: 120.0, 10_000: 20.0, 100_000: 5.0}  # other presets
 
 
-def overrides(n: int, duration: float) -> list[str]:
-    scale = (n / 100) ** 0.5
-    return [
-        f"swarm.count={n}",
-        f"arena.size={460.0 * scale}",
-        f"swarm.extent={200.0 * scale}",
-        f"run.duration={duration}",
-    ]
+def overrides(n: int, duration: float, preset: str = "default") -> list[str]:
+    """Scale the preset's placement (and arena, if any) by sqrt(N / N_preset): same density."""
+    from skyflock.config import load_scenario
+
+    base = load_scenario(preset)
+    scale = (n / base.swarm.count) ** 0.5
+    out = [f"swarm.count={n}", f"swarm.extent={base.swarm.extent * scale}",
+           f"run.duration={duration}"]  # fmt: skip
+    if base.arena.shape != "none":
+        out.append(f"arena.size={base.arena.size * scale}")
+    return out
 
 
-def child(n: int, duration: float, repeat: int) -> None:
+def child(n: int, duration: float, repeat: int, preset: str, extra: list[str]) -> None:
     """Run one size ``repeat`` times (warm cache) and print a JSON line with the median."""
     import resource
     import statistics
@@ -44,7 +49,7 @@ def child(n: int, duration: float, repeat: int) -> None:
     from skyflock.config import load_scenario
     from skyflock.metrics import add_time_series
 
-    sc = load_scenario("default", overrides(n, duration))
+    sc = load_scenario(preset, overrides(n, duration, preset) + extra)
     simulate(load_scenario("tiny"))  # load compiled kernels from the cache
     sims, mets, neighbours = [], [], 0.0
     for _ in range(repeat):
@@ -93,9 +98,13 @@ def main() -> None:
     ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--duration", type=float, help=argparse.SUPPRESS)
     ap.add_argument("--repeat", type=int, default=1, help=argparse.SUPPRESS)
+    ap.add_argument("--preset", default="default", help="scenario to scale (default: default)")
+    ap.add_argument("--no-cli", action="store_true", help="skip the cold/warm CLI timings")
+    ap.add_argument("--set", action="append", default=[], dest="extra",
+                    help="extra override section.key=value (repeatable)")  # fmt: skip
     args = ap.parse_args()
     if args.child:
-        child(args.child, args.duration, args.repeat)
+        child(args.child, args.duration, args.repeat, args.preset, args.extra)
         return
     import numba
 
@@ -104,9 +113,10 @@ def main() -> None:
             "threads": numba.get_num_threads()}  # fmt: skip
     rows = []
     for n in [int(s) for s in args.sizes.split(",")]:
-        dur = DURATIONS.get(n, 10.0)
+        dur = DURATIONS.get(n, 10.0) if args.preset == "default" else PRESET_DURATIONS.get(n, 5.0)
         cmd = [sys.executable, __file__, "--child", str(n), "--duration", str(dur),
-               "--repeat", str(REPEATS.get(n, 1))]  # fmt: skip
+               "--repeat", str(REPEATS.get(n, 1)), "--preset", args.preset,
+               *[f"--set={x}" for x in args.extra]]  # fmt: skip
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         rows.append(json.loads(out.strip().splitlines()[-1]))
         r = rows[-1]
@@ -115,9 +125,10 @@ def main() -> None:
               f"(runs: {spread}; sim only {r['sim_only_agent_steps_per_s'] / 1e6:6.2f} M)  "
               f"neighbours {r['mean_neighbors_in_range']:5.1f}  "
               f"peak {r['peak_rss_mib']:5.0f} MiB  [{dur:g} s simulated]", flush=True)  # fmt: skip
-    info.update(compile_times())
-    print(f"skyflock run default (600 s, N=100): cold {info['cli_default_600s_cold_s']:.1f} s "
-          f"(compilation included), warm {info['cli_default_600s_warm_s']:.1f} s")  # fmt: skip
+    if not args.no_cli:
+        info.update(compile_times())
+        print(f"skyflock run default (600 s, N=100): cold {info['cli_default_600s_cold_s']:.1f} s "
+              f"(compilation included), warm {info['cli_default_600s_warm_s']:.1f} s")  # fmt: skip
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({"info": info, "rows": rows}, indent=2))
     print(f"written: {args.json}")
