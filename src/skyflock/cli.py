@@ -117,6 +117,12 @@ def _print_summary(summary: dict[str, float]) -> None:
         ("neighbours in range", "neighbors_in_range", "{:.1f}"),
         ("fitness (Vasarhelyi 2018)", "fitness", "{:.3f}"),
     ]
+    if "time_to_target_s" in summary:
+        rows += [
+            ("time to target (s; nan: not reached)", "time_to_target_s", "{:.1f}"),
+            ("centroid to target at the end (m)", "centroid_distance_end_m", "{:.1f}"),
+            ("mean path length (m)", "path_length_mean_m", "{:.0f}"),
+        ]
     for label, key, fmt in rows:
         table.add_row(label, fmt.format(summary[key]))
     Console(file=sys.stdout).print(table)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock.metrics.graph import graph_metrics
+from skyflock.metrics.mission import centroid_distance, path_length, time_to_target
 from skyflock.metrics.order import phi_coll, phi_corr, phi_vel, phi_wall
 from skyflock.record import Trajectory, scenario_of
 from skyflock.sim.controllers.shapes import smooth_cutoff
@@ -102,6 +103,11 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
         "steady_from_s": float(w.time[0]),
     }
     out.update(fitness(full, fraction))
+    if scenario_of(traj).mission.kind == "target":
+        reached = time_to_target(full)
+        out["time_to_target_s"] = float("nan") if reached is None else reached
+        out["centroid_distance_end_m"] = float(centroid_distance(full)[-1])
+        out["path_length_mean_m"] = float(path_length(full).mean())
     return out
 
 

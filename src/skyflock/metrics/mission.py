@@ -1,0 +1,48 @@
+"""Mission metrics: time to target, centroid distance to the target, path length."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from skyflock.record import Trajectory, scenario_of
+
+
+def _target(traj: Trajectory) -> np.ndarray:
+    sc = scenario_of(traj)
+    if sc.mission.kind != "target":
+        raise ValueError("the run has no target (mission.kind is 'none')")
+    return np.asarray(sc.mission.target, dtype=float)
+
+
+def centroid_distance(traj: Trajectory) -> xr.DataArray:
+    """Distance (m) from the centroid of the active agents (the paper's Eq. 6) to the target."""
+    act = traj.active.values[..., None]
+    centroid = (traj.pos.values * act).sum(axis=1) / np.maximum(act.sum(axis=1), 1)
+    dist = np.linalg.norm(centroid - _target(traj), axis=-1)
+    return xr.DataArray(dist, coords={"time": traj.time}, attrs={"units": "m"})
+
+
+def time_to_target(traj: Trajectory, fraction: float = 0.9, radius: float | None = None):
+    """First record time (s) at which at least ``fraction`` of the active agents are within
+    ``radius`` (default: mission.radius + mission.slowdown) of the target; None if never.
+
+    Resolution is the record interval.
+    """
+    sc = scenario_of(traj)
+    target = _target(traj)
+    radius = sc.mission.radius + sc.mission.slowdown if radius is None else radius
+    near = np.linalg.norm(traj.pos.values - target, axis=-1) <= radius
+    act = traj.active.values
+    share = (near & act).sum(axis=1) / np.maximum(act.sum(axis=1), 1)
+    hits = np.flatnonzero(share >= fraction)
+    return float(traj.time.values[hits[0]]) if hits.size else None
+
+
+def path_length(traj: Trajectory) -> xr.DataArray:
+    """Length (m) of each agent's recorded path: the sum of straight segments between records.
+
+    A lower bound of the true path (exact for straight flight between records).
+    """
+    steps = np.linalg.norm(np.diff(traj.pos.values, axis=0), axis=-1)
+    return xr.DataArray(steps.sum(axis=0), coords={"agent": traj.agent}, attrs={"units": "m"})
