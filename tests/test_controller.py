@@ -10,7 +10,6 @@ from hypothesis.extra.numpy import arrays
 
 from skyflock.config.schema import Vasarhelyi
 from skyflock.sim.controllers import REGISTRY
-from skyflock.sim.controllers.dispatch import DISPATCHED
 from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
 from skyflock.sim.controllers.vasarhelyi import desired_velocity, pack
 
@@ -178,7 +177,10 @@ def test_every_registered_controller_is_dispatched_and_in_the_schema():
     from skyflock.config.schema import CONTROLLERS
 
     assert set(REGISTRY) == set(CONTROLLERS)
-    assert {spec.ident for spec in REGISTRY.values()} == DISPATCHED
+    assert len({spec.ident for spec in REGISTRY.values()}) == len(REGISTRY)
+    for spec in REGISTRY.values():  # each module wires its own kernel and entry points
+        module = spec.kernel.py_func.__module__
+        assert spec.advance.py_func.__module__ == module == spec.refresh.py_func.__module__
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))

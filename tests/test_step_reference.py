@@ -11,7 +11,7 @@ from skyflock.sim import controllers, run
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
 from skyflock.sim.rngkernel import hash_uniform
 from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
-from skyflock.sim.step import advance, collision_candidates
+from skyflock.sim.step import collision_candidates
 
 
 def braking(r, a, p):
@@ -109,8 +109,9 @@ def compiled_run(sc, n_steps, noise, gps):
     params = controllers.agent_params(sc)
     acc = np.zeros(ACC_SIZE, np.int64)
     ii, jj = collision_candidates(m, st)
-    advance(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), noise, gps, ii, jj,
-            acc, 0, False)  # fmt: skip
+    entry = controllers.get(sc.controller.name).advance
+    entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), noise, gps, ii, jj, acc,
+          0, False)  # fmt: skip
     return st.pos, st.vel, st.command, acc[ACC_COLL_STEPS], acc[ACC_COLL_EVENTS]
 
 

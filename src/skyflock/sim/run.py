@@ -22,10 +22,8 @@ from skyflock.sim import controllers
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
 from skyflock.sim.state import ACC_SIZE, Model, State, history_slots
 from skyflock.sim.step import (
-    advance,
     collision_candidates,
     count_links,
-    refresh_agents,
     refresh_view,
     sense,
 )
@@ -121,6 +119,7 @@ def run(
     check_memory(sc)
     m = build_model(sc)
     st = initial_state(sc, m)
+    spec = controllers.get(sc.controller.name)
     params = controllers.agent_params(sc)
     arena, mission = arena_array(sc), mission_array(sc)
     n, dim = st.pos.shape
@@ -151,11 +150,11 @@ def run(
                 used, sensed = 0, False
                 if threaded and k % m.refresh_steps == 0:
                     used = sense(m, st, k, gps, 0)
-                    _threaded_refresh(pool, threads, m, st, k // m.refresh_steps, params, arena,
-                                      mission, acc)  # fmt: skip
+                    _threaded_refresh(pool, threads, spec, m, st, k // m.refresh_steps, params,
+                                      arena, mission, acc)  # fmt: skip
                     sensed = True
-                ii, jj = advance(m, st, k, n_steps, params, arena, mission, noise, gps, ii, jj,
-                                 acc, used, sensed)  # fmt: skip
+                ii, jj = spec.advance(m, st, k, n_steps, params, arena, mission, noise, gps, ii,
+                                      jj, acc, used, sensed)  # fmt: skip
                 k += n_steps
                 if k % every == 0:
                     _snapshot(rec, k // every, st)
@@ -170,14 +169,14 @@ def run(
     return rec
 
 
-def _threaded_refresh(pool, threads, m, st, refresh, params, arena, mission, acc) -> None:
+def _threaded_refresh(pool, threads, spec, m, st, refresh, params, arena, mission, acc) -> None:
     """The refresh stage with blocks of agents on threads (the kernels release the GIL)."""
     sent_pos, sent_vel, grid = refresh_view(m, st, refresh)
     bounds = np.linspace(0, st.pos.shape[0], 4 * threads + 1).astype(np.int64)
     args = (sent_pos, sent_vel, grid)
     tail = (refresh, params, arena, mission, st.command)
     jobs = [
-        pool.submit(refresh_agents, m, st, *args, lo, hi, *tail)
+        pool.submit(spec.refresh, m, st, *args, lo, hi, *tail)
         for lo, hi in itertools.pairwise(bounds)
     ]
     counts = np.array([job.result() for job in jobs]).sum(axis=0)

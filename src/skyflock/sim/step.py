@@ -13,6 +13,7 @@ One step, all agents from one snapshot (synchronous update):
 from __future__ import annotations
 
 import numpy as np
+from numba import literally
 
 from skyflock.sim import state
 from skyflock.sim.comms import DISK, link_ok
@@ -43,7 +44,7 @@ def broadcast(m, st, slot):
 
 
 @kernel(nogil=True)
-def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params, arena,
+def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh, params, arena,
                    mission, cmd):  # fmt: skip
     """Views and commands of agents first..last-1; returns (pairs in range, links heard).
 
@@ -53,7 +54,9 @@ def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params
     Links are tested on the current true distance; the data used are the neighbours'
     broadcasts from t - t_del, the agent's own state is current plus its own GPS error.
     Each agent's command depends only on its own view, so blocks can run in any order.
+    ``ident`` (the controller id) is a compile-time literal: see ``controllers.dispatch``.
     """
+    ident = literally(ident)
     n, dim = st.pos.shape
     pos, vel, active, own_err, own_rate = st.pos, st.vel, st.active, st.own_err, st.own_rate
     cand = np.empty(n, np.int64)
@@ -96,7 +99,7 @@ def refresh_agents(m, st, sent_pos, sent_vel, grid, first, last, refresh, params
         for a in range(dim):
             own_pos[a] = pos[i, a] + own_err[i, a]
             own_vel[a] = vel[i, a] + own_rate[i, a]
-        command(m.controller, own_pos, own_vel, nb_pos[:k], nb_vel[:k], params[i], arena,
+        command(ident, own_pos, own_vel, nb_pos[:k], nb_vel[:k], params[i], arena,
                 mission, out)  # fmt: skip
         for a in range(dim):
             cmd[i, a] = own_vel[a] + m.tau * out[a] if m.accel_output else out[a]
@@ -119,13 +122,14 @@ def count_links(acc, in_range, heard):
 
 
 @kernel
-def refresh_commands(m, st, refresh, params, arena, mission, acc):
+def refresh_commands(ident, m, st, refresh, params, arena, mission, acc):
     """Recompute every active agent's held command (DESIGN section 2, steps 2-5), serially.
 
     ``run`` splits the same work over threads for large swarms (bit-identical result).
     """
+    ident = literally(ident)
     sent_pos, sent_vel, grid = refresh_view(m, st, refresh)
-    in_range, heard = refresh_agents(m, st, sent_pos, sent_vel, grid, 0, st.pos.shape[0],
+    in_range, heard = refresh_agents(ident, m, st, sent_pos, sent_vel, grid, 0, st.pos.shape[0],
                                      refresh, params, arena, mission, st.command)  # fmt: skip
     count_links(acc, in_range, heard)
 
@@ -219,8 +223,8 @@ def motion(m, st, noise, s, ii, jj, acc):
 
 
 @kernel(nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, noise, gps_noise, ii, jj, acc, used,
-            first_sensed):  # fmt: skip
+def advance(ident, m, st, k0, n_steps, params, arena, mission, noise, gps_noise, ii, jj, acc,
+            used, first_sensed):  # fmt: skip
     """Run steps k0 .. k0 + n_steps - 1 in compiled code.
 
     noise: (n_steps, N, D) standard normals (or (0, N, D) when sigma_out = 0);
@@ -229,11 +233,12 @@ def advance(m, st, k0, n_steps, params, arena, mission, noise, gps_noise, ii, jj
     candidate list. With ``first_sensed``, stages 1-3 of step k0 were done by the caller
     (the threaded refresh of large swarms). Returns the (possibly rebuilt) candidate list.
     """
+    ident = literally(ident)  # one compiled loop per controller (controllers.dispatch)
     for s in range(n_steps):
         k = k0 + s
         if s > 0 or not first_sensed:
             used = sense(m, st, k, gps_noise, used)
             if k % m.refresh_steps == 0:
-                refresh_commands(m, st, k // m.refresh_steps, params, arena, mission, acc)
+                refresh_commands(ident, m, st, k // m.refresh_steps, params, arena, mission, acc)
         ii, jj = motion(m, st, noise, s, ii, jj, acc)
     return ii, jj

@@ -12,8 +12,9 @@ arena: ARENA layout; mission: MISSION layout; out: (D,) written with the command
 ``output`` says whether the command is a desired velocity (m/s) or an acceleration
 (m/s^2); accelerations become v_d = v_meas + tau*u in the core (DESIGN section 2, step 5).
 
-Registering needs a :class:`ControllerSpec` here and a branch in ``dispatch.py``;
-the time loop itself never changes.
+Registering a :class:`ControllerSpec` with the kernel and its two entry kernels (three
+lines in the controller's module, see ``vasarhelyi.py``) is all a new controller needs;
+the time loop itself never changes, and a run compiles only its own controller.
 """
 
 from __future__ import annotations
@@ -41,6 +42,9 @@ class ControllerSpec:
     ident: int
     output: str  # "velocity" or "acceleration"
     pack: Callable[[ControllerConfig], np.ndarray]
+    kernel: Callable  # the compiled kernel with the protocol's signature
+    advance: Callable  # the time loop compiled for this controller (``step.advance``)
+    refresh: Callable  # the refresh of a block of agents (``step.refresh_agents``)
     pack_agents: Callable[[Scenario], np.ndarray] | None = None  # (N, P) rows with roles
 
 

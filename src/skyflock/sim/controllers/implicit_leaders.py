@@ -13,6 +13,7 @@ import numpy as np
 
 from skyflock import rng
 from skyflock.config.schema import ImplicitLeaders, Scenario
+from skyflock.sim import step
 from skyflock.sim.controllers.base import ControllerSpec, register
 from skyflock.sim.controllers.olfati_saber import W_TRACK, lattice, navigation
 from skyflock.sim.controllers.olfati_saber import pack as pack_lattice
@@ -58,12 +59,29 @@ def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
         navigation(own_pos, own_vel, prm[INFORMED + 1 :], prm, out)
 
 
+@kernel(nogil=True)
+def advance(m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj, acc, used, sensed):
+    """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
+    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj,
+                        acc, used, sensed)  # fmt: skip
+
+
+@kernel(nogil=True)
+def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd):
+    """``step.refresh_agents`` compiled for this controller only."""
+    return step.refresh_agents(IDENT, m, st, sent_pos, sent_vel, grid, first, last, index,
+                               params, arena, mission, cmd)  # fmt: skip
+
+
 SPEC = register(
     ControllerSpec(
         name="implicit_leaders",
         ident=IDENT,
         output="acceleration",
         pack=pack,
+        kernel=acceleration,
+        advance=advance,
+        refresh=refresh,
         pack_agents=pack_agents,
     )
 )

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock.config.schema import OlfatiSaber
+from skyflock.sim import step
 from skyflock.sim.controllers.base import TARGET, ControllerSpec, register
 from skyflock.sim.jit import kernel
 
@@ -107,4 +108,28 @@ def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
         navigation(own_pos, own_vel, mission[3:], prm, out)
 
 
-SPEC = register(ControllerSpec(name="olfati_saber", ident=IDENT, output="acceleration", pack=pack))
+@kernel(nogil=True)
+def advance(m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj, acc, used, sensed):
+    """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
+    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj,
+                        acc, used, sensed)  # fmt: skip
+
+
+@kernel(nogil=True)
+def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd):
+    """``step.refresh_agents`` compiled for this controller only."""
+    return step.refresh_agents(IDENT, m, st, sent_pos, sent_vel, grid, first, last, index,
+                               params, arena, mission, cmd)  # fmt: skip
+
+
+SPEC = register(
+    ControllerSpec(
+        name="olfati_saber",
+        ident=IDENT,
+        output="acceleration",
+        pack=pack,
+        kernel=acceleration,
+        advance=advance,
+        refresh=refresh,
+    )
+)

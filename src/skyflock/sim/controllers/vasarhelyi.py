@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock.config.schema import Vasarhelyi
+from skyflock.sim import step
 from skyflock.sim.controllers.base import CIRCLE, SQUARE, TARGET, ControllerSpec, register
 from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
 from skyflock.sim.jit import kernel
@@ -131,4 +132,28 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
             out[k] *= limit / speed
 
 
-SPEC = register(ControllerSpec(name="vasarhelyi", ident=IDENT, output="velocity", pack=pack))
+@kernel(nogil=True)
+def advance(m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj, acc, used, sensed):
+    """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
+    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj,
+                        acc, used, sensed)  # fmt: skip
+
+
+@kernel(nogil=True)
+def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd):
+    """``step.refresh_agents`` compiled for this controller only."""
+    return step.refresh_agents(IDENT, m, st, sent_pos, sent_vel, grid, first, last, index,
+                               params, arena, mission, cmd)  # fmt: skip
+
+
+SPEC = register(
+    ControllerSpec(
+        name="vasarhelyi",
+        ident=IDENT,
+        output="velocity",
+        pack=pack,
+        kernel=desired_velocity,
+        advance=advance,
+        refresh=refresh,
+    )
+)
