@@ -21,7 +21,7 @@ def braking_curve(r, a, p):
     return np.sqrt(2.0 * a * r - a * a / (p * p))
 
 
-@kernel(inline="always")
+@kernel
 def smooth_cutoff(x, radius, width):
     """s(x, R, d): 0 for x <= R, (1 - cos(pi (x - R)/d))/2 on (R, R + d), 1 beyond.
 

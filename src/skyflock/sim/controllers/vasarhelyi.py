@@ -58,7 +58,7 @@ def _friction(v_own, v_other, r, r0, c, slack, p, a, out):
             out[k] += f * (v_other[k] - v_own[k])
 
 
-@kernel(inline="always")
+@kernel
 def _wall(v, ux, uy, dist, prm, out):
     """Shill agent moving at v_shill along the inward unit vector (ux, uy), ``dist`` away."""
     vs = prm[V_SHILL]
