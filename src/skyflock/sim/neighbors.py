@@ -80,7 +80,7 @@ def build_grid(pos, active, radius, max_cells):
     return lo, size, dims, start, order, reach
 
 
-@kernel
+@kernel(inline="always")
 def cell_coord(x, lo, size, dims, a):
     c = int((x - lo[a]) / size)
     return min(max(c, 0), dims[a] - 1)
@@ -130,7 +130,7 @@ def distance2(a, b):
     return s
 
 
-@kernel
+@kernel(inline="always")
 def distance(a, b):
     return np.sqrt(distance2(a, b))
 
