@@ -259,7 +259,29 @@ class ImplicitLeaders(OlfatiSaber):
     )
 
 
+class Reynolds(ControllerConfig):
+    """Reynolds 1987 boids (separation, alignment, cohesion) as a desired-velocity law."""
+
+    name: Literal["reynolds"] = "reynolds"
+    r_sep: float = Field(15.0, gt=0, description="Separation radius, in m.")
+    r_align: float = Field(25.0, gt=0, description="Alignment radius, in m.")
+    r_coh: float = Field(40.0, gt=0, description="Cohesion radius, in m.")
+    k_sep: float = Field(20.0, ge=0, description="Separation gain, in m/s.")
+    w_align: float = Field(0.5, ge=0, le=1, description="Alignment weight (dimensionless).")
+    w_coh: float = Field(0.02, ge=0, description="Cohesion gain, in 1/s.")
+    k_target: float = Field(2.0, ge=0, description="Speed of target seeking, in m/s.")
+    v_min: float = Field(1.0, ge=0, description="Lowest desired speed (cruise), in m/s.")
+    v_max: float = Field(5.0, gt=0, le=100, description="Highest desired speed, in m/s.")
+
+    @model_validator(mode="after")
+    def _speeds(self) -> Reynolds:
+        if self.v_min > self.v_max:
+            raise _CrossError("controller.v_min", self.v_min, f"<= controller.v_max = {self.v_max}")
+        return self
+
+
 CONTROLLERS: dict[str, type[ControllerConfig]] = {
+    "reynolds": Reynolds,
     "vasarhelyi": Vasarhelyi,
     "olfati_saber": OlfatiSaber,
     "implicit_leaders": ImplicitLeaders,

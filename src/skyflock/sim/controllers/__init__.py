@@ -3,6 +3,7 @@
 from skyflock.sim.controllers import (  # noqa: F401  (each module registers itself)
     implicit_leaders,
     olfati_saber,
+    reynolds,
     vasarhelyi,
 )
 from skyflock.sim.controllers.base import REGISTRY, ControllerSpec, agent_params, get, register
