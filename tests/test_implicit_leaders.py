@@ -10,7 +10,7 @@ from skyflock.config import load_scenario
 from skyflock.errors import ConfigError
 from skyflock.metrics.olfati import relative_connectivity, velocity_mismatch
 from skyflock.sim.controllers import agent_params
-from skyflock.sim.controllers.implicit_leaders import INFORMED, informed_agents
+from skyflock.sim.controllers.implicit_leaders import INFORMED, USE_MISSION, informed_agents
 
 TARGET = np.array([150.0, 100.0])
 
@@ -18,13 +18,12 @@ TARGET = np.array([150.0, 100.0])
 def test_roles_count_selection_and_groups():
     sc = load_scenario("implicit_leaders")
     rows = agent_params(sc)
-    informed = np.flatnonzero(rows[:, INFORMED] == 1.0)
+    informed = np.flatnonzero(rows[:, INFORMED] > 0.0)
     assert len(informed) == 10
     np.testing.assert_array_equal(informed, informed_agents(sc))
-    np.testing.assert_allclose(
-        rows[informed, INFORMED + 1 : INFORMED + 3], np.tile(TARGET, (10, 1))
-    )
-    assert np.all(rows[rows[:, INFORMED] == 0.0, INFORMED + 1 :] == 0.0)
+    # no leader_targets: the informed agents follow the mission's target, read at run time
+    assert np.all(rows[informed, INFORMED] == USE_MISSION)
+    assert np.all(rows[:, INFORMED + 1 :] == 0.0)
     other = informed_agents(load_scenario("implicit_leaders", ["run.seed=1"]))
     assert not np.array_equal(informed, other)
     by_index = load_scenario("implicit_leaders", ['controller.selection="index"',
@@ -34,7 +33,9 @@ def test_roles_count_selection_and_groups():
         "implicit_leaders",
         ["controller.informed_count=6", "controller.leader_targets=[[10.0, 0.0], [0.0, 20.0]]"],
     )
-    targets = agent_params(groups)[informed_agents(groups), INFORMED + 1 : INFORMED + 3]
+    group_rows = agent_params(groups)[informed_agents(groups)]
+    assert np.all(group_rows[:, INFORMED] == 1.0)
+    targets = group_rows[:, INFORMED + 1 : INFORMED + 3]
     np.testing.assert_allclose(targets[::2], [[10.0, 0.0]] * 3)
     np.testing.assert_allclose(targets[1::2], [[0.0, 20.0]] * 3)
 

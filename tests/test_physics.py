@@ -163,8 +163,9 @@ def test_head_on_pass_is_one_collision_event():
     params = controllers.agent_params(sc)
     n_steps = 1000
     entry = controllers.get(sc.controller.name).advance
-    entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), np.empty((0, 2, 2)),
-          np.zeros((50, 2, 2, 2)), ii, jj, acc, 0, False)  # fmt: skip
+    entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), np.zeros(0),
+          np.zeros((0, 2)), np.empty((0, 2, 2)), np.zeros((50, 2, 2, 2)), ii, jj, acc, 0,
+          False)  # fmt: skip
     # relative x after k steps: 40 - 8 * 0.01 * k; in contact while sqrt(dx^2 + 0.3^2) < 3
     k = np.arange(1, n_steps + 1)
     dx = 40.0 - 8.0 * sc.run.dt * k

@@ -110,8 +110,8 @@ def compiled_run(sc, n_steps, noise, gps):
     acc = np.zeros(ACC_SIZE, np.int64)
     ii, jj = collision_candidates(m, st)
     entry = controllers.get(sc.controller.name).advance
-    entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), noise, gps, ii, jj, acc,
-          0, False)  # fmt: skip
+    entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), np.zeros(0),
+          np.zeros((0, 2)), noise, gps, ii, jj, acc, 0, False)  # fmt: skip
     return st.pos, st.vel, st.command, acc[ACC_COLL_STEPS], acc[ACC_COLL_EVENTS]
 
 

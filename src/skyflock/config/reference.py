@@ -31,7 +31,8 @@ CROSS_RULES = (
     "`comms.delay` <= `run.duration`, and `run.dt` <= `vehicle.tau`.",
     "The GPS error process must be stable at `sensing.refresh_period` (roughly "
     "`gps_damping` * `refresh_period` < 2).",
-    'With `mission.kind` = "target", `mission.target` must have `run.dims` coordinates.',
+    'With `mission.kind` = "target", `mission.target` must have `run.dims` coordinates; with '
+    '"random_waypoint", the waypoint box must too, with low < high and speed_min <= speed_max.',
     "The arena must contain the initial placement (horizontally; in 3-D the walls are "
     "vertical). Square arena: `swarm.extent` <= `arena.size`. Circle arena: `arena.size` >= "
     "`swarm.extent` for the `disc` placement and >= sqrt(2) `swarm.extent` for `square` and "

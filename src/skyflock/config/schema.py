@@ -129,8 +129,10 @@ class Noise(Section):
 class Mission(Section):
     """What the flock is asked to do."""
 
-    kind: Literal["none", "target"] = Field(
-        "none", description="none: free flocking; target: fly to a fixed point and hold there."
+    kind: Literal["none", "target", "random_waypoint"] = Field(
+        "none",
+        description="none: free flocking; target: fly to a fixed point and hold there; "
+        "random_waypoint: track a target moving by the random waypoint model.",
     )
     target: tuple[float, ...] = Field(
         (0.0, 0.0), description="Target point, in m (2 or 3 coordinates, as run.dims)."
@@ -141,6 +143,20 @@ class Mission(Section):
     slowdown: float = Field(
         50.0, gt=0, description="d of s(x, R, d): width of the slow-down band, in m."
     )
+    region_low: tuple[float, ...] = Field(
+        (-200.0, -200.0), description="random_waypoint: lower corner of the waypoint box, in m."
+    )
+    region_high: tuple[float, ...] = Field(
+        (200.0, 200.0), description="random_waypoint: upper corner of the waypoint box, in m."
+    )
+    speed_min: float = Field(1.0, gt=0, description="random_waypoint: slowest leg, in m/s.")
+    speed_max: float = Field(2.0, gt=0, description="random_waypoint: fastest leg, in m/s.")
+    pause: float = Field(0.0, ge=0, description="random_waypoint: wait at each waypoint, in s.")
+
+    @property
+    def has_target(self) -> bool:
+        """True when the mission has a (static or moving) target."""
+        return self.kind != "none"
 
 
 class Run(Section):
@@ -339,7 +355,9 @@ class Scenario(Section):
             raise _CrossError(
                 "controller.r", reach, f"<= comms.range = {self.comms.range} m (who can be heard)"
             )
-        if self.mission.kind != "none" and len(self.mission.target) != run.dims:
+        if self.mission.kind == "random_waypoint":
+            check_waypoint_box(self.mission, run.dims)
+        if self.mission.kind == "target" and len(self.mission.target) != run.dims:
             raise _CrossError(
                 "mission.target", self.mission.target, f"{self.run.dims} coordinates (run.dims)"
             )
@@ -376,11 +394,11 @@ class _CrossError(ValueError):
 def check_leaders(sc: Scenario) -> None:
     """Informed agents need somewhere to go, in the run's dimensions."""
     c = sc.controller
-    if not c.leader_targets and sc.mission.kind != "target":
+    if not c.leader_targets and not sc.mission.has_target:
         raise _CrossError(
             "controller.leader_targets",
             c.leader_targets,
-            'at least one target, or mission.kind = "target"',
+            "at least one target, or a mission with a target",
         )
     for point in c.leader_targets:
         if len(point) != sc.run.dims:
@@ -390,6 +408,19 @@ def check_leaders(sc: Scenario) -> None:
     if c.informed_count is not None and c.informed_count > sc.swarm.count:
         raise _CrossError(
             "controller.informed_count", c.informed_count, f"<= swarm.count = {sc.swarm.count}"
+        )
+
+
+def check_waypoint_box(mission: Mission, dims: int) -> None:
+    """The random waypoint box and speed range must make sense."""
+    for name in ("region_low", "region_high"):
+        if len(getattr(mission, name)) != dims:
+            raise _CrossError(f"mission.{name}", getattr(mission, name), f"{dims} coordinates")
+    if any(lo >= hi for lo, hi in zip(mission.region_low, mission.region_high, strict=True)):
+        raise _CrossError("mission.region_high", mission.region_high, "> mission.region_low")
+    if mission.speed_min > mission.speed_max:
+        raise _CrossError(
+            "mission.speed_min", mission.speed_min, f"<= mission.speed_max = {mission.speed_max}"
         )
 
 

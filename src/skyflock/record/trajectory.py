@@ -83,6 +83,8 @@ def to_trajectory(rec: Recording) -> Trajectory:
             "complete": int(complete),
         },
     )
+    if rec.target is not None:
+        ds["target"] = (("time", "axis"), rec.target, {"units": "m", "long_name": "target"})
     return ds
 
 

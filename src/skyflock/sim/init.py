@@ -9,7 +9,7 @@ from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.sim import controllers
 from skyflock.sim.comms import LINKS
-from skyflock.sim.controllers.base import ARENA_SHAPES, MISSION_KINDS
+from skyflock.sim.controllers.base import ARENA_SHAPES, MISSION_KINDS, MISSION_SIZE
 from skyflock.sim.jit import kernel
 from skyflock.sim.sensing import initial_errors
 from skyflock.sim.state import Model, State, history_slots
@@ -51,12 +51,13 @@ def arena_array(sc: Scenario) -> np.ndarray:
 
 
 def mission_array(sc: Scenario) -> np.ndarray:
-    """Mission in the controller protocol's layout (see controllers.base)."""
-    target = np.zeros(3)
-    if sc.mission.kind != "none":
-        target[: sc.run.dims] = sc.mission.target
-    head = [MISSION_KINDS[sc.mission.kind], sc.mission.radius, sc.mission.slowdown]
-    return np.array([*head, *target], dtype=np.float64)
+    """Mission in the controller protocol's layout (see controllers.base); the target's
+    position and velocity are filled in by ``mission.track_target`` before each refresh."""
+    out = np.zeros(MISSION_SIZE)
+    out[:3] = [MISSION_KINDS[sc.mission.kind], sc.mission.radius, sc.mission.slowdown]
+    if sc.mission.kind == "target":
+        out[3 : 3 + sc.run.dims] = sc.mission.target
+    return out
 
 
 def placement(sc: Scenario) -> np.ndarray:

@@ -3,7 +3,8 @@
 A target starts at a uniform random point of the region, picks a uniform random waypoint
 and a uniform random speed in [v_min, v_max], flies there in a straight line, pauses, and
 repeats. The path is drawn up front from its own named stream, so it does not depend on
-the flock. (Tracking it inside the time loop is issue #3 work still to do.)
+the flock. ``track_target`` writes the target's position and velocity at time t into the
+mission array before each refresh (DESIGN section 1: moving targets the flock tracks).
 """
 
 from __future__ import annotations
@@ -11,6 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from skyflock import rng as streams
+from skyflock.config.schema import Scenario
+from skyflock.sim.jit import kernel
 
 
 @dataclass(frozen=True)
@@ -68,3 +73,32 @@ def mean_speed_no_pause(v_min: float, v_max: float) -> float:
     Each leg's length is independent of its speed, so time-averaging weights legs by L/v.
     """
     return v_min if v_max == v_min else (v_max - v_min) / np.log(v_max / v_min)
+
+
+def target_path(sc: Scenario) -> Path | None:
+    """The mission's target as a path: one knot for a static target, None without one."""
+    m = sc.mission
+    if m.kind == "target":
+        return Path(np.zeros(1), np.asarray([m.target], dtype=float))
+    if m.kind == "random_waypoint":
+        gen = streams.stream(sc.run.seed, "target")
+        return random_waypoint(gen, m.region_low, m.region_high, m.speed_min, m.speed_max,
+                               m.pause, sc.run.duration)  # fmt: skip
+    return None
+
+
+@kernel
+def track_target(mission, times, points, t):
+    """Write the path's position (m) and velocity (m/s) at time t (s) into mission[3:9]."""
+    dim = points.shape[1]
+    last = times.shape[0] - 1
+    seg = min(max(np.searchsorted(times, t, side="right") - 1, 0), last)
+    for a in range(dim):
+        if seg == last:
+            mission[3 + a] = points[last, a]
+            mission[6 + a] = 0.0
+        else:
+            span = times[seg + 1] - times[seg]
+            slope = (points[seg + 1, a] - points[seg, a]) / span if span > 0 else 0.0
+            mission[3 + a] = points[seg, a] + slope * (t - times[seg])
+            mission[6 + a] = slope

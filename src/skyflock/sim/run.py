@@ -20,6 +20,7 @@ from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.sim import controllers
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
+from skyflock.sim.mission import target_path, track_target
 from skyflock.sim.state import ACC_SIZE, Model, State, history_slots
 from skyflock.sim.step import (
     collision_candidates,
@@ -47,6 +48,7 @@ class Recording:
     counters: np.ndarray  # (T, ACC_SIZE) int64
     model: Model
     final: State
+    target: np.ndarray | None = None  # (T, D) m, the target's position at each record
     recorded: int = 1  # records filled so far; all of them unless interrupted
 
     @property
@@ -57,8 +59,10 @@ class Recording:
     def filled(self) -> Recording:
         """This recording cut to the records actually made."""
         r = self.recorded
+        target = None if self.target is None else self.target[:r]
         return Recording(self.scenario, self.times[:r], self.pos[:r], self.vel[:r],
-                         self.active[:r], self.counters[:r], self.model, self.final, r)  # fmt: skip
+                         self.active[:r], self.counters[:r], self.model, self.final, target,
+                         r)  # fmt: skip
 
 
 def memory_needed(sc: Scenario) -> int:
@@ -123,6 +127,11 @@ def run(
     params = controllers.agent_params(sc)
     arena, mission = arena_array(sc), mission_array(sc)
     n, dim = st.pos.shape
+    path = target_path(sc)
+    path_t = np.zeros(0) if path is None else np.ascontiguousarray(path.times)
+    path_x = np.zeros((0, dim)) if path is None else np.ascontiguousarray(path.points)
+    if path is not None:
+        track_target(mission, path_t, path_x, 0.0)
     total = sc.steps
     every = round(sc.run.record_interval / sc.run.dt)
     n_rec = total // every + 1
@@ -135,6 +144,7 @@ def run(
         counters=np.zeros((n_rec, ACC_SIZE), dtype=np.int64),
         model=m,
         final=st,
+        target=None if path is None else path.position(np.arange(n_rec) * every * sc.run.dt),
     )
     _snapshot(rec, 0, st)
     threads = threads or default_threads()
@@ -150,11 +160,13 @@ def run(
                 used, sensed = 0, False
                 if threaded and k % m.refresh_steps == 0:
                     used = sense(m, st, k, gps, 0)
+                    if path_t.shape[0] > 1:
+                        track_target(mission, path_t, path_x, k * m.dt)
                     _threaded_refresh(pool, threads, spec, m, st, k // m.refresh_steps, params,
                                       arena, mission, acc)  # fmt: skip
                     sensed = True
-                ii, jj = spec.advance(m, st, k, n_steps, params, arena, mission, noise, gps, ii,
-                                      jj, acc, used, sensed)  # fmt: skip
+                ii, jj = spec.advance(m, st, k, n_steps, params, arena, mission, path_t, path_x,
+                                      noise, gps, ii, jj, acc, used, sensed)  # fmt: skip
                 k += n_steps
                 if k % every == 0:
                     _snapshot(rec, k // every, st)

@@ -19,6 +19,7 @@ from skyflock.sim import state
 from skyflock.sim.comms import DISK, link_ok
 from skyflock.sim.controllers.dispatch import command
 from skyflock.sim.jit import kernel
+from skyflock.sim.mission import track_target
 from skyflock.sim.neighbors import build_grid, candidates, distance, pairs_within
 from skyflock.sim.sensing import gps_step
 from skyflock.sim.vehicle import vehicle_step
@@ -223,13 +224,14 @@ def motion(m, st, noise, s, ii, jj, acc):
 
 
 @kernel(nogil=True)
-def advance(ident, m, st, k0, n_steps, params, arena, mission, noise, gps_noise, ii, jj, acc,
-            used, first_sensed):  # fmt: skip
+def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps_noise,
+            ii, jj, acc, used, first_sensed):  # fmt: skip
     """Run steps k0 .. k0 + n_steps - 1 in compiled code.
 
     noise: (n_steps, N, D) standard normals (or (0, N, D) when sigma_out = 0);
     gps_noise: (R, 2, N, D) standard normals, one slice per refresh in the chunk (own and
-    broadcast processes), of which ``used`` are already consumed. ii, jj: the collision
+    broadcast processes), of which ``used`` are already consumed. path_t (K,) s and path_x
+    (K, D) m: the target's path (K = 0 without a target). ii, jj: the collision
     candidate list. With ``first_sensed``, stages 1-3 of step k0 were done by the caller
     (the threaded refresh of large swarms). Returns the (possibly rebuilt) candidate list.
     """
@@ -239,6 +241,8 @@ def advance(ident, m, st, k0, n_steps, params, arena, mission, noise, gps_noise,
         if s > 0 or not first_sensed:
             used = sense(m, st, k, gps_noise, used)
             if k % m.refresh_steps == 0:
+                if path_t.shape[0] > 1:
+                    track_target(mission, path_t, path_x, k * m.dt)
                 refresh_commands(ident, m, st, k // m.refresh_steps, params, arena, mission, acc)
         ii, jj = motion(m, st, noise, s, ii, jj, acc)
     return ii, jj

@@ -3,8 +3,10 @@ Fig. 4, as an acceleration kernel.
 
 u_i = (Olfati-Saber alpha-lattice + consensus)_i + [i informed] w_track f_gamma(q_i, p_i; q_r,g)
 
-Each agent's parameter row is the Olfati-Saber vector followed by [informed, x_r, y_r, z_r]:
-the roles live only in the agents' own parameters, never in the messages.
+Each agent's parameter row is the Olfati-Saber vector followed by [informed, x_r, y_r, z_r,
+vx_r, vy_r, vz_r]: the roles live only in the agents' own parameters, never in the
+messages. Without ``leader_targets`` the informed agents track the mission's target (static
+or moving), read from the mission array.
 """
 
 from __future__ import annotations
@@ -14,13 +16,14 @@ import numpy as np
 from skyflock import rng
 from skyflock.config.schema import ImplicitLeaders, Scenario
 from skyflock.sim import step
-from skyflock.sim.controllers.base import ControllerSpec, register
+from skyflock.sim.controllers.base import TARGET, ControllerSpec, register
 from skyflock.sim.controllers.olfati_saber import W_TRACK, lattice, navigation
 from skyflock.sim.controllers.olfati_saber import pack as pack_lattice
 from skyflock.sim.jit import kernel
 
 IDENT = 2
-INFORMED = 12  # index of the role flag; the target follows at 13..15
+INFORMED = 12  # index of the role flag; a static target follows at 13..18 (position, velocity)
+USE_MISSION = 2.0  # role flag value: informed, tracking the mission's (possibly moving) target
 
 
 def informed_agents(sc: Scenario) -> np.ndarray:
@@ -33,13 +36,20 @@ def informed_agents(sc: Scenario) -> np.ndarray:
 
 
 def pack_agents(sc: Scenario) -> np.ndarray:
-    """(N, 16) rows: lattice parameters, then [informed, target x, y, z] per agent."""
+    """(N, 19) rows: lattice parameters, then [role, target x, y, z, vx, vy, vz] per agent.
+
+    role 0: uninformed; 1: informed with its group's static target; 2: informed, tracking
+    the mission's target.
+    """
     cfg: ImplicitLeaders = sc.controller
     n = sc.swarm.count
-    rows = np.zeros((n, INFORMED + 4))
+    rows = np.zeros((n, INFORMED + 7))
     rows[:, :INFORMED] = pack_lattice(cfg)
-    targets = cfg.leader_targets or (sc.mission.target,)
+    targets = cfg.leader_targets
     for k, agent in enumerate(informed_agents(sc)):
+        if not targets:
+            rows[agent, INFORMED] = USE_MISSION
+            continue
         point = targets[k % len(targets)]
         rows[agent, INFORMED] = 1.0
         rows[agent, INFORMED + 1 : INFORMED + 1 + len(point)] = point
@@ -48,22 +58,26 @@ def pack_agents(sc: Scenario) -> np.ndarray:
 
 def pack(cfg: ImplicitLeaders) -> np.ndarray:
     """A row for an uninformed agent (roles need the scenario: see ``pack_agents``)."""
-    return np.concatenate([pack_lattice(cfg), np.zeros(4)])
+    return np.concatenate([pack_lattice(cfg), np.zeros(7)])
 
 
 @kernel
 def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
     """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
     lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out)
-    if prm[INFORMED] == 1.0 and prm[W_TRACK] > 0.0:
-        navigation(own_pos, own_vel, prm[INFORMED + 1 :], prm, out)
+    if prm[W_TRACK] > 0.0:
+        if prm[INFORMED] == 1.0:
+            navigation(own_pos, own_vel, prm[INFORMED + 1 :], prm, out)
+        elif prm[INFORMED] == USE_MISSION and mission[0] == TARGET:
+            navigation(own_pos, own_vel, mission[3:], prm, out)
 
 
 @kernel(nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj, acc, used, sensed):
+def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj, acc,
+            used, sensed):  # fmt: skip
     """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
-    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj,
-                        acc, used, sensed)  # fmt: skip
+    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise,
+                        gps, ii, jj, acc, used, sensed)  # fmt: skip
 
 
 @kernel(nogil=True)

@@ -13,7 +13,7 @@ phi_a(z) = rho_h(z / r_a) phi(z - d_a), phi(z) = ((a + b) s1(z + c) + (a - b)) /
 s1(z) = z / sqrt(1 + z^2), c = |a - b| / sqrt(4ab), r_a = ||r||_s, d_a = ||d||_s;
 rho_h(z) = 1 on [0, h), (1 + cos(pi (z - h)/(1 - h)))/2 on [h, 1], 0 beyond.
 f_gamma = -c1 (q_i - q_r) - c2 (p_i - p_r) (linear) or -c1 s1(q_i - q_r) - c2 (p_i - p_r)
-(bounded, s1 applied to the vector). The target is the mission's static point (p_r = 0);
+(bounded, s1 applied to the vector). The target (q_r, p_r) is the mission's, static or moving;
 without a target the gamma term is off (Algorithm 1). The core turns u into the desired
 velocity v_d = v_meas + tau u (DESIGN section 2, step 5).
 """
@@ -89,7 +89,10 @@ def lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out):
 
 @kernel
 def navigation(own_pos, own_vel, target, prm, out):
-    """Add the weighted gamma term towards the static point ``target`` (D,) to ``out``."""
+    """Add the weighted gamma term towards ``target`` = [x, y, z, vx, vy, vz] to ``out``.
+
+    -c1 (q_i - q_r) - c2 (p_i - p_r), or with sigma_1 on the position error when bounded.
+    """
     dim = own_pos.shape[0]
     dist2 = 0.0
     for k in range(dim):
@@ -97,7 +100,7 @@ def navigation(own_pos, own_vel, target, prm, out):
     scale = 1.0 / np.sqrt(1.0 + dist2) if prm[BOUNDED] == 1.0 else 1.0
     for k in range(dim):
         out[k] -= prm[W_TRACK] * (prm[C1] * scale * (own_pos[k] - target[k])
-                                  + prm[C2] * own_vel[k])  # fmt: skip
+                                  + prm[C2] * (own_vel[k] - target[3 + k]))  # fmt: skip
 
 
 @kernel
@@ -109,10 +112,11 @@ def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
 
 
 @kernel(nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj, acc, used, sensed):
+def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj, acc,
+            used, sensed):  # fmt: skip
     """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
-    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj,
-                        acc, used, sensed)  # fmt: skip
+    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise,
+                        gps, ii, jj, acc, used, sensed)  # fmt: skip
 
 
 @kernel(nogil=True)

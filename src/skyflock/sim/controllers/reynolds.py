@@ -85,10 +85,11 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
 
 
 @kernel(nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj, acc, used, sensed):
+def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj, acc,
+            used, sensed):  # fmt: skip
     """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
-    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, noise, gps, ii, jj,
-                        acc, used, sensed)  # fmt: skip
+    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise,
+                        gps, ii, jj, acc, used, sensed)  # fmt: skip
 
 
 @kernel(nogil=True)
