@@ -161,3 +161,36 @@ def test_realistic_model_turns_accelerations_into_desired_velocities():
                                    "vehicle.a_max=6", "run.duration=20"])  # fmt: skip
     assert np.isfinite(traj.pos.values).all()
     assert float(traj.phi_vel.max()) <= 50.0
+
+
+RWP = ['mission.kind="random_waypoint"', "mission.region_low=[-100.0, -100.0]",
+       "mission.region_high=[100.0, 100.0]", "mission.speed_min=1.0", "mission.speed_max=2.0",
+       'controller.gamma="bounded"', "controller.c1=1.0"]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_the_flock_follows_a_random_waypoint_target():
+    """With a moving gamma agent (q_r, p_r), the flock's centroid and velocity track it."""
+    from skyflock.metrics.mission import centroid_distance
+
+    traj = simulate("olfati2006", [*RWP, "run.duration=300"])
+    assert float(centroid_distance(traj)[-1]) < 5.0
+    target_vel = np.gradient(traj.target.values, traj.time.values, axis=0)
+    error = np.linalg.norm(traj.vel.values.mean(axis=1) - target_vel, axis=1)
+    assert error[-20:].mean() < 0.1  # m/s, over the last 10 s
+    assert relative_connectivity(traj).values[-1] == pytest.approx(1.0)
+    moved = np.linalg.norm(traj.target.values[-1] - traj.target.values[0])
+    assert moved > 50.0  # the target really moved
+
+
+def test_random_waypoint_mission_checks():
+    from skyflock.config import load_scenario
+    from skyflock.errors import ConfigError
+
+    cases = [(["mission.region_high=[-200.0, 100.0]"], "mission.region_high"),
+             (["mission.speed_min=3.0"], "mission.speed_min"),
+             (["mission.region_low=[0.0, 0.0, 0.0]"], "mission.region_low")]  # fmt: skip
+    for extra, field in cases:
+        with pytest.raises(ConfigError) as info:
+            load_scenario("olfati2006", [*RWP, *extra])
+        assert info.value.field == field

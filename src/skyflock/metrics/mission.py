@@ -8,18 +8,22 @@ import xarray as xr
 from skyflock.record import Trajectory, scenario_of
 
 
-def _target(traj: Trajectory) -> np.ndarray:
+def target_positions(traj: Trajectory) -> np.ndarray:
+    """(T, D) target position at each record, in m (static or moving)."""
+    if "target" in traj:
+        return traj["target"].values
     sc = scenario_of(traj)
     if sc.mission.kind != "target":
         raise ValueError("the run has no target (mission.kind is 'none')")
-    return np.asarray(sc.mission.target, dtype=float)
+    return np.broadcast_to(np.asarray(sc.mission.target, float), (traj.sizes["time"],
+                                                                  traj.sizes["axis"]))  # fmt: skip
 
 
 def centroid_distance(traj: Trajectory) -> xr.DataArray:
     """Distance (m) from the centroid of the active agents (the paper's Eq. 6) to the target."""
     act = traj.active.values[..., None]
     centroid = (traj.pos.values * act).sum(axis=1) / np.maximum(act.sum(axis=1), 1)
-    dist = np.linalg.norm(centroid - _target(traj), axis=-1)
+    dist = np.linalg.norm(centroid - target_positions(traj), axis=-1)
     return xr.DataArray(dist, coords={"time": traj.time}, attrs={"units": "m"})
 
 
@@ -27,10 +31,11 @@ def time_to_target(traj: Trajectory, fraction: float = 0.9, radius: float | None
     """First record time (s) at which at least ``fraction`` of the active agents are within
     ``radius`` (default: mission.radius + mission.slowdown) of the target; None if never.
 
-    Resolution is the record interval.
+    Resolution is the record interval. For a moving target, the distance is to where the
+    target is at that record.
     """
     sc = scenario_of(traj)
-    target = _target(traj)
+    target = target_positions(traj)[:, None, :]
     radius = sc.mission.radius + sc.mission.slowdown if radius is None else radius
     near = np.linalg.norm(traj.pos.values - target, axis=-1) <= radius
     act = traj.active.values

@@ -47,6 +47,8 @@ def lattice_energy(traj: Trajectory) -> xr.DataArray:
     eps, reach = sc.controller.epsilon, sc.controller.r
     pos, vel, act = traj.pos.values, traj.vel.values, traj.active.values
     target = np.asarray(sc.mission.target, float)
+    if sc.mission.kind == "random_waypoint":
+        raise ValueError("lattice_energy is defined for a static target (or none)")
     tracking = sc.mission.kind == "target" and sc.controller.tracking_weight > 0
     w_c1 = sc.controller.tracking_weight * sc.controller.c1
     out = np.empty(pos.shape[0])

@@ -103,7 +103,7 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
         "steady_from_s": float(w.time[0]),
     }
     out.update(fitness(full, fraction))
-    if scenario_of(traj).mission.kind == "target":
+    if scenario_of(traj).mission.has_target:
         reached = time_to_target(full)
         out["time_to_target_s"] = float("nan") if reached is None else reached
         out["centroid_distance_end_m"] = float(centroid_distance(full)[-1])

@@ -78,7 +78,11 @@ def _trajectories(ax, traj: Trajectory, sc) -> None:
         ax.plot([-h, h, h, -h, -h], [-h, -h, h, h, -h], color="gray", lw=1.5, label="arena")
     elif sc.arena.shape == "circle":
         ax.add_patch(plt.Circle((0, 0), sc.arena.size / 2, fill=False, color="gray", lw=1.5))
-    if sc.mission.kind == "target":
+    if "target" in traj and sc.mission.kind != "target":
+        path = traj["target"].values
+        ax.plot(path[:, 0], path[:, 1], color="red", lw=1.5, ls="--", label="target path")
+        ax.plot(*path[-1, :2], marker="*", ms=14, color="red", ls="", label="target at the end")
+    elif sc.mission.kind == "target":
         ax.plot(*sc.mission.target[:2], marker="*", ms=14, color="red", ls="", label="target")
     ax.autoscale_view()
     ax.set_aspect("equal", adjustable="datalim")
