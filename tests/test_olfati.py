@@ -194,3 +194,34 @@ def test_random_waypoint_mission_checks():
         with pytest.raises(ConfigError) as info:
             load_scenario("olfati2006", [*RWP, *extra])
         assert info.value.field == field
+
+
+def test_deviation_energy_and_cohesion_radius_by_hand():
+    from skyflock.metrics.olfati import cohesion_radius, deviation_energy
+    from test_metrics import synthetic
+
+    pos = np.zeros((2, 3, 2))
+    pos[0, :, 0] = [0.0, 7.0, 14.0]  # a perfect chain at d = 7 m: two edges, zero deviation
+    pos[1, :, 0] = [0.0, 8.0, 100.0]  # one edge of 8 m, one agent far away
+    traj = synthetic(pos, np.ones((2, 3, 2)), overrides=('controller.name="olfati_saber"',))
+    energy = deviation_energy(traj).values
+    assert energy[0] == pytest.approx(0.0)
+    assert energy[1] == pytest.approx((1.0 / 49.0) / 2)
+    radius = cohesion_radius(traj).values
+    assert radius[0] == pytest.approx(7.0)
+    assert radius[1] == pytest.approx(100.0 - 36.0)
+
+
+@pytest.mark.slow
+def test_the_lattice_forms():
+    """Algorithm 2: the deviation energy halves and settles low (a quasi alpha-lattice).
+
+    Measured: 0.125 at t = 0, 0.057 from 30 s on (rms edge deviation about 0.24 d: the
+    gamma term keeps the lattice slightly compressed around the target).
+    """
+    from skyflock.metrics.olfati import deviation_energy
+
+    energy = deviation_energy(_run(0)).values
+    assert energy[-1] < 0.5 * energy[0]
+    assert energy[-1] < 0.1
+    assert np.ptp(energy[-20:]) < 1e-3  # settled

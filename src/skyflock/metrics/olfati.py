@@ -88,3 +88,28 @@ def relative_connectivity(traj: Trajectory) -> xr.DataArray:
     with np.errstate(invalid="ignore", divide="ignore"):
         val = (n - g.n_clusters.values) / (n - 1)
     return xr.DataArray(val, coords={"time": traj.time})
+
+
+def deviation_energy(traj: Trajectory) -> xr.DataArray:
+    """Normalised deviation energy of the lattice (Olfati-Saber 2006, Sec. VIII):
+
+    E(t) = 1/(|E| + 1) sum over edges (i < j, |q_ij| <= r) of (|q_ij| - d)^2 / d^2,
+    0 for a perfect alpha-lattice (dimensionless).
+    """
+    sc, _ = _params(traj)
+    d, reach = sc.controller.d, sc.controller.r
+    out = np.empty(traj.sizes["time"])
+    for t in range(traj.sizes["time"]):
+        idx = np.flatnonzero(traj.active.values[t])
+        _, _, rr = pairs_within(traj.pos.values[t, idx], np.ones(idx.size, np.bool_), reach)
+        out[t] = ((rr - d) ** 2).sum() / (d * d) / (rr.size + 1)
+    return xr.DataArray(out, coords={"time": traj.time})
+
+
+def cohesion_radius(traj: Trajectory) -> xr.DataArray:
+    """max_i |q_i - q_centroid| over the active agents, in m (the flock's cohesion radius)."""
+    act = traj.active.values
+    pos = np.where(act[..., None], traj.pos.values, np.nan)
+    centre = np.nanmean(pos, axis=1, keepdims=True)
+    radius = np.nanmax(np.linalg.norm(pos - centre, axis=-1), axis=1)
+    return xr.DataArray(radius, coords={"time": traj.time}, attrs={"units": "m"})
