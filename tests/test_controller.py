@@ -8,6 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from conftest import random_rotation, views
 from skyflock.config.schema import Vasarhelyi
 from skyflock.sim.controllers import REGISTRY
 from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
@@ -24,28 +25,13 @@ def run_controller(own_p, own_v, nb_p, nb_v, cfg=None, arena=NO_ARENA, mission=N
     return out
 
 
-def views(dim):
-    k = st.integers(0, 12)
-    coord = st.floats(-150, 150)
-    speed = st.floats(-8, 8)
-    return k.flatmap(lambda n: st.tuples(
-        arrays(np.float64, (dim,), elements=coord), arrays(np.float64, (dim,), elements=speed),
-        arrays(np.float64, (n, dim), elements=coord), arrays(np.float64, (n, dim), elements=speed),
-    ))  # fmt: skip
-
-
 def separated(own_p, nb_p) -> bool:
     """Exclude coincident agents: the repulsion direction is undefined at r = 0."""
     return len(nb_p) == 0 or bool(np.linalg.norm(nb_p - own_p, axis=1).min() > 1e-3)
 
 
-def random_rotation(seed: int, dim: int) -> np.ndarray:
-    q, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(dim, dim)))
-    return q * np.sign(np.diag(r))
-
-
 @settings(max_examples=200, deadline=None)
-@given(views(2), arrays(np.float64, (2,), elements=st.floats(-1e3, 1e3)))
+@given(views(2, 150, 8), arrays(np.float64, (2,), elements=st.floats(-1e3, 1e3)))
 def test_translation_invariance(view, shift):
     own_p, own_v, nb_p, nb_v = view
     assume(separated(own_p, nb_p))
@@ -55,7 +41,9 @@ def test_translation_invariance(view, shift):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.sampled_from([2, 3]).flatmap(lambda d: st.tuples(views(d), st.integers(0, 10_000))))
+@given(
+    st.sampled_from([2, 3]).flatmap(lambda d: st.tuples(views(d, 150, 8), st.integers(0, 10_000)))
+)
 def test_rotation_equivariance(case):
     (own_p, own_v, nb_p, nb_v), seed = case
     assume(separated(own_p, nb_p))
@@ -66,7 +54,7 @@ def test_rotation_equivariance(case):
 
 
 @settings(max_examples=200, deadline=None)
-@given(views(2), st.randoms(use_true_random=False))
+@given(views(2, 150, 8), st.randoms(use_true_random=False))
 def test_permutation_invariance(view, rnd):
     own_p, own_v, nb_p, nb_v = view
     order = list(range(len(nb_p)))
@@ -77,7 +65,7 @@ def test_permutation_invariance(view, rnd):
 
 
 @settings(max_examples=100, deadline=None)
-@given(views(2), arrays(np.float64, (2,), elements=st.floats(-1e3, 1e3)))
+@given(views(2, 150, 8), arrays(np.float64, (2,), elements=st.floats(-1e3, 1e3)))
 def test_target_seeking_translates_with_the_target(view, shift):
     own_p, own_v, nb_p, nb_v = view
     assume(separated(own_p, nb_p))

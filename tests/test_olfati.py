@@ -8,6 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from conftest import random_rotation, views
 from skyflock.api import simulate
 from skyflock.config.schema import OlfatiSaber
 from skyflock.metrics.olfati import (
@@ -63,15 +64,6 @@ def run_kernel(q, p, nq, nv, cfg, target=None):
     return out
 
 
-def views(dim):
-    return st.integers(0, 10).flatmap(lambda n: st.tuples(
-        arrays(np.float64, (dim,), elements=st.floats(-10, 10)),
-        arrays(np.float64, (dim,), elements=st.floats(-3, 3)),
-        arrays(np.float64, (n, dim), elements=st.floats(-10, 10)),
-        arrays(np.float64, (n, dim), elements=st.floats(-3, 3)),
-    ))  # fmt: skip
-
-
 CONFIGS = [OlfatiSaber(), OlfatiSaber(a=3.0, b=7.0, gamma="bounded", alignment_weight=0.5,
                                      tracking_weight=0.5)]  # fmt: skip
 
@@ -89,14 +81,11 @@ def test_kernel_matches_the_equations(cfg):
                                    reference_u(q, p, nq, nv, cfg), atol=1e-10)  # fmt: skip
 
 
-def random_rotation(seed: int, dim: int) -> np.ndarray:
-    q, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(dim, dim)))
-    return q * np.sign(np.diag(r))
-
-
 @settings(max_examples=150, deadline=None)
-@given(st.sampled_from([2, 3]).flatmap(lambda d: st.tuples(views(d), st.integers(0, 9999))),
-       arrays(np.float64, (3,), elements=st.floats(-100, 100)))  # fmt: skip
+@given(
+    st.sampled_from([2, 3]).flatmap(lambda d: st.tuples(views(d, 10, 3, 10), st.integers(0, 9999))),
+    arrays(np.float64, (3,), elements=st.floats(-100, 100)),
+)
 def test_equivariance(case, shift):
     (q, p, nq, nv), seed = case
     assume(len(nq) == 0 or np.linalg.norm(nq - q, axis=1).min() > 1e-6)

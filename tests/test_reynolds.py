@@ -8,6 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from conftest import random_rotation, views
 from skyflock.api import simulate
 from skyflock.config.schema import Reynolds
 from skyflock.metrics import summary
@@ -24,26 +25,18 @@ def run_kernel(q, p, nq, nv, target=None):
     return out
 
 
-def views(dim):
-    return st.integers(0, 10).flatmap(lambda n: st.tuples(
-        arrays(np.float64, (dim,), elements=st.floats(-30, 30)),
-        arrays(np.float64, (dim,), elements=st.floats(-4, 4)),
-        arrays(np.float64, (n, dim), elements=st.floats(-30, 30)),
-        arrays(np.float64, (n, dim), elements=st.floats(-4, 4)),
-    ))  # fmt: skip
-
-
 @settings(max_examples=150, deadline=None)
-@given(st.sampled_from([2, 3]).flatmap(lambda d: st.tuples(views(d), st.integers(0, 9999))),
-       arrays(np.float64, (3,), elements=st.floats(-100, 100)))  # fmt: skip
+@given(
+    st.sampled_from([2, 3]).flatmap(lambda d: st.tuples(views(d, 30, 4, 10), st.integers(0, 9999))),
+    arrays(np.float64, (3,), elements=st.floats(-100, 100)),
+)
 def test_equivariance(case, shift):
     (q, p, nq, nv), seed = case
     assume(len(nq) == 0 or np.linalg.norm(nq - q, axis=1).min() > 1e-6)
     assume(np.linalg.norm(p) > 1e-3)
     dim = len(q)
     shift = shift[:dim]
-    rot, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(dim, dim)))
-    rot = rot * np.sign(np.diag(r))
+    rot = random_rotation(seed, dim)
     target = np.full(dim, 50.0)
     base = run_kernel(q, p, nq, nv, target)
     np.testing.assert_allclose(run_kernel(q + shift, p, nq + shift, nv, target + shift), base,
