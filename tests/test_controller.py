@@ -15,7 +15,7 @@ from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
 from skyflock.sim.controllers.vasarhelyi import desired_velocity, pack
 
 NO_ARENA = np.array([0.0, 0.0])
-NO_MISSION = np.zeros(9)
+NO_MISSION = np.zeros(10)
 
 
 def run_controller(own_p, own_v, nb_p, nb_v, cfg=None, arena=NO_ARENA, mission=NO_MISSION):
@@ -69,7 +69,7 @@ def test_permutation_invariance(view, rnd):
 def test_target_seeking_translates_with_the_target(view, shift):
     own_p, own_v, nb_p, nb_v = view
     assume(separated(own_p, nb_p))
-    mission = np.array([1.0, 10.0, 50.0, 40.0, -30.0, 0.0, 0.0, 0.0, 0.0])
+    mission = np.array([1.0, 10.0, 50.0, 40.0, -30.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     moved = mission.copy()
     moved[3:5] += shift
     a = run_controller(own_p, own_v, nb_p, nb_v, mission=mission)

@@ -55,7 +55,7 @@ def reference_u(q, p, nq, nv, cfg: OlfatiSaber, target=None):
 
 
 def run_kernel(q, p, nq, nv, cfg, target=None):
-    mission = np.zeros(9)
+    mission = np.zeros(10)
     if target is not None:
         mission[0] = 1.0
         mission[3 : 3 + len(target)] = target

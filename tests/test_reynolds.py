@@ -16,7 +16,7 @@ from skyflock.sim.controllers.reynolds import desired_velocity, pack
 
 
 def run_kernel(q, p, nq, nv, target=None):
-    mission = np.zeros(9)
+    mission = np.zeros(10)
     if target is not None:
         mission[:3] = [1.0, 5.0, 20.0]
         mission[3 : 3 + len(target)] = target

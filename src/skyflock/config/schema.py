@@ -296,7 +296,21 @@ class Reynolds(ControllerConfig):
         return self
 
 
+class Vicsek(ControllerConfig):
+    """Vicsek et al. 1995 (Phys. Rev. Lett. 75:1226) in the realistic agent model."""
+
+    name: Literal["vicsek"] = "vicsek"
+    v0: float = Field(2.0, gt=0, le=100, description="Constant desired speed, in m/s.")
+    eta: float = Field(
+        0.0,
+        ge=0,
+        le=2 * math.pi,
+        description="Width of the uniform heading noise, [-eta/2, eta/2], in rad.",
+    )
+
+
 CONTROLLERS: dict[str, type[ControllerConfig]] = {
+    "vicsek": Vicsek,
     "reynolds": Reynolds,
     "vasarhelyi": Vasarhelyi,
     "olfati_saber": OlfatiSaber,

@@ -19,6 +19,7 @@ from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.sim import controllers
+from skyflock.sim.controllers.base import REFRESH_INDEX
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
 from skyflock.sim.mission import target_path, track_target
 from skyflock.sim.state import ACC_SIZE, Model, State, history_slots
@@ -160,6 +161,7 @@ def run(
                 used, sensed = 0, False
                 if threaded and k % m.refresh_steps == 0:
                     used = sense(m, st, k, gps, 0)
+                    mission[REFRESH_INDEX] = k // m.refresh_steps
                     if path_t.shape[0] > 1:
                         track_target(mission, path_t, path_x, k * m.dt)
                     _threaded_refresh(pool, threads, spec, m, st, k // m.refresh_steps, params,

@@ -17,6 +17,7 @@ from numba import literally
 
 from skyflock.sim import state
 from skyflock.sim.comms import DISK, link_ok
+from skyflock.sim.controllers.base import REFRESH_INDEX
 from skyflock.sim.controllers.dispatch import command
 from skyflock.sim.jit import kernel
 from skyflock.sim.mission import track_target
@@ -241,6 +242,7 @@ def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, n
         if s > 0 or not first_sensed:
             used = sense(m, st, k, gps_noise, used)
             if k % m.refresh_steps == 0:
+                mission[REFRESH_INDEX] = k // m.refresh_steps
                 if path_t.shape[0] > 1:
                     track_target(mission, path_t, path_x, k * m.dt)
                 refresh_commands(ident, m, st, k // m.refresh_steps, params, arena, mission, acc)

@@ -5,6 +5,7 @@ from skyflock.sim.controllers import (  # noqa: F401  (each module registers its
     olfati_saber,
     reynolds,
     vasarhelyi,
+    vicsek,
 )
 from skyflock.sim.controllers.base import REGISTRY, ControllerSpec, agent_params, get, register
 

@@ -29,11 +29,13 @@ from skyflock.config.schema import ControllerConfig, Scenario
 # arena array: [shape, size]; shape 0 none, 1 square (side, m), 2 circle (diameter, m)
 SQUARE, CIRCLE = 1.0, 2.0
 ARENA_SHAPES = {"none": 0.0, "square": SQUARE, "circle": CIRCLE}
-# mission array: [kind, radius (m), slowdown (m), target x, y, z (m), target vx, vy, vz (m/s)];
-# kind 0 none, 1 a target (static, or moving: updated before every refresh)
+# mission array: [kind, radius (m), slowdown (m), target x, y, z (m), target vx, vy, vz (m/s),
+# refresh index]; kind 0 none, 1 a target (static, or moving: updated before every refresh).
+# The refresh index (written before every refresh) lets controllers draw counter-based noise.
 TARGET = 1.0
 MISSION_KINDS = {"none": 0.0, "target": TARGET, "random_waypoint": TARGET}
-MISSION_SIZE = 9
+MISSION_SIZE = 10
+REFRESH_INDEX = 9
 
 
 @dataclass(frozen=True)
