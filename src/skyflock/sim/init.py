@@ -40,7 +40,6 @@ def build_model(sc: Scenario) -> Model:
         outer_gain=float(np.sqrt(2 * sc.noise.outer * dt)),
         collision_distance=sc.vehicle.collision_distance,
         skin=2.0 * sc.vehicle.collision_distance,
-        controller=spec.ident,
         accel_output=spec.output == "acceleration",
     )
 

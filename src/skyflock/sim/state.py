@@ -32,7 +32,6 @@ class Model(NamedTuple):
     outer_gain: float  # m/s: sqrt(2*sigma_out*dt)
     collision_distance: float  # m
     skin: float  # m, Verlet skin of the collision candidate list
-    controller: int  # registry id
     accel_output: bool  # the controller returns an acceleration
 
 
