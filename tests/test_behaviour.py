@@ -51,7 +51,7 @@ def test_3d_run_is_finite_and_flocks():
 
 @pytest.mark.parametrize("name", sorted(list_presets()))
 def test_every_preset_runs_at_tiny_size(name):
-    sc = load_scenario(name, ["run.duration=3"])
+    sc = load_scenario(name, ["run.duration=3", "run.record_interval=1"])
     traj = simulate(sc)
     assert traj.sizes["time"] == round(3 / sc.run.record_interval) + 1
     assert np.isfinite(traj.phi_corr.values[1:]).all()

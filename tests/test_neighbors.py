@@ -38,14 +38,53 @@ def _same(a, b):
 @given(_swarms(2))
 def test_pairs_within_matches_all_pairs_2d(case):
     pos, active, radius = case
-    _same(pairs_within(pos, active, radius), pairs_within_brute(pos, active, radius))
+    _same(pairs_within(pos, active, radius, 0.0), pairs_within_brute(pos, active, radius))
 
 
 @settings(max_examples=100, deadline=None)
 @given(_swarms(3))
 def test_pairs_within_matches_all_pairs_3d(case):
     pos, active, radius = case
-    _same(pairs_within(pos, active, radius), pairs_within_brute(pos, active, radius))
+    _same(pairs_within(pos, active, radius, 0.0), pairs_within_brute(pos, active, radius))
+
+
+def _boxed(dim: int):
+    """Swarms in a periodic box [-L/2, L/2) with a radius below L/2."""
+    n = st.integers(1, 150)
+    return st.tuples(n, st.floats(1.0, 100.0), st.floats(0.01, 0.49)).flatmap(
+        lambda c: st.tuples(
+            arrays(np.float64, (c[0], dim), elements=st.floats(-0.5, 0.4999)).map(
+                lambda p, L=c[1]: p * L
+            ),
+            arrays(np.bool_, (c[0],)),
+            st.just(c[2] * c[1]),
+            st.just(c[1]),
+        )
+    )
+
+
+@settings(max_examples=150, deadline=None)
+@given(_boxed(2))
+def test_periodic_pairs_match_minimum_image_all_pairs_2d(case):
+    pos, active, radius, box = case
+    _same(pairs_within(pos, active, radius, box), pairs_within_brute(pos, active, radius, box))
+
+
+@settings(max_examples=80, deadline=None)
+@given(_boxed(3))
+def test_periodic_pairs_match_minimum_image_all_pairs_3d(case):
+    """x and y wrap, z does not."""
+    pos, active, radius, box = case
+    _same(pairs_within(pos, active, radius, box), pairs_within_brute(pos, active, radius, box))
+
+
+def test_periodic_pairs_across_the_seam():
+    box = 10.0
+    pos = np.array([[-4.9, 0.0], [4.9, 0.0], [0.0, 4.95], [0.0, -4.95], [0.0, 0.0]])
+    i, j, r = _sorted(pairs_within(pos, np.ones(5, np.bool_), 0.5, box))
+    assert list(zip(i, j, strict=True)) == [(0, 1), (2, 3)]
+    np.testing.assert_allclose(r, [0.2, 0.1], atol=1e-12)
+    assert pairs_within(pos, np.ones(5, np.bool_), 0.5, 0.0)[0].size == 0
 
 
 def test_clustered_and_spread_swarm():
@@ -54,14 +93,14 @@ def test_clustered_and_spread_swarm():
     centres = rng.uniform(-1e6, 1e6, (20, 2))
     pos = (centres[:, None, :] + rng.normal(0, 5, (20, 50, 2))).reshape(-1, 2)
     active = rng.random(len(pos)) > 0.05
-    _same(pairs_within(pos, active, 4.0), pairs_within_brute(pos, active, 4.0))
+    _same(pairs_within(pos, active, 4.0, 0.0), pairs_within_brute(pos, active, 4.0))
 
 
 def test_candidates_cover_the_radius():
     rng = np.random.default_rng(1)
     pos = rng.uniform(0, 100, (400, 2))
     active = np.ones(400, np.bool_)
-    grid = build_grid(pos, active, 7.0, 4 * 400 + 64)
+    grid = build_grid(pos, active, 7.0, 4 * 400 + 64, 0.0)
     out = np.empty(400, np.int64)
     for i in range(0, 400, 37):
         got = set(out[: candidates(pos[i], i, grid, out)].tolist())
@@ -96,7 +135,7 @@ def _bfs_components(n, ii, jj):
 def test_union_find_matches_bfs(case):
     pos, _, radius = case
     active = np.ones(len(pos), np.bool_)
-    ii, jj, _ = pairs_within(pos, active, radius)
+    ii, jj, _ = pairs_within(pos, active, radius, 0.0)
     assert np.array_equal(components(len(pos), ii, jj), _bfs_components(len(pos), ii, jj))
 
 
@@ -116,7 +155,7 @@ def test_graph_metrics_match_brute_force():
         coords={"time": np.arange(n_t, dtype=float)},
     )  # fmt: skip
     radius = 25.0
-    got = graph_metrics(traj, radius)
+    got = graph_metrics(traj, radius, 0.0)
     for t in range(n_t):
         idx = np.flatnonzero(active[t])
         p, v = pos[t, idx], vel[t, idx]

@@ -47,8 +47,17 @@ def vasarhelyi_reference(x, v, nb_x, nb_v, c, arena_shape, arena_size):
     return out * c.v_max / speed if speed > c.v_max else out
 
 
+def image(d, period):
+    """Minimum-image version of difference vectors d (..., D): x and y wrap in a box."""
+    d = np.array(d, dtype=float)
+    if period > 0:
+        d[..., :2] -= period * np.floor(d[..., :2] / period + 0.5)
+    return d
+
+
 def reference_run(sc, n_steps, noise, gps):
     """Plain-Python run of the agent model (DESIGN section 2), full history kept."""
+    L = sc.arena.period
     m = build_model(sc)
     st = initial_state(sc, m)
     pos, vel, cmd = st.pos.copy(), st.vel.copy(), st.command.copy()
@@ -72,7 +81,7 @@ def reference_run(sc, n_steps, noise, gps):
             for i in range(len(pos)):
                 heard = []
                 for j in range(len(pos)):
-                    r = np.linalg.norm(pos[i] - pos[j])
+                    r = np.linalg.norm(image(pos[i] - pos[j], L))
                     if j == i or r > m.comm_range:
                         continue
                     if sc.comms.link == "lossy":
@@ -80,9 +89,11 @@ def reference_run(sc, n_steps, noise, gps):
                         if hash_uniform(m.link_key, k // m.refresh_steps, i, j) < drop:
                             continue
                     heard.append(j)
-                cmd[i] = vasarhelyi_reference(pos[i] + own_e[i], vel[i] + own_r[i],
-                                              src_x[heard], src_v[heard], sc.controller,
-                                              sc.arena.shape, sc.arena.size)  # fmt: skip
+                own = pos[i] + own_e[i]
+                nb_x = own + image(src_x[heard] - own, L)  # the images nearest the agent
+                cmd[i] = vasarhelyi_reference(own, vel[i] + own_r[i], nb_x, src_v[heard],
+                                              sc.controller, sc.arena.shape,
+                                              sc.arena.size)  # fmt: skip
         new_v = vel.copy()
         for i in range(len(pos)):
             dv = (m.dt / m.tau) * (cmd[i] - vel[i] - own_r[i])
@@ -94,12 +105,15 @@ def reference_run(sc, n_steps, noise, gps):
         new_v += m.outer_gain * noise[k]
         prev = pos.copy()
         pos = pos + vel * m.dt
+        if L > 0:
+            pos[:, :2] = image(pos[:, :2], L)
         vel = new_v
         for i in range(len(pos)):
             for j in range(i + 1, len(pos)):
-                if np.linalg.norm(pos[i] - pos[j]) < m.collision_distance:
+                if np.linalg.norm(image(pos[i] - pos[j], L)) < m.collision_distance:
                     coll_steps += 1
-                    coll_events += np.linalg.norm(prev[i] - prev[j]) >= m.collision_distance
+                    coll_events += (np.linalg.norm(image(prev[i] - prev[j], L))
+                                    >= m.collision_distance)  # fmt: skip
     return pos, vel, cmd, coll_steps, coll_events
 
 
@@ -122,6 +136,9 @@ CASES = {
     "lossy_links": ["comms.delay=0.05", 'comms.link="lossy"', "comms.loss_range=30"],
     "close_quarters": ["swarm.min_separation=1", "swarm.extent=12", "comms.delay=0.02",
                        "controller.p_rep=0"],
+    "periodic_box": ['arena.shape="periodic"', "arena.size=60", "comms.range=25",
+                     "swarm.speed=6", "controller.r0_frict=20", "comms.delay=0.05",
+                     "vehicle.collision_distance=4"],
 }  # fmt: skip
 
 
@@ -141,6 +158,10 @@ def test_compiled_steps_match_python_reference(case):
     assert (got[3], got[4]) == (ref[3], ref[4])
     if case == "close_quarters":
         assert ref[3] > 0  # the collision counter is exercised
+    if case == "periodic_box":  # someone crossed the seam (a jump of about L = 60 m)
+        start = initial_state(sc, m).pos
+        assert np.abs(ref[0]).max() < 30.0
+        assert np.abs(ref[0] - start).max() > 50.0
 
 
 def test_same_seed_is_bit_identical_and_seed_matters():

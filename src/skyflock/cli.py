@@ -107,6 +107,7 @@ def _print_summary(summary: dict[str, float]) -> None:
     rows = [
         ("phi_corr (velocity correlation)", "phi_corr", "{:.3f}"),
         ("phi_corr within clusters", "phi_corr_cluster", "{:.3f}"),
+        ("v_a (Vicsek order)", "v_a", "{:.3f}"),
         ("phi_vel (mean speed, m/s)", "phi_vel", "{:.2f}"),
         ("phi_coll (collision ratio)", "phi_coll", "{:.2e}"),
         ("collisions in the run", "collision_events_total", "{:d}"),

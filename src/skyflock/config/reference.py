@@ -28,7 +28,15 @@ CROSS_RULES = (
     "multiple of `run.dt` (to within 1e-6 of a step), at least one step; `comms.delay` a whole "
     "multiple of `run.dt`, possibly 0.",
     "`run.duration` must be a whole multiple of `run.record_interval`, so the end is recorded.",
-    "`comms.delay` <= `run.duration`, and `run.dt` <= `vehicle.tau`.",
+    "`comms.delay` <= `run.duration`, and `run.dt` <= `vehicle.tau` (realistic mode).",
+    '`run.mode` = "classic" needs `comms.delay` = 0, `sensing.refresh_period` = `run.dt`, '
+    '`sensing.gps_noise` = 0, `noise.outer` = 0 and `comms.link` = "disk".',
+    '`arena.shape` = "periodic" needs `comms.range` < `arena.size` / 2, `swarm.extent` <= '
+    '`arena.size` and `mission.kind` = "none".',
+    "Olfati-Saber and implicit leaders: `controller.b` >= `controller.a`, `controller.r` > "
+    "`controller.d` and `controller.r` <= `comms.range`. Implicit leaders: at least one target "
+    "(`controller.leader_targets` or a mission target), each with `run.dims` coordinates, and "
+    "`controller.informed_count` <= `swarm.count`.",
     "The GPS error process must be stable at `sensing.refresh_period` (roughly "
     "`gps_damping` * `refresh_period` < 2).",
     'With `mission.kind` = "target", `mission.target` must have `run.dims` coordinates; with '

@@ -59,12 +59,20 @@ class Swarm(Section):
 class Arena(Section):
     """Horizontal boundary of the flight area (walls act through shill agents)."""
 
-    shape: Literal["none", "square", "circle"] = Field(
-        "none", description="Arena shape; in 3-D the walls are vertical, z is unbounded."
+    shape: Literal["none", "square", "circle", "periodic"] = Field(
+        "none",
+        description="Arena shape; in 3-D the walls are vertical, z is unbounded. periodic: a "
+        "square box [-size/2, size/2) in x and y that wraps around (no walls, minimum-image "
+        "distances), as in Vicsek et al. 1995.",
     )
     size: float = Field(
-        460.0, gt=0, description="Side of the square or diameter of the circle, in m."
+        460.0, gt=0, description="Side of the square or box, or diameter of the circle, in m."
     )
+
+    @property
+    def period(self) -> float:
+        """Side of the periodic box in m, 0 unless the shape is periodic."""
+        return self.size if self.shape == "periodic" else 0.0
 
 
 class Sensing(Section):
@@ -167,6 +175,13 @@ class Run(Section):
     seed: StrictInt = Field(0, ge=0, description="Root seed: it determines the whole run.")
     record_interval: float = Field(1.0, gt=0, description="Time between recorded snapshots, in s.")
     dims: Literal[2, 3] = Field(2, description="Spatial dimensions.")
+    mode: Literal["realistic", "classic"] = Field(
+        "realistic",
+        description="realistic: the full agent model; classic: ideal discrete-time agents "
+        "(the velocity becomes the command in one step, no inertia, acceleration or speed "
+        "limit), as in Vicsek et al. 1995. classic requires comms.delay = 0, "
+        "sensing.refresh_period = run.dt, sensing.gps_noise = 0, noise.outer = 0 and disk links.",
+    )
 
 
 class ControllerConfig(Section):
@@ -357,7 +372,9 @@ class Scenario(Section):
             raise _CrossError(
                 "comms.delay", self.comms.delay, f"<= run.duration = {run.duration} s"
             )
-        if run.dt > self.vehicle.tau:
+        if run.mode == "classic":
+            check_classic(self)
+        elif run.dt > self.vehicle.tau:
             raise _CrossError(
                 "run.dt", run.dt, f"<= vehicle.tau = {self.vehicle.tau} s (stable inertia update)"
             )
@@ -375,8 +392,10 @@ class Scenario(Section):
             raise _CrossError(
                 "mission.target", self.mission.target, f"{self.run.dims} coordinates (run.dims)"
             )
+        if self.arena.shape == "periodic":
+            check_periodic(self)
         half_reach = placement_half_diagonal(self.swarm.placement, self.swarm.extent)
-        if self.arena.shape == "square" and self.swarm.extent > self.arena.size:
+        if self.arena.shape in ("square", "periodic") and self.swarm.extent > self.arena.size:
             raise _CrossError(
                 "arena.size",
                 self.arena.size,
@@ -423,6 +442,32 @@ def check_leaders(sc: Scenario) -> None:
         raise _CrossError(
             "controller.informed_count", c.informed_count, f"<= swarm.count = {sc.swarm.count}"
         )
+
+
+def check_classic(sc: Scenario) -> None:
+    """The classic (ideal, discrete-time) mode has no delay, sensor lag or noise sources."""
+    rules = (
+        ("comms.delay", sc.comms.delay, sc.comms.delay == 0, "0"),
+        ("sensing.refresh_period", sc.sensing.refresh_period,
+         math.isclose(sc.sensing.refresh_period, sc.run.dt), f"run.dt = {sc.run.dt} s"),
+        ("sensing.gps_noise", sc.sensing.gps_noise, sc.sensing.gps_noise == 0, "0"),
+        ("noise.outer", sc.noise.outer, sc.noise.outer == 0, "0"),
+        ("comms.link", sc.comms.link, sc.comms.link == "disk", "'disk'"),
+    )  # fmt: skip
+    for field, value, ok, allowed in rules:
+        if not ok:
+            raise _CrossError(field, value, f"{allowed} in run.mode = 'classic'")
+
+
+def check_periodic(sc: Scenario) -> None:
+    """Minimum-image distances need ranges below half the box; a torus has no target."""
+    half = 0.5 * sc.arena.size
+    if sc.comms.range >= half:
+        raise _CrossError(
+            "comms.range", sc.comms.range, f"< arena.size / 2 = {half} m in a periodic arena"
+        )
+    if sc.mission.has_target:
+        raise _CrossError("mission.kind", sc.mission.kind, "'none' in a periodic arena")
 
 
 def check_waypoint_box(mission: Mission, dims: int) -> None:

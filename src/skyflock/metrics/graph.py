@@ -12,7 +12,7 @@ import xarray as xr
 
 from skyflock.record import Trajectory, scenario_of
 from skyflock.sim.jit import kernel
-from skyflock.sim.neighbors import build_grid, candidates, distance
+from skyflock.sim.neighbors import build_grid, candidates, separation2
 
 
 @kernel
@@ -59,11 +59,11 @@ def components(n, ii, jj):
 
 
 @kernel
-def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
+def _snapshot_stats(pos, vel, active, radius, period, out_i, out_f):
     """Graph metrics of one snapshot into out_i (4,) and out_f (4,); see graph_metrics."""
     n, dim = pos.shape
     # one pass over the cell-list pairs: union-find and nearest neighbours, nothing stored
-    grid = build_grid(pos, active, radius, 4 * n + 64)
+    grid = build_grid(pos, active, radius, 4 * n + 64, period)
     cand = np.empty(n, np.int64)
     parent = np.arange(n)
     nn = np.empty(n)
@@ -76,7 +76,7 @@ def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
         for t in range(candidates(pos[i], i, grid, cand)):
             j = cand[t]
             if j > i:
-                r = distance(pos[i], pos[j])
+                r = np.sqrt(separation2(pos[i], pos[j], period))
                 if r <= radius:
                     _union(parent, i, j)
                     nn[i] = min(nn[i], r)
@@ -135,31 +135,38 @@ def _snapshot_stats(pos, vel, active, radius, out_i, out_f):
 
 
 @kernel
-def _all_snapshots(pos, vel, active, radius):
+def _all_snapshots(pos, vel, active, radius, period):
     n_t = pos.shape[0]
     out_i = np.zeros((n_t, 4), np.int64)
     out_f = np.full((n_t, 4), np.nan)
     for t in range(n_t):
-        _snapshot_stats(pos[t], vel[t], active[t], radius, out_i[t], out_f[t])
+        _snapshot_stats(pos[t], vel[t], active[t], radius, period, out_i[t], out_f[t])
     return out_i, out_f
 
 
-def graph_metrics(traj: Trajectory, radius: float | None = None) -> xr.Dataset:
+def graph_metrics(
+    traj: Trajectory, radius: float | None = None, period: float | None = None
+) -> xr.Dataset:
     """Per-time cluster and neighbour-distance metrics of the active agents.
 
     Returns a Dataset over ``time`` with: ``n_clusters``, ``min_cluster_size``,
     ``largest_cluster``, ``n_disconnected`` (agents with nobody within ``radius``),
     ``phi_corr_cluster`` (mean cosine of velocities over ordered pairs in the same
     cluster), ``min_distance``, ``nn_mean``, ``nn_max`` (nearest-neighbour distances in
-    m, over agents with a neighbour within ``radius``; NaN when none has one).
+    m, over agents with a neighbour within ``radius``; NaN when none has one). Distances
+    are minimum-image in a periodic box of side ``period`` (m). ``radius`` and ``period``
+    default to the run's comms.range and arena.
     """
     if radius is None:
         radius = scenario_of(traj).comms.range
+    if period is None:
+        period = scenario_of(traj).arena.period
     out_i, out_f = _all_snapshots(
         np.ascontiguousarray(traj.pos.values),
         np.ascontiguousarray(traj.vel.values),
         np.ascontiguousarray(traj.active.values),
         float(radius),
+        float(period),
     )
     ints = ("n_clusters", "min_cluster_size", "largest_cluster", "n_disconnected")
     floats = ("phi_corr_cluster", "min_distance", "nn_mean", "nn_max")

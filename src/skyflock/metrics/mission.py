@@ -47,7 +47,12 @@ def time_to_target(traj: Trajectory, fraction: float = 0.9, radius: float | None
 def path_length(traj: Trajectory) -> xr.DataArray:
     """Length (m) of each agent's recorded path: the sum of straight segments between records.
 
-    A lower bound of the true path (exact for straight flight between records).
+    A lower bound of the true path (exact for straight flight between records). In a
+    periodic arena each segment is the minimum-image displacement.
     """
-    steps = np.linalg.norm(np.diff(traj.pos.values, axis=0), axis=-1)
+    delta = np.diff(traj.pos.values, axis=0)
+    period = scenario_of(traj).arena.period
+    if period > 0:
+        delta[..., :2] -= period * np.round(delta[..., :2] / period)
+    steps = np.linalg.norm(delta, axis=-1)
     return xr.DataArray(steps.sum(axis=0), coords={"agent": traj.agent}, attrs={"units": "m"})

@@ -55,7 +55,7 @@ def lattice_energy(traj: Trajectory) -> xr.DataArray:
     for t in range(pos.shape[0]):
         idx = np.flatnonzero(act[t])
         q, p = pos[t, idx], vel[t, idx]
-        _, _, rr = pairs_within(q, np.ones(len(idx), np.bool_), reach)
+        _, _, rr = pairs_within(q, np.ones(len(idx), np.bool_), reach, sc.arena.period)
         z = (np.sqrt(1.0 + eps * rr**2) - 1.0) / eps
         potential = np.interp(z, grid, psi).sum() + (len(idx) * (len(idx) - 1) // 2
                                                      - len(rr)) * psi[-1]  # fmt: skip
@@ -101,7 +101,8 @@ def deviation_energy(traj: Trajectory) -> xr.DataArray:
     out = np.empty(traj.sizes["time"])
     for t in range(traj.sizes["time"]):
         idx = np.flatnonzero(traj.active.values[t])
-        _, _, rr = pairs_within(traj.pos.values[t, idx], np.ones(idx.size, np.bool_), reach)
+        _, _, rr = pairs_within(traj.pos.values[t, idx], np.ones(idx.size, np.bool_), reach,
+                               sc.arena.period)  # fmt: skip
         out[t] = ((rr - d) ** 2).sum() / (d * d) / (rr.size + 1)
     return xr.DataArray(out, coords={"time": traj.time})
 

@@ -27,6 +27,18 @@ def phi_vel(traj: Trajectory) -> xr.DataArray:
     return xr.DataArray(val, coords={"time": traj.time}, attrs={"units": "m/s"})
 
 
+def vicsek_order(traj: Trajectory) -> xr.DataArray:
+    """Vicsek et al. 1995 order parameter v_a = |sum_i v_i / |v_i|| / N over active agents.
+
+    1 for a perfectly aligned flock, about sqrt(pi / (4 N)) for independent uniform
+    headings in 2-D (dimensionless). Agents without a heading count in N.
+    """
+    u = unit_vectors(traj.vel.values) * traj.active.values[..., None]
+    with np.errstate(invalid="ignore"):
+        val = np.linalg.norm(u.sum(axis=1), axis=-1) / _active_count(traj)
+    return xr.DataArray(val, coords={"time": traj.time})
+
+
 def phi_corr(traj: Trajectory) -> xr.DataArray:
     """Global velocity correlation: mean of v_i.v_j/(|v_i||v_j|) over ordered pairs i != j.
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from skyflock.metrics.graph import graph_metrics
 from skyflock.metrics.mission import centroid_distance, path_length, time_to_target
-from skyflock.metrics.order import phi_coll, phi_corr, phi_vel, phi_wall
+from skyflock.metrics.order import phi_coll, phi_corr, phi_vel, phi_wall, vicsek_order
 from skyflock.record import Trajectory, scenario_of
 from skyflock.sim.controllers.shapes import smooth_cutoff
 
@@ -26,6 +26,7 @@ def add_time_series(traj: Trajectory) -> Trajectory:
     series = {
         "phi_vel": phi_vel(traj),
         "phi_corr": phi_corr(traj),
+        "v_a": vicsek_order(traj),
         "phi_wall": phi_wall(traj),
         "phi_coll": phi_coll(traj),
     }
@@ -89,6 +90,7 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
         "phi_vel": float(w.phi_vel.mean()),
         "phi_corr": float(w.phi_corr.mean()),
         "phi_corr_cluster": float(w.phi_corr_cluster.mean()),
+        "v_a": float(w.v_a.mean()),
         "phi_wall": float(w.phi_wall.mean()),
         "phi_coll": float(w.phi_coll.mean()),
         "n_clusters": float(w.n_clusters.mean()),

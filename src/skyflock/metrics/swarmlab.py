@@ -39,14 +39,16 @@ def connectivity(traj: Trajectory) -> xr.DataArray:
 
     Dense eigenvalues (O(N^3)); NaN for more than CONNECTIVITY_MAX_AGENTS active agents.
     """
-    radius = scenario_of(traj).comms.range
+    sc = scenario_of(traj)
+    radius = sc.comms.range
     out = np.full(traj.sizes["time"], np.nan)
     for t in range(traj.sizes["time"]):
         idx = np.flatnonzero(traj.active.values[t])
         n = idx.size
         if n < 2 or n > CONNECTIVITY_MAX_AGENTS:
             continue
-        ii, jj, _ = pairs_within(traj.pos.values[t, idx], np.ones(n, np.bool_), radius)
+        ii, jj, _ = pairs_within(traj.pos.values[t, idx], np.ones(n, np.bool_), radius,
+                                 sc.arena.period)  # fmt: skip
         lap = np.zeros((n, n))
         lap[ii, jj] = lap[jj, ii] = -1.0
         lap[np.arange(n), np.arange(n)] = -lap.sum(axis=1)

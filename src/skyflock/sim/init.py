@@ -19,11 +19,12 @@ def build_model(sc: Scenario) -> Model:
     """The frozen :class:`Model` of a scenario."""
     dt = sc.run.dt
     spec = controllers.get(sc.controller.name)
+    classic = sc.run.mode == "classic"  # tau = dt: v' = v_d in one step; no limits
     return Model(
         dt=dt,
-        tau=sc.vehicle.tau,
-        a_max=sc.vehicle.a_max,
-        v_max=sc.vehicle.v_max,
+        tau=dt if classic else sc.vehicle.tau,
+        a_max=np.inf if classic else sc.vehicle.a_max,
+        v_max=np.inf if classic else sc.vehicle.v_max,
         refresh_steps=round(sc.sensing.refresh_period / dt),
         delay_steps=round(sc.comms.delay / dt),
         comm_range=sc.comms.range,
@@ -41,6 +42,7 @@ def build_model(sc: Scenario) -> Model:
         collision_distance=sc.vehicle.collision_distance,
         skin=2.0 * sc.vehicle.collision_distance,
         accel_output=spec.output == "acceleration",
+        period=sc.arena.period,
     )
 
 

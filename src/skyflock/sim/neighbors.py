@@ -1,12 +1,15 @@
 """Neighbour search: a uniform cell list (fast path) and all-pairs (test reference).
 
-A grid is a tuple ``(lo, size, dims, start, order, reach)``: lower corner (D,) in m, cell
-side in m, cells per axis (D,), CSR offsets into ``order`` per flattened cell, the active
-agents sorted by cell (stable in agent index, so traversal order is deterministic), and
-the number of cells to scan on each side. Only active agents are put in the grid. Cells
-are half the search radius (fewer candidates than radius-sized cells) unless the cap on
-the number of cells makes them larger; ``reach * size >= radius`` always holds, so the
-scanned block holds every agent within the radius.
+A grid is a tuple ``(lo, size, dims, start, order, reach, period)``: lower corner (D,) in
+m, cell side in m, cells per axis (D,), CSR offsets into ``order`` per flattened cell, the
+active agents sorted by cell (stable in agent index, so traversal order is deterministic),
+the number of cells to scan on each side, and the side of the periodic box in m (0: no
+box). In a periodic box (arena shape "periodic", square [-L/2, L/2) in x and y, z open)
+the cells tile the box exactly and the scan wraps around; distances are minimum-image.
+Only active agents are put in the grid. Cells are half the search radius (fewer
+candidates than radius-sized cells) unless the cap on the number of cells makes them
+larger; ``reach * size >= radius`` always holds, so the scanned block holds every agent
+within the radius.
 """
 
 from __future__ import annotations
@@ -17,14 +20,15 @@ from skyflock.sim.jit import kernel
 
 
 @kernel
-def build_grid(pos, active, radius, max_cells):
+def build_grid(pos, active, radius, max_cells, period):
     """Cell list of the active agents for searches within ``radius``.
 
     Args:
-        pos: (N, D) positions in m.
+        pos: (N, D) positions in m (inside the box when ``period`` > 0).
         active: (N,) bool.
-        radius: search radius in m (> 0).
+        radius: search radius in m (> 0; < period / 2 in a box).
         max_cells: cap on the number of cells; the side grows to respect it.
+        period: side L of the periodic box in m, or 0.
     """
     n, dim = pos.shape
     lo = np.empty(dim)
@@ -43,6 +47,10 @@ def build_grid(pos, active, radius, max_cells):
         for a in range(dim):
             lo[a] = 0.0
             hi[a] = 0.0
+    if period > 0.0:
+        for a in range(2):
+            lo[a] = -0.5 * period
+            hi[a] = 0.5 * period
     size = 0.5 * radius
     while True:  # grow the cells until they fit the cap (float product: no overflow)
         total_f = 1.0
@@ -51,10 +59,14 @@ def build_grid(pos, active, radius, max_cells):
         if total_f <= max_cells:
             break
         size *= max(1.1, (total_f / max_cells) ** (1.0 / dim))
+    if period > 0.0:  # whole cells across the box: the side grows a little, never shrinks
+        size = period / max(1, int(period / size))
     dims = np.ones(dim, np.int64)
     total = 1
     for a in range(dim):
         dims[a] = int((hi[a] - lo[a]) / size) + 1
+        if period > 0.0 and a < 2:
+            dims[a] = max(1, round(period / size))
         total *= dims[a]
     start = np.zeros(total + 1, np.int64)
     cell = np.empty(n, np.int64)
@@ -77,7 +89,7 @@ def build_grid(pos, active, radius, max_cells):
             order[cursor[c]] = i
             cursor[c] += 1
     reach = int(np.ceil(radius / size - 1e-9))
-    return lo, size, dims, start, order, reach
+    return lo, size, dims, start, order, reach, period
 
 
 @kernel(inline="always")
@@ -100,17 +112,22 @@ def candidates(p, exclude, grid, out):
 
     Agent ``exclude`` is skipped. Returns the count. ``out`` must hold N entries.
     """
-    lo, size, dims, start, order, reach = grid
+    lo, size, dims, start, order, reach, period = grid
     dim = p.shape[0]
+    wrap = period > 0.0
     cx = cell_coord(p[0], lo, size, dims, 0)
     cy = cell_coord(p[1], lo, size, dims, 1)
     cz = cell_coord(p[2], lo, size, dims, 2) if dim == 3 else 0
     nz = dims[2] if dim == 3 else 1
     z_lo = max(cz - reach, 0)
     z_hi = min(cz + reach, nz - 1)
+    x_lo, x_hi = scan_range(cx, reach, dims[0], wrap)
+    y_lo, y_hi = scan_range(cy, reach, dims[1], wrap)
     count = 0
-    for x in range(max(cx - reach, 0), min(cx + reach, dims[0] - 1) + 1):
-        for y in range(max(cy - reach, 0), min(cy + reach, dims[1] - 1) + 1):
+    for xr in range(x_lo, x_hi + 1):
+        x = xr % dims[0]
+        for yr in range(y_lo, y_hi + 1):
+            y = yr % dims[1]
             for z in range(z_lo, z_hi + 1):
                 c = (x * dims[1] + y) * nz + z
                 for t in range(start[c], start[c + 1]):
@@ -119,6 +136,38 @@ def candidates(p, exclude, grid, out):
                         out[count] = j
                         count += 1
     return count
+
+
+@kernel(inline="always")
+def scan_range(c, reach, n, wrap):
+    """First and last cell (unwrapped) to scan on an axis of ``n`` cells around cell ``c``.
+
+    On a periodic axis the range may leave [0, n) and is taken modulo n; it never holds a
+    cell twice.
+    """
+    if not wrap:
+        return max(c - reach, 0), min(c + reach, n - 1)
+    if 2 * reach + 1 >= n:
+        return 0, n - 1
+    return c - reach, c + reach
+
+
+@kernel(inline="always")
+def wrap_delta(d, axis, period):
+    """Minimum-image difference on ``axis`` (x and y wrap in a box of side ``period``)."""
+    if period > 0.0 and axis < 2:
+        return d - period * np.floor(d / period + 0.5)
+    return d
+
+
+@kernel(inline="always")
+def separation2(a, b, period):
+    """Squared minimum-image distance between points a and b (D,), in m^2."""
+    s = 0.0
+    for k in range(a.shape[0]):
+        d = wrap_delta(a[k] - b[k], k, period)
+        s += d * d
+    return s
 
 
 @kernel(inline="always")
@@ -136,14 +185,15 @@ def distance(a, b):
 
 
 @kernel
-def pairs_within(pos, active, radius):
+def pairs_within(pos, active, radius, period):
     """All pairs i < j of active agents with distance <= ``radius``, via the cell list.
 
-    Returns (i, j, r): int64 (P,), int64 (P,), float64 (P,) in m, ordered by i, then by
+    ``period``: side of the periodic box in m (minimum-image distances), or 0. Returns
+    (i, j, r): int64 (P,), int64 (P,), float64 (P,) in m, ordered by i, then by
     cell-list traversal (deterministic).
     """
     n = pos.shape[0]
-    grid = build_grid(pos, active, radius, 4 * n + 64)
+    grid = build_grid(pos, active, radius, 4 * n + 64, period)
     cand = np.empty(n, np.int64)
     counts = np.zeros(n + 1, np.int64)
     for i in range(n):
@@ -151,7 +201,7 @@ def pairs_within(pos, active, radius):
             c = candidates(pos[i], i, grid, cand)
             for t in range(c):
                 j = cand[t]
-                if j > i and distance(pos[i], pos[j]) <= radius:
+                if j > i and separation2(pos[i], pos[j], period) <= radius * radius:
                     counts[i + 1] += 1
     for i in range(n):
         counts[i + 1] += counts[i]
@@ -164,7 +214,7 @@ def pairs_within(pos, active, radius):
             k = counts[i]
             for t in range(c):
                 j = cand[t]
-                r = distance(pos[i], pos[j])
+                r = np.sqrt(separation2(pos[i], pos[j], period))
                 if j > i and r <= radius:
                     ii[k] = i
                     jj[k] = j
@@ -173,10 +223,13 @@ def pairs_within(pos, active, radius):
     return ii, jj, rr
 
 
-def pairs_within_brute(pos: np.ndarray, active: np.ndarray, radius: float):
+def pairs_within_brute(pos: np.ndarray, active: np.ndarray, radius: float, period: float = 0.0):
     """All-pairs reference of :func:`pairs_within` (O(N^2) memory and time)."""
     idx = np.flatnonzero(active)
     p = pos[idx]
-    d = np.sqrt(((p[:, None, :] - p[None, :, :]) ** 2).sum(-1))
+    diff = p[:, None, :] - p[None, :, :]
+    if period > 0:
+        diff[..., :2] -= period * np.round(diff[..., :2] / period)
+    d = np.sqrt((diff**2).sum(-1))
     a, b = np.nonzero(np.triu(d <= radius, k=1))
     return idx[a], idx[b], d[a, b]

@@ -33,6 +33,7 @@ class Model(NamedTuple):
     collision_distance: float  # m
     skin: float  # m, Verlet skin of the collision candidate list
     accel_output: bool  # the controller returns an acceleration
+    period: float  # m, side of the periodic box (arena shape "periodic"), 0 otherwise
 
 
 class State(NamedTuple):

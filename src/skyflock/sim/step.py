@@ -21,7 +21,7 @@ from skyflock.sim.controllers.base import REFRESH_INDEX
 from skyflock.sim.controllers.dispatch import command
 from skyflock.sim.jit import kernel
 from skyflock.sim.mission import track_target
-from skyflock.sim.neighbors import build_grid, candidates, distance, pairs_within
+from skyflock.sim.neighbors import build_grid, candidates, pairs_within, separation2, wrap_delta
 from skyflock.sim.sensing import gps_step
 from skyflock.sim.vehicle import vehicle_step
 
@@ -70,16 +70,20 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
     range2 = m.comm_range * m.comm_range
     in_range = 0
     heard = 0
+    period = m.period
     for i in range(first, last):
         if not active[i]:
             continue
+        for a in range(dim):
+            own_pos[a] = pos[i, a] + own_err[i, a]
+            own_vel[a] = vel[i, a] + own_rate[i, a]
         c = candidates(pos[i], i, grid, cand)
         k = 0
         for t in range(c):
             j = cand[t]
             r2 = 0.0
             for a in range(dim):  # scalar loop: no row views in the hottest loop
-                r2 += (pos[i, a] - pos[j, a]) ** 2
+                r2 += wrap_delta(pos[i, a] - pos[j, a], a, period) ** 2
             if r2 <= range2:
                 in_range += 1
                 if m.link == DISK or link_ok(
@@ -93,14 +97,12 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
                     i,
                     j,
                 ):
-                    for a in range(dim):
-                        nb_pos[k, a] = sent_pos[j, a]
+                    for a in range(dim):  # in a box: the image nearest the agent
+                        nb_pos[k, a] = own_pos[a] + wrap_delta(sent_pos[j, a] - own_pos[a], a,
+                                                               period)  # fmt: skip
                         nb_vel[k, a] = sent_vel[j, a]
                     k += 1
         heard += k
-        for a in range(dim):
-            own_pos[a] = pos[i, a] + own_err[i, a]
-            own_vel[a] = vel[i, a] + own_rate[i, a]
         command(ident, own_pos, own_vel, nb_pos[:k], nb_vel[:k], params[i], arena,
                 mission, out)  # fmt: skip
         for a in range(dim):
@@ -112,7 +114,7 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
 def refresh_view(m, st, refresh):
     """What refresh ``refresh`` reads: the delayed broadcasts and a cell list of true positions."""
     slot = refresh % st.hist_pos.shape[0]
-    grid = build_grid(st.pos, st.active, m.comm_range, 4 * st.pos.shape[0] + 64)
+    grid = build_grid(st.pos, st.active, m.comm_range, 4 * st.pos.shape[0] + 64, m.period)
     return st.hist_pos[slot], st.hist_vel[slot], grid
 
 
@@ -165,8 +167,11 @@ def outer_noise(vel, active, xi, gain):
 
 
 @kernel
-def move_positions(pos, prev, vel, active, dt):
-    """x <- x + v_old dt for active agents; keeps the old positions in ``prev``."""
+def move_positions(pos, prev, vel, active, dt, period):
+    """x <- x + v_old dt for active agents; keeps the old positions in ``prev``.
+
+    In a periodic box of side ``period`` (> 0) x and y are wrapped into [-L/2, L/2).
+    """
     n, dim = pos.shape
     for i in range(n):
         for a in range(dim):
@@ -174,12 +179,15 @@ def move_positions(pos, prev, vel, active, dt):
         if active[i]:
             for a in range(dim):
                 pos[i, a] += vel[i, a] * dt
+            if period > 0.0:
+                for a in range(2):
+                    pos[i, a] -= period * np.floor(pos[i, a] / period + 0.5)
 
 
 @kernel
 def collision_candidates(m, st):
     """Verlet list: pairs within r_coll + skin now (rebuilt when anyone moved skin/2)."""
-    ii, jj, _ = pairs_within(st.pos, st.active, m.collision_distance + m.skin)
+    ii, jj, _ = pairs_within(st.pos, st.active, m.collision_distance + m.skin, m.period)
     copy_into(st.built_pos, st.pos)
     return ii, jj
 
@@ -200,12 +208,12 @@ def needs_rebuild(m, st):
 @kernel
 def count_collisions(m, st, ii, jj, acc):
     """Add colliding pairs (pair-steps) and new contacts (events) to ``acc``."""
-    rc = m.collision_distance
+    rc2 = m.collision_distance**2
     for t in range(ii.shape[0]):
         i, j = ii[t], jj[t]
-        if st.active[i] and st.active[j] and distance(st.pos[i], st.pos[j]) < rc:
+        if st.active[i] and st.active[j] and separation2(st.pos[i], st.pos[j], m.period) < rc2:
             acc[state.ACC_COLL_STEPS] += 1
-            if distance(st.prev_pos[i], st.prev_pos[j]) >= rc:
+            if separation2(st.prev_pos[i], st.prev_pos[j], m.period) >= rc2:
                 acc[state.ACC_COLL_EVENTS] += 1
 
 
@@ -216,7 +224,7 @@ def motion(m, st, noise, s, ii, jj, acc):
                  st.new_vel)  # fmt: skip
     if noise.shape[0] > 0:
         outer_noise(st.new_vel, st.active, noise[s], m.outer_gain)
-    move_positions(st.pos, st.prev_pos, st.vel, st.active, m.dt)
+    move_positions(st.pos, st.prev_pos, st.vel, st.active, m.dt, m.period)
     copy_into(st.vel, st.new_vel)
     if needs_rebuild(m, st):
         ii, jj = collision_candidates(m, st)

@@ -26,9 +26,10 @@ import numpy as np
 
 from skyflock.config.schema import ControllerConfig, Scenario
 
-# arena array: [shape, size]; shape 0 none, 1 square (side, m), 2 circle (diameter, m)
-SQUARE, CIRCLE = 1.0, 2.0
-ARENA_SHAPES = {"none": 0.0, "square": SQUARE, "circle": CIRCLE}
+# arena array: [shape, size]; shape 0 none, 1 square (side, m), 2 circle (diameter, m),
+# 3 periodic box (side, m; no walls)
+SQUARE, CIRCLE, PERIODIC = 1.0, 2.0, 3.0
+ARENA_SHAPES = {"none": 0.0, "square": SQUARE, "circle": CIRCLE, "periodic": PERIODIC}
 # mission array: [kind, radius (m), slowdown (m), target x, y, z (m), target vx, vy, vz (m/s),
 # refresh index]; kind 0 none, 1 a target (static, or moving: updated before every refresh).
 # The refresh index (written before every refresh) lets controllers draw counter-based noise.
