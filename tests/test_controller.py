@@ -14,7 +14,7 @@ from skyflock.sim.controllers import REGISTRY
 from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
 from skyflock.sim.controllers.vasarhelyi import desired_velocity, pack
 
-NO_ARENA = np.array([0.0, 0.0])
+NO_ARENA = np.zeros(3)  # no walls, no obstacles
 NO_MISSION = np.zeros(10)
 
 
@@ -79,7 +79,7 @@ def test_target_seeking_translates_with_the_target(view, shift):
 
 def test_square_arena_is_symmetric_under_quarter_turns():
     rng = np.random.default_rng(0)
-    arena = np.array([1.0, 400.0])
+    arena = np.array([1.0, 400.0, 0.0])
     quarter = np.array([[0.0, -1.0], [1.0, 0.0]])
     for _ in range(50):
         own_p, own_v = rng.uniform(-250, 250, 2), rng.normal(0, 4, 2)
@@ -92,7 +92,7 @@ def test_square_arena_is_symmetric_under_quarter_turns():
 
 def test_walls_push_inwards():
     """A drone flying out through the +x wall is turned back; inside, far away, no effect."""
-    arena = np.array([1.0, 200.0])
+    arena = np.array([1.0, 200.0, 0.0])
     cfg = Vasarhelyi(v_max=50.0)
     none = np.empty((0, 2))
     outside = run_controller(np.array([105.0, 0.0]), np.array([4.0, 0.0]), none, none, cfg, arena)

@@ -19,7 +19,7 @@ from skyflock.metrics.olfati import (
 )
 from skyflock.sim.controllers.olfati_saber import acceleration, action, pack
 
-NO_ARENA = np.array([0.0, 0.0])
+NO_ARENA = np.zeros(3)  # no walls, no obstacles
 
 
 def reference_u(q, p, nq, nv, cfg: OlfatiSaber, target=None):

@@ -21,7 +21,7 @@ def run_kernel(q, p, nq, nv, target=None):
         mission[:3] = [1.0, 5.0, 20.0]
         mission[3 : 3 + len(target)] = target
     out = np.empty(len(q))
-    desired_velocity(q, p, nq, nv, pack(Reynolds()), np.zeros(2), mission, out)
+    desired_velocity(q, p, nq, nv, pack(Reynolds()), np.zeros(3), mission, out)
     return out
 
 

@@ -23,7 +23,7 @@ def run_kernel(q, p, nq, nv, eta=0.8, refresh=3):
     mission = np.zeros(10)
     mission[9] = refresh
     out = np.empty(2)
-    desired_velocity(q, p, nq, nv, prm, np.zeros(2), mission, out)
+    desired_velocity(q, p, nq, nv, prm, np.zeros(3), mission, out)
     return out
 
 

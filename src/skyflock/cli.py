@@ -118,6 +118,9 @@ def _print_summary(summary: dict[str, float]) -> None:
         ("neighbours in range", "neighbors_in_range", "{:.1f}"),
         ("fitness (Vasarhelyi 2018)", "fitness", "{:.3f}"),
     ]
+    if "obstacle_clearance_min_m" in summary:
+        rows.append(("closest to an obstacle (m; < 0: inside)", "obstacle_clearance_min_m",
+                     "{:.2f}"))  # fmt: skip
     if "time_to_target_s" in summary:
         rows += [
             ("time to target (s; nan: not reached)", "time_to_target_s", "{:.1f}"),

@@ -56,8 +56,20 @@ class Swarm(Section):
     )
 
 
+class Obstacle(Section):
+    """A round obstacle: a disc in 2-D; a ball or an infinite vertical cylinder in 3-D."""
+
+    shape: Literal["sphere", "cylinder"] = Field(
+        "sphere", description="sphere: a ball (a disc in 2-D); cylinder: vertical, unbounded in z."
+    )
+    centre: tuple[float, ...] = Field(
+        ..., description="Centre, in m: run.dims coordinates (a cylinder takes x, y only)."
+    )
+    radius: float = Field(..., gt=0, description="Radius, in m.")
+
+
 class Arena(Section):
-    """Horizontal boundary of the flight area (walls act through shill agents)."""
+    """Horizontal boundary of the flight area (walls act through shill agents) and obstacles."""
 
     shape: Literal["none", "square", "circle", "periodic"] = Field(
         "none",
@@ -67,6 +79,12 @@ class Arena(Section):
     )
     size: float = Field(
         460.0, gt=0, description="Side of the square or box, or diameter of the circle, in m."
+    )
+
+    obstacles: tuple[Obstacle, ...] = Field(
+        (),
+        description="Round obstacles, sensed exactly by every drone; only the olfati_saber and "
+        "implicit_leaders controllers avoid them (as beta-agents).",
     )
 
     @property
@@ -247,6 +265,15 @@ class OlfatiSaber(ControllerConfig):
     alignment_weight: float = Field(
         1.0, ge=0, le=1, description="Weight alpha of velocity consensus, in [0, 1]."
     )
+    c1_beta: float = Field(
+        10.0, ge=0, description="Obstacle (beta-agent) repulsion gain c1_beta, in m/s^2."
+    )
+    c2_beta: float | None = Field(
+        None, ge=0, description="Obstacle damping gain c2_beta, in 1/s (default 2 sqrt(c1_beta))."
+    )
+    d_beta: float | None = Field(
+        None, gt=0, description="Obstacle clearance d', in m (default 0.6 d); sensed within 1.2 d'."
+    )
     tracking_weight: float = Field(
         1.0, ge=0, le=1, description="Weight beta of the navigational (gamma) term, in [0, 1]."
     )
@@ -263,6 +290,16 @@ class OlfatiSaber(ControllerConfig):
     def velocity_gain(self) -> float:
         """c2, defaulting to 2 sqrt(c1) (critical damping of the gamma term)."""
         return self.c2 if self.c2 is not None else 2.0 * math.sqrt(self.c1)
+
+    @property
+    def obstacle_damping(self) -> float:
+        """c2_beta, defaulting to 2 sqrt(c1_beta)."""
+        return self.c2_beta if self.c2_beta is not None else 2.0 * math.sqrt(self.c1_beta)
+
+    @property
+    def obstacle_clearance(self) -> float:
+        """d' in m, defaulting to 0.6 d (Olfati-Saber 2006, Sec. VIII)."""
+        return self.d_beta if self.d_beta is not None else 0.6 * self.d
 
 
 class ImplicitLeaders(OlfatiSaber):
@@ -394,6 +431,8 @@ class Scenario(Section):
             )
         if self.arena.shape == "periodic":
             check_periodic(self)
+        if self.arena.obstacles:
+            check_obstacles(self)
         half_reach = placement_half_diagonal(self.swarm.placement, self.swarm.extent)
         if self.arena.shape in ("square", "periodic") and self.swarm.extent > self.arena.size:
             raise _CrossError(
@@ -468,6 +507,28 @@ def check_periodic(sc: Scenario) -> None:
         )
     if sc.mission.has_target:
         raise _CrossError("mission.kind", sc.mission.kind, "'none' in a periodic arena")
+
+
+OBSTACLE_CONTROLLERS = ("olfati_saber", "implicit_leaders")
+
+
+def check_obstacles(sc: Scenario) -> None:
+    """Obstacles need a controller that avoids them, and centres in the run's dimensions."""
+    if sc.controller.name not in OBSTACLE_CONTROLLERS:
+        raise _CrossError(
+            "arena.obstacles",
+            f"{len(sc.arena.obstacles)} obstacle(s)",
+            f"none with controller {sc.controller.name!r} (obstacles are avoided by: "
+            f"{', '.join(OBSTACLE_CONTROLLERS)})",
+        )
+    if sc.arena.shape == "periodic":
+        raise _CrossError("arena.obstacles", "obstacles", "none in a periodic arena")
+    for k, ob in enumerate(sc.arena.obstacles):
+        want = 2 if ob.shape == "cylinder" else sc.run.dims
+        if len(ob.centre) != want:
+            raise _CrossError(
+                f"arena.obstacles[{k}].centre", ob.centre, f"{want} coordinates for a {ob.shape}"
+            )
 
 
 def check_waypoint_box(mission: Mission, dims: int) -> None:

@@ -73,6 +73,21 @@ def phi_wall(traj: Trajectory) -> xr.DataArray:
     return xr.DataArray(val, coords={"time": traj.time}, attrs={"units": "m"})
 
 
+def obstacle_clearance(traj: Trajectory) -> xr.DataArray:
+    """Smallest distance (m) of an active agent to an obstacle surface at each record.
+
+    Negative when some agent is inside an obstacle; NaN without obstacles.
+    """
+    from skyflock.sim.init import obstacle_clearance as clearance
+
+    sc = scenario_of(traj)
+    val = np.full(traj.sizes["time"], np.nan)
+    if sc.arena.obstacles:
+        gap = clearance(sc, traj.pos.values).min(axis=-1)
+        val = np.where(traj.active.values, gap, np.inf).min(axis=1)
+    return xr.DataArray(val, coords={"time": traj.time}, attrs={"units": "m"})
+
+
 def phi_coll(traj: Trajectory) -> xr.DataArray:
     """Collision ratio: colliding pairs per step over all pairs N(N-1)/2, averaged over
     the steps of each record interval (every step counts, not only the snapshots)."""

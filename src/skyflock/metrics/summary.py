@@ -9,7 +9,14 @@ import numpy as np
 
 from skyflock.metrics.graph import graph_metrics
 from skyflock.metrics.mission import centroid_distance, path_length, time_to_target
-from skyflock.metrics.order import phi_coll, phi_corr, phi_vel, phi_wall, vicsek_order
+from skyflock.metrics.order import (
+    obstacle_clearance,
+    phi_coll,
+    phi_corr,
+    phi_vel,
+    phi_wall,
+    vicsek_order,
+)
 from skyflock.record import Trajectory, scenario_of
 from skyflock.sim.controllers.shapes import smooth_cutoff
 
@@ -105,6 +112,8 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
         "steady_from_s": float(w.time[0]),
     }
     out.update(fitness(full, fraction))
+    if scenario_of(traj).arena.obstacles:
+        out["obstacle_clearance_min_m"] = float(obstacle_clearance(full).min())
     if scenario_of(traj).mission.has_target:
         reached = time_to_target(full)
         out["time_to_target_s"] = float("nan") if reached is None else reached

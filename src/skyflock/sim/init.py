@@ -9,7 +9,12 @@ from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.sim import controllers
 from skyflock.sim.comms import LINKS
-from skyflock.sim.controllers.base import ARENA_SHAPES, MISSION_KINDS, MISSION_SIZE
+from skyflock.sim.controllers.base import (
+    ARENA_SHAPES,
+    MISSION_KINDS,
+    MISSION_SIZE,
+    OBSTACLE_KINDS,
+)
 from skyflock.sim.jit import kernel
 from skyflock.sim.sensing import initial_errors
 from skyflock.sim.state import Model, State, history_slots
@@ -47,8 +52,26 @@ def build_model(sc: Scenario) -> Model:
 
 
 def arena_array(sc: Scenario) -> np.ndarray:
-    """Arena in the controller protocol's layout (see controllers.base)."""
-    return np.array([ARENA_SHAPES[sc.arena.shape], sc.arena.size], dtype=np.float64)
+    """Arena and obstacles in the controller protocol's layout (see controllers.base)."""
+    obstacles = sc.arena.obstacles
+    out = [ARENA_SHAPES[sc.arena.shape], sc.arena.size, float(len(obstacles))]
+    for ob in obstacles:
+        centre = (*ob.centre, 0.0, 0.0, 0.0)[:3]
+        out += [OBSTACLE_KINDS[ob.shape], *centre, ob.radius]
+    return np.array(out, dtype=np.float64)
+
+
+def obstacle_clearance(sc: Scenario, pos: np.ndarray) -> np.ndarray:
+    """(..., K) distance (m) of positions (..., D) to the surface of each obstacle.
+
+    Negative inside. A cylinder's distance is horizontal; a sphere's is in all D axes.
+    """
+    out = np.empty((*pos.shape[:-1], len(sc.arena.obstacles)))
+    for k, ob in enumerate(sc.arena.obstacles):
+        axes = 2 if ob.shape == "cylinder" else pos.shape[-1]
+        off = pos[..., :axes] - np.asarray(ob.centre[:axes])
+        out[..., k] = np.linalg.norm(off, axis=-1) - ob.radius
+    return out
 
 
 def mission_array(sc: Scenario) -> np.ndarray:
@@ -169,6 +192,14 @@ def initial_velocities(sc: Scenario) -> np.ndarray:
 def initial_state(sc: Scenario, m: Model) -> State:
     """The state at t = 0. Messages 'sent' before t = 0 carry the initial state."""
     pos = placement(sc)
+    inside = obstacle_clearance(sc, pos) <= 0
+    if inside.any():
+        k = int(np.argmax(inside.any(axis=0)))
+        raise ConfigError(
+            f"arena.obstacles[{k}]",
+            sc.arena.obstacles[k].model_dump(),
+            "an obstacle clear of the initial placement (a drone starts inside it)",
+        )
     vel = initial_velocities(sc)
     n, dim = pos.shape
     gen = rng.stream(sc.run.seed, "gps")

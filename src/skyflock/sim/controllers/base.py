@@ -26,10 +26,14 @@ import numpy as np
 
 from skyflock.config.schema import ControllerConfig, Scenario
 
-# arena array: [shape, size]; shape 0 none, 1 square (side, m), 2 circle (diameter, m),
-# 3 periodic box (side, m; no walls)
+# arena array: [shape, size, n obstacles, then per obstacle: kind, x, y, z, radius (m)];
+# shape 0 none, 1 square (side, m), 2 circle (diameter, m), 3 periodic box (side, m; no
+# walls); obstacle kind 1 sphere (a disc in 2-D), 2 vertical cylinder (z ignored).
 SQUARE, CIRCLE, PERIODIC = 1.0, 2.0, 3.0
 ARENA_SHAPES = {"none": 0.0, "square": SQUARE, "circle": CIRCLE, "periodic": PERIODIC}
+SPHERE, CYLINDER = 1.0, 2.0
+OBSTACLE_KINDS = {"sphere": SPHERE, "cylinder": CYLINDER}
+OBSTACLES_AT, OBSTACLE_SIZE = 3, 5
 # mission array: [kind, radius (m), slowdown (m), target x, y, z (m), target vx, vy, vz (m/s),
 # refresh index]; kind 0 none, 1 a target (static, or moving: updated before every refresh).
 # The refresh index (written before every refresh) lets controllers draw counter-based noise.

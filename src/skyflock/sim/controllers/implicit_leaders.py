@@ -17,12 +17,12 @@ from skyflock import rng
 from skyflock.config.schema import ImplicitLeaders, Scenario
 from skyflock.sim import step
 from skyflock.sim.controllers.base import TARGET, ControllerSpec, register
-from skyflock.sim.controllers.olfati_saber import W_TRACK, lattice, navigation
+from skyflock.sim.controllers.olfati_saber import SIZE, W_TRACK, lattice, navigation, obstacles
 from skyflock.sim.controllers.olfati_saber import pack as pack_lattice
 from skyflock.sim.jit import kernel
 
 IDENT = 2
-INFORMED = 12  # index of the role flag; a static target follows at 13..18 (position, velocity)
+INFORMED = SIZE  # index of the role flag; a static target follows it (position, velocity)
 USE_MISSION = 2.0  # role flag value: informed, tracking the mission's (possibly moving) target
 
 
@@ -36,7 +36,7 @@ def informed_agents(sc: Scenario) -> np.ndarray:
 
 
 def pack_agents(sc: Scenario) -> np.ndarray:
-    """(N, 19) rows: lattice parameters, then [role, target x, y, z, vx, vy, vz] per agent.
+    """(N, SIZE + 7) rows: lattice parameters, then [role, target x, y, z, vx, vy, vz].
 
     role 0: uninformed; 1: informed with its group's static target; 2: informed, tracking
     the mission's target.
@@ -65,6 +65,7 @@ def pack(cfg: ImplicitLeaders) -> np.ndarray:
 def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
     """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
     lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out)
+    obstacles(own_pos, own_vel, prm, arena, out)
     if prm[W_TRACK] > 0.0:
         if prm[INFORMED] == 1.0:
             navigation(own_pos, own_vel, prm[INFORMED + 1 :], prm, out)

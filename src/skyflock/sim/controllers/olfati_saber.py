@@ -16,6 +16,17 @@ f_gamma = -c1 (q_i - q_r) - c2 (p_i - p_r) (linear) or -c1 s1(q_i - q_r) - c2 (p
 (bounded, s1 applied to the vector). The target (q_r, p_r) is the mission's, static or moving;
 without a target the gamma term is off (Algorithm 1). The core turns u into the desired
 velocity v_d = v_meas + tau u (DESIGN section 2, step 5).
+
+Obstacles and arena walls act through beta-agents (Algorithm 3, Sec. VII): for each
+obstacle the point q_b of its surface nearest the agent, moving with p_b (the agent's
+velocity projected on the tangent plane, scaled by mu = R / |q_i - y| for round obstacles), adds
+
+    c1_b phi_b(||q_b - q_i||_s) n_ib + c2_b rho_h(||q_b - q_i||_s / d_b) (p_b - p_i)
+
+with phi_b(z) = rho_h(z / d_b) (s1(z - d_b) - 1), d_b = ||d'||_s, for |q_b - q_i| < r' = 1.2 d'.
+A square arena is four planes, a circle arena a round wall seen from inside. An agent that
+is on the wrong side of a surface (it cannot happen in the ideal model) sees a beta-agent
+0.3 d' behind it, so it is pushed back out rather than further in.
 """
 
 from __future__ import annotations
@@ -24,12 +35,24 @@ import numpy as np
 
 from skyflock.config.schema import OlfatiSaber
 from skyflock.sim import step
-from skyflock.sim.controllers.base import TARGET, ControllerSpec, register
+from skyflock.sim.controllers.base import (
+    CIRCLE,
+    CYLINDER,
+    OBSTACLE_SIZE,
+    OBSTACLES_AT,
+    SQUARE,
+    TARGET,
+    ControllerSpec,
+    register,
+)
 from skyflock.sim.jit import kernel
 
 IDENT = 1
-(A, B, EPS, H, D_ALPHA, R_ALPHA, C_SHIFT, C1, C2, BOUNDED, W_ALIGN, W_TRACK) = range(12)
+(A, B, EPS, H, D_ALPHA, R_ALPHA, C_SHIFT, C1, C2, BOUNDED, W_ALIGN, W_TRACK, C1_BETA, C2_BETA,
+ D_BETA, R_BETA) = range(16)  # fmt: skip
+SIZE = 16  # length of the parameter vector
 GAMMAS = {"linear": 0.0, "bounded": 1.0}
+BEHIND = 0.25  # wrong side of a surface: the beta-agent sits BEHIND * r' = 0.3 d' behind
 
 
 def sigma_norm_of(z: float, eps: float) -> float:
@@ -43,7 +66,9 @@ def pack(cfg: OlfatiSaber) -> np.ndarray:
     return np.array(
         [cfg.a, cfg.b, cfg.epsilon, cfg.h, sigma_norm_of(cfg.d, cfg.epsilon),
          sigma_norm_of(cfg.r, cfg.epsilon), c, cfg.c1, cfg.velocity_gain, GAMMAS[cfg.gamma],
-         cfg.alignment_weight, cfg.tracking_weight], dtype=np.float64,
+         cfg.alignment_weight, cfg.tracking_weight, cfg.c1_beta, cfg.obstacle_damping,
+         sigma_norm_of(cfg.obstacle_clearance, cfg.epsilon), 1.2 * cfg.obstacle_clearance],
+        dtype=np.float64,
     )  # fmt: skip
 
 
@@ -103,10 +128,90 @@ def navigation(own_pos, own_vel, target, prm, out):
                                   + prm[C2] * (own_vel[k] - target[3 + k]))  # fmt: skip
 
 
+@kernel(inline="always")
+def beta_agent(q, p, qb, pb, prm, out):
+    """Add the interaction with the beta-agent (qb, pb) (D,) to ``out`` when within r'."""
+    dim = q.shape[0]
+    d2 = 0.0
+    for k in range(dim):
+        d2 += (qb[k] - q[k]) ** 2
+    if d2 >= prm[R_BETA] * prm[R_BETA]:
+        return
+    root = np.sqrt(1.0 + prm[EPS] * d2)
+    z = (root - 1.0) / prm[EPS]
+    weight = bump(z / prm[D_BETA], prm[H])
+    y = z - prm[D_BETA]
+    push = prm[C1_BETA] * weight * (y / np.sqrt(1.0 + y * y) - 1.0) / root
+    for k in range(dim):
+        out[k] += push * (qb[k] - q[k]) + prm[C2_BETA] * weight * (pb[k] - p[k])
+
+
+@kernel(inline="always")
+def round_surface(q, p, centre, radius, axes, outside, prm, out, qb, pb):
+    """Beta-agent of a round surface (sphere: ``axes`` = D; cylinder or circle wall: 2).
+
+    ``outside`` is 1.0 when the free space is outside the surface (an obstacle), -1.0 when
+    inside (a circular arena).
+    """
+    dim = q.shape[0]
+    r2 = 0.0
+    for k in range(axes):
+        r2 += (q[k] - centre[k]) ** 2
+    r = np.sqrt(r2)
+    if r < 1e-9:
+        return
+    normal_speed = 0.0
+    for k in range(axes):
+        normal_speed += p[k] * (q[k] - centre[k]) / r
+    wrong_side = outside * (r - radius) < 0.0
+    mu = 1.0 if wrong_side else radius / r
+    for k in range(dim):
+        if k < axes:
+            a = (q[k] - centre[k]) / r
+            if wrong_side:
+                qb[k] = q[k] - outside * a * BEHIND * prm[R_BETA]
+            else:
+                qb[k] = centre[k] + mu * (q[k] - centre[k])
+            pb[k] = mu * (p[k] - normal_speed * a)
+        else:
+            qb[k] = q[k]
+            pb[k] = p[k]
+    beta_agent(q, p, qb, pb, prm, out)
+
+
+@kernel
+def obstacles(q, p, prm, arena, out):
+    """Add the beta-agents of the arena walls and of every obstacle to ``out``."""
+    n_obs = int(arena[2])
+    if n_obs == 0 and arena[0] != SQUARE and arena[0] != CIRCLE:
+        return
+    dim = q.shape[0]
+    qb = np.empty(dim)
+    pb = np.empty(dim)
+    half = 0.5 * arena[1]
+    if arena[0] == SQUARE:  # four planes x = +-half, y = +-half
+        for axis in range(2):
+            for side in (-1.0, 1.0):
+                for k in range(dim):
+                    qb[k] = q[k]
+                    pb[k] = p[k]
+                beyond = side * q[axis] > half
+                qb[axis] = q[axis] + side * BEHIND * prm[R_BETA] if beyond else side * half
+                pb[axis] = 0.0
+                beta_agent(q, p, qb, pb, prm, out)
+    elif arena[0] == CIRCLE:
+        round_surface(q, p, np.zeros(3), half, 2, -1.0, prm, out, qb, pb)
+    for k in range(n_obs):
+        ob = arena[OBSTACLES_AT + OBSTACLE_SIZE * k : OBSTACLES_AT + OBSTACLE_SIZE * (k + 1)]
+        axes = 2 if ob[0] == CYLINDER else dim
+        round_surface(q, p, ob[1:4], ob[4], axes, 1.0, prm, out, qb, pb)
+
+
 @kernel
 def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
     """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
     lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out)
+    obstacles(own_pos, own_vel, prm, arena, out)
     if mission[0] == TARGET and prm[W_TRACK] > 0.0:
         navigation(own_pos, own_vel, mission[3:], prm, out)
 

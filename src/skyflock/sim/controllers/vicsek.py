@@ -6,7 +6,8 @@ The mean is over the received neighbours and the agent itself (headings as unit 
 In 3-D the noise turns the heading about the vertical axis and the vertical component of the
 mean heading is kept (a documented simplification). The noise is a counter-based draw on
 (stream "vicsek", refresh index, agent), independent of threads. The classic discrete model
-(dt = 1, periodic box, no inertia) is issue #3 work still to do.
+is this kernel with ``run.mode = "classic"`` (velocity = command, no delay or noise sources)
+in a periodic box; see docs/model.md section 9d.
 """
 
 from __future__ import annotations
