@@ -29,3 +29,16 @@ def stream(root_seed: int, name: str, *keys: int) -> np.random.Generator:
 def stream_key(root_seed: int, name: str) -> int:
     """A 63-bit integer key for counter-based draws inside compiled kernels."""
     return int(seed_sequence(root_seed, name).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def pick_agents(
+    root_seed: int, n: int, fraction: float, count: int | None, selection: str
+) -> np.ndarray:
+    """Sorted indices of ``count`` agents (else round(fraction * n)) out of n.
+
+    ``selection`` "index" takes the first ones; "random" draws them from stream "roles".
+    """
+    k = count if count is not None else round(fraction * n)
+    if selection == "index":
+        return np.arange(k)
+    return np.sort(stream(root_seed, "roles").choice(n, size=k, replace=False))

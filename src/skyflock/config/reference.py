@@ -40,7 +40,14 @@ CROSS_RULES = (
     "The GPS error process must be stable at `sensing.refresh_period` (roughly "
     "`gps_damping` * `refresh_period` < 2).",
     'With `mission.kind` = "target", `mission.target` must have `run.dims` coordinates; with '
-    '"random_waypoint", the waypoint box must too, with low < high and speed_min <= speed_max.',
+    '"random_waypoint", the waypoint box must too, with low < high and speed_min <= speed_max; '
+    'with "waypoints", at least one point in `mission.waypoints`, each with `run.dims` '
+    "coordinates.",
+    '`mission.known_by` = "informed" needs a mission with a target, a controller other than '
+    "implicit_leaders, and `mission.informed_count` <= `swarm.count`.",
+    "`arena.obstacles` need the olfati_saber or implicit_leaders controller, no periodic box, "
+    "and centres with `run.dims` coordinates (a cylinder: 2); when the run starts, no drone may "
+    "start inside one.",
     "The arena must contain the initial placement (horizontally; in 3-D the walls are "
     "vertical). Square arena: `swarm.extent` <= `arena.size`. Circle arena: `arena.size` >= "
     "`swarm.extent` for the `disc` placement and >= sqrt(2) `swarm.extent` for `square` and "

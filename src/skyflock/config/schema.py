@@ -155,9 +155,10 @@ class Noise(Section):
 class Mission(Section):
     """What the flock is asked to do."""
 
-    kind: Literal["none", "target", "random_waypoint"] = Field(
+    kind: Literal["none", "target", "waypoints", "random_waypoint"] = Field(
         "none",
         description="none: free flocking; target: fly to a fixed point and hold there; "
+        "waypoints: track a target that flies the ordered list mission.waypoints; "
         "random_waypoint: track a target moving by the random waypoint model.",
     )
     target: tuple[float, ...] = Field(
@@ -177,7 +178,33 @@ class Mission(Section):
     )
     speed_min: float = Field(1.0, gt=0, description="random_waypoint: slowest leg, in m/s.")
     speed_max: float = Field(2.0, gt=0, description="random_waypoint: fastest leg, in m/s.")
-    pause: float = Field(0.0, ge=0, description="random_waypoint: wait at each waypoint, in s.")
+    pause: float = Field(
+        0.0, ge=0, description="waypoints, random_waypoint: wait at each waypoint, in s."
+    )
+    waypoints: tuple[tuple[float, ...], ...] = Field(
+        (),
+        description="waypoints: the ordered route, in m (run.dims coordinates each); the target "
+        "starts at the first and stays at the last.",
+    )
+    target_speed: float = Field(
+        2.0, gt=0, description="waypoints: speed of the target along the route, in m/s."
+    )
+    known_by: Literal["all", "informed"] = Field(
+        "all",
+        description="Who knows the target: every drone (the paper's destination stored in "
+        "memory) or only the informed drones (the others fly without a mission).",
+    )
+    informed_fraction: float = Field(
+        0.1, ge=0, le=1, description="known_by = informed: fraction of informed drones."
+    )
+    informed_count: int | None = Field(
+        None, ge=0, description="known_by = informed: number of informed drones (overrides "
+        "informed_fraction).",
+    )  # fmt: skip
+    informed_selection: Literal["random", "index"] = Field(
+        "random",
+        description="known_by = informed: drawn at random (stream 'roles') or the first drones.",
+    )
 
     @property
     def has_target(self) -> bool:
@@ -425,6 +452,10 @@ class Scenario(Section):
             )
         if self.mission.kind == "random_waypoint":
             check_waypoint_box(self.mission, run.dims)
+        if self.mission.kind == "waypoints":
+            check_route(self.mission, run.dims)
+        if self.mission.known_by == "informed":
+            check_informed(self)
         if self.mission.kind == "target" and len(self.mission.target) != run.dims:
             raise _CrossError(
                 "mission.target", self.mission.target, f"{self.run.dims} coordinates (run.dims)"
@@ -529,6 +560,32 @@ def check_obstacles(sc: Scenario) -> None:
             raise _CrossError(
                 f"arena.obstacles[{k}].centre", ob.centre, f"{want} coordinates for a {ob.shape}"
             )
+
+
+def check_route(mission: Mission, dims: int) -> None:
+    """A waypoint route needs at least one point, each in the run's dimensions."""
+    if not mission.waypoints:
+        raise _CrossError("mission.waypoints", mission.waypoints, "at least one point")
+    for point in mission.waypoints:
+        if len(point) != dims:
+            raise _CrossError("mission.waypoints", point, f"{dims} coordinates (run.dims)")
+
+
+def check_informed(sc: Scenario) -> None:
+    """Informed-only targets need a target, a count that fits, and not implicit_leaders."""
+    m = sc.mission
+    if not m.has_target:
+        raise _CrossError("mission.known_by", m.known_by, "'all' when mission.kind = 'none'")
+    if isinstance(sc.controller, ImplicitLeaders):
+        raise _CrossError(
+            "mission.known_by",
+            m.known_by,
+            "'all' with implicit_leaders (its informed agents are set by controller.informed_*)",
+        )
+    if m.informed_count is not None and m.informed_count > sc.swarm.count:
+        raise _CrossError(
+            "mission.informed_count", m.informed_count, f"<= swarm.count = {sc.swarm.count}"
+        )
 
 
 def check_waypoint_box(mission: Mission, dims: int) -> None:

@@ -8,10 +8,12 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from skyflock.config.schema import OlfatiSaber
+from skyflock.config.schema import ImplicitLeaders, OlfatiSaber
 from skyflock.metrics.graph import graph_metrics
 from skyflock.record import Trajectory, scenario_of
+from skyflock.sim.controllers.implicit_leaders import informed_agents
 from skyflock.sim.controllers.olfati_saber import action, pack
+from skyflock.sim.init import informed_flags
 from skyflock.sim.neighbors import pairs_within
 
 
@@ -20,6 +22,17 @@ def _params(traj: Trajectory):
     if not isinstance(sc.controller, OlfatiSaber):  # implicit_leaders is one too
         raise ValueError(f"needs an Olfati-Saber lattice run, not {sc.controller.name!r}")
     return sc, pack(sc.controller)
+
+
+def _tracking_agents(sc) -> np.ndarray:
+    """(N,) bool: the agents whose gamma term pulls them to the mission's target."""
+    if not isinstance(sc.controller, ImplicitLeaders):
+        return informed_flags(sc)
+    if sc.controller.leader_targets:
+        raise ValueError("lattice_energy is defined for one target, not leader groups")
+    flags = np.zeros(sc.swarm.count, dtype=np.bool_)
+    flags[informed_agents(sc)] = True
+    return flags
 
 
 def pair_potential(prm: np.ndarray, samples: int = 20001):
@@ -47,9 +60,10 @@ def lattice_energy(traj: Trajectory) -> xr.DataArray:
     eps, reach = sc.controller.epsilon, sc.controller.r
     pos, vel, act = traj.pos.values, traj.vel.values, traj.active.values
     target = np.asarray(sc.mission.target, float)
-    if sc.mission.kind == "random_waypoint":
+    if sc.mission.kind not in ("none", "target"):
         raise ValueError("lattice_energy is defined for a static target (or none)")
     tracking = sc.mission.kind == "target" and sc.controller.tracking_weight > 0
+    knows = _tracking_agents(sc)  # U_gamma counts the agents that track the target
     w_c1 = sc.controller.tracking_weight * sc.controller.c1
     out = np.empty(pos.shape[0])
     for t in range(pos.shape[0]):
@@ -61,7 +75,7 @@ def lattice_energy(traj: Trajectory) -> xr.DataArray:
                                                      - len(rr)) * psi[-1]  # fmt: skip
         kinetic = 0.5 * (p**2).sum()
         if tracking:
-            off2 = ((q - target) ** 2).sum(axis=1)
+            off2 = ((q - target) ** 2).sum(axis=1) * knows[idx]
             if sc.controller.gamma == "bounded":
                 kinetic += w_c1 * (np.sqrt(1.0 + off2) - 1.0).sum()
             else:

@@ -61,6 +61,17 @@ def arena_array(sc: Scenario) -> np.ndarray:
     return np.array(out, dtype=np.float64)
 
 
+def informed_flags(sc: Scenario) -> np.ndarray:
+    """(N,) bool: which drones know the mission's target (all unless known_by = informed)."""
+    m, n = sc.mission, sc.swarm.count
+    if m.known_by == "all":
+        return np.ones(n, dtype=np.bool_)
+    flags = np.zeros(n, dtype=np.bool_)
+    flags[rng.pick_agents(sc.run.seed, n, m.informed_fraction, m.informed_count,
+                          m.informed_selection)] = True  # fmt: skip
+    return flags
+
+
 def obstacle_clearance(sc: Scenario, pos: np.ndarray) -> np.ndarray:
     """(..., K) distance (m) of positions (..., D) to the surface of each obstacle.
 
@@ -81,6 +92,8 @@ def mission_array(sc: Scenario) -> np.ndarray:
     out[:3] = [MISSION_KINDS[sc.mission.kind], sc.mission.radius, sc.mission.slowdown]
     if sc.mission.kind == "target":
         out[3 : 3 + sc.run.dims] = sc.mission.target
+    elif sc.mission.kind == "waypoints":
+        out[3 : 3 + sc.run.dims] = sc.mission.waypoints[0]
     return out
 
 
@@ -212,6 +225,7 @@ def initial_state(sc: Scenario, m: Model) -> State:
         pos=pos,
         vel=vel,
         active=np.ones(n, dtype=np.bool_),
+        informed=informed_flags(sc),
         command=vel.copy(),
         own_err=own_err,
         own_rate=own_rate,

@@ -1,4 +1,5 @@
-"""Moving targets: the random waypoint model (Johnson and Maltz 1996), as a path in time.
+"""Moving targets as paths in time: a waypoint route, and the random waypoint model
+(Johnson and Maltz 1996).
 
 A target starts at a uniform random point of the region, picks a uniform random waypoint
 and a uniform random speed in [v_min, v_max], flies there in a straight line, pauses, and
@@ -75,11 +76,29 @@ def mean_speed_no_pause(v_min: float, v_max: float) -> float:
     return v_min if v_max == v_min else (v_max - v_min) / np.log(v_max / v_min)
 
 
+def route(points, speed: float, pause: float) -> Path:
+    """The ordered waypoint route flown at ``speed`` (m/s), waiting ``pause`` s at each.
+
+    Starts at the first point at t = 0 and stays at the last one.
+    """
+    points = np.asarray(points, dtype=float)
+    times, knots = [0.0], [points[0]]
+    for nxt in points[1:]:
+        if pause > 0:
+            times.append(times[-1] + pause)
+            knots.append(knots[-1])
+        times.append(times[-1] + np.linalg.norm(nxt - knots[-1]) / speed)
+        knots.append(nxt)
+    return Path(np.array(times), np.array(knots))
+
+
 def target_path(sc: Scenario) -> Path | None:
     """The mission's target as a path: one knot for a static target, None without one."""
     m = sc.mission
     if m.kind == "target":
         return Path(np.zeros(1), np.asarray([m.target], dtype=float))
+    if m.kind == "waypoints":
+        return route(m.waypoints, m.target_speed, m.pause)
     if m.kind == "random_waypoint":
         gen = streams.stream(sc.run.seed, "target")
         return random_waypoint(gen, m.region_low, m.region_high, m.speed_min, m.speed_max,

@@ -42,6 +42,7 @@ class State(NamedTuple):
     pos: np.ndarray  # (N, D) m, true position
     vel: np.ndarray  # (N, D) m/s, true velocity
     active: np.ndarray  # (N,) bool
+    informed: np.ndarray  # (N,) bool, the agent knows the mission's target
     command: np.ndarray  # (N, D) m/s, desired velocity held between refreshes
     own_err: np.ndarray  # (N, D) m, GPS error of the agent's own measurement
     own_rate: np.ndarray  # (N, D) m/s

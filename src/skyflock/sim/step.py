@@ -68,6 +68,8 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
     own_vel = np.empty(dim)
     out = np.empty(dim)
     range2 = m.comm_range * m.comm_range
+    blind = mission.copy()  # what an agent that does not know the target is given
+    blind[0] = 0.0
     in_range = 0
     heard = 0
     period = m.period
@@ -104,7 +106,7 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
                     k += 1
         heard += k
         command(ident, own_pos, own_vel, nb_pos[:k], nb_vel[:k], params[i], arena,
-                mission, out)  # fmt: skip
+                mission if st.informed[i] else blind, out)  # fmt: skip
         for a in range(dim):
             cmd[i, a] = own_vel[a] + m.tau * out[a] if m.accel_output else out[a]
     return in_range, heard

@@ -38,7 +38,7 @@ OBSTACLES_AT, OBSTACLE_SIZE = 3, 5
 # refresh index]; kind 0 none, 1 a target (static, or moving: updated before every refresh).
 # The refresh index (written before every refresh) lets controllers draw counter-based noise.
 TARGET = 1.0
-MISSION_KINDS = {"none": 0.0, "target": TARGET, "random_waypoint": TARGET}
+MISSION_KINDS = {"none": 0.0, "target": TARGET, "waypoints": TARGET, "random_waypoint": TARGET}
 MISSION_SIZE = 10
 REFRESH_INDEX = 9
 

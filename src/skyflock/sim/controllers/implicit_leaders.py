@@ -28,11 +28,9 @@ USE_MISSION = 2.0  # role flag value: informed, tracking the mission's (possibly
 
 def informed_agents(sc: Scenario) -> np.ndarray:
     """Indices of the informed agents (sorted)."""
-    c, n = sc.controller, sc.swarm.count
-    count = c.informed_count if c.informed_count is not None else round(c.informed_fraction * n)
-    if c.selection == "index":
-        return np.arange(count)
-    return np.sort(rng.stream(sc.run.seed, "roles").choice(n, size=count, replace=False))
+    c = sc.controller
+    return rng.pick_agents(sc.run.seed, sc.swarm.count, c.informed_fraction, c.informed_count,
+                           c.selection)  # fmt: skip
 
 
 def pack_agents(sc: Scenario) -> np.ndarray:
