@@ -4,13 +4,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
+from conftest import random_rotation, views
 from skyflock.api import simulate
 from skyflock.config import load_scenario
+from skyflock.config.schema import ImplicitLeaders
 from skyflock.errors import ConfigError
 from skyflock.metrics.olfati import relative_connectivity, velocity_mismatch
 from skyflock.sim.controllers import agent_params
-from skyflock.sim.controllers.implicit_leaders import INFORMED, USE_MISSION, informed_agents
+from skyflock.sim.controllers.implicit_leaders import (
+    INFORMED,
+    USE_MISSION,
+    acceleration,
+    informed_agents,
+    pack,
+)
 
 TARGET = np.array([150.0, 100.0])
 
@@ -72,3 +82,31 @@ def test_without_informed_agents_the_flock_does_not_reach_the_target():
     centroid = traj.pos.mean("agent").values
     start, end = (np.linalg.norm(c - TARGET) for c in (centroid[0], centroid[-1]))
     assert end > 0.95 * start
+
+
+@settings(max_examples=100, deadline=None)
+@given(views(2, 10, 3, 10), st.integers(0, 9999), st.sampled_from([0.0, 1.0, 2.0]),
+       st.tuples(st.floats(-100, 100), st.floats(-100, 100)))  # fmt: skip
+def test_equivariance_for_every_role(view, seed, role, shift):
+    """Uninformed (0), group target (1) or mission target (2): translation, rotation, order."""
+    q, p, nq, nv = view
+    assume(len(nq) == 0 or np.linalg.norm(nq - q, axis=1).min() > 1e-6)
+    rot, shift = random_rotation(seed, 2), np.array(shift)
+    target = np.array([20.0, -5.0])
+
+    def u(q, p, nq, nv, target):
+        prm = pack(ImplicitLeaders())
+        prm[INFORMED] = role
+        prm[INFORMED + 1 : INFORMED + 3] = target
+        mission = np.zeros(10)
+        mission[0], mission[3:5] = 1.0, target
+        out = np.empty(2)
+        acceleration(q, p, nq, nv, prm, np.zeros(3), mission, out)
+        return out
+
+    base = u(q, p, nq, nv, target)
+    np.testing.assert_allclose(u(q + shift, p, nq + shift, nv, target + shift), base, atol=1e-7)
+    np.testing.assert_allclose(u(rot @ q, rot @ p, nq @ rot.T, nv @ rot.T, rot @ target),
+                               rot @ base, atol=1e-8)  # fmt: skip
+    order = np.random.default_rng(seed).permutation(len(nq))
+    np.testing.assert_allclose(u(q, p, nq[order], nv[order], target), base, atol=1e-9)

@@ -10,7 +10,10 @@ from hypothesis.extra.numpy import arrays
 
 from conftest import random_rotation, views
 from skyflock.api import simulate
+from skyflock.config import load_scenario
 from skyflock.config.schema import OlfatiSaber
+from skyflock.errors import ConfigError
+from skyflock.metrics import summary as metric_summary
 from skyflock.metrics.olfati import (
     lattice_energy,
     pair_potential,
@@ -214,3 +217,15 @@ def test_the_lattice_forms():
     assert energy[-1] < 0.5 * energy[0]
     assert energy[-1] < 0.1
     assert np.ptp(energy[-20:]) < 1e-3  # settled
+
+
+def test_energy_is_recorded_when_asked_for():
+    traj = simulate("olfati2006", ["run.record_energy=true", "run.duration=10"])
+    np.testing.assert_allclose(traj.energy.values, lattice_energy(traj).values)
+    assert "energy" not in simulate("olfati2006", ["run.duration=1"])
+    summary = metric_summary(traj)
+    assert summary["energy_end"] < summary["energy_start"]
+    for preset, bad in (("tiny", 'controller.name="vicsek"'),
+                        ("olfati2006", 'mission.kind="random_waypoint"')):  # fmt: skip
+        with pytest.raises(ConfigError, match=r"run\.record_energy"):
+            load_scenario(preset, ["run.record_energy=true", bad])

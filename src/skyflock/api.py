@@ -19,7 +19,8 @@ def simulate(
 ) -> Trajectory:
     """Run a scenario (object, preset name or TOML path) and return its trajectory.
 
-    With ``metrics`` the per-time order parameters (``skyflock.metrics``) are added.
+    With ``metrics`` the per-time order parameters (``skyflock.metrics``) are added, and the
+    lattice energy ``energy`` when ``run.record_energy`` is set.
     ``threads`` (default: $SKYFLOCK_THREADS or the usable cores) only changes speed.
     With ``keep_partial``, Ctrl-C returns the part recorded so far (``attrs["complete"]``
     is then 0) instead of raising.

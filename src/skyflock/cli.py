@@ -118,6 +118,12 @@ def _print_summary(summary: dict[str, float]) -> None:
         ("neighbours in range", "neighbors_in_range", "{:.1f}"),
         ("fitness (Vasarhelyi 2018)", "fitness", "{:.3f}"),
     ]
+    if "energy_start" in summary:
+        rows += [
+            ("lattice energy H at the start (m^2/s^2)", "energy_start", "{:.4g}"),
+            ("lattice energy H at the end (m^2/s^2)", "energy_end", "{:.4g}"),
+            ("largest rise of H between records", "energy_max_rise", "{:.3g}"),
+        ]
     if "obstacle_clearance_min_m" in summary:
         rows.append(("closest to an obstacle (m; < 0: inside)", "obstacle_clearance_min_m",
                      "{:.2f}"))  # fmt: skip

@@ -220,6 +220,11 @@ class Run(Section):
     seed: StrictInt = Field(0, ge=0, description="Root seed: it determines the whole run.")
     record_interval: float = Field(1.0, gt=0, description="Time between recorded snapshots, in s.")
     dims: Literal[2, 3] = Field(2, description="Spatial dimensions.")
+    record_energy: bool = Field(
+        False,
+        description="Add the Lyapunov energy H(t) = V(q) + 1/2 sum |p_i - p_r|^2 + U_gamma of an "
+        "Olfati-Saber flock (olfati_saber, implicit_leaders) to the record, in m^2/s^2.",
+    )
     mode: Literal["realistic", "classic"] = Field(
         "realistic",
         description="realistic: the full agent model; classic: ideal discrete-time agents "
@@ -464,6 +469,8 @@ class Scenario(Section):
             check_periodic(self)
         if self.arena.obstacles:
             check_obstacles(self)
+        if run.record_energy:
+            check_energy(self)
         half_reach = placement_half_diagonal(self.swarm.placement, self.swarm.extent)
         if self.arena.shape in ("square", "periodic") and self.swarm.extent > self.arena.size:
             raise _CrossError(
@@ -541,6 +548,19 @@ def check_periodic(sc: Scenario) -> None:
 
 
 OBSTACLE_CONTROLLERS = ("olfati_saber", "implicit_leaders")
+
+
+def check_energy(sc: Scenario) -> None:
+    """H(t) is the Olfati-Saber lattice energy, for one static target or none."""
+    if sc.controller.name not in OBSTACLE_CONTROLLERS:
+        raise _CrossError(
+            "run.record_energy", True, f"false with controller {sc.controller.name!r} (H is "
+            f"defined for {', '.join(OBSTACLE_CONTROLLERS)})",
+        )  # fmt: skip
+    if sc.mission.kind not in ("none", "target"):
+        raise _CrossError("run.record_energy", True, "false with a moving target")
+    if isinstance(sc.controller, ImplicitLeaders) and sc.controller.leader_targets:
+        raise _CrossError("run.record_energy", True, "false with controller.leader_targets")
 
 
 def check_obstacles(sc: Scenario) -> None:

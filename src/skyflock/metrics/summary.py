@@ -37,6 +37,10 @@ def add_time_series(traj: Trajectory) -> Trajectory:
         "phi_wall": phi_wall(traj),
         "phi_coll": phi_coll(traj),
     }
+    if scenario_of(traj).run.record_energy:
+        from skyflock.metrics.olfati import lattice_energy
+
+        series["energy"] = lattice_energy(traj)
     out = traj.assign(series)
     return out.merge(graph_metrics(traj))
 
@@ -112,6 +116,10 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
         "steady_from_s": float(w.time[0]),
     }
     out.update(fitness(full, fraction))
+    if "energy" in full:
+        out["energy_start"] = float(full.energy[0])
+        out["energy_end"] = float(full.energy[-1])
+        out["energy_max_rise"] = float(np.maximum(np.diff(full.energy.values), 0.0).max())
     if scenario_of(traj).arena.obstacles:
         out["obstacle_clearance_min_m"] = float(obstacle_clearance(full).min())
     if scenario_of(traj).mission.has_target:
