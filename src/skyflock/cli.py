@@ -59,11 +59,17 @@ def run(
 
 @app.command()
 def presets() -> None:
-    """List the shipped presets."""
+    """List the shipped scenario presets, and the vehicle and weather presets."""
     from skyflock.config import list_presets
+    from skyflock.config.sections import DESCRIPTIONS, SECTION_PRESETS
 
+    typer.echo("scenarios (skyflock run NAME):")
     for name, text in list_presets().items():
-        typer.echo(f"{name:<12} {text}")
+        typer.echo(f"  {name:<16} {text}")
+    for section, table in SECTION_PRESETS.items():
+        typer.echo(f"{section} presets (--set {section}.preset=NAME):")
+        for name in table:
+            typer.echo(f"  {name:<16} {DESCRIPTIONS[name].split(': ', 1)[1]}")
 
 
 @app.command()
@@ -118,6 +124,16 @@ def _print_summary(summary: dict[str, float]) -> None:
         ("neighbours in range", "neighbors_in_range", "{:.1f}"),
         ("fitness (Vasarhelyi 2018)", "fitness", "{:.3f}"),
     ]
+    rows.append(("drones flying at the end", "active_end", "{:d}"))
+    if summary["crashed"]:
+        rows.append(("drones crashed", "crashed", "{:d}"))
+    if "energy_used_mean_J" in summary:
+        rows += [
+            ("drones landed (battery)", "landed", "{:d}"),
+            ("energy used per drone (J)", "energy_used_mean_J", "{:.4g}"),
+            ("first landing (s; nan: none)", "first_landing_s", "{:.1f}"),
+            ("last landing (s; nan: none)", "last_landing_s", "{:.1f}"),
+        ]
     if "energy_start" in summary:
         rows += [
             ("lattice energy H at the start (m^2/s^2)", "energy_start", "{:.4g}"),

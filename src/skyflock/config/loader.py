@@ -15,6 +15,7 @@ import tomli_w
 from pydantic import BaseModel, ValidationError
 
 from skyflock.config.schema import CONTROLLERS, Scenario, bounds
+from skyflock.config.sections import expand_section_presets
 from skyflock.errors import ConfigError
 
 PRESET_PACKAGE = "skyflock.config.presets"
@@ -91,7 +92,7 @@ def load_scenario(source: str | Path = "default", overrides: list[str] | None = 
 def validate(data: dict[str, Any]) -> Scenario:
     """Validate a raw dict into a :class:`Scenario`, raising :class:`ConfigError`."""
     try:
-        return Scenario.model_validate(data)
+        return Scenario.model_validate(expand_section_presets(data))
     except ValidationError as exc:
         raise _to_config_error(exc, data) from None
 

@@ -140,6 +140,104 @@ class Vehicle(Section):
     collision_distance: float = Field(
         3.0, gt=0, description="r_coll: two drones closer than this collide, in m."
     )
+    collisions: Literal["count", "crash"] = Field(
+        "count",
+        description="count: collisions are only counted; crash: both drones of a colliding pair "
+        "become inactive.",
+    )
+    preset: Literal["none", "zeng2019", "quad_1kg"] = Field(
+        "none",
+        description="Fills the power-model and battery fields not given explicitly "
+        "(skyflock presets lists them).",
+    )
+    drag: float = Field(
+        0.3, ge=0, description="k_drag: linear drag on the air-relative velocity, in 1/s."
+    )
+    integral_gain: float = Field(
+        0.0,
+        ge=0,
+        description="k_i: integral action on the velocity error (rejects steady wind; "
+        "anti-windup at a_max), in 1/s^2.",
+    )
+    power_model: Literal["none", "rotary_wing"] = Field(
+        "none",
+        description="none: no battery; rotary_wing: the battery drains by the Zeng, Xu and Zhang "
+        "2019 power P(airspeed) / efficiency and an empty drone lands.",
+    )
+    profile_power: float = Field(79.86, gt=0, description="P0: blade profile power in hover, W.")
+    induced_power: float = Field(88.63, gt=0, description="P_i: induced power in hover, in W.")
+    tip_speed: float = Field(120.0, gt=0, description="U_tip: rotor blade tip speed, in m/s.")
+    hover_induced_velocity: float = Field(
+        4.03, gt=0, description="v0: mean rotor induced velocity in hover, in m/s."
+    )
+    fuselage_drag_ratio: float = Field(0.6, ge=0, description="d0: fuselage drag ratio.")
+    air_density: float = Field(1.225, gt=0, description="rho: air density, in kg/m^3.")
+    rotor_solidity: float = Field(0.05, gt=0, le=1, description="s: rotor solidity.")
+    rotor_area: float = Field(0.503, gt=0, description="A: rotor disc area, in m^2.")
+    efficiency: float = Field(
+        1.0, gt=0, le=1, description="Battery-to-propulsion efficiency (battery power P / eff)."
+    )
+    battery_energy: float = Field(3.6e5, gt=0, description="Usable battery energy at start, in J.")
+    battery_reserve: float = Field(
+        0.0, ge=0, description="Energy at which a drone lands (leaves the flock), in J."
+    )
+
+    @model_validator(mode="after")
+    def _battery(self) -> Vehicle:
+        if self.battery_reserve >= self.battery_energy:
+            raise _CrossError(
+                "vehicle.battery_reserve",
+                self.battery_reserve,
+                f"< vehicle.battery_energy = {self.battery_energy} J",
+            )
+        return self
+
+
+class Weather(Section):
+    """Wind, turbulence and the weather's toll on sensors and links (DESIGN section 2, step 8)."""
+
+    preset: Literal["none", "calm", "breeze", "windy", "storm", "rain"] = Field(
+        "none",
+        description="Fills the weather fields not given explicitly (skyflock presets lists them).",
+    )
+    wind_speed: float = Field(
+        0.0, ge=0, le=60, description="Mean wind speed at reference_height, in m/s."
+    )
+    wind_direction: float = Field(
+        0.0, ge=-2 * math.pi, le=2 * math.pi,
+        description="Direction the wind blows towards, from +x counter-clockwise, in rad.",
+    )  # fmt: skip
+    reference_height: float = Field(
+        6.1, gt=0, description="Height of the wind_speed measurement above ground, in m."
+    )
+    shear_exponent: float = Field(
+        0.0, ge=0, le=1, description="Power-law shear: W(h) = W_ref (h / h_ref)^exponent."
+    )
+    altitude: float = Field(
+        50.0,
+        ge=3.048,
+        le=304.8,
+        description="Height of the plane z = 0 above ground, in m (the MIL-F-8785C low-altitude "
+        "range 10-1000 ft); sets shear and turbulence scales.",
+    )
+    turbulence: Literal["none", "dryden"] = Field(
+        "none", description="Gusts: none, or a frozen Dryden (MIL-F-8785C) field."
+    )
+    turbulence_scale: float = Field(
+        1.0, ge=0, le=10, description="Multiplies the Dryden intensities (dimensionless)."
+    )
+    gps_noise_extra: float = Field(0.0, ge=0, description="Added to sensing.gps_noise, in m^2/s^2.")
+    outer_noise_extra: float = Field(0.0, ge=0, description="Added to noise.outer, in m^2/s^3.")
+    link_loss: float = Field(
+        0.0, ge=0, le=1,
+        description="Extra drop probability of every link per refresh (any link model).",
+    )  # fmt: skip
+
+    @property
+    def active(self) -> bool:
+        """True when the weather changes anything."""
+        return (self.wind_speed > 0 or self.turbulence != "none" or self.gps_noise_extra > 0
+                or self.outer_noise_extra > 0 or self.link_loss > 0)  # fmt: skip
 
 
 class Noise(Section):
@@ -411,6 +509,7 @@ class Scenario(Section):
     sensing: Sensing = Sensing()
     comms: Comms = Comms()
     vehicle: Vehicle = Vehicle()
+    weather: Weather = Weather()
     noise: Noise = Noise()
     controller: SerializeAsAny[ControllerConfig] = Vasarhelyi()
     mission: Mission = Mission()
@@ -471,6 +570,8 @@ class Scenario(Section):
             check_obstacles(self)
         if run.record_energy:
             check_energy(self)
+        if self.weather.wind_speed > 0 or self.weather.turbulence != "none":
+            raise _CrossError("weather", "wind", "no wind yet: wind and gusts are being built")
         half_reach = placement_half_diagonal(self.swarm.placement, self.swarm.extent)
         if self.arena.shape in ("square", "periodic") and self.swarm.extent > self.arena.size:
             raise _CrossError(
@@ -486,6 +587,16 @@ class Scenario(Section):
                 f"{self.swarm.placement} placement of extent {self.swarm.extent} m",
             )
         return self
+
+    @property
+    def gps_noise(self) -> float:
+        """sigma_gps in use: sensing.gps_noise plus the weather's extra, in m^2/s^2."""
+        return self.sensing.gps_noise + self.weather.gps_noise_extra
+
+    @property
+    def outer_noise(self) -> float:
+        """sigma_out in use: noise.outer plus the weather's extra, in m^2/s^3."""
+        return self.noise.outer + self.weather.outer_noise_extra
 
     @property
     def steps(self) -> int:
@@ -523,6 +634,8 @@ def check_leaders(sc: Scenario) -> None:
 
 def check_classic(sc: Scenario) -> None:
     """The classic (ideal, discrete-time) mode has no delay, sensor lag or noise sources."""
+    if sc.weather.active:
+        raise _CrossError("weather", sc.weather.preset, "no weather in run.mode = 'classic'")
     rules = (
         ("comms.delay", sc.comms.delay, sc.comms.delay == 0, "0"),
         ("sensing.refresh_period", sc.sensing.refresh_period,

@@ -19,6 +19,7 @@ from skyflock.metrics.order import (
 )
 from skyflock.record import Trajectory, scenario_of
 from skyflock.sim.controllers.shapes import smooth_cutoff
+from skyflock.sim.energy import BATTERY, CRASH
 
 STEADY_FRACTION = 1.0 / 3.0
 
@@ -31,6 +32,7 @@ R_TOL = 10.0  # m
 def add_time_series(traj: Trajectory) -> Trajectory:
     """Return ``traj`` with the order parameters and graph metrics as variables."""
     series = {
+        "n_active": traj.active.sum("agent"),
         "phi_vel": phi_vel(traj),
         "phi_corr": phi_corr(traj),
         "v_a": vicsek_order(traj),
@@ -116,6 +118,7 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
         "steady_from_s": float(w.time[0]),
     }
     out.update(fitness(full, fraction))
+    out.update(fleet_summary(full))
     if "energy" in full:
         out["energy_start"] = float(full.energy[0])
         out["energy_end"] = float(full.energy[-1])
@@ -127,6 +130,25 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
         out["time_to_target_s"] = float("nan") if reached is None else reached
         out["centroid_distance_end_m"] = float(centroid_distance(full)[-1])
         out["path_length_mean_m"] = float(path_length(full).mean())
+    return out
+
+
+def fleet_summary(traj: Trajectory) -> dict[str, float]:
+    """Drones left at the end, who landed or crashed and when, and the energy used (J)."""
+    n = traj.sizes["agent"]
+    cause = traj.off_cause.values if "off_cause" in traj else np.zeros(n, np.int64)
+    when = traj.off_time.values if "off_time" in traj else np.full(n, np.nan)
+    out = {
+        "active_end": int(traj.active.values[-1].sum()),
+        "landed": int((cause == BATTERY).sum()),
+        "crashed": int((cause == CRASH).sum()),
+    }
+    if "battery" in traj:
+        used = traj.battery.values[0] - traj.battery.values[-1]
+        out["energy_used_mean_J"] = float(used.mean())
+        landed = when[cause == BATTERY]
+        out["first_landing_s"] = float(landed.min()) if landed.size else float("nan")
+        out["last_landing_s"] = float(landed.max()) if landed.size else float("nan")
     return out
 
 

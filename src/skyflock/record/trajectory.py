@@ -1,8 +1,10 @@
 """A Trajectory is an ``xarray.Dataset`` with dims (time, agent, axis).
 
 Variables: ``pos`` (m), ``vel`` (m/s), ``active`` (bool), the kernel counters per record
-interval, and per-time metrics added by ``skyflock.metrics``. Attributes hold the full
-scenario as TOML, the root seed and the skyflock version, so a file says how it was made.
+interval, ``off_time`` (s) and ``off_cause`` per agent, ``battery`` (J) with a power model,
+``target`` (m) with a mission, and per-time metrics added by ``skyflock.metrics``.
+Attributes hold the full scenario as TOML, the root seed and the skyflock version, so a
+file says how it was made.
 """
 
 from __future__ import annotations
@@ -85,6 +87,20 @@ def to_trajectory(rec: Recording) -> Trajectory:
     )
     if rec.target is not None:
         ds["target"] = (("time", "axis"), rec.target, {"units": "m", "long_name": "target"})
+    if rec.battery is not None:
+        ds["battery"] = (("time", "agent"), rec.battery,
+                         {"units": "J", "long_name": "battery energy left"})  # fmt: skip
+    seen = rec.final.off_time <= rec.times[-1]  # leaving after the last record is not seen
+    ds["off_time"] = (
+        "agent",
+        np.where(seen, rec.final.off_time, np.nan),
+        {"units": "s", "long_name": "time the drone left the flock (NaN: never)"},
+    )
+    ds["off_cause"] = (
+        "agent",
+        np.where(seen, rec.final.off_cause, 0),
+        {"long_name": "why it left: 0 still flying, 1 battery, 2 crash"},
+    )
     return ds
 
 

@@ -25,6 +25,7 @@ def build_model(sc: Scenario) -> Model:
     dt = sc.run.dt
     spec = controllers.get(sc.controller.name)
     classic = sc.run.mode == "classic"  # tau = dt: v' = v_d in one step; no limits
+    v = sc.vehicle
     return Model(
         dt=dt,
         tau=dt if classic else sc.vehicle.tau,
@@ -37,17 +38,28 @@ def build_model(sc: Scenario) -> Model:
         loss_p=sc.comms.loss_probability,
         loss_range=sc.comms.loss_range,
         link_key=rng.stream_key(sc.run.seed, "links"),
+        extra_loss=sc.weather.link_loss,
+        extra_key=rng.stream_key(sc.run.seed, "weather_links"),
         gps_h=sc.sensing.refresh_period,
         gps_damping=sc.sensing.gps_damping,
         gps_spring=sc.sensing.gps_spring,
         gps_gain=float(
-            np.sqrt(2 * sc.sensing.gps_damping * sc.sensing.gps_noise * sc.sensing.refresh_period)
+            np.sqrt(2 * sc.sensing.gps_damping * sc.gps_noise * sc.sensing.refresh_period)
         ),
-        outer_gain=float(np.sqrt(2 * sc.noise.outer * dt)),
+        outer_gain=float(np.sqrt(2 * sc.outer_noise * dt)),
         collision_distance=sc.vehicle.collision_distance,
         skin=2.0 * sc.vehicle.collision_distance,
         accel_output=spec.output == "acceleration",
         period=sc.arena.period,
+        crash=sc.vehicle.collisions == "crash",
+        power_on=v.power_model == "rotary_wing",
+        p_profile=v.profile_power,
+        p_induced=v.induced_power,
+        tip_speed=v.tip_speed,
+        v_hover=v.hover_induced_velocity,
+        parasite=0.5 * v.fuselage_drag_ratio * v.air_density * v.rotor_solidity * v.rotor_area,
+        efficiency=v.efficiency,
+        reserve=v.battery_reserve,
     )
 
 
@@ -217,15 +229,19 @@ def initial_state(sc: Scenario, m: Model) -> State:
     n, dim = pos.shape
     gen = rng.stream(sc.run.seed, "gps")
     s = sc.sensing
-    args = (s.refresh_period, s.gps_damping, s.gps_spring, s.gps_noise)
+    args = (s.refresh_period, s.gps_damping, s.gps_spring, sc.gps_noise)
     own_err, own_rate = initial_errors(gen, (n, dim), *args)
     sent_err, sent_rate = initial_errors(gen, (n, dim), *args)
     slots = history_slots(m.delay_steps, m.refresh_steps)
+    full_battery = sc.vehicle.battery_energy if m.power_on else np.inf
     return State(
         pos=pos,
         vel=vel,
         active=np.ones(n, dtype=np.bool_),
         informed=informed_flags(sc),
+        battery=np.full(n, full_battery),
+        off_time=np.full(n, np.nan),
+        off_cause=np.zeros(n, dtype=np.int64),
         command=vel.copy(),
         own_err=own_err,
         own_rate=own_rate,

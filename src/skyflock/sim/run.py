@@ -50,6 +50,7 @@ class Recording:
     model: Model
     final: State
     target: np.ndarray | None = None  # (T, D) m, the target's position at each record
+    battery: np.ndarray | None = None  # (T, N) J, energy left (with a power model)
     recorded: int = 1  # records filled so far; all of them unless interrupted
 
     @property
@@ -61,9 +62,10 @@ class Recording:
         """This recording cut to the records actually made."""
         r = self.recorded
         target = None if self.target is None else self.target[:r]
+        battery = None if self.battery is None else self.battery[:r]
         return Recording(self.scenario, self.times[:r], self.pos[:r], self.vel[:r],
                          self.active[:r], self.counters[:r], self.model, self.final, target,
-                         r)  # fmt: skip
+                         battery, r)  # fmt: skip
 
 
 def memory_needed(sc: Scenario) -> int:
@@ -72,7 +74,8 @@ def memory_needed(sc: Scenario) -> int:
     records = round(sc.run.duration / sc.run.record_interval) + 1
     slots = history_slots(round(sc.comms.delay / sc.run.dt), round(sc.sensing.refresh_period
                                                                      / sc.run.dt))  # fmt: skip
-    return records * n * (2 * dim * 8 + 1) + 2 * slots * n * dim * 8
+    battery = 8 if sc.vehicle.power_model != "none" else 0
+    return records * n * (2 * dim * 8 + 1 + battery) + 2 * slots * n * dim * 8
 
 
 def check_memory(sc: Scenario, fraction: float = 0.8) -> None:
@@ -146,6 +149,7 @@ def run(
         model=m,
         final=st,
         target=None if path is None else path.position(np.arange(n_rec) * every * sc.run.dt),
+        battery=np.empty((n_rec, n)) if m.power_on else None,
     )
     _snapshot(rec, 0, st)
     threads = threads or default_threads()
@@ -241,3 +245,5 @@ def _snapshot(rec: Recording, t: int, st: State) -> None:
     rec.pos[t] = st.pos
     rec.vel[t] = st.vel
     rec.active[t] = st.active
+    if rec.battery is not None:
+        rec.battery[t] = st.battery

@@ -25,6 +25,8 @@ class Model(NamedTuple):
     loss_p: float
     loss_range: float  # m
     link_key: int  # stream key of the link draws
+    extra_loss: float  # weather: extra drop probability per link and refresh
+    extra_key: int  # stream key of those draws
     gps_h: float  # s, GPS process step (= t_s)
     gps_damping: float  # 1/s
     gps_spring: float  # 1/s^2
@@ -34,6 +36,15 @@ class Model(NamedTuple):
     skin: float  # m, Verlet skin of the collision candidate list
     accel_output: bool  # the controller returns an acceleration
     period: float  # m, side of the periodic box (arena shape "periodic"), 0 otherwise
+    crash: bool  # colliding drones leave the flock
+    power_on: bool  # batteries drain (rotary-wing power model)
+    p_profile: float  # W, P0
+    p_induced: float  # W, P_i
+    tip_speed: float  # m/s, U_tip
+    v_hover: float  # m/s, v0
+    parasite: float  # kg/m, d0 rho s A / 2
+    efficiency: float  # battery-to-propulsion
+    reserve: float  # J, battery level at which a drone lands
 
 
 class State(NamedTuple):
@@ -43,6 +54,9 @@ class State(NamedTuple):
     vel: np.ndarray  # (N, D) m/s, true velocity
     active: np.ndarray  # (N,) bool
     informed: np.ndarray  # (N,) bool, the agent knows the mission's target
+    battery: np.ndarray  # (N,) J, energy left (inf without a power model)
+    off_time: np.ndarray  # (N,) s, when the agent left the flock (NaN: still flying)
+    off_cause: np.ndarray  # (N,) int64, why: 0 flying, energy.BATTERY, energy.CRASH
     command: np.ndarray  # (N, D) m/s, desired velocity held between refreshes
     own_err: np.ndarray  # (N, D) m, GPS error of the agent's own measurement
     own_rate: np.ndarray  # (N, D) m/s

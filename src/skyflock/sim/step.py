@@ -19,6 +19,7 @@ from skyflock.sim import state
 from skyflock.sim.comms import DISK, link_ok
 from skyflock.sim.controllers.base import REFRESH_INDEX
 from skyflock.sim.controllers.dispatch import command
+from skyflock.sim.energy import CRASH, deactivate, drain
 from skyflock.sim.jit import kernel
 from skyflock.sim.mission import track_target
 from skyflock.sim.neighbors import build_grid, candidates, pairs_within, separation2, wrap_delta
@@ -88,17 +89,8 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
                 r2 += wrap_delta(pos[i, a] - pos[j, a], a, period) ** 2
             if r2 <= range2:
                 in_range += 1
-                if m.link == DISK or link_ok(
-                    m.link,
-                    np.sqrt(r2),
-                    m.comm_range,
-                    m.loss_p,
-                    m.loss_range,
-                    m.link_key,
-                    refresh,
-                    i,
-                    j,
-                ):
+                if (m.link == DISK and m.extra_loss == 0.0) or link_ok(m, np.sqrt(r2), refresh,
+                                                                       i, j):  # fmt: skip
                     for a in range(dim):  # in a box: the image nearest the agent
                         nb_pos[k, a] = own_pos[a] + wrap_delta(sent_pos[j, a] - own_pos[a], a,
                                                                period)  # fmt: skip
@@ -208,8 +200,11 @@ def needs_rebuild(m, st):
 
 
 @kernel
-def count_collisions(m, st, ii, jj, acc):
-    """Add colliding pairs (pair-steps) and new contacts (events) to ``acc``."""
+def count_collisions(m, st, ii, jj, acc, t_end):
+    """Add colliding pairs (pair-steps) and new contacts (events) to ``acc``.
+
+    In crash mode both drones of a colliding pair leave the flock at ``t_end`` (s).
+    """
     rc2 = m.collision_distance**2
     for t in range(ii.shape[0]):
         i, j = ii[t], jj[t]
@@ -217,20 +212,28 @@ def count_collisions(m, st, ii, jj, acc):
             acc[state.ACC_COLL_STEPS] += 1
             if separation2(st.prev_pos[i], st.prev_pos[j], m.period) >= rc2:
                 acc[state.ACC_COLL_EVENTS] += 1
+            if m.crash:
+                deactivate(st, i, t_end, CRASH)
+                deactivate(st, j, t_end, CRASH)
 
 
 @kernel
-def motion(m, st, noise, s, ii, jj, acc):
-    """Stages 4-6: vehicle, outer noise, positions, collisions. Returns the Verlet list."""
+def motion(m, st, noise, s, ii, jj, acc, t_end):
+    """Stages 4-6: vehicle, outer noise, positions, battery, collisions.
+
+    ``t_end``: time at the end of the step, in s. Returns the Verlet list.
+    """
     vehicle_step(st.vel, st.own_rate, st.command, st.active, m.dt, m.tau, m.a_max, m.v_max,
                  st.new_vel)  # fmt: skip
     if noise.shape[0] > 0:
         outer_noise(st.new_vel, st.active, noise[s], m.outer_gain)
     move_positions(st.pos, st.prev_pos, st.vel, st.active, m.dt, m.period)
+    if m.power_on:
+        drain(m, st, t_end)
     copy_into(st.vel, st.new_vel)
     if needs_rebuild(m, st):
         ii, jj = collision_candidates(m, st)
-    count_collisions(m, st, ii, jj, acc)
+    count_collisions(m, st, ii, jj, acc, t_end)
     return ii, jj
 
 
@@ -256,5 +259,5 @@ def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, n
                 if path_t.shape[0] > 1:
                     track_target(mission, path_t, path_x, k * m.dt)
                 refresh_commands(ident, m, st, k // m.refresh_steps, params, arena, mission, acc)
-        ii, jj = motion(m, st, noise, s, ii, jj, acc)
+        ii, jj = motion(m, st, noise, s, ii, jj, acc, (k + 1) * m.dt)
     return ii, jj

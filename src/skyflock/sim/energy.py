@@ -1,0 +1,59 @@
+"""Battery drain by the rotary-wing power model (DESIGN section 2, step 10).
+
+P(V) = P0 (1 + 3 V^2 / U_tip^2) + P_i (sqrt(1 + V^4 / (4 v0^4)) - V^2 / (2 v0^2))^(1/2)
+       + 1/2 d0 rho s A V^3,
+
+with V the airspeed (m/s) and P in W: Zeng, Xu and Zhang 2019, IEEE Trans. Wireless Commun.
+18(4):2329-2345, Eq. 12. The battery loses P(|v - w|) dt / efficiency per step; a drone
+whose energy reaches its reserve lands: it becomes inactive with zero velocity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skyflock.sim.jit import kernel
+
+BATTERY, CRASH = 1, 2  # causes of leaving the flock (State.off_cause); 0: still flying
+
+
+@kernel(inline="always")
+def rotor_power(speed, p0, p_i, tip_speed, v0, parasite):
+    """P(V) in W for airspeed ``speed`` (m/s); ``parasite`` = d0 rho s A / 2 (kg/m)."""
+    v2 = speed * speed
+    blade = p0 * (1.0 + 3.0 * v2 / (tip_speed * tip_speed))
+    ratio = v2 / (2.0 * v0 * v0)
+    induced = p_i * np.sqrt(np.sqrt(1.0 + ratio * ratio) - ratio)
+    return blade + induced + parasite * v2 * speed
+
+
+@kernel
+def deactivate(st, i, t, cause):
+    """Take agent i out of the flock at time t (s): inactive, at rest, cause recorded."""
+    st.active[i] = False
+    st.off_time[i] = t
+    st.off_cause[i] = cause
+    for a in range(st.vel.shape[1]):
+        st.vel[i, a] = 0.0
+        st.new_vel[i, a] = 0.0
+
+
+@kernel
+def drain(m, st, t):
+    """One step of battery drain for every active agent; land those at their reserve.
+
+    Uses the velocity flown during the step (st.vel, before the update) as the airspeed
+    (relative to the still air; wind enters through ``air``).
+    """
+    n, dim = st.vel.shape
+    for i in range(n):
+        if not st.active[i]:
+            continue
+        v2 = 0.0
+        for a in range(dim):
+            v2 += st.vel[i, a] ** 2
+        power = rotor_power(np.sqrt(v2), m.p_profile, m.p_induced, m.tip_speed, m.v_hover,
+                            m.parasite)  # fmt: skip
+        st.battery[i] -= power * m.dt / m.efficiency
+        if st.battery[i] <= m.reserve:
+            deactivate(st, i, t, BATTERY)
