@@ -53,7 +53,7 @@ def test_vehicle_step_respects_limits(vel, cmd, rate, tau, a_max):
     v = np.array([vel]) * min(1.0, v_max / max(np.linalg.norm(vel), 1e-12))
     out = np.empty_like(v)
     vehicle_step(v, np.array([rate]), np.array([cmd]), np.ones(1, np.bool_), dt, tau, a_max,
-                 v_max, out)  # fmt: skip
+                 v_max, np.zeros_like(v), 0.0, out)  # fmt: skip
     assert np.linalg.norm(out - v) <= a_max * dt * (1 + 1e-9) + 1e-12 or \
         np.linalg.norm(out) <= v_max * (1 + 1e-12)  # fmt: skip
     assert np.linalg.norm(out) <= v_max * (1 + 1e-12)

@@ -570,8 +570,6 @@ class Scenario(Section):
             check_obstacles(self)
         if run.record_energy:
             check_energy(self)
-        if self.weather.wind_speed > 0 or self.weather.turbulence != "none":
-            raise _CrossError("weather", "wind", "no wind yet: wind and gusts are being built")
         half_reach = placement_half_diagonal(self.swarm.placement, self.swarm.extent)
         if self.arena.shape in ("square", "periodic") and self.swarm.extent > self.arena.size:
             raise _CrossError(

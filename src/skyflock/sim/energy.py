@@ -42,8 +42,8 @@ def deactivate(st, i, t, cause):
 def drain(m, st, t):
     """One step of battery drain for every active agent; land those at their reserve.
 
-    Uses the velocity flown during the step (st.vel, before the update) as the airspeed
-    (relative to the still air; wind enters through ``air``).
+    The airspeed is |v - w| with v the velocity flown during the step (st.vel, before the
+    update) and w the wind there (st.wind, zero without wind).
     """
     n, dim = st.vel.shape
     for i in range(n):
@@ -51,7 +51,7 @@ def drain(m, st, t):
             continue
         v2 = 0.0
         for a in range(dim):
-            v2 += st.vel[i, a] ** 2
+            v2 += (st.vel[i, a] - st.wind[i, a]) ** 2
         power = rotor_power(np.sqrt(v2), m.p_profile, m.p_induced, m.tip_speed, m.v_hover,
                             m.parasite)  # fmt: skip
         st.battery[i] -= power * m.dt / m.efficiency

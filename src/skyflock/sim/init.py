@@ -18,6 +18,7 @@ from skyflock.sim.controllers.base import (
 from skyflock.sim.jit import kernel
 from skyflock.sim.sensing import initial_errors
 from skyflock.sim.state import Model, State, history_slots
+from skyflock.sim.wind import gust_field, mean_wind_speed
 
 
 def build_model(sc: Scenario) -> Model:
@@ -26,6 +27,7 @@ def build_model(sc: Scenario) -> Model:
     spec = controllers.get(sc.controller.name)
     classic = sc.run.mode == "classic"  # tau = dt: v' = v_d in one step; no limits
     v = sc.vehicle
+    gusts, s0, ds = gust_field(sc)
     return Model(
         dt=dt,
         tau=dt if classic else sc.vehicle.tau,
@@ -60,6 +62,19 @@ def build_model(sc: Scenario) -> Model:
         parasite=0.5 * v.fuselage_drag_ratio * v.air_density * v.rotor_solidity * v.rotor_area,
         efficiency=v.efficiency,
         reserve=v.battery_reserve,
+        k_i=0.0 if classic else v.integral_gain,
+        drag=v.drag,
+        wind_on=sc.weather.wind_speed > 0 or gusts.shape[0] > 0,
+        wind_speed=sc.weather.wind_speed,
+        wind_ux=float(np.cos(sc.weather.wind_direction)),
+        wind_uy=float(np.sin(sc.weather.wind_direction)),
+        wind_ref_height=sc.weather.reference_height,
+        shear=sc.weather.shear_exponent,
+        altitude=sc.weather.altitude,
+        advection=mean_wind_speed(sc, sc.weather.altitude),
+        gusts=gusts,
+        gust_s0=s0,
+        gust_ds=ds,
     )
 
 
@@ -242,6 +257,8 @@ def initial_state(sc: Scenario, m: Model) -> State:
         battery=np.full(n, full_battery),
         off_time=np.full(n, np.nan),
         off_cause=np.zeros(n, dtype=np.int64),
+        integ=np.zeros((n, dim)),
+        wind=np.zeros((n, dim)),
         command=vel.copy(),
         own_err=own_err,
         own_rate=own_rate,

@@ -45,6 +45,19 @@ class Model(NamedTuple):
     parasite: float  # kg/m, d0 rho s A / 2
     efficiency: float  # battery-to-propulsion
     reserve: float  # J, battery level at which a drone lands
+    k_i: float  # 1/s^2, integral gain of the vehicle's velocity loop
+    drag: float  # 1/s, k_drag
+    wind_on: bool  # any wind or gusts
+    wind_speed: float  # m/s, mean wind at the reference height
+    wind_ux: float  # direction the wind blows towards (unit vector, x)
+    wind_uy: float
+    wind_ref_height: float  # m
+    shear: float  # power-law exponent
+    altitude: float  # m, height of z = 0 above ground
+    advection: float  # m/s, speed the frozen gust field moves with
+    gusts: np.ndarray  # (S, 3) m/s, frozen gust field (u, v, w) on a grid in s
+    gust_s0: float  # m, s of the first grid point
+    gust_ds: float  # m, grid spacing
 
 
 class State(NamedTuple):
@@ -57,6 +70,8 @@ class State(NamedTuple):
     battery: np.ndarray  # (N,) J, energy left (inf without a power model)
     off_time: np.ndarray  # (N,) s, when the agent left the flock (NaN: still flying)
     off_cause: np.ndarray  # (N,) int64, why: 0 flying, energy.BATTERY, energy.CRASH
+    integ: np.ndarray  # (N, D) m/s^2, integral action of the velocity loop
+    wind: np.ndarray  # (N, D) m/s, wind at each drone in the last step
     command: np.ndarray  # (N, D) m/s, desired velocity held between refreshes
     own_err: np.ndarray  # (N, D) m, GPS error of the agent's own measurement
     own_rate: np.ndarray  # (N, D) m/s

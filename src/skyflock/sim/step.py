@@ -25,6 +25,7 @@ from skyflock.sim.mission import track_target
 from skyflock.sim.neighbors import build_grid, candidates, pairs_within, separation2, wrap_delta
 from skyflock.sim.sensing import gps_step
 from skyflock.sim.vehicle import vehicle_step
+from skyflock.sim.wind import apply_wind
 
 
 @kernel
@@ -219,12 +220,14 @@ def count_collisions(m, st, ii, jj, acc, t_end):
 
 @kernel
 def motion(m, st, noise, s, ii, jj, acc, t_end):
-    """Stages 4-6: vehicle, outer noise, positions, battery, collisions.
+    """Stages 4-6: vehicle, wind, outer noise, positions, battery, collisions.
 
     ``t_end``: time at the end of the step, in s. Returns the Verlet list.
     """
     vehicle_step(st.vel, st.own_rate, st.command, st.active, m.dt, m.tau, m.a_max, m.v_max,
-                 st.new_vel)  # fmt: skip
+                 st.integ, m.k_i, st.new_vel)  # fmt: skip
+    if m.wind_on:
+        apply_wind(m, st, t_end - m.dt)
     if noise.shape[0] > 0:
         outer_noise(st.new_vel, st.active, noise[s], m.outer_gain)
     move_positions(st.pos, st.prev_pos, st.vel, st.active, m.dt, m.period)
