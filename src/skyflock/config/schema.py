@@ -120,15 +120,98 @@ class Comms(Section):
     delay: float = Field(
         1.0, ge=0, description="t_del: age of neighbours' data when it is used, in s."
     )
-    link: Literal["disk", "lossy"] = Field(
+    link: Literal["disk", "lossy", "sinr"] = Field(
         "disk",
         description="disk: link iff distance <= range; lossy: also dropped with probability "
-        "loss_probability*(r/loss_range)^2 (capped at 1), one draw per link per refresh.",
+        "loss_probability*(r/loss_range)^2 (capped at 1), one draw per link per refresh; "
+        "sinr: within range, the link works iff its SINR >= sinr_threshold.",
     )
     loss_probability: float = Field(
         0.5, ge=0, le=1, description="p of the lossy link model (dimensionless)."
     )
     loss_range: float = Field(100.0, gt=0, description="r_loss of the lossy link model, in m.")
+    tx_power: str = Field(
+        "20 dBm", description="sinr: transmit power with its unit ('20 dBm', '100 mW', '0.1 W')."
+    )
+    noise_floor: str = Field(
+        "-95 dBm", description="sinr: receiver noise power with its unit ('-95 dBm', 'W')."
+    )
+    sinr_threshold: str = Field(
+        "10 dB", description="sinr: least SINR for a working link, with its unit ('10 dB', '10 x')."
+    )
+    frequency: float = Field(2.4e9, gt=1e6, le=1e12, description="sinr: carrier frequency, Hz.")
+    path_loss: Literal["free_space", "log_distance"] = Field(
+        "log_distance",
+        description="sinr: free space (Friis, exponent 2) or log-distance from free space at "
+        "1 m with path_loss_exponent; distances below 1 m count as 1 m.",
+    )
+    path_loss_exponent: float = Field(
+        2.7, ge=1.5, le=6, description="sinr: log-distance path-loss exponent n."
+    )
+    fading: Literal["none", "rayleigh", "rician"] = Field(
+        "rayleigh", description="sinr: small-scale fading of the signal, one draw per link per "
+        "refresh (interference uses mean powers).",
+    )  # fmt: skip
+    rician_k: float = Field(
+        5.0, ge=0, le=1000, description="sinr: Rician K-factor (linear; 0 is Rayleigh)."
+    )
+    tx_probability: float = Field(
+        1.0, gt=0, le=1, description="sinr: ALOHA-like chance that a drone transmits per refresh."
+    )
+    interference_cutoff: float = Field(
+        0.1,
+        gt=0,
+        le=1,
+        description="sinr: interferers whose mean received power is below this fraction of the "
+        "noise floor are left out (bounds the interference sum).",
+    )
+
+    @field_validator("tx_power", "noise_floor", mode="before")
+    @classmethod
+    def _power_unit(cls, value: Any) -> str:
+        to_watts(value)
+        return value
+
+    @field_validator("sinr_threshold", mode="before")
+    @classmethod
+    def _ratio_unit(cls, value: Any) -> str:
+        to_ratio(value)
+        return value
+
+
+POWER_UNITS = {"W": 1.0, "mW": 1e-3, "uW": 1e-6}
+
+
+def _split_unit(value: Any, example: str) -> tuple[float, str]:
+    """('20 dBm') -> (20.0, 'dBm'); a bare number or junk is an error naming an example."""
+    parts = value.split() if isinstance(value, str) else []
+    try:
+        number = float(parts[0])
+        if len(parts) != 2 or not math.isfinite(number):
+            raise ValueError
+    except (ValueError, IndexError):
+        raise ValueError(f"a number and its unit as a string, e.g. '{example}'") from None
+    return number, parts[1]
+
+
+def to_watts(value: Any) -> float:
+    """A power string ('20 dBm', '100 mW', '0.1 W') in W."""
+    number, unit = _split_unit(value, "20 dBm")
+    if unit == "dBm":
+        return 1e-3 * 10 ** (number / 10)
+    if unit not in POWER_UNITS or number <= 0:
+        raise ValueError("a positive power in W, mW or uW, or any power in dBm, e.g. '20 dBm'")
+    return number * POWER_UNITS[unit]
+
+
+def to_ratio(value: Any) -> float:
+    """A power ratio string ('10 dB' or '10 x') as a linear ratio."""
+    number, unit = _split_unit(value, "10 dB")
+    if unit == "dB":
+        return 10 ** (number / 10)
+    if unit != "x" or number <= 0:
+        raise ValueError("a ratio in dB, or a positive linear ratio marked 'x', e.g. '10 dB'")
+    return number
 
 
 class Vehicle(Section):

@@ -8,7 +8,7 @@ from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.sim import controllers
-from skyflock.sim.comms import LINKS
+from skyflock.sim.comms import FADINGS, LINKS, link_budget
 from skyflock.sim.controllers.base import (
     ARENA_SHAPES,
     MISSION_KINDS,
@@ -28,6 +28,7 @@ def build_model(sc: Scenario) -> Model:
     classic = sc.run.mode == "classic"  # tau = dt: v' = v_d in one step; no limits
     v = sc.vehicle
     gusts, s0, ds = gust_field(sc)
+    budget = link_budget(sc)
     return Model(
         dt=dt,
         tau=dt if classic else sc.vehicle.tau,
@@ -40,6 +41,23 @@ def build_model(sc: Scenario) -> Model:
         loss_p=sc.comms.loss_probability,
         loss_range=sc.comms.loss_range,
         link_key=rng.stream_key(sc.run.seed, "links"),
+        search_range=(
+            max(sc.comms.range, budget["interference_range"])
+            if sc.comms.link == "sinr"
+            else sc.comms.range
+        ),
+        tx_w=budget["tx_w"],
+        noise_w=budget["noise_w"],
+        threshold=budget["threshold"],
+        gain_1m=budget["gain_1m"],
+        exponent=budget["exponent"],
+        interference_range=budget["interference_range"],
+        fading=FADINGS[sc.comms.fading],
+        rician_k=sc.comms.rician_k,
+        tx_probability=sc.comms.tx_probability,
+        tx_key=rng.stream_key(sc.run.seed, "transmit"),
+        fade_key=rng.stream_key(sc.run.seed, "fading"),
+        fade_key2=rng.stream_key(sc.run.seed, "fading2"),
         extra_loss=sc.weather.link_loss,
         extra_key=rng.stream_key(sc.run.seed, "weather_links"),
         gps_h=sc.sensing.refresh_period,

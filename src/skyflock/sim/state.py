@@ -25,6 +25,19 @@ class Model(NamedTuple):
     loss_p: float
     loss_range: float  # m
     link_key: int  # stream key of the link draws
+    search_range: float  # m, radius of the neighbour search (sinr: also interferers)
+    tx_w: float  # W, sinr transmit power
+    noise_w: float  # W, noise floor
+    threshold: float  # linear SINR threshold
+    gain_1m: float  # free-space power gain at 1 m
+    exponent: float  # path-loss exponent
+    interference_range: float  # m
+    fading: int  # comms.FADINGS code
+    rician_k: float
+    tx_probability: float
+    tx_key: int
+    fade_key: int
+    fade_key2: int
     extra_loss: float  # weather: extra drop probability per link and refresh
     extra_key: int  # stream key of those draws
     gps_h: float  # s, GPS process step (= t_s)

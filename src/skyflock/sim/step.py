@@ -16,7 +16,7 @@ import numpy as np
 from numba import literally
 
 from skyflock.sim import state
-from skyflock.sim.comms import DISK, link_ok
+from skyflock.sim.comms import DISK, SINR, interference, link_ok
 from skyflock.sim.controllers.base import REFRESH_INDEX
 from skyflock.sim.controllers.dispatch import command
 from skyflock.sim.energy import CRASH, deactivate, drain
@@ -82,6 +82,7 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
             own_pos[a] = pos[i, a] + own_err[i, a]
             own_vel[a] = vel[i, a] + own_rate[i, a]
         c = candidates(pos[i], i, grid, cand)
+        floor = m.noise_w + interference(m, pos, i, cand, c, refresh) if m.link == SINR else 0.0
         k = 0
         for t in range(c):
             j = cand[t]
@@ -91,7 +92,7 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
             if r2 <= range2:
                 in_range += 1
                 if (m.link == DISK and m.extra_loss == 0.0) or link_ok(m, np.sqrt(r2), refresh,
-                                                                       i, j):  # fmt: skip
+                                                                       i, j, floor):  # fmt: skip
                     for a in range(dim):  # in a box: the image nearest the agent
                         nb_pos[k, a] = own_pos[a] + wrap_delta(sent_pos[j, a] - own_pos[a], a,
                                                                period)  # fmt: skip
@@ -109,7 +110,7 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
 def refresh_view(m, st, refresh):
     """What refresh ``refresh`` reads: the delayed broadcasts and a cell list of true positions."""
     slot = refresh % st.hist_pos.shape[0]
-    grid = build_grid(st.pos, st.active, m.comm_range, 4 * st.pos.shape[0] + 64, m.period)
+    grid = build_grid(st.pos, st.active, m.search_range, 4 * st.pos.shape[0] + 64, m.period)
     return st.hist_pos[slot], st.hist_vel[slot], grid
 
 
