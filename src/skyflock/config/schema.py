@@ -323,6 +323,44 @@ class Weather(Section):
                 or self.outer_noise_extra > 0 or self.link_loss > 0)  # fmt: skip
 
 
+class Faults(Section):
+    """Actuator faults and their online estimation (DESIGN section 2, step 7)."""
+
+    agents: tuple[StrictInt, ...] = Field(
+        (), description="Indices of the faulty drones (0 .. swarm.count - 1)."
+    )
+    start: float = Field(0.0, ge=0, description="Time the faults switch on, in s.")
+    additive: tuple[float, ...] = Field(
+        (), description="alpha_f: additive fault, run.dims components in m/s^2 (empty: zero)."
+    )
+    multiplicative: float = Field(
+        1.0, gt=0, le=10, description="beta_f: multiplicative fault (dimensionless, 1: none)."
+    )
+    estimator: Literal["none", "batch", "rls"] = Field(
+        "none",
+        description="Every drone estimates its own alpha_f and beta_f: none, batch least squares "
+        "over a sliding window, or recursive least squares with forgetting.",
+    )
+    window: float = Field(10.0, gt=0, description="batch: length of the sliding window, in s.")
+    forgetting: float = Field(
+        0.998, gt=0.5, le=1, description="rls: forgetting factor per step (dimensionless)."
+    )
+    compensate: bool = Field(
+        False, description="Send (a - alpha_hat) / beta_hat to the actuators (needs an estimator)."
+    )
+    min_excitation: float = Field(
+        0.01,
+        ge=0,
+        description="Least variance of the commanded acceleration for an estimate, in (m/s^2)^2; "
+        "below it the estimate is NaN (not identifiable).",
+    )
+
+    @property
+    def active(self) -> bool:
+        """True when faults are injected or estimated."""
+        return bool(self.agents) or self.estimator != "none"
+
+
 class Noise(Section):
     """Outer noise: velocity diffusion from the environment (DESIGN section 2, step 8)."""
 
@@ -593,6 +631,7 @@ class Scenario(Section):
     comms: Comms = Comms()
     vehicle: Vehicle = Vehicle()
     weather: Weather = Weather()
+    faults: Faults = Faults()
     noise: Noise = Noise()
     controller: SerializeAsAny[ControllerConfig] = Vasarhelyi()
     mission: Mission = Mission()
@@ -653,6 +692,8 @@ class Scenario(Section):
             check_obstacles(self)
         if run.record_energy:
             check_energy(self)
+        if self.faults.active:
+            check_faults(self)
         half_reach = placement_half_diagonal(self.swarm.placement, self.swarm.extent)
         if self.arena.shape in ("square", "periodic") and self.swarm.extent > self.arena.size:
             raise _CrossError(
@@ -742,6 +783,22 @@ def check_periodic(sc: Scenario) -> None:
 
 
 OBSTACLE_CONTROLLERS = ("olfati_saber", "implicit_leaders")
+
+
+def check_faults(sc: Scenario) -> None:
+    """Faulty drones exist, the fault has the run's dimensions, the window whole steps."""
+    f = sc.faults
+    for agent in f.agents:
+        if not 0 <= agent < sc.swarm.count:
+            raise _CrossError("faults.agents", agent, f"0 .. {sc.swarm.count - 1} (swarm.count)")
+    if f.additive and len(f.additive) != sc.run.dims:
+        raise _CrossError("faults.additive", f.additive, f"{sc.run.dims} components (run.dims)")
+    if f.compensate and f.estimator == "none":
+        raise _CrossError("faults.compensate", True, "false, or an estimator ('batch', 'rls')")
+    if f.estimator == "batch":
+        check_whole_steps("faults.window", f.window, sc.run.dt)
+        if round(f.window / sc.run.dt) < 2:
+            raise _CrossError("faults.window", f.window, f">= 2 steps of run.dt = {sc.run.dt} s")
 
 
 def check_energy(sc: Scenario) -> None:

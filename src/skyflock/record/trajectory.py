@@ -90,6 +90,11 @@ def to_trajectory(rec: Recording) -> Trajectory:
     if rec.battery is not None:
         ds["battery"] = (("time", "agent"), rec.battery,
                          {"units": "J", "long_name": "battery energy left"})  # fmt: skip
+    if rec.estimate is not None:
+        ds["fault_estimate"] = (("time", "agent", "param"), rec.estimate,
+                                {"long_name": "estimated additive fault alpha (m/s^2) per axis, "
+                                 "then multiplicative beta; NaN: not identifiable"})  # fmt: skip
+        ds = ds.assign_coords(param=[f"alpha_{a}" for a in AXES[:dim]] + ["beta"])
     seen = rec.final.off_time <= rec.times[-1]  # leaving after the last record is not seen
     ds["off_time"] = (
         "agent",

@@ -15,6 +15,7 @@ from skyflock.sim.controllers.base import (
     MISSION_SIZE,
     OBSTACLE_KINDS,
 )
+from skyflock.sim.faults import ESTIMATORS, P_START
 from skyflock.sim.jit import kernel
 from skyflock.sim.sensing import initial_errors
 from skyflock.sim.state import Model, State, history_slots
@@ -93,6 +94,12 @@ def build_model(sc: Scenario) -> Model:
         gusts=gusts,
         gust_s0=s0,
         gust_ds=ds,
+        faults_on=sc.faults.active,
+        fault_start=sc.faults.start,
+        estimator=ESTIMATORS[sc.faults.estimator],
+        compensate=sc.faults.compensate,
+        forgetting=sc.faults.forgetting,
+        min_excitation=sc.faults.min_excitation,
     )
 
 
@@ -104,6 +111,33 @@ def arena_array(sc: Scenario) -> np.ndarray:
         centre = (*ob.centre, 0.0, 0.0, 0.0)[:3]
         out += [OBSTACLE_KINDS[ob.shape], *centre, ob.radius]
     return np.array(out, dtype=np.float64)
+
+
+def fault_arrays(sc: Scenario, n: int, dim: int) -> dict[str, np.ndarray]:
+    """The State arrays of fault injection and estimation (empty windows when unused)."""
+    f = sc.faults
+    faulty = np.zeros(n, dtype=np.bool_)
+    faulty[list(f.agents)] = True
+    alpha = np.zeros((n, dim))
+    alpha[faulty] = f.additive or np.zeros(dim)
+    window = round(f.window / sc.run.dt) if f.estimator == "batch" else 0
+    rls = f.estimator == "rls"
+    theta = np.zeros((n, dim + 1))
+    theta[:, dim] = 1.0
+    return {
+        "faulty": faulty,
+        "fault_alpha": alpha,
+        "fault_beta": np.where(faulty, f.multiplicative, 1.0),
+        "fault_u": np.zeros((n, dim)),
+        "est": np.full((n, dim + 1), np.nan),
+        "est_ok": np.zeros(n, dtype=np.bool_),
+        "ring_u": np.zeros((window, n, dim)),
+        "ring_y": np.zeros((window, n, dim)),
+        "sums": np.zeros((n, 2 * dim + 3)),
+        "theta": theta,
+        "cov": np.tile(P_START * np.eye(dim + 1), (n if rls else 0, 1, 1)),
+        "ew": np.zeros((n, 3)),
+    }
 
 
 def informed_flags(sc: Scenario) -> np.ndarray:
@@ -277,6 +311,7 @@ def initial_state(sc: Scenario, m: Model) -> State:
         off_cause=np.zeros(n, dtype=np.int64),
         integ=np.zeros((n, dim)),
         wind=np.zeros((n, dim)),
+        **fault_arrays(sc, n, dim),
         command=vel.copy(),
         own_err=own_err,
         own_rate=own_rate,

@@ -51,6 +51,7 @@ class Recording:
     final: State
     target: np.ndarray | None = None  # (T, D) m, the target's position at each record
     battery: np.ndarray | None = None  # (T, N) J, energy left (with a power model)
+    estimate: np.ndarray | None = None  # (T, N, D + 1) fault estimates (with an estimator)
     recorded: int = 1  # records filled so far; all of them unless interrupted
 
     @property
@@ -63,9 +64,10 @@ class Recording:
         r = self.recorded
         target = None if self.target is None else self.target[:r]
         battery = None if self.battery is None else self.battery[:r]
+        estimate = None if self.estimate is None else self.estimate[:r]
         return Recording(self.scenario, self.times[:r], self.pos[:r], self.vel[:r],
                          self.active[:r], self.counters[:r], self.model, self.final, target,
-                         battery, r)  # fmt: skip
+                         battery, estimate, r)  # fmt: skip
 
 
 def memory_needed(sc: Scenario) -> int:
@@ -75,7 +77,10 @@ def memory_needed(sc: Scenario) -> int:
     slots = history_slots(round(sc.comms.delay / sc.run.dt), round(sc.sensing.refresh_period
                                                                      / sc.run.dt))  # fmt: skip
     battery = 8 if sc.vehicle.power_model != "none" else 0
-    return records * n * (2 * dim * 8 + 1 + battery) + 2 * slots * n * dim * 8
+    estimates = 8 * (dim + 1) if sc.faults.estimator != "none" else 0
+    window = round(sc.faults.window / sc.run.dt) if sc.faults.estimator == "batch" else 0
+    return (records * n * (2 * dim * 8 + 1 + battery + estimates)
+            + 2 * (slots + window) * n * dim * 8)  # fmt: skip
 
 
 def check_memory(sc: Scenario, fraction: float = 0.8) -> None:
@@ -150,6 +155,7 @@ def run(
         final=st,
         target=None if path is None else path.position(np.arange(n_rec) * every * sc.run.dt),
         battery=np.empty((n_rec, n)) if m.power_on else None,
+        estimate=np.empty((n_rec, n, dim + 1)) if m.estimator else None,
     )
     _snapshot(rec, 0, st)
     threads = threads or default_threads()
@@ -247,3 +253,5 @@ def _snapshot(rec: Recording, t: int, st: State) -> None:
     rec.active[t] = st.active
     if rec.battery is not None:
         rec.battery[t] = st.battery
+    if rec.estimate is not None:
+        rec.estimate[t] = st.est

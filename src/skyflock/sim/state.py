@@ -71,6 +71,12 @@ class Model(NamedTuple):
     gusts: np.ndarray  # (S, 3) m/s, frozen gust field (u, v, w) on a grid in s
     gust_s0: float  # m, s of the first grid point
     gust_ds: float  # m, grid spacing
+    faults_on: bool  # faults injected or estimated
+    fault_start: float  # s
+    estimator: int  # faults.ESTIMATORS code
+    compensate: bool
+    forgetting: float  # RLS forgetting factor per step
+    min_excitation: float  # (m/s^2)^2
 
 
 class State(NamedTuple):
@@ -85,6 +91,18 @@ class State(NamedTuple):
     off_cause: np.ndarray  # (N,) int64, why: 0 flying, energy.BATTERY, energy.CRASH
     integ: np.ndarray  # (N, D) m/s^2, integral action of the velocity loop
     wind: np.ndarray  # (N, D) m/s, wind at each drone in the last step
+    faulty: np.ndarray  # (N,) bool
+    fault_alpha: np.ndarray  # (N, D) m/s^2, additive fault
+    fault_beta: np.ndarray  # (N,) multiplicative fault
+    fault_u: np.ndarray  # (N, D) m/s^2, the last acceleration sent to the actuators
+    est: np.ndarray  # (N, D + 1) estimate (alpha_hat, beta_hat); NaN: not identifiable
+    est_ok: np.ndarray  # (N,) bool, the estimate is valid
+    ring_u: np.ndarray  # (W, N, D) batch window of commands (W = 0 without batch)
+    ring_y: np.ndarray  # (W, N, D) batch window of measured accelerations
+    sums: np.ndarray  # (N, 2D + 3) batch sufficient statistics
+    theta: np.ndarray  # (N, D + 1) RLS parameters
+    cov: np.ndarray  # (N or 0, D + 1, D + 1) RLS covariance
+    ew: np.ndarray  # (N, 3) RLS weighted count, sum u, sum u^2
     command: np.ndarray  # (N, D) m/s, desired velocity held between refreshes
     own_err: np.ndarray  # (N, D) m, GPS error of the agent's own measurement
     own_rate: np.ndarray  # (N, D) m/s

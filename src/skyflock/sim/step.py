@@ -20,6 +20,7 @@ from skyflock.sim.comms import DISK, SINR, interference, link_ok
 from skyflock.sim.controllers.base import REFRESH_INDEX
 from skyflock.sim.controllers.dispatch import command
 from skyflock.sim.energy import CRASH, deactivate, drain
+from skyflock.sim.faults import actuate, estimate
 from skyflock.sim.jit import kernel
 from skyflock.sim.mission import track_target
 from skyflock.sim.neighbors import build_grid, candidates, pairs_within, separation2, wrap_delta
@@ -220,17 +221,21 @@ def count_collisions(m, st, ii, jj, acc, t_end):
 
 
 @kernel
-def motion(m, st, noise, s, ii, jj, acc, t_end):
-    """Stages 4-6: vehicle, wind, outer noise, positions, battery, collisions.
-
-    ``t_end``: time at the end of the step, in s. Returns the Verlet list.
+def motion(m, st, noise, s, ii, jj, acc, k):
+    """Stages 4-6 of step k: vehicle, faults, wind, outer noise, fault estimation,
+    positions, battery, collisions. Returns the Verlet list.
     """
+    t_end = (k + 1) * m.dt
     vehicle_step(st.vel, st.own_rate, st.command, st.active, m.dt, m.tau, m.a_max, m.v_max,
                  st.integ, m.k_i, st.new_vel)  # fmt: skip
+    if m.faults_on:
+        actuate(m, st, k * m.dt)
     if m.wind_on:
-        apply_wind(m, st, t_end - m.dt)
+        apply_wind(m, st, k * m.dt)
     if noise.shape[0] > 0:
         outer_noise(st.new_vel, st.active, noise[s], m.outer_gain)
+    if m.estimator != 0:
+        estimate(m, st, k)
     move_positions(st.pos, st.prev_pos, st.vel, st.active, m.dt, m.period)
     if m.power_on:
         drain(m, st, t_end)
@@ -263,5 +268,5 @@ def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, n
                 if path_t.shape[0] > 1:
                     track_target(mission, path_t, path_x, k * m.dt)
                 refresh_commands(ident, m, st, k // m.refresh_steps, params, arena, mission, acc)
-        ii, jj = motion(m, st, noise, s, ii, jj, acc, (k + 1) * m.dt)
+        ii, jj = motion(m, st, noise, s, ii, jj, acc, k)
     return ii, jj

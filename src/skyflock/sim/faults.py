@@ -1,0 +1,185 @@
+"""Actuator faults and their online least-squares estimation (DESIGN section 2, step 7;
+the paper's Eq. 11-13, written as a regression).
+
+Fault: from ``faults.start`` on, a faulty drone's realised acceleration is
+a_r = alpha_f + beta_f a_c, with a_c the acceleration its autopilot commands (after the
+a_max clamp), alpha_f (D,) in m/s^2 and beta_f a scalar.
+
+Estimation: every drone regresses its measured acceleration y = (v'_meas - v_meas) / dt
+(the GPS rate error is the same at both ends of a step, so it cancels; wind and outer
+noise stay in y as regression noise) on its command u = a_c:
+
+    y_a = alpha_a + beta u_a   for each axis a   (theta = (alpha_1..alpha_D, beta)),
+
+by batch least squares over a sliding window of the last W steps, or by recursive least
+squares with forgetting factor lambda per step. beta is identifiable only when u varies:
+if the pooled variance of u (over the window, or exponentially weighted) is below
+``faults.min_excitation`` the estimate is reported as NaN (not identifiable) instead.
+
+Compensation: with a valid estimate (and beta_hat > 0.1), the command sent to the
+actuators is (a - alpha_hat) / beta_hat, so the realised acceleration is close to a.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skyflock.sim.jit import kernel
+
+NO_ESTIMATOR, BATCH, RLS = 0, 1, 2
+ESTIMATORS = {"none": NO_ESTIMATOR, "batch": BATCH, "rls": RLS}
+P_START = 1e3  # RLS: initial covariance (weak prior around alpha = 0, beta = 1)
+P_MAX = 1e6  # RLS: cap on the covariance trace while unexcited
+
+
+@kernel
+def actuate(m, st, t):
+    """Compensation and faults on the commanded velocities in st.new_vel (after the vehicle
+    step): stores the actuator command a_c of each drone in st.fault_u."""
+    n, dim = st.vel.shape
+    on = t >= m.fault_start
+    for i in range(n):
+        if not st.active[i]:
+            continue
+        usable = m.compensate and st.est_ok[i] and st.est[i, dim] > 0.1
+        for a in range(dim):
+            acc = (st.new_vel[i, a] - st.vel[i, a]) / m.dt
+            if usable:
+                acc = (acc - st.est[i, a]) / st.est[i, dim]
+            st.fault_u[i, a] = acc
+            if on and st.faulty[i]:
+                acc = st.fault_alpha[i, a] + st.fault_beta[i] * acc
+            st.new_vel[i, a] = st.vel[i, a] + acc * m.dt
+
+
+@kernel
+def estimate(m, st, k):
+    """One sample (u = st.fault_u, y = measured acceleration) into every drone's estimator."""
+    if m.estimator == BATCH:
+        batch_update(m, st, k)
+    elif m.estimator == RLS:
+        rls_update(m, st)
+
+
+@kernel
+def batch_update(m, st, k):
+    """Sliding-window sums of the regression, then the closed-form LS solution.
+
+    sums per drone: [n, S_u (D), S_y (D), S_uu, S_uy]; the ring holds the last W samples.
+    The sums are rebuilt from the ring each time it wraps, so rounding does not drift.
+    """
+    n_agents, dim = st.vel.shape
+    w = st.ring_u.shape[0]
+    slot = k % w
+    for i in range(n_agents):
+        if not st.active[i]:
+            continue
+        s = st.sums[i]
+        if s[0] >= w:  # drop the oldest sample
+            _add(s, st.ring_u[slot, i], st.ring_y[slot, i], -1.0)
+        for a in range(dim):
+            st.ring_u[slot, i, a] = st.fault_u[i, a]
+            st.ring_y[slot, i, a] = (st.new_vel[i, a] - st.vel[i, a]) / m.dt
+        _add(s, st.ring_u[slot, i], st.ring_y[slot, i], 1.0)
+        if slot == w - 1:  # rebuild exactly from the ring
+            for c in range(s.shape[0]):
+                s[c] = 0.0
+            for r in range(w):
+                _add(s, st.ring_u[r, i], st.ring_y[r, i], 1.0)
+        _solve_batch(m, st, i, s)
+
+
+@kernel(inline="always")
+def _add(s, u, y, sign):
+    dim = u.shape[0]
+    s[0] += sign
+    for a in range(dim):
+        s[1 + a] += sign * u[a]
+        s[1 + dim + a] += sign * y[a]
+        s[1 + 2 * dim] += sign * u[a] * u[a]
+        s[2 + 2 * dim] += sign * u[a] * y[a]
+
+
+@kernel
+def _solve_batch(m, st, i, s):
+    dim = st.vel.shape[1]
+    count = s[0]
+    if count < 2:
+        st.est_ok[i] = False
+        return
+    spread = s[1 + 2 * dim]
+    cross = s[2 + 2 * dim]
+    for a in range(dim):
+        spread -= s[1 + a] * s[1 + a] / count
+        cross -= s[1 + a] * s[1 + dim + a] / count
+    excitation = spread / (count * dim)  # pooled variance of u, (m/s^2)^2
+    st.est_ok[i] = excitation >= m.min_excitation
+    if not st.est_ok[i]:
+        for c in range(dim + 1):
+            st.est[i, c] = np.nan
+        return
+    beta = cross / spread
+    st.est[i, dim] = beta
+    for a in range(dim):
+        st.est[i, a] = (s[1 + dim + a] - beta * s[1 + a]) / count
+
+
+@kernel
+def rls_update(m, st):
+    """Recursive least squares with forgetting: one scalar update per axis per step.
+
+    Each axis update uses lambda^(1/D), so the forgetting is lambda per step. An
+    exponentially weighted variance of u (same factor) decides identifiability.
+    """
+    n_agents, dim = st.vel.shape
+    p_dim = dim + 1
+    lam = m.forgetting ** (1.0 / dim)
+    phi = np.zeros(p_dim)
+    gain = np.zeros(p_dim)
+    row = np.zeros(p_dim)
+    for i in range(n_agents):
+        if not st.active[i]:
+            continue
+        theta, cov = st.theta[i], st.cov[i]
+        for a in range(dim):
+            u = st.fault_u[i, a]
+            y = (st.new_vel[i, a] - st.vel[i, a]) / m.dt
+            for c in range(p_dim):
+                phi[c] = 0.0
+            phi[a] = 1.0
+            phi[dim] = u
+            denom = lam
+            for r in range(p_dim):
+                gain[r] = 0.0
+                for c in range(p_dim):
+                    gain[r] += cov[r, c] * phi[c]
+                denom += phi[r] * gain[r]
+            err = y
+            for c in range(p_dim):
+                err -= phi[c] * theta[c]
+            for r in range(p_dim):
+                gain[r] /= denom
+                theta[r] += gain[r] * err
+            for c in range(p_dim):  # phi^T P, before P changes
+                row[c] = 0.0
+                for r in range(p_dim):
+                    row[c] += phi[r] * cov[r, c]
+            trace = 0.0
+            for r in range(p_dim):
+                for c in range(p_dim):
+                    cov[r, c] = (cov[r, c] - gain[r] * row[c]) / lam
+                trace += cov[r, r]
+            if trace > P_MAX:
+                for r in range(p_dim):
+                    for c in range(p_dim):
+                        cov[r, c] *= P_MAX / trace
+            # exponentially weighted moments of u for the identifiability test
+            st.ew[i, 0] = lam * st.ew[i, 0] + 1.0
+            st.ew[i, 1] = lam * st.ew[i, 1] + u
+            st.ew[i, 2] = lam * st.ew[i, 2] + u * u
+        weight = st.ew[i, 0]
+        mean = st.ew[i, 1] / weight
+        excitation = st.ew[i, 2] / weight - mean * mean
+        st.est_ok[i] = excitation >= m.min_excitation and weight > 2.0 * dim
+        for c in range(p_dim):
+            st.est[i, c] = theta[c] if st.est_ok[i] else np.nan
