@@ -148,7 +148,7 @@ def test_head_on_pass_is_one_collision_event():
     from skyflock.sim import controllers
     from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
     from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
-    from skyflock.sim.step import collision_candidates
+    from skyflock.sim.step import collision_candidates, stage_flags
 
     sc = quiet_single(["swarm.count=2", "comms.range=0.001", 'swarm.placement="grid"',
                        "swarm.extent=40", "run.duration=10"])  # fmt: skip
@@ -165,7 +165,7 @@ def test_head_on_pass_is_one_collision_event():
     entry = controllers.get(sc.controller.name).advance
     entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), np.zeros(0),
           np.zeros((0, 2)), np.empty((0, 2, 2)), np.zeros((50, 2, 2, 2)), ii, jj, acc, 0,
-          False)  # fmt: skip
+          False, *stage_flags(m))  # fmt: skip
     # relative x after k steps: 40 - 8 * 0.01 * k; in contact while sqrt(dx^2 + 0.3^2) < 3
     k = np.arange(1, n_steps + 1)
     dx = 40.0 - 8.0 * sc.run.dt * k

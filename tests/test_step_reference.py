@@ -11,7 +11,7 @@ from skyflock.sim import controllers, run
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
 from skyflock.sim.rngkernel import hash_uniform
 from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
-from skyflock.sim.step import collision_candidates
+from skyflock.sim.step import collision_candidates, stage_flags
 
 
 def braking(r, a, p):
@@ -125,7 +125,7 @@ def compiled_run(sc, n_steps, noise, gps):
     ii, jj = collision_candidates(m, st)
     entry = controllers.get(sc.controller.name).advance
     entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), np.zeros(0),
-          np.zeros((0, 2)), noise, gps, ii, jj, acc, 0, False)  # fmt: skip
+          np.zeros((0, 2)), noise, gps, ii, jj, acc, 0, False, *stage_flags(m))  # fmt: skip
     return st.pos, st.vel, st.command, acc[ACC_COLL_STEPS], acc[ACC_COLL_EVENTS]
 
 

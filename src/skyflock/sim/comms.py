@@ -81,7 +81,7 @@ def fading_gain(m, refresh, receiver, sender):
     return 1.0
 
 
-@kernel
+@kernel(inline="always")
 def interference(m, pos, i, cand, count, refresh):
     """Sum (W) of the mean powers at receiver i of the transmitting candidates in range."""
     total = 0.0
@@ -99,7 +99,7 @@ def interference(m, pos, i, cand, count, refresh):
     return total
 
 
-@kernel
+@kernel(inline="always")
 def link_ok(m, r, refresh, receiver, sender, noise_and_interference):
     """True when a message from ``sender`` reaches ``receiver`` (r: true distance, m).
 

@@ -100,7 +100,7 @@ def _add(s, u, y, sign):
         s[2 + 2 * dim] += sign * u[a] * y[a]
 
 
-@kernel
+@kernel(inline="always")
 def _solve_batch(m, st, i, s):
     dim = st.vel.shape[1]
     count = s[0]

@@ -28,6 +28,7 @@ from skyflock.sim.step import (
     count_links,
     refresh_view,
     sense,
+    stage_flags,
 )
 
 NOISE_BUDGET = 2_000_000  # float64 numbers of pre-drawn outer noise per chunk
@@ -165,6 +166,7 @@ def run(
     draws = _prefetch(_noise_chunks(sc, m, chunks, n, dim))
     ii, jj = collision_candidates(m, st)
     acc = np.zeros(ACC_SIZE, dtype=np.int64)
+    stages = stage_flags(m)
     try:
         with ThreadPoolExecutor(max_workers=threads) as pool:
             for (k, n_steps), (noise, gps) in zip(chunks, draws, strict=True):
@@ -175,10 +177,10 @@ def run(
                     if path_t.shape[0] > 1:
                         track_target(mission, path_t, path_x, k * m.dt)
                     _threaded_refresh(pool, threads, spec, m, st, k // m.refresh_steps, params,
-                                      arena, mission, acc)  # fmt: skip
+                                      arena, mission, acc, stages[-1])  # fmt: skip
                     sensed = True
                 ii, jj = spec.advance(m, st, k, n_steps, params, arena, mission, path_t, path_x,
-                                      noise, gps, ii, jj, acc, used, sensed)  # fmt: skip
+                                      noise, gps, ii, jj, acc, used, sensed, *stages)  # fmt: skip
                 k += n_steps
                 if k % every == 0:
                     _snapshot(rec, k // every, st)
@@ -193,12 +195,13 @@ def run(
     return rec
 
 
-def _threaded_refresh(pool, threads, spec, m, st, refresh, params, arena, mission, acc) -> None:
+def _threaded_refresh(pool, threads, spec, m, st, refresh, params, arena, mission, acc,
+                      links) -> None:  # fmt: skip
     """The refresh stage with blocks of agents on threads (the kernels release the GIL)."""
     sent_pos, sent_vel, grid = refresh_view(m, st, refresh)
     bounds = np.linspace(0, st.pos.shape[0], 4 * threads + 1).astype(np.int64)
     args = (sent_pos, sent_vel, grid)
-    tail = (refresh, params, arena, mission, st.command)
+    tail = (refresh, params, arena, mission, st.command, links)
     jobs = [
         pool.submit(spec.refresh, m, st, *args, lo, hi, *tail)
         for lo, hi in itertools.pairwise(bounds)

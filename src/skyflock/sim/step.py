@@ -38,7 +38,7 @@ def copy_into(dst, src):
             dst[i, a] = src[i, a]
 
 
-@kernel
+@kernel(inline="always")
 def broadcast(m, st, slot):
     """Store true state + broadcast GPS error of every agent into history ``slot``."""
     n, dim = st.pos.shape
@@ -50,7 +50,7 @@ def broadcast(m, st, slot):
 
 @kernel(nogil=True)
 def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh, params, arena,
-                   mission, cmd):  # fmt: skip
+                   mission, cmd, links):  # fmt: skip
     """Views and commands of agents first..last-1; returns (pairs in range, links heard).
 
     ``params`` is (N, P): one parameter row per agent (identical rows unless the controller
@@ -60,6 +60,8 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
     broadcasts from t - t_del, the agent's own state is current plus its own GPS error.
     Each agent's command depends only on its own view, so blocks can run in any order.
     ``ident`` (the controller id) is a compile-time literal: see ``controllers.dispatch``.
+    ``links`` is None for disk links without weather loss: the link models are then pruned
+    at compile time.
     """
     ident = literally(ident)
     n, dim = st.pos.shape
@@ -83,7 +85,9 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
             own_pos[a] = pos[i, a] + own_err[i, a]
             own_vel[a] = vel[i, a] + own_rate[i, a]
         c = candidates(pos[i], i, grid, cand)
-        floor = m.noise_w + interference(m, pos, i, cand, c, refresh) if m.link == SINR else 0.0
+        floor = 0.0
+        if links is not None and m.link == SINR:
+            floor = m.noise_w + interference(m, pos, i, cand, c, refresh)
         k = 0
         for t in range(c):
             j = cand[t]
@@ -92,8 +96,7 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
                 r2 += wrap_delta(pos[i, a] - pos[j, a], a, period) ** 2
             if r2 <= range2:
                 in_range += 1
-                if (m.link == DISK and m.extra_loss == 0.0) or link_ok(m, np.sqrt(r2), refresh,
-                                                                       i, j, floor):  # fmt: skip
+                if links is None or link_ok(m, np.sqrt(r2), refresh, i, j, floor):
                     for a in range(dim):  # in a box: the image nearest the agent
                         nb_pos[k, a] = own_pos[a] + wrap_delta(sent_pos[j, a] - own_pos[a], a,
                                                                period)  # fmt: skip
@@ -107,7 +110,7 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
     return in_range, heard
 
 
-@kernel(nogil=True)
+@kernel(nogil=True, inline="always")
 def refresh_view(m, st, refresh):
     """What refresh ``refresh`` reads: the delayed broadcasts and a cell list of true positions."""
     slot = refresh % st.hist_pos.shape[0]
@@ -115,7 +118,7 @@ def refresh_view(m, st, refresh):
     return st.hist_pos[slot], st.hist_vel[slot], grid
 
 
-@kernel
+@kernel(inline="always")
 def count_links(acc, in_range, heard):
     acc[state.ACC_PAIRS_IN_RANGE] += in_range
     acc[state.ACC_LINKS_OK] += heard
@@ -123,7 +126,7 @@ def count_links(acc, in_range, heard):
 
 
 @kernel
-def refresh_commands(ident, m, st, refresh, params, arena, mission, acc):
+def refresh_commands(ident, m, st, refresh, params, arena, mission, acc, links):
     """Recompute every active agent's held command (DESIGN section 2, steps 2-5), serially.
 
     ``run`` splits the same work over threads for large swarms (bit-identical result).
@@ -131,11 +134,12 @@ def refresh_commands(ident, m, st, refresh, params, arena, mission, acc):
     ident = literally(ident)
     sent_pos, sent_vel, grid = refresh_view(m, st, refresh)
     in_range, heard = refresh_agents(ident, m, st, sent_pos, sent_vel, grid, 0, st.pos.shape[0],
-                                     refresh, params, arena, mission, st.command)  # fmt: skip
+                                     refresh, params, arena, mission, st.command,
+                                     links)  # fmt: skip
     count_links(acc, in_range, heard)
 
 
-@kernel(nogil=True)
+@kernel(nogil=True, inline="always")
 def sense(m, st, k, gps_noise, used):
     """Stages 1-2 of step k: GPS errors (at a refresh) and the broadcast for t + t_del.
 
@@ -181,7 +185,7 @@ def move_positions(pos, prev, vel, active, dt, period):
                     pos[i, a] -= period * np.floor(pos[i, a] / period + 0.5)
 
 
-@kernel
+@kernel(inline="always")
 def collision_candidates(m, st):
     """Verlet list: pairs within r_coll + skin now (rebuilt when anyone moved skin/2)."""
     ii, jj, _ = pairs_within(st.pos, st.active, m.collision_distance + m.skin, m.period)
@@ -189,7 +193,7 @@ def collision_candidates(m, st):
     return ii, jj
 
 
-@kernel
+@kernel(inline="always")
 def needs_rebuild(m, st):
     half2 = (0.5 * m.skin) ** 2
     n, dim = st.pos.shape
@@ -202,7 +206,7 @@ def needs_rebuild(m, st):
     return False
 
 
-@kernel
+@kernel(inline="always")
 def count_collisions(m, st, ii, jj, acc, t_end):
     """Add colliding pairs (pair-steps) and new contacts (events) to ``acc``.
 
@@ -220,24 +224,24 @@ def count_collisions(m, st, ii, jj, acc, t_end):
                 deactivate(st, j, t_end, CRASH)
 
 
-@kernel
-def motion(m, st, noise, s, ii, jj, acc, k):
+@kernel(inline="always")
+def motion(m, st, noise, s, ii, jj, acc, k, wind, faults, estimating, power):
     """Stages 4-6 of step k: vehicle, faults, wind, outer noise, fault estimation,
     positions, battery, collisions. Returns the Verlet list.
     """
     t_end = (k + 1) * m.dt
     vehicle_step(st.vel, st.own_rate, st.command, st.active, m.dt, m.tau, m.a_max, m.v_max,
                  st.integ, m.k_i, st.new_vel)  # fmt: skip
-    if m.faults_on:
+    if faults is not None:  # None: pruned at compile time
         actuate(m, st, k * m.dt)
-    if m.wind_on:
+    if wind is not None:
         apply_wind(m, st, k * m.dt)
     if noise.shape[0] > 0:
         outer_noise(st.new_vel, st.active, noise[s], m.outer_gain)
-    if m.estimator != 0:
+    if estimating is not None:
         estimate(m, st, k)
     move_positions(st.pos, st.prev_pos, st.vel, st.active, m.dt, m.period)
-    if m.power_on:
+    if power is not None:
         drain(m, st, t_end)
     copy_into(st.vel, st.new_vel)
     if needs_rebuild(m, st):
@@ -248,8 +252,13 @@ def motion(m, st, noise, s, ii, jj, acc, k):
 
 @kernel(nogil=True)
 def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps_noise,
-            ii, jj, acc, used, first_sensed):  # fmt: skip
+            ii, jj, acc, used, first_sensed, wind, faults, estimating, power,
+            links):  # fmt: skip
     """Run steps k0 .. k0 + n_steps - 1 in compiled code.
+
+    wind, faults, estimating, power, links: None to leave that optional stage out (links:
+    disk links without loss), anything else to run it (see ``stage_flags``). A None
+    argument prunes the stage at compile time, so a run compiles only the stages it uses.
 
     noise: (n_steps, N, D) standard normals (or (0, N, D) when sigma_out = 0);
     gps_noise: (R, 2, N, D) standard normals, one slice per refresh in the chunk (own and
@@ -267,6 +276,14 @@ def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, n
                 mission[REFRESH_INDEX] = k // m.refresh_steps
                 if path_t.shape[0] > 1:
                     track_target(mission, path_t, path_x, k * m.dt)
-                refresh_commands(ident, m, st, k // m.refresh_steps, params, arena, mission, acc)
-        ii, jj = motion(m, st, noise, s, ii, jj, acc, k)
+                refresh_commands(ident, m, st, k // m.refresh_steps, params, arena, mission, acc,
+                                 links)  # fmt: skip
+        ii, jj = motion(m, st, noise, s, ii, jj, acc, k, wind, faults, estimating, power)
     return ii, jj
+
+
+def stage_flags(m) -> tuple:
+    """(wind, faults, estimating, power, links) for ``advance``: True to run, else None."""
+    lossy = m.link != DISK or m.extra_loss > 0.0
+    return tuple(True if on else None for on in (m.wind_on, m.faults_on, m.estimator != 0,
+                                                 m.power_on, lossy))  # fmt: skip

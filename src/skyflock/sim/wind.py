@@ -137,7 +137,7 @@ def gust_field(sc: Scenario) -> tuple[np.ndarray, float, float]:
     return np.ascontiguousarray(field), s0, ds
 
 
-@kernel
+@kernel(inline="always")
 def wind_at(m, p, t, out):
     """Wind (D,) in m/s at position p (D,) and time t (s): mean wind with shear, plus gusts."""
     dim = p.shape[0]

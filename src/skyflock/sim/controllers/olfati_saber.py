@@ -218,17 +218,19 @@ def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
 
 @kernel(nogil=True)
 def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj, acc,
-            used, sensed):  # fmt: skip
+            used, sensed, wind, faults, estimating, power, links):  # fmt: skip
     """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
     return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise,
-                        gps, ii, jj, acc, used, sensed)  # fmt: skip
+                        gps, ii, jj, acc, used, sensed, wind, faults, estimating, power,
+                        links)  # fmt: skip
 
 
 @kernel(nogil=True)
-def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd):
+def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd,
+            links):  # fmt: skip
     """``step.refresh_agents`` compiled for this controller only."""
     return step.refresh_agents(IDENT, m, st, sent_pos, sent_vel, grid, first, last, index,
-                               params, arena, mission, cmd)  # fmt: skip
+                               params, arena, mission, cmd, links)  # fmt: skip
 
 
 SPEC = register(
