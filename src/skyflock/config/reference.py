@@ -53,6 +53,15 @@ CROSS_RULES = (
     "`swarm.extent` for the `disc` placement and >= sqrt(2) `swarm.extent` for `square` and "
     "`grid`.",
     "`controller.name` selects the controller and with it the keys allowed in `[controller]`.",
+    "`vehicle.preset` and `weather.preset` fill the fields of their section that the scenario "
+    "does not give (the values are listed by `skyflock presets` and in docs/model.md section "
+    "14); `vehicle.battery_reserve` < `vehicle.battery_energy`; no weather in classic mode.",
+    "`comms.tx_power` and `comms.noise_floor` are strings with a unit (dBm, W, mW, uW); "
+    '`comms.sinr_threshold` a string in dB or a linear ratio marked x (`"10 dB"`, '
+    '`"10 x"`).',
+    "`faults.agents` must be indices below `swarm.count`; `faults.additive` empty or with "
+    "`run.dims` components; `faults.compensate` needs an estimator; the batch window a whole "
+    "number of steps, at least 2.",
     "When the run starts (not at validation): `swarm.min_separation` must be small enough "
     "to place `swarm.count` drones in the placement, and at most the spacing of a `grid`; "
     "the recording (pos, vel, active at every record) and the delay ring must fit in 80 % "
