@@ -74,6 +74,58 @@ def presets() -> None:
 
 @app.command()
 @_config_errors
+def sweep(
+    what: Annotated[
+        str | None,
+        typer.Argument(
+            help="Base scenario (preset or TOML) to start a sweep, or status | table | plot."
+        ),
+    ] = None,
+    directory: Annotated[
+        Path | None, typer.Argument(help="Sweep directory (status, table, plot).")
+    ] = None,
+    set_: SetOption = None,
+    grid: Annotated[
+        list[str] | None,
+        typer.Option(help="Grid axis path=v1,v2,... (repeatable; axes combine as a product)."),
+    ] = None,
+    values: Annotated[
+        list[str] | None,
+        typer.Option("--list", help="List axis path=v1,v2,... (list axes are zipped)."),
+    ] = None,
+    random: Annotated[
+        list[str] | None, typer.Option(help="Random axis path=low:high (uniform; see --samples).")
+    ] = None,
+    lhs: Annotated[
+        list[str] | None, typer.Option(help="Latin-hypercube axis path=low:high (see --samples).")
+    ] = None,
+    samples: Annotated[int, typer.Option(help="Points of the random / lhs axes.")] = 0,
+    replicates: Annotated[int, typer.Option(help="Runs per point (own seeds).")] = 1,
+    seed: Annotated[int, typer.Option(help="Root seed of the sweep.")] = 0,
+    out: Annotated[Path | None, typer.Option(help="New sweep directory.")] = None,
+    resume: Annotated[Path | None, typer.Option(help="Resume the sweep in this directory.")] = None,
+    workers: Annotated[
+        int | None, typer.Option(help="Local worker processes (default: cores).")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="tcp://HOST:PORT of a Dask scheduler.")
+    ] = None,
+    batch: Annotated[int | None, typer.Option(help="Tasks per batch (default: automatic).")] = None,
+    trajectories: Annotated[bool, typer.Option(help="Also keep each run's NetCDF.")] = False,
+    x: Annotated[str | None, typer.Option("--x", help="plot: the axis.")] = None,
+    y: Annotated[str | None, typer.Option("--y", help="plot: the metric.")] = None,
+) -> None:
+    """Sweeps with replicates on a local or remote Dask cluster; resumable."""
+    from skyflock.sweep.cli import main
+
+    main(what, directory, sets=set_ or [], grids=grid or [], lists=values or [],
+         randoms=random or [], lhs=lhs or [], samples=samples, replicates=replicates, seed=seed,
+         out=out, resume=resume, workers=workers, scheduler=scheduler, batch=batch,
+         trajectories=trajectories, x=x, y=y)  # fmt: skip
+
+
+@app.command()
+@_config_errors
 def validate(
     scenario: Annotated[str, typer.Argument(help="Preset name or TOML file.")],
     set_: SetOption = None,

@@ -62,11 +62,15 @@ def parse_override(item: str) -> tuple[list[str], Any]:
     keys = path.strip().split(".")
     if len(keys) < 2 or not all(keys):
         raise ConfigError("--set", item, "section.key=value")
+    return keys, parse_value(raw)
+
+
+def parse_value(raw: str) -> Any:
+    """A value read as a TOML literal (number, boolean, "string", array), else a string."""
     try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+        return tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
-        value = raw.strip()
-    return keys, value
+        return raw.strip()
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:

@@ -1,0 +1,119 @@
+"""``skyflock sweep``: start, resume, inspect and plot sweeps (a thin layer over the library)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import typer
+
+from skyflock.errors import ConfigError
+
+ACTIONS = ("status", "table", "plot")
+
+
+def build(base: str, sets: list[str], grids: list[str], lists: list[str], randoms: list[str],
+          lhs: list[str], samples: int, replicates: int, seed: int,
+          trajectories: bool):  # fmt: skip
+    """The Sweep described by the command line."""
+    from skyflock.sweep.spec import Sweep, parse_axis
+
+    axes = [parse_axis(kind, text) for kind, items in
+            (("grid", grids), ("list", lists), ("random", randoms), ("lhs", lhs))
+            for text in items]  # fmt: skip
+    return Sweep(base, tuple(sets), tuple(axes), replicates, seed, samples, trajectories)
+
+
+def progress_bar():
+    """A rich progress bar; returns (context manager, callback for status counts)."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    bar = Progress(TextColumn("sweep"), BarColumn(), TextColumn("{task.description}"),
+                   TimeElapsedColumn())  # fmt: skip
+    job = bar.add_task("", total=None)
+    start = time.perf_counter()
+
+    def update(c: dict[str, int]) -> None:
+        rate = 60.0 * c["done"] / max(time.perf_counter() - start, 1e-9)
+        bar.update(job, total=c["tasks"], completed=c["tasks"] - c["pending"],
+                   description=f"done {c['done']}  failed {c['failed']}  remaining "
+                   f"{c['pending']}  ({rate:.1f} runs/min)")  # fmt: skip
+
+    return bar, update
+
+
+def main(what: str | None, directory: Path | None, **options) -> None:
+    """Dispatch ``skyflock sweep BASE ...``, ``--resume DIR``, ``status|table|plot DIR``."""
+    from skyflock.sweep import report, store
+    from skyflock.sweep.run import resume, run_sweep
+
+    if what in ACTIONS:
+        if directory is None:
+            raise ConfigError(f"sweep {what}", None, "a sweep directory")
+        if what == "status":
+            counts = store.status(directory)
+            typer.echo("  ".join(f"{k} {v}" for k, v in counts.items()))
+            for fail in store.failures(directory):
+                typer.echo(f"failed {fail['task_id']} {fail['params']}: {fail['error']}")
+        elif what == "table":
+            wanted = options["y"].split(",") if options["y"] else None
+            _print_table(directory, wanted)
+        else:
+            x, y = options["x"], options["y"]
+            if not x or not y:
+                raise ConfigError("sweep plot", (x, y), "--x AXIS and --y METRIC")
+            typer.echo(f"plot: {report.plot(directory, x, y)}")
+        return
+    run_opts = {k: options[k] for k in ("workers", "scheduler", "batch")}
+    bar, update = progress_bar()
+    with bar:
+        if options["resume"] is not None:
+            counts = resume(options["resume"], progress=update, **run_opts)
+        else:
+            if what is None or options["out"] is None:
+                raise ConfigError("sweep", what, "a base scenario and --out DIR (or --resume DIR)")
+            sweep = build(
+                what,
+                options["sets"],
+                options["grids"],
+                options["lists"],
+                options["randoms"],
+                options["lhs"],
+                options["samples"],
+                options["replicates"],
+                options["seed"],
+                options["trajectories"],
+            )
+            counts = run_sweep(sweep, options["out"], progress=update, **run_opts)
+    typer.echo("  ".join(f"{k} {v}" for k, v in counts.items()))
+    if counts["failed"]:
+        raise typer.Exit(code=1)
+
+
+TABLE_METRICS = ("phi_corr", "phi_vel", "min_distance_run", "collision_events_total",
+                 "n_clusters", "time_to_target_s", "active_end")  # fmt: skip
+
+
+def _print_table(directory: Path, metrics: list[str] | None) -> None:
+    """Axes, replicate count, then mean +- 95 % CI of each metric (a default short list)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from skyflock.sweep import report, store
+
+    rows = store.table(directory)
+    if rows.empty:
+        typer.echo("no finished tasks yet")
+        return
+    metrics = metrics or [m for m in TABLE_METRICS if m in rows.columns]
+    table = report.summarise(directory, metrics)
+    axes = report.axis_columns(directory)
+    out = Table()
+    for column in [*axes, "n", *metrics]:
+        out.add_column(column, justify="right")
+    for _, r in table.iterrows():
+        cells = [f"{r[a]:.4g}" if isinstance(r[a], float) else str(r[a]) for a in axes]
+        cells.append(str(int(r["n"])))
+        cells += [f"{r[m + '_mean']:.4g} ± {r[m + '_ci95']:.2g}" for m in metrics]
+        out.add_row(*cells)
+    Console(width=200).print(out)

@@ -1,0 +1,60 @@
+"""Start or resume a sweep: run what is missing, write results as they arrive."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from skyflock.sweep import store
+from skyflock.sweep.execute import connect, execute
+from skyflock.sweep.spec import Sweep, Task, expand
+
+Progress = Callable[[dict[str, int]], None]
+
+
+def run_sweep(sweep: Sweep, directory: str | Path, workers: int | None = None,
+              scheduler: str | None = None, batch: int | None = None,
+              progress: Progress | None = None) -> dict[str, int]:  # fmt: skip
+    """Create the sweep directory (or continue a matching one) and run every missing task.
+
+    Returns the final status counts. ``progress`` gets the counts after every result.
+    """
+    directory = Path(directory)
+    tasks = expand(sweep)
+    store.create(directory, sweep, tasks)
+    return _run_missing(directory, sweep, tasks, workers, scheduler, batch, progress)
+
+
+def resume(directory: str | Path, workers: int | None = None, scheduler: str | None = None,
+           batch: int | None = None,
+           progress: Progress | None = None) -> dict[str, int]:  # fmt: skip
+    """Run the tasks of an existing sweep directory that have no result yet (failed ones too)."""
+    sweep, tasks = store.load(Path(directory))
+    return _run_missing(Path(directory), sweep, tasks, workers, scheduler, batch, progress)
+
+
+def _run_missing(directory: Path, sweep: Sweep, tasks: list[Task], workers, scheduler, batch,
+                 progress) -> dict[str, int]:  # fmt: skip
+    done = store.done_ids(directory)
+    todo = [t for t in tasks if t.task_id not in done]
+    counts = store.status(directory)
+    counts["failed"] = 0  # failures are retried: they count again as they come back
+    counts["pending"] = len(todo)
+    if progress:
+        progress(dict(counts))
+
+    def on_result(task: Task, outcome: dict) -> None:
+        if "row" in outcome:
+            store.write_result(directory, outcome["row"], outcome.get("trajectory"))
+            counts["done"] += 1
+        else:
+            store.write_failure(directory, task, outcome["error"])
+            counts["failed"] += 1
+        counts["pending"] -= 1
+        if progress:
+            progress(dict(counts))
+
+    if todo:
+        with connect(scheduler, workers) as client:
+            execute(sweep, todo, client, on_result, batch)
+    return store.status(directory)
