@@ -126,6 +126,58 @@ def sweep(
 
 @app.command()
 @_config_errors
+def optimize(
+    scenario: Annotated[str | None, typer.Argument(help="Base scenario (preset or TOML).")] = None,
+    set_: SetOption = None,
+    param: Annotated[
+        list[str] | None, typer.Option(help="Tuned parameter path=low:high (repeatable).")
+    ] = None,
+    log_param: Annotated[
+        list[str] | None,
+        typer.Option(help="Tuned parameter searched on a log scale, path=low:high."),
+    ] = None,
+    fitness: Annotated[
+        str, typer.Option(help="'vasarhelyi' or an expression over summary metrics, maximised.")
+    ] = "vasarhelyi",
+    optimizer: Annotated[str, typer.Option(help="pso or cma.")] = "cma",
+    budget: Annotated[
+        int | None,
+        typer.Option(help="Number of evaluations (default 20; with --resume: raise it)."),
+    ] = None,
+    replicates: Annotated[int, typer.Option(help="Runs per evaluation (averaged).")] = 1,
+    seed: Annotated[int, typer.Option(help="Root seed (optimizer and runs).")] = 0,
+    parallel: Annotated[int, typer.Option(help="Candidates evaluated at once.")] = 2,
+    out: Annotated[Path | None, typer.Option(help="New optimisation directory.")] = None,
+    resume: Annotated[Path | None, typer.Option(help="Continue the run in this directory.")] = None,
+    workers: Annotated[int | None, typer.Option(help="Local worker processes.")] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="tcp://HOST:PORT of a Dask scheduler.")
+    ] = None,
+) -> None:
+    """Tune controller parameters with PSO or CMA-ES (nevergrad); resumable."""
+    from skyflock.sweep import optimize as opt
+
+    def show(done: int, total: int, best: float) -> None:
+        typer.echo(f"evaluations {done}/{total}  best fitness {best:.6g}")
+
+    if resume is not None:
+        best = opt.resume(resume, budget, workers, scheduler, show)
+        directory = resume
+    else:
+        if scenario is None or out is None or not (param or log_param):
+            raise ConfigError("optimize", scenario, "a base scenario, --param and --out DIR")
+        params = [opt.parse_param(p) for p in param or []]
+        params += [opt.parse_param(p, log=True) for p in log_param or []]
+        problem = opt.Problem(scenario, tuple(set_ or []), tuple(params), fitness, optimizer,
+                              budget or 20, replicates, seed, parallel)  # fmt: skip
+        best = opt.optimize(problem, out, workers, scheduler, show)
+        directory = out
+    typer.echo(f"best: {best['params']} fitness {best['fitness']:.6g}")
+    typer.echo(f"scenario: {Path(directory) / 'best.toml'}")
+
+
+@app.command()
+@_config_errors
 def validate(
     scenario: Annotated[str, typer.Argument(help="Preset name or TOML file.")],
     set_: SetOption = None,

@@ -8,6 +8,7 @@ asked), and the client writes every result as it arrives.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import tempfile
@@ -86,6 +87,7 @@ def connect(scheduler: str | None, workers: int | None, timeout: float = 5.0):
         processes=True,
         host="127.0.0.1",
         dashboard_address="127.0.0.1:0",
+        silence_logs=logging.ERROR,
     )
     return Client(cluster)
 

@@ -1,0 +1,272 @@
+"""Parameter optimisation: PSO (as the paper) or CMA-ES (as Vásárhelyi et al. 2018) from
+nevergrad, evaluated in parallel through the sweep executor, resumable.
+
+Each evaluation runs ``replicates`` simulations of the candidate. The replicate seeds are
+the same for every candidate (common random numbers: differences between candidates are
+not masked by different noise). The fitness is maximised: ``"vasarhelyi"`` (the summary's
+Vásárhelyi 2018 fitness) or an expression over the summary's metrics, e.g.
+``"phi_corr - 10 * phi_coll"``, averaged over the replicates.
+
+    DIR/optimize.json            the problem
+    DIR/evaluations/<k>.json     evaluation k: parameters, fitness, per-replicate values
+    DIR/best.toml                the best parameters as a ready-to-use scenario
+    DIR/convergence.png          fitness per evaluation and the best so far
+
+Resuming replays the recorded evaluations into a freshly seeded optimizer (same asks, same
+tells, in the same order) and evaluates only the candidates that have no record.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from skyflock.errors import ConfigError
+from skyflock.sweep.execute import connect, execute
+from skyflock.sweep.spec import Sweep, Task, task_seed
+
+OPTIMIZERS = {"pso": "PSO", "cma": "CMA"}
+FUNCTIONS = {"abs": abs, "min": min, "max": max, "sqrt": math.sqrt, "log": math.log,
+             "exp": math.exp}  # fmt: skip
+FAILED = -1e9  # fitness told for an evaluation whose simulation raised
+
+
+@dataclass(frozen=True)
+class Param:
+    """One tuned config path with its bounds (log: search log-uniformly, low > 0)."""
+
+    path: str
+    low: float
+    high: float
+    log: bool = False
+
+
+def parse_param(text: str, log: bool = False) -> Param:
+    """``path=low:high``."""
+    flag = "--log-param" if log else "--param"
+    path, _, spec = text.partition("=")
+    try:
+        low, high = (float(v) for v in spec.split(":"))
+    except ValueError:
+        raise ConfigError(
+            f"{flag} {path}", spec, "numeric bounds low:high, e.g. 0.05:0.5"
+        ) from None
+    if not low < high or (log and low <= 0):
+        raise ConfigError(f"{flag} {path}", spec, "low < high (and low > 0 on a log scale)")
+    return Param(path.strip(), low, high, log)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """What to tune and how to score it."""
+
+    base: str
+    overrides: tuple[str, ...]
+    params: tuple[Param, ...]
+    fitness: str = "vasarhelyi"
+    optimizer: str = "cma"
+    budget: int = 20
+    replicates: int = 1
+    seed: int = 0
+    parallel: int = 2  # candidates asked (and evaluated) at once
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self) | {"params": [asdict(p) for p in self.params]}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Problem:
+        return cls(**(d | {"params": tuple(Param(**p) for p in d["params"]),
+                           "overrides": tuple(d["overrides"])}))  # fmt: skip
+
+
+def check_fitness(expression: str) -> None:
+    """Reject anything but arithmetic over metric names and a few functions."""
+    if expression == "vasarhelyi":
+        return
+    try:
+        tree = ast.parse(expression, mode="eval")
+    except SyntaxError:
+        raise ConfigError(
+            "--fitness",
+            expression,
+            "'vasarhelyi' or an arithmetic expression "
+            "over metric names, e.g. 'phi_corr - 10 * phi_coll'",
+        ) from None
+    allowed = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Constant, ast.Name, ast.Load,
+               ast.Call, ast.operator, ast.unaryop)  # fmt: skip
+    for node in ast.walk(tree):
+        if not isinstance(node, allowed) or (isinstance(node, ast.Call) and not (
+                isinstance(node.func, ast.Name) and node.func.id in FUNCTIONS)):  # fmt: skip
+            raise ConfigError(
+                "--fitness", expression, f"arithmetic over metric names and {', '.join(FUNCTIONS)}"
+            )
+
+
+def score(expression: str, summary: dict[str, Any]) -> float:
+    """The fitness of one run's summary."""
+    if expression == "vasarhelyi":
+        return float(summary["fitness"])
+    names = {k: v for k, v in summary.items() if isinstance(v, int | float)}
+    try:
+        return float(eval(compile(expression, "<fitness>", "eval"),
+                          {"__builtins__": {}, **FUNCTIONS}, names))  # fmt: skip
+    except NameError as exc:
+        raise ConfigError("--fitness", expression, f"known metric names ({exc})") from None
+
+
+def _parametrization(problem: Problem):
+    import nevergrad as ng
+
+    space = {}
+    for p in problem.params:
+        cls = ng.p.Log if p.log else ng.p.Scalar
+        space[p.path] = cls(lower=p.low, upper=p.high)
+    param = ng.p.Dict(**space)
+    param.random_state.seed(problem.seed)
+    return param
+
+
+def _optimizer(problem: Problem):
+    import nevergrad as ng
+
+    if problem.optimizer not in OPTIMIZERS:
+        raise ConfigError("--optimizer", problem.optimizer, f"one of {', '.join(OPTIMIZERS)}")
+    cls = getattr(ng.optimizers, OPTIMIZERS[problem.optimizer])
+    return cls(parametrization=_parametrization(problem), budget=problem.budget,
+               num_workers=problem.parallel)  # fmt: skip
+
+
+def _record_path(directory: Path, index: int) -> Path:
+    return directory / "evaluations" / f"{index:05d}.json"
+
+
+def optimize(problem: Problem, directory: str | Path, workers: int | None = None,
+             scheduler: str | None = None, progress=None) -> dict[str, Any]:  # fmt: skip
+    """Run (or continue) an optimisation; returns the best evaluation."""
+    from skyflock.config import load_scenario
+
+    directory = Path(directory)
+    check_fitness(problem.fitness)
+    load_scenario(
+        problem.base, [*problem.overrides, *(f"{p.path}={p.low}" for p in problem.params)]
+    )  # fmt: skip  (bad paths fail here)
+    (directory / "evaluations").mkdir(parents=True, exist_ok=True)
+    spec_file = directory / "optimize.json"
+    if spec_file.exists() and json.loads(spec_file.read_text()) != problem.to_dict():
+        existing = Problem.from_dict(json.loads(spec_file.read_text()))
+        if existing.to_dict() | {"budget": 0} != problem.to_dict() | {"budget": 0}:
+            raise ConfigError("--out", str(directory), "a new directory, or --resume for this one")
+    spec_file.write_text(json.dumps(problem.to_dict(), indent=1))
+    opt = _optimizer(problem)
+    sweep = Sweep(problem.base, problem.overrides)
+    seeds = [task_seed(problem.seed, f"replicate {r}") for r in range(problem.replicates)]
+    records: list[dict[str, Any]] = []
+    with connect(scheduler, workers) as client:
+        index = 0
+        while index < problem.budget:
+            batch = [opt.ask() for _ in range(min(problem.parallel, problem.budget - index))]
+            fresh = []
+            for k, cand in enumerate(batch):
+                path = _record_path(directory, index + k)
+                if path.exists():
+                    rec = json.loads(path.read_text())
+                    values = [cand.value[p.path] for p in problem.params]
+                    if not np.allclose(values, [rec["params"][p.path] for p in problem.params]):
+                        raise ConfigError(
+                            "--resume",
+                            str(directory),
+                            "the same optimizer and seed as the recorded run",
+                        )
+                    records.append(rec)
+                else:
+                    fresh.append((index + k, cand))
+            _evaluate(problem, directory, sweep, seeds, fresh, client, records)
+            for k, cand in enumerate(batch):
+                opt.tell(cand, -_find(records, index + k)["fitness"])
+            index += len(batch)
+            if progress:
+                progress(index, problem.budget, max(r["fitness"] for r in records))
+    return _finish(problem, directory, records)
+
+
+def _evaluate(problem, directory, sweep, seeds, fresh, client, records) -> None:
+    """Run every replicate of the fresh candidates; record each evaluation as it completes."""
+    tasks, pending = [], {}
+    for index, cand in fresh:
+        params = {p.path: float(cand.value[p.path]) for p in problem.params}
+        pending[index] = {"index": index, "params": params, "values": {}, "errors": []}
+        tasks += [Task(params, r, s, f"{index}-{r}") for r, s in enumerate(seeds)]
+
+    def on_result(task: Task, outcome: dict) -> None:
+        index = int(task.task_id.split("-")[0])
+        rec = pending[index]
+        if "row" in outcome:
+            rec["values"][task.replicate] = score(problem.fitness, outcome["row"])
+        else:
+            rec["errors"].append(outcome["error"])
+            rec["values"][task.replicate] = FAILED
+        if len(rec["values"]) == len(seeds):
+            rec["fitness"] = float(np.mean(list(rec["values"].values())))
+            rec["values"] = [rec["values"][r] for r in range(len(seeds))]
+            _record_path(directory, index).write_text(json.dumps(rec))
+            records.append(rec)
+
+    if tasks:
+        execute(sweep, tasks, client, on_result, batch=1)
+
+
+def _find(records: list[dict[str, Any]], index: int) -> dict[str, Any]:
+    return next(r for r in records if r["index"] == index)
+
+
+def _finish(problem: Problem, directory: Path, records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Write best.toml and the convergence plot; return the best evaluation."""
+    from skyflock.config import dump_toml, load_scenario
+
+    records = sorted(records, key=lambda r: r["index"])
+    best = max(records, key=lambda r: r["fitness"])
+    sets = [f"{path}={value}" for path, value in best["params"].items()]
+    sc = load_scenario(problem.base, [*problem.overrides, *sets])
+    header = (f"# best of {len(records)} evaluations ({problem.optimizer}, fitness "
+              f"{problem.fitness!r} = {best['fitness']:.6g})\n")  # fmt: skip
+    (directory / "best.toml").write_text(header + dump_toml(sc))
+    plot_convergence(records, directory / "convergence.png", problem.fitness)
+    return best
+
+
+def plot_convergence(records: list[dict[str, Any]], out: Path, label: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fitness = np.array([r["fitness"] for r in records])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(fitness, "o", ms=4, alpha=0.6, label="evaluation")
+    ax.plot(np.maximum.accumulate(fitness), "-", lw=2, label="best so far")
+    ax.set_xlabel("evaluation")
+    ax.set_ylabel(f"fitness ({label})")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def resume(directory: str | Path, budget: int | None = None, workers: int | None = None,
+           scheduler: str | None = None, progress=None) -> dict[str, Any]:  # fmt: skip
+    """Continue the optimisation recorded in ``directory`` (optionally to a larger budget)."""
+    spec = Path(directory) / "optimize.json"
+    if not spec.is_file():
+        raise ConfigError("--resume", str(directory), "a directory holding optimize.json")
+    problem = Problem.from_dict(json.loads(spec.read_text()))
+    if budget is not None:
+        problem = Problem.from_dict(problem.to_dict() | {"budget": budget})
+    return optimize(problem, directory, workers, scheduler, progress)

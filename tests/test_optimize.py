@@ -1,0 +1,63 @@
+"""PSO and CMA-ES through the Dask executor: they improve the fitness, and resume replays."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from skyflock.errors import ConfigError
+from skyflock.sweep.optimize import Problem, check_fitness, optimize, parse_param, resume
+
+SPEED = "-(phi_vel - 3)**2"  # best: a mean speed of 3 m/s
+
+
+def _problem(name: str, budget: int) -> Problem:
+    return Problem("tiny", ("run.duration=10",), (parse_param("controller.v_flock=1:8"),),
+                   SPEED, name, budget, 1, 3, 2)  # fmt: skip
+
+
+def _fitness(directory) -> list[float]:
+    files = sorted((directory / "evaluations").glob("*.json"))
+    return [json.loads(f.read_text())["fitness"] for f in files]
+
+
+@pytest.mark.parametrize("name", ["pso", "cma"])
+def test_optimizers_improve_the_fitness_over_their_budget(tmp_path, name):
+    best = optimize(_problem(name, 12), tmp_path, workers=2)
+    fitness = _fitness(tmp_path)
+    assert len(fitness) == 12
+    assert best["fitness"] == max(fitness) > max(fitness[:2])  # better than the first batch
+    assert abs(best["params"]["controller.v_flock"] - 3.5) < 1.5
+    assert (tmp_path / "best.toml").read_text().count("v_flock") == 1
+    assert (tmp_path / "convergence.png").stat().st_size > 0
+
+
+def test_resume_continues_without_re_evaluating(tmp_path):
+    short, full = tmp_path / "short", tmp_path / "full"
+    optimize(_problem("cma", 6), short, workers=2)
+    stamps = {f.name: f.stat().st_mtime_ns for f in (short / "evaluations").iterdir()}
+    resume(short, budget=10, workers=2)
+    after = {f.name: f.stat().st_mtime_ns for f in (short / "evaluations").iterdir()}
+    assert len(after) == 10 and all(after[k] == v for k, v in stamps.items())
+    optimize(_problem("cma", 10), full, workers=2)
+    assert _fitness(short) == _fitness(full)  # the same run as without the interruption
+
+
+@pytest.mark.parametrize(
+    ("make", "field"),
+    [(lambda: parse_param("controller.p_rep=a:b"), "--param"),
+     (lambda: parse_param("controller.p_rep=0:1", log=True), "--log-param"),
+     (lambda: check_fitness("__import__('os').getcwd()"), "--fitness"),
+     (lambda: check_fitness("phi_corr +"), "--fitness")],
+)  # fmt: skip
+def test_bad_optimisation_input_is_a_config_error(make, field):
+    with pytest.raises(ConfigError) as info:
+        make()
+    assert info.value.field.startswith(field)
+
+
+def test_unknown_parameter_path_is_a_config_error(tmp_path):
+    problem = Problem("tiny", (), (parse_param("controller.speediness=1:2"),))
+    with pytest.raises(ConfigError, match="speediness"):
+        optimize(problem, tmp_path)
