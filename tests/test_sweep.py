@@ -140,3 +140,18 @@ def test_killed_worker_is_survived(tmp_path, reference):
     counts = resume(tmp_path, workers=1)  # anything the dead worker lost
     assert counts == {"tasks": 8, "done": 8, "failed": 0, "pending": 0}
     pd.testing.assert_frame_equal(_rows(tmp_path), reference)
+
+
+def test_a_sweep_declared_in_toml_equals_the_command_line(tmp_path):
+    from skyflock.sweep.cli import build
+
+    spec = tmp_path / "delay.toml"
+    spec.write_text(
+        '[sweep]\nbase = "tiny"\nset = ["run.duration=4", "swarm.count=6"]\n'
+        'replicates = 2\nseed = 5\n[sweep.grid]\n"comms.delay" = [0, 0.5]\n'
+    )
+    from_file = build(str(spec), [], ["swarm.speed=1,2"], [], [], [], 0, None, None, False)
+    assert expand(from_file) == expand(_sweep("comms.delay=0,0.5", "swarm.speed=1,2"))
+    spec.write_text('[sweep]\nbase = "tiny"\ncolour = 3\n')
+    with pytest.raises(ConfigError, match=r"sweep\.colour"):
+        build(str(spec), [], [], [], [], [], 0, None, None, False)

@@ -78,7 +78,8 @@ def sweep(
     what: Annotated[
         str | None,
         typer.Argument(
-            help="Base scenario (preset or TOML) to start a sweep, or status | table | plot."
+            help="Base scenario (preset or TOML), a sweep TOML with a [sweep] table, or "
+            "status | table | plot."
         ),
     ] = None,
     directory: Annotated[
@@ -100,8 +101,10 @@ def sweep(
         list[str] | None, typer.Option(help="Latin-hypercube axis path=low:high (see --samples).")
     ] = None,
     samples: Annotated[int, typer.Option(help="Points of the random / lhs axes.")] = 0,
-    replicates: Annotated[int, typer.Option(help="Runs per point (own seeds).")] = 1,
-    seed: Annotated[int, typer.Option(help="Root seed of the sweep.")] = 0,
+    replicates: Annotated[
+        int | None, typer.Option(help="Runs per point, own seeds (default 1).")
+    ] = None,
+    seed: Annotated[int | None, typer.Option(help="Root seed of the sweep (default 0).")] = None,
     out: Annotated[Path | None, typer.Option(help="New sweep directory.")] = None,
     resume: Annotated[Path | None, typer.Option(help="Resume the sweep in this directory.")] = None,
     workers: Annotated[

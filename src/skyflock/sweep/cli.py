@@ -16,12 +16,26 @@ def build(base: str, sets: list[str], grids: list[str], lists: list[str], random
           lhs: list[str], samples: int, replicates: int, seed: int,
           trajectories: bool):  # fmt: skip
     """The Sweep described by the command line."""
-    from skyflock.sweep.spec import Sweep, parse_axis
+    from skyflock.sweep.spec import Sweep, from_toml, parse_axis
 
     axes = [parse_axis(kind, text) for kind, items in
             (("grid", grids), ("list", lists), ("random", randoms), ("lhs", lhs))
             for text in items]  # fmt: skip
-    return Sweep(base, tuple(sets), tuple(axes), replicates, seed, samples, trajectories)
+    if base.endswith(".toml") and _declares_sweep(base):
+        return from_toml(base, tuple(axes), sets=tuple(sets), replicates=replicates,
+                         seed=seed, samples=samples, trajectories=trajectories)  # fmt: skip
+    return Sweep(base, tuple(sets), tuple(axes), replicates or 1, seed or 0, samples,
+                 trajectories)  # fmt: skip
+
+
+def _declares_sweep(path: str) -> bool:
+    """True for a TOML file with a [sweep] table (else it is a scenario file)."""
+    import tomllib
+
+    try:
+        return "sweep" in tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return False
 
 
 def progress_bar():

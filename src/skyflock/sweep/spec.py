@@ -18,6 +18,7 @@ import itertools
 import json
 import zlib
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -103,6 +104,47 @@ def parse_axis(kind: str, text: str) -> Axis:
     if not low < high:
         raise ConfigError(f"--{kind} {path}", spec, "low < high")
     return Axis(path, kind, low=low, high=high)
+
+
+def from_toml(path: str, extra_axes: tuple[Axis, ...] = (), **cli: Any) -> Sweep:
+    """A sweep declared in a TOML file's ``[sweep]`` table (command-line axes are added)::
+
+    [sweep]
+    base = "default"                 # preset or scenario file
+    set = ["run.duration=300"]       # fixed overrides
+    replicates = 10
+    seed = 0
+    samples = 0                      # points of the random / lhs axes
+    [sweep.grid]
+    "comms.delay" = [0, 0.5, 1]
+    [sweep.lhs]
+    "swarm.speed" = [0.5, 3.0]       # [low, high]
+    """
+    import tomllib
+
+    try:
+        table = tomllib.loads(Path(path).read_text())["sweep"]
+    except (OSError, tomllib.TOMLDecodeError, KeyError) as exc:
+        raise ConfigError("sweep file", path, f"a TOML file with a [sweep] table ({exc})") from None
+    known = {"base", "set", "replicates", "seed", "samples", "trajectories", *KINDS}
+    for key in table:
+        if key not in known:
+            raise ConfigError(f"sweep.{key}", table[key], f"known keys: {', '.join(sorted(known))}")
+    axes = []
+    for kind in KINDS:
+        for axis_path, spec in table.get(kind, {}).items():
+            if kind in ("grid", "list"):
+                text = ",".join(json.dumps(v) for v in spec)
+            elif isinstance(spec, list) and len(spec) == 2:
+                text = f"{spec[0]}:{spec[1]}"
+            else:
+                raise ConfigError(f"sweep.{kind}.{axis_path}", spec, "[low, high]")
+            axes.append(parse_axis(kind, f"{axis_path}={text}"))
+    return Sweep(str(table.get("base", "default")), (*table.get("set", []), *cli.get("sets", ())),
+                 (*axes, *extra_axes), int(cli.get("replicates") or table.get("replicates", 1)),
+                 int(table.get("seed", 0) if cli.get("seed") is None else cli["seed"]),
+                 int(cli.get("samples") or table.get("samples", 0)),
+                 bool(cli.get("trajectories") or table.get("trajectories", False)))  # fmt: skip
 
 
 def task_seed(root: int, key: str) -> int:
