@@ -179,6 +179,55 @@ def optimize(
     typer.echo(f"scenario: {Path(directory) / 'best.toml'}")
 
 
+experiment_app = typer.Typer(help="The paper's experiments and the theory checks.")
+app.add_typer(experiment_app, name="experiment")
+
+
+@experiment_app.command("list")
+def experiment_list() -> None:
+    """List the experiments."""
+    from skyflock.experiments import REGISTRY
+
+    for name, exp in REGISTRY.items():
+        typer.echo(f"{name:<20} {exp.description}")
+
+
+@experiment_app.command("run")
+@_config_errors
+def experiment_run(
+    name: Annotated[str, typer.Argument(help="Experiment name, or all.")],
+    quick: Annotated[bool, typer.Option(help="Reduced size (about a minute).")] = False,
+    out: Annotated[
+        Path, typer.Option(help="Output folder (all: docs/results, with docs/results.md).")
+    ] = Path("runs/experiments"),
+    workers: Annotated[int | None, typer.Option(help="Local worker processes.")] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="tcp://HOST:PORT of a Dask scheduler.")
+    ] = None,
+) -> None:
+    """Run one experiment (or all, which also writes results.md): data as CSV, figures as
+    PNG and SVG."""
+    from skyflock.experiments import REGISTRY
+    from skyflock.experiments.report import run_all
+
+    out.mkdir(parents=True, exist_ok=True)
+    if name == "all":
+        if out == Path("runs/experiments"):
+            out = Path("docs/results")
+        page = out.parent / "results.md" if out == Path("docs/results") else out / "results.md"
+        out.mkdir(parents=True, exist_ok=True)
+        results = run_all(out, quick, workers, scheduler, page)
+        typer.echo(f"results: {page}")
+    elif name in REGISTRY:
+        results = [REGISTRY[name].run(out, quick=quick, workers=workers, scheduler=scheduler)]
+    else:
+        raise ConfigError("experiment", name, f"all, or one of: {', '.join(REGISTRY)}")
+    for r in results:
+        typer.echo(f"{r.name}: {r.finding}")
+        for path in [*r.data.values(), *r.figures]:
+            typer.echo(f"  {path}")
+
+
 @app.command()
 @_config_errors
 def validate(

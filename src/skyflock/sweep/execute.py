@@ -81,6 +81,7 @@ def connect(scheduler: str | None, workers: int | None, timeout: float = 5.0):
                 "--scheduler", scheduler, f"a reachable Dask scheduler ({type(exc).__name__})"
             ) from None
     os.environ["SKYFLOCK_THREADS"] = "1"  # one core per worker process
+    logging.getLogger("distributed").setLevel(logging.ERROR)  # the in-process scheduler
     cluster = LocalCluster(
         n_workers=workers or default_workers(),
         threads_per_worker=1,

@@ -1,0 +1,75 @@
+"""Experiments: library functions configs -> runs -> data (CSV) -> figures (PNG and SVG).
+
+Each experiment is registered with a name and a one-line description, and has a quick form
+(about a minute on a 2-core machine) and the full size. The CLI and the tests call the same
+function.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+
+@dataclass
+class Result:
+    """What an experiment made: its data tables, figures and a sentence on what they show."""
+
+    name: str
+    data: dict[str, Path] = field(default_factory=dict)
+    figures: list[Path] = field(default_factory=list)
+    finding: str = ""
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    description: str
+    run: Callable[..., Result]  # run(out: Path, quick: bool, workers, scheduler) -> Result
+
+
+REGISTRY: dict[str, Experiment] = {}
+
+
+def experiment(name: str, description: str):
+    """Register ``func(out, quick=False, workers=None, scheduler=None) -> Result``."""
+
+    def wrap(func: Callable[..., Result]) -> Callable[..., Result]:
+        REGISTRY[name] = Experiment(name, description, func)
+        return func
+
+    return wrap
+
+
+def save_table(result: Result, out: Path, key: str, table: pd.DataFrame) -> Path:
+    path = Path(out) / f"{result.name}_{key}.csv"
+    table.to_csv(path, index=False)
+    result.data[key] = path
+    return path
+
+
+def save_figure(result: Result, out: Path, fig, key: str = "") -> list[Path]:
+    """Write ``fig`` as PNG and SVG under ``out``; returns both paths."""
+    import matplotlib.pyplot as plt
+
+    stem = Path(out) / (f"{result.name}_{key}" if key else result.name)
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
+    fig.savefig(paths[0], dpi=130)
+    fig.savefig(paths[1])
+    plt.close(fig)
+    result.figures += paths
+    return paths
+
+
+def figure(width: float = 7.0, height: float = 4.5):
+    """A figure with readable fonts (Agg backend)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 11, "axes.titlesize": 12, "legend.fontsize": 10})
+    return plt.subplots(figsize=(width, height))

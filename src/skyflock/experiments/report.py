@@ -1,0 +1,41 @@
+"""``skyflock experiment run all``: every experiment, and docs/results.md from their outputs."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from skyflock.experiments.base import REGISTRY, Result
+
+
+def run_all(out: Path, quick: bool, workers=None, scheduler=None,
+            results_md: Path | None = None) -> list[Result]:  # fmt: skip
+    """Run every registered experiment into ``out`` and write the results page
+    (``out``/results.md unless ``results_md`` is given)."""
+    out.mkdir(parents=True, exist_ok=True)
+    results = [exp.run(out, quick=quick, workers=workers, scheduler=scheduler)
+               for exp in REGISTRY.values()]  # fmt: skip
+    write_results(results, results_md or out / "results.md", quick)
+    return results
+
+
+def write_results(results: list[Result], path: Path, quick: bool) -> Path:
+    """A Markdown page: per experiment the command, the figure, the data and the finding."""
+    flag = " --quick" if quick else ""
+    intro = (
+        f"Made by `skyflock experiment run all{flag}`; every figure comes from the runs "
+        "listed with it. Regenerate one experiment with the command under its title."
+    )
+    lines = ["# Results", "", intro, ""]
+    for r in results:
+        exp = REGISTRY[r.name]
+        lines += [f"## {r.name}", "", exp.description + ".", "",
+                  f"`skyflock experiment run {r.name}{flag}`", ""]  # fmt: skip
+        for fig in r.figures:
+            if fig.suffix == ".png":
+                lines.append(f"![{r.name}]({os.path.relpath(fig, path.parent)})")
+        lines.append("")
+        data = ", ".join(f"[{k}]({os.path.relpath(p, path.parent)})" for k, p in r.data.items())
+        lines += [f"Data: {data}.", "", r.finding, ""]
+    path.write_text("\n".join(lines))
+    return path

@@ -1,0 +1,68 @@
+"""``vicsek_transition``: order parameter against noise at density 4 (Vicsek et al. 1995,
+Fig. 2a), in the classic mode of the ``vicsek1995`` preset, run as a sweep."""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+
+from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+from skyflock.sweep import Sweep, run_sweep, store
+from skyflock.sweep.spec import Axis
+
+FULL = {"counts": (40, 100, 400, 4000), "etas": tuple(0.25 * k for k in range(1, 21)),
+        "steps": 4000, "replicates": 3}  # fmt: skip
+QUICK = {"counts": (40, 100, 400), "etas": (0.5, 1.5, 2.5, 3.5, 4.5), "steps": 1000,
+         "replicates": 1}  # fmt: skip
+
+
+def sweeps(settings: dict) -> list[Sweep]:
+    """One sweep per swarm size: the box side keeps the density at 4."""
+    out = []
+    for n in settings["counts"]:
+        side = math.sqrt(n / 4.0)
+        fixed = (f"swarm.count={n}", f"swarm.extent={side}", f"arena.size={side}",
+                 f"run.duration={settings['steps']}", "run.record_interval=10")  # fmt: skip
+        out.append(Sweep("vicsek1995", fixed, (Axis("controller.eta", "grid", settings["etas"]),),
+                         settings["replicates"], seed=1995))  # fmt: skip
+    return out
+
+
+@experiment("vicsek_transition", "Vicsek order v_a against noise eta at density 4, N = 40..4000")
+def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
+    settings = QUICK if quick else FULL
+    result = Result("vicsek_transition")
+    tables = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, sweep in enumerate(sweeps(settings)):
+            directory = Path(tmp) / str(k)
+            run_sweep(sweep, directory, workers=workers, scheduler=scheduler)
+            rows = store.table(directory)
+            rows["N"] = settings["counts"][k]
+            tables.append(rows[["N", "controller.eta", "replicate", "v_a"]])
+    data = pd.concat(tables, ignore_index=True).rename(columns={"controller.eta": "eta"})
+    means = data.groupby(["N", "eta"], as_index=False)["v_a"].mean()
+    save_table(result, out, "order", means)
+    fig, ax = figure()
+    for n, part in means.groupby("N"):
+        ax.plot(part["eta"], part["v_a"], "o-", label=f"N = {n}")
+    ax.set_xlabel("noise width η (rad)")
+    ax.set_ylabel("order parameter $v_a$ (last third of the run)")
+    ax.set_title("Vicsek model, density 4 (classic mode)")
+    ax.set_ylim(0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    save_figure(result, out, fig)
+    low, high = means.groupby("N")["v_a"].max().min(), means.groupby("N")["v_a"].min().max()
+    rising = [n for n, part in means.groupby("N")
+              if (part.sort_values("eta")["v_a"].diff().dropna() >= 0).any()]  # fmt: skip
+    trend = ("falls monotonically with the noise for every N" if not rising else
+             f"does not fall monotonically for N = {', '.join(map(str, rising))}")  # fmt: skip
+    result.finding = (
+        f"v_a {trend}, from at least {low:.2f} at the lowest η to at most "
+        f"{high:.2f} at the highest (compare Vicsek et al. 1995, Fig. 2a)."
+    )
+    return result
