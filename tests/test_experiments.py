@@ -71,3 +71,48 @@ def test_vicsek_transition_quick(tmp_path):
         assert np.all(np.diff(order) < 0)  # monotone decrease
         assert order[0] > 0.9 and order[-1] < 0.4  # ordered and disordered ends
     assert len(result.figures) == 2
+
+
+def test_geometric_median_minimises_the_summed_distance():
+    from scipy.optimize import minimize
+
+    from skyflock.experiments.centroid import geometric_median
+
+    pts = np.random.default_rng(2).normal(size=(50, 2)) * [3.0, 1.0]
+    pts[:5] += 40.0
+    best = minimize(
+        lambda y: np.linalg.norm(pts - y, axis=1).sum(),
+        pts.mean(axis=0),
+        method="Nelder-Mead",
+        options={"xatol": 1e-9, "fatol": 1e-12},
+    ).x
+    np.testing.assert_allclose(geometric_median(pts), best, atol=1e-5)
+
+
+def test_centroid_error_follows_the_closed_form_and_the_median_resists_outliers():
+    from skyflock.experiments.centroid import errors
+
+    gen = np.random.default_rng(4)
+    true = gen.uniform(-100, 100, (100, 2))
+    mean_err, _ = errors(true, 1.0, 0.0, 500.0, 2000, gen)
+    # |mean of 100 N(0, 1) 2-D errors| is Rayleigh with scale 1/10: mean sqrt(pi/2)/10
+    assert mean_err == pytest.approx(math.sqrt(math.pi / 2) / 10, rel=0.05)
+    mean_err, median_err = errors(true, 1.0, 0.1, 500.0, 200, gen)
+    assert median_err < 0.6 * mean_err
+
+
+def test_lyapunov_experiment(tmp_path):
+    result = REGISTRY["lyapunov"].run(tmp_path, quick=True)
+    energy = pd.read_csv(result.data["energy"]).set_index("case")
+    assert energy.loc["ideal", "non_increasing"]  # Olfati-Saber 2006, Theorem 2
+    assert not energy.loc["outer noise 0.05 m²/s³", "non_increasing"]
+    lyap = pd.read_csv(result.data["lyapunov_equation"]).iloc[0]
+    assert lyap.max_real_eig_A < 0 and lyap.min_eig_P > 0 and lyap.residual < 1e-8
+
+
+def test_centroid_experiment(tmp_path):
+    result = REGISTRY["centroid"].run(tmp_path, quick=True)
+    table = pd.read_csv(result.data["errors"])
+    clean, dirty = table[table.outlier_fraction == 0], table[table.outlier_fraction == 0.2]
+    assert (clean.centroid_error_m < clean.median_error_m).all()  # Gaussian: the mean wins
+    assert (dirty.median_error_m < 0.6 * dirty.centroid_error_m).all()  # outliers: the median
