@@ -274,3 +274,19 @@ def test_readme_error_example_is_what_the_cli_prints():
     result = invoke(*shlex.split(command))
     assert result.exit_code == 2
     assert expected in result.output
+
+
+def test_animate_writes_a_gif_with_one_frame_per_record(tiny_run):
+    from PIL import Image
+
+    from skyflock.viz.animate import frame_indices
+
+    result = invoke("animate", str(tiny_run), "--links", "--max-frames", "8")
+    assert result.exit_code == 0, result.output
+    gif = Image.open(tiny_run / "animation.gif")
+    assert gif.n_frames == 8
+    first = np.asarray(gif.convert("RGB"))
+    gif.seek(7)
+    assert not np.array_equal(first, np.asarray(gif.convert("RGB")))  # the drones moved
+    assert list(frame_indices(5, 8)) == [0, 1, 2, 3, 4]
+    assert list(frame_indices(101, 3)) == [0, 50, 100]

@@ -251,6 +251,26 @@ def plot(run_dir: Annotated[Path, typer.Argument(help="A folder written by `run`
     typer.echo(f"overview: {path}")
 
 
+@app.command()
+@_config_errors
+def animate(
+    run_dir: Annotated[Path, typer.Argument(help="A folder written by `run`.")],
+    links: Annotated[bool, typer.Option(help="Draw the links within comms range.")] = False,
+    fmt: Annotated[
+        str, typer.Option("--format", help="gif (no extra tools) or mp4 (ffmpeg).")
+    ] = "gif",
+    fps: Annotated[int, typer.Option(help="Frames per second.")] = 10,
+    max_frames: Annotated[int, typer.Option(help="At most this many records drawn.")] = 200,
+) -> None:
+    """Animate a run: drones with headings, links, target, arena, obstacles and a clock."""
+    from skyflock.record import load_trajectory
+    from skyflock.viz.animate import animate as make
+
+    path = make(load_trajectory(run_dir / "trajectory.nc"), run_dir / f"animation.{fmt}",
+                links, fps, max_frames)  # fmt: skip
+    typer.echo(f"animation: {path}")
+
+
 def default_out_dir(scenario: str, seed: int) -> Path:
     """runs/<scenario>-seed<seed>-<timestamp>."""
     import time

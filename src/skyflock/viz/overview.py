@@ -60,6 +60,20 @@ def overview(traj: Trajectory, path: str | Path | None = None):
     return fig
 
 
+def draw_environment(ax, sc) -> None:
+    """The arena boundary (or periodic box) and the obstacles, in the horizontal plane."""
+    if sc.arena.shape in ("square", "periodic"):
+        h = sc.arena.size / 2
+        style = "-" if sc.arena.shape == "square" else ":"
+        ax.plot([-h, h, h, -h, -h], [-h, -h, h, h, -h], color="gray", lw=1.5, ls=style,
+                label="arena" if sc.arena.shape == "square" else "periodic box")  # fmt: skip
+    elif sc.arena.shape == "circle":
+        ax.add_patch(plt.Circle((0, 0), sc.arena.size / 2, fill=False, color="gray", lw=1.5))
+    for k, ob in enumerate(sc.arena.obstacles):
+        ax.add_patch(plt.Circle(ob.centre[:2], ob.radius, color="dimgray", alpha=0.5,
+                                label="obstacle" if k == 0 else None))  # fmt: skip
+
+
 def _trajectories(ax, traj: Trajectory, sc) -> None:
     pos = traj.pos.values[..., :2]
     t = traj.time.values
@@ -73,16 +87,7 @@ def _trajectories(ax, traj: Trajectory, sc) -> None:
     ax.quiver(pos[-1, :, 0], pos[-1, :, 1], vel[:, 0], vel[:, 1], color="black", zorder=3,
               angles="xy", scale_units="inches", scale=25, width=0.003,
               label="final position and velocity")  # fmt: skip
-    if sc.arena.shape in ("square", "periodic"):
-        h = sc.arena.size / 2
-        style = "-" if sc.arena.shape == "square" else ":"
-        ax.plot([-h, h, h, -h, -h], [-h, -h, h, h, -h], color="gray", lw=1.5, ls=style,
-                label="arena" if sc.arena.shape == "square" else "periodic box")  # fmt: skip
-    elif sc.arena.shape == "circle":
-        ax.add_patch(plt.Circle((0, 0), sc.arena.size / 2, fill=False, color="gray", lw=1.5))
-    for k, ob in enumerate(sc.arena.obstacles):
-        ax.add_patch(plt.Circle(ob.centre[:2], ob.radius, color="dimgray", alpha=0.5,
-                                label="obstacle" if k == 0 else None))  # fmt: skip
+    draw_environment(ax, sc)
     if "target" in traj and sc.mission.kind != "target":
         path = traj["target"].values
         ax.plot(path[:, 0], path[:, 1], color="red", lw=1.5, ls="--", label="target path")

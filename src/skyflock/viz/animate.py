@@ -1,0 +1,84 @@
+"""Animation of a recorded run: drones with their headings, optional communication links,
+the target, the arena and obstacles, and a clock. GIF needs nothing extra (Pillow, which
+matplotlib ships with); MP4 needs ffmpeg on the PATH."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib import animation
+from matplotlib.collections import LineCollection
+
+from skyflock.errors import ConfigError
+from skyflock.record import Trajectory, scenario_of
+from skyflock.sim.neighbors import pairs_within
+from skyflock.viz.overview import draw_environment
+
+
+def frame_indices(n_records: int, max_frames: int) -> np.ndarray:
+    """Record indices to draw: all of them, or ``max_frames`` evenly spaced (first and last)."""
+    if n_records <= max_frames:
+        return np.arange(n_records)
+    return np.unique(np.linspace(0, n_records - 1, max_frames).round().astype(int))
+
+
+def animate(traj: Trajectory, path: str | Path, links: bool = False, fps: int = 10,
+            max_frames: int = 200) -> Path:  # fmt: skip
+    """Write the animation to ``path`` (.gif or .mp4); returns the path."""
+    path = Path(path)
+    if path.suffix not in (".gif", ".mp4"):
+        raise ConfigError("--format", path.suffix, "gif or mp4")
+    if path.suffix == ".mp4" and not animation.writers.is_available("ffmpeg"):
+        raise ConfigError("--format", "mp4", "gif (ffmpeg is not installed for mp4)")
+    sc = scenario_of(traj)
+    pos, vel, act = traj.pos.values[..., :2], traj.vel.values[..., :2], traj.active.values
+    times = traj.time.values
+    frames = frame_indices(len(times), max_frames)
+    fig, ax = plt.subplots(figsize=(7, 7))
+    draw_environment(ax, sc)
+    span = np.concatenate([pos.reshape(-1, 2), *(
+        [traj["target"].values[:, :2]] if "target" in traj else [])])  # fmt: skip
+    lo, hi = span.min(axis=0), span.max(axis=0)
+    pad = 0.05 * (hi - lo).max() + 1.0
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    edges = LineCollection([], colors="tab:blue", linewidths=0.4, alpha=0.35)
+    ax.add_collection(edges)
+    scale = 0.04 * (hi - lo).max() / max(np.linalg.norm(vel, axis=-1).max(), 1e-9)
+    arrows = ax.quiver(pos[0, :, 0], pos[0, :, 1], vel[0, :, 0], vel[0, :, 1], color="black",
+                       angles="xy", scale_units="xy", scale=1 / scale, width=0.004)  # fmt: skip
+    landed = ax.scatter([], [], marker="x", color="gray", label="inactive")
+    target = ax.plot([], [], marker="*", ms=16, color="red", ls="", label="target")[0]
+    clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=12)
+    ax.set_title(f"{sc.swarm.count} drones, {sc.controller.name}")
+    ax.legend(loc="upper right", fontsize=9)
+
+    def draw(k: int):
+        live = act[k]
+        arrows.set_offsets(pos[k])
+        arrows.set_UVC(np.where(live, vel[k, :, 0], 0.0), np.where(live, vel[k, :, 1], 0.0))
+        landed.set_offsets(pos[k][~live] if (~live).any() else np.empty((0, 2)))
+        if links:
+            idx = np.flatnonzero(live)
+            ii, jj, _ = pairs_within(np.ascontiguousarray(pos[k][idx]), np.ones(idx.size, bool),
+                                     sc.comms.range, sc.arena.period)  # fmt: skip
+            edges.set_segments(np.stack([pos[k][idx[ii]], pos[k][idx[jj]]], axis=1))
+        if "target" in traj:
+            target.set_data([traj["target"].values[k, 0]], [traj["target"].values[k, 1]])
+        clock.set_text(f"t = {times[k]:.1f} s")
+        return arrows, landed, edges, target, clock
+
+    movie = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
+    writer = animation.PillowWriter(fps=fps) if path.suffix == ".gif" else \
+        animation.FFMpegWriter(fps=fps)  # fmt: skip
+    movie.save(path, writer=writer, dpi=90)
+    plt.close(fig)
+    return path
