@@ -116,3 +116,34 @@ def test_centroid_experiment(tmp_path):
     clean, dirty = table[table.outlier_fraction == 0], table[table.outlier_fraction == 0.2]
     assert (clean.centroid_error_m < clean.median_error_m).all()  # Gaussian: the mean wins
     assert (dirty.median_error_m < 0.6 * dirty.centroid_error_m).all()  # outliers: the median
+
+
+def test_table1_maps_every_entry(tmp_path):
+    result = REGISTRY["table1"].run(tmp_path)
+    table = pd.read_csv(result.data["parameters"], dtype=str)
+    assert set(table.symbol) >= {"N", "B_d", "m", "v0", "c_r", "d", "E"}
+    values = table.set_index("symbol")["skyflock value"]
+    assert values["N"] == "100" and float(values["v0"]) == 2.0 and values["m"] == "quad_1kg"
+
+
+@pytest.mark.slow
+def test_fig3_active_drones_fall_to_zero_at_the_battery_endurance(tmp_path):
+    from skyflock.config.sections import VEHICLE_PRESETS
+    from skyflock.sim.energy import rotor_power
+
+    result = REGISTRY["fig3"].run(tmp_path, quick=True, workers=2)
+    data = pd.read_csv(result.data["active"])
+    q = VEHICLE_PRESETS["quad_1kg"]
+    parasite = 0.5 * q["fuselage_drag_ratio"] * q["air_density"] * q["rotor_solidity"] * q[
+        "rotor_area"]  # fmt: skip
+
+    def endurance(v):  # the quick battery: 25 kJ, no reserve
+        p = rotor_power(v, q["profile_power"], q["induced_power"], q["tip_speed"],
+                        q["hover_induced_velocity"], parasite)  # fmt: skip
+        return 25000 * q["efficiency"] / p
+
+    for _, part in data.groupby(["d_m", "c_r_m"]):
+        active = part.sort_values("time_s")
+        assert (np.diff(active["active"]) <= 0).all()  # never increases
+        gone = active.time_s[active.active == 0].min()
+        assert endurance(0.0) - 3 <= gone <= endurance(6.0) + 3  # hover ... 6 m/s airspeed
