@@ -164,3 +164,15 @@ def test_crashed_drones_are_nobodys_neighbour():
 def test_bad_energies_are_config_errors(override, field):
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         load_scenario("default", ['vehicle.power_model="rotary_wing"', override])
+
+
+def test_overview_shows_the_fleet_and_its_energy():
+    from skyflock.viz.overview import overview
+
+    traj = simulate("tiny", ['vehicle.preset="quad_1kg"', "vehicle.battery_energy=3000",
+                             "vehicle.battery_reserve=0", "run.duration=40"])  # fmt: skip
+    fig = overview(traj)
+    fleet = next(ax for ax in fig.axes if ax.get_title() == "Fleet")
+    active = fleet.get_lines()[0].get_ydata()
+    assert active[0] == 12 and active[-1] == 0 and (np.diff(active) <= 0).all()
+    assert any(ax.get_ylabel() == "energy (kJ)" for ax in fig.axes)

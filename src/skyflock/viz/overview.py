@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -21,8 +22,8 @@ def overview(traj: Trajectory, path: str | Path | None = None):
         traj = add_time_series(traj)
     sc = scenario_of(traj)
     plt.rcParams.update({"font.size": 11})
-    fig = plt.figure(figsize=(13, 6.5), layout="constrained")
-    grid = fig.add_gridspec(2, 2, width_ratios=[1.15, 1])
+    fig = plt.figure(figsize=(13, 8.5), layout="constrained")
+    grid = fig.add_gridspec(3, 2, width_ratios=[1.15, 1])
     ax_xy = fig.add_subplot(grid[:, 0])
     _trajectories(ax_xy, traj, sc)
     ax_order = fig.add_subplot(grid[0, 1])
@@ -44,12 +45,12 @@ def overview(traj: Trajectory, path: str | Path | None = None):
     ax_dist.plot(t, traj.nn_mean, label="mean nearest-neighbour distance")
     ax_dist.axhline(sc.vehicle.collision_distance, color="red", ls="--",
                     label=f"collision distance ({sc.vehicle.collision_distance:g} m)")  # fmt: skip
-    ax_dist.set_xlabel("time (s)")
     ax_dist.set_ylabel("distance (m)")
     top = np.nanmax(traj.nn_mean.values) if np.isfinite(traj.nn_mean.values).any() else 10.0
     ax_dist.set_ylim(0, 1.5 * max(top, sc.vehicle.collision_distance))
     ax_dist.legend(loc="upper right", ncols=2, fontsize=9)
     ax_dist.grid(alpha=0.3)
+    _fleet(fig.add_subplot(grid[2, 1], sharex=ax_order), traj)
     fig.suptitle(
         f"skyflock: {sc.swarm.count} drones, {sc.controller.name}, "
         f"delay {sc.comms.delay:g} s, range {sc.comms.range:g} m, seed {sc.run.seed}"
@@ -58,6 +59,29 @@ def overview(traj: Trajectory, path: str | Path | None = None):
         fig.savefig(path, dpi=110)
         plt.close(fig)
     return fig
+
+
+def _fleet(ax, traj: Trajectory) -> None:
+    """Active drones over time, and the mean battery energy left when there is a battery."""
+    t = traj.time.values
+    ax.plot(t, traj.active.values.sum(axis=1), color="tab:green", label="active drones")
+    ax.set_ylim(0, 1.1 * traj.sizes["agent"])
+    ax.set_ylabel("active drones")
+    ax.set_xlabel("time (s)")
+    lines = ax.get_lines()
+    if "battery" in traj:
+        ax_energy = ax.twinx()
+        left = np.where(traj.active.values, traj.battery.values, np.nan)
+        with warnings.catch_warnings():  # records after the last landing have no value
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean = np.nanmean(left, axis=1) / 1e3
+        ax_energy.plot(t, mean, color="tab:purple", label="mean energy left (active)")
+        ax_energy.set_ylabel("energy (kJ)")
+        ax_energy.set_ylim(bottom=0)
+        lines += ax_energy.get_lines()
+    ax.legend(lines, [ln.get_label() for ln in lines], loc="lower left", fontsize=9)
+    ax.set_title("Fleet")
+    ax.grid(alpha=0.3)
 
 
 def draw_environment(ax, sc) -> None:
