@@ -22,18 +22,8 @@ import pandas as pd
 
 from skyflock.config import load_scenario
 from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+from skyflock.metrics.swarmlab import laplacian
 from skyflock.sim.init import placement
-from skyflock.sim.neighbors import pairs_within
-
-
-def laplacian(positions: np.ndarray, radius: float) -> np.ndarray:
-    """Graph Laplacian of the pairs within ``radius`` (unit weights)."""
-    n = len(positions)
-    ii, jj, _ = pairs_within(positions, np.ones(n, np.bool_), radius, 0.0)
-    lap = np.zeros((n, n))
-    lap[ii, jj] = lap[jj, ii] = -1.0
-    lap[np.arange(n), np.arange(n)] = -lap.sum(axis=1)
-    return lap
 
 
 def delay_margin(lap: np.ndarray) -> float:

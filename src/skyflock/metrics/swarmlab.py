@@ -34,6 +34,16 @@ def union(traj: Trajectory) -> xr.DataArray:
     return xr.DataArray(val, coords={"time": traj.time})
 
 
+def laplacian(positions: np.ndarray, radius: float, period: float = 0.0) -> np.ndarray:
+    """(N, N) Laplacian of the graph of pairs within ``radius`` (m), unit weights."""
+    n = len(positions)
+    ii, jj, _ = pairs_within(positions, np.ones(n, np.bool_), radius, period)
+    lap = np.zeros((n, n))
+    lap[ii, jj] = lap[jj, ii] = -1.0
+    lap[np.arange(n), np.arange(n)] = -lap.sum(axis=1)
+    return lap
+
+
 def connectivity(traj: Trajectory) -> xr.DataArray:
     """lambda_2(L) / N, the algebraic connectivity of the comm-range graph over N.
 
@@ -47,10 +57,6 @@ def connectivity(traj: Trajectory) -> xr.DataArray:
         n = idx.size
         if n < 2 or n > CONNECTIVITY_MAX_AGENTS:
             continue
-        ii, jj, _ = pairs_within(traj.pos.values[t, idx], np.ones(n, np.bool_), radius,
-                                 sc.arena.period)  # fmt: skip
-        lap = np.zeros((n, n))
-        lap[ii, jj] = lap[jj, ii] = -1.0
-        lap[np.arange(n), np.arange(n)] = -lap.sum(axis=1)
+        lap = laplacian(traj.pos.values[t, idx], radius, sc.arena.period)
         out[t] = np.linalg.eigvalsh(lap)[1] / n
     return xr.DataArray(out, coords={"time": traj.time})

@@ -25,6 +25,7 @@ import numpy as np
 
 from skyflock.config.schema import Scenario, to_ratio, to_watts
 from skyflock.sim.jit import kernel
+from skyflock.sim.neighbors import wrap_delta
 from skyflock.sim.rngkernel import hash_uniform
 
 LINKS = {"disk": 0, "lossy": 1, "sinr": 2}
@@ -90,10 +91,7 @@ def interference(m, pos, i, cand, count, refresh):
         j = cand[t]
         r2 = 0.0
         for a in range(pos.shape[1]):
-            d = pos[i, a] - pos[j, a]
-            if m.period > 0.0 and a < 2:
-                d -= m.period * np.floor(d / m.period + 0.5)
-            r2 += d * d
+            r2 += wrap_delta(pos[i, a] - pos[j, a], a, m.period) ** 2
         if r2 <= reach2 and transmits(m, refresh, j):
             total += mean_power(m, np.sqrt(r2))
     return total

@@ -158,10 +158,9 @@ def optimize(problem: Problem, directory: str | Path, workers: int | None = None
     )  # fmt: skip  (bad paths fail here)
     (directory / "evaluations").mkdir(parents=True, exist_ok=True)
     spec_file = directory / "optimize.json"
-    if spec_file.exists() and json.loads(spec_file.read_text()) != problem.to_dict():
-        existing = Problem.from_dict(json.loads(spec_file.read_text()))
-        if existing.to_dict() | {"budget": 0} != problem.to_dict() | {"budget": 0}:
-            raise ConfigError("--out", str(directory), "a new directory, or --resume for this one")
+    same = json.loads(json.dumps(problem.to_dict())) | {"budget": None}  # may be raised
+    if spec_file.exists() and json.loads(spec_file.read_text()) | {"budget": None} != same:
+        raise ConfigError("--out", str(directory), "a new directory, or --resume for this one")
     spec_file.write_text(json.dumps(problem.to_dict(), indent=1))
     opt = _optimizer(problem)
     sweep = Sweep(problem.base, problem.overrides)

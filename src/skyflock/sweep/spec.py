@@ -182,8 +182,6 @@ def _points(sweep: Sweep) -> list[dict[str, Any]]:
 
 def expand(sweep: Sweep) -> list[Task]:
     """Every task of the sweep, each scenario validated now (bad paths fail here)."""
-    if not sweep.axes and sweep.replicates < 1:
-        raise ConfigError("--replicates", sweep.replicates, ">= 1")
     if sweep.replicates < 1:
         raise ConfigError("--replicates", sweep.replicates, ">= 1")
     tasks = []
