@@ -147,3 +147,51 @@ def test_fig3_active_drones_fall_to_zero_at_the_battery_endurance(tmp_path):
         assert (np.diff(active["active"]) <= 0).all()  # never increases
         gone = active.time_s[active.active == 0].min()
         assert endurance(0.0) - 3 <= gone <= endurance(6.0) + 3  # hover ... 6 m/s airspeed
+
+
+@pytest.mark.slow
+def test_fig2_delay_slows_the_flock_and_interference_grows_with_n(tmp_path):
+    from skyflock.experiments.fig2 import QUICK
+
+    result = REGISTRY["fig2"].run(tmp_path, quick=True, workers=2)
+    data = pd.read_csv(result.data["runs"])
+    assert np.isfinite(data.arrival_s).all()
+    # no flock arrives faster than its cruise speed v0 = 2 m/s (10 % margin for noise):
+    # 500 m to go, arrival counted R + d = 34 m out
+    assert (data.arrival_s >= (500.0 - 34.0) / 2.2).all()
+    quiet = data[(data.panel == "noise") & (data.outer_noise == 0)]
+    vas = quiet[quiet.algorithm == "vasarhelyi"].set_index("delay_s").arrival_s
+    assert vas[max(QUICK["delays"])] > vas[0.0] + 30  # the delay costs time
+    sinr = data[data.panel == "sinr"].groupby(["algorithm", "sinr_threshold", "N"])
+    share = sinr.link_success.mean().unstack("N")
+    assert (share[25] > share[100]).all()  # more drones, more interference
+    by_threshold = share.groupby(level="algorithm")
+    assert all((part.loc[(name, "0 dB")] > part.loc[(name, "10 dB")]).all()
+               for name, part in by_threshold)  # fmt: skip
+    again = REGISTRY["fig2"].run(tmp_path, quick=True, workers=2)  # resumes, runs nothing new
+    pd.testing.assert_frame_equal(pd.read_csv(again.data["runs"]), data)
+
+
+@pytest.mark.slow
+def test_fig4_same_target_for_both_schemes_and_plausible_paths(tmp_path):
+    result = REGISTRY["fig4"].run(tmp_path, quick=True, workers=2)
+    data = pd.read_csv(result.data["runs"])
+    assert set(data.scheme) == {"tracking (proposed)", "implicit leaders"}
+    np.testing.assert_allclose(data.traffic_intensity, data.N * 8.4**2 / 400.0**2)  # N c_r^2/A
+    assert ((data.path_ratio > 0.5) & (data.path_ratio < 1.5)).all()
+    assert (data.off_target_share.between(0, 1)).all()
+    proposed = data[data.scheme == "tracking (proposed)"]
+    assert (proposed.n_clusters == 1).all()  # the whole flock keeps together
+    paths = pd.read_csv(result.data["trajectories"])
+    assert paths.target_path_m.nunique() == 1  # one target path for both schemes
+
+
+def test_faults_experiment(tmp_path):
+    result = REGISTRY["faults"].run(tmp_path, quick=True)
+    errors = pd.read_csv(result.data["errors"]).set_index(["estimator", "compensated"])
+    assert (errors.filter(like="|Δ") < 0.15).all().all()
+    dev = errors["deviation (m/s)"]
+    # without compensation the estimate does not act: batch and rls fly the same flight
+    assert dev[("batch", False)] == pytest.approx(dev[("rls", False)], rel=1e-12)
+    for est in ("batch", "rls"):
+        assert dev[(est, True)] < 0.6 * dev[(est, False)]

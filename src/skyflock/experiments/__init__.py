@@ -1,6 +1,16 @@
 """The paper's experiments and the theory checks, as library functions (see base.py)."""
 
-from skyflock.experiments import centroid, delay, lyapunov, paper, poisson, vicsek  # noqa: F401
+from skyflock.experiments import (  # noqa: F401
+    centroid,
+    delay,
+    faults,
+    fig2,
+    fig4,
+    lyapunov,
+    paper,
+    poisson,
+    vicsek,
+)
 from skyflock.experiments.base import REGISTRY, Result, experiment
 
 __all__ = ["REGISTRY", "Result", "experiment"]

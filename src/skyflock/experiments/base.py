@@ -51,6 +51,30 @@ def save_table(result: Result, out: Path, key: str, table: pd.DataFrame) -> Path
     return path
 
 
+def sweep_dir(out: Path, key: str, quick: bool) -> Path:
+    return Path(out) / "sweeps" / (f"{key}_quick" if quick else key)
+
+
+def sweep_table(out: Path, key: str, sweep, quick: bool, workers=None,
+                scheduler=None) -> pd.DataFrame:  # fmt: skip
+    """Run ``sweep`` in ``sweep_dir(out, key, quick)`` and return its per-task table.
+
+    An interrupted experiment continues where it stopped; a directory left by a different
+    sweep definition (older code) is replaced.
+    """
+    import shutil
+
+    from skyflock.sweep import expand, run_sweep, store
+
+    directory = sweep_dir(out, key, quick)
+    if (directory / store.MANIFEST).exists():
+        old, tasks = store.load(directory)
+        if old != sweep or tasks != expand(sweep):
+            shutil.rmtree(directory)
+    run_sweep(sweep, directory, workers=workers, scheduler=scheduler)
+    return store.table(directory)
+
+
 def save_figure(result: Result, out: Path, fig, key: str = "") -> list[Path]:
     """Write ``fig`` as PNG and SVG under ``out``; returns both paths."""
     import matplotlib.pyplot as plt
@@ -64,12 +88,12 @@ def save_figure(result: Result, out: Path, fig, key: str = "") -> list[Path]:
     return paths
 
 
-def figure(width: float = 7.0, height: float = 4.5):
-    """A figure with readable fonts (Agg backend)."""
+def figure(width: float = 7.0, height: float = 4.5, rows: int = 1, cols: int = 1):
+    """A figure and its axes (an array for several panels), readable fonts, Agg backend."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     plt.rcParams.update({"font.size": 11, "axes.titlesize": 12, "legend.fontsize": 10})
-    return plt.subplots(figsize=(width, height))
+    return plt.subplots(rows, cols, figsize=(width, height), squeeze=rows * cols == 1)

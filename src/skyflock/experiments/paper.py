@@ -7,15 +7,23 @@ cut-off) and several target sizes c_r, with battery drain and crash mode on, as 
 
 from __future__ import annotations
 
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from skyflock.config import load_scenario
-from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
-from skyflock.sweep import Sweep, run_sweep, store
+from skyflock.experiments.base import (
+    Result,
+    experiment,
+    figure,
+    save_figure,
+    save_table,
+    sweep_dir,
+    sweep_table,
+)
+from skyflock.record import load_trajectory
+from skyflock.sweep import Sweep
 from skyflock.sweep.spec import Axis
 
 TABLE1 = [
@@ -68,19 +76,15 @@ def fig3(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result
                                    Axis("mission.radius", "grid", radii)), 1, 3,
                   trajectories=True)  # fmt: skip
     result = Result("fig3")
-    with tempfile.TemporaryDirectory() as tmp:
-        directory = Path(tmp) / "fig3"
-        run_sweep(sweep, directory, workers=workers, scheduler=scheduler)
-        rows = store.table(directory)
-        curves = []
-        for _, row in rows.iterrows():
-            from skyflock.record import load_trajectory
-
-            traj = load_trajectory(directory / "trajectories" / f"{row.task_id}.nc")
-            curves.append(pd.DataFrame({"d_m": row["mission.slowdown"],
-                                        "c_r_m": row["mission.radius"],
-                                        "time_s": traj.time.values,
-                                        "active": traj.active.values.sum(axis=1)}))  # fmt: skip
+    rows = sweep_table(out, "fig3", sweep, quick, workers, scheduler)
+    directory = sweep_dir(out, "fig3", quick)
+    curves = []
+    for _, row in rows.iterrows():
+        traj = load_trajectory(directory / "trajectories" / f"{row.task_id}.nc")
+        curves.append(pd.DataFrame({"d_m": row["mission.slowdown"],
+                                    "c_r_m": row["mission.radius"],
+                                    "time_s": traj.time.values,
+                                    "active": traj.active.values.sum(axis=1)}))  # fmt: skip
     data = pd.concat(curves, ignore_index=True)
     save_table(result, out, "active", data)
     fig, ax = figure()

@@ -4,13 +4,19 @@ Fig. 2a), in the classic mode of the ``vicsek1995`` preset, run as a sweep."""
 from __future__ import annotations
 
 import math
-import tempfile
 from pathlib import Path
 
 import pandas as pd
 
-from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
-from skyflock.sweep import Sweep, run_sweep, store
+from skyflock.experiments.base import (
+    Result,
+    experiment,
+    figure,
+    save_figure,
+    save_table,
+    sweep_table,
+)
+from skyflock.sweep import Sweep
 from skyflock.sweep.spec import Axis
 
 FULL = {"counts": (40, 100, 400, 4000), "etas": tuple(0.25 * k for k in range(1, 21)),
@@ -36,13 +42,10 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     settings = QUICK if quick else FULL
     result = Result("vicsek_transition")
     tables = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for k, sweep in enumerate(sweeps(settings)):
-            directory = Path(tmp) / str(k)
-            run_sweep(sweep, directory, workers=workers, scheduler=scheduler)
-            rows = store.table(directory)
-            rows["N"] = settings["counts"][k]
-            tables.append(rows[["N", "controller.eta", "replicate", "v_a"]])
+    for n, sweep in zip(settings["counts"], sweeps(settings), strict=True):
+        rows = sweep_table(out, f"vicsek_{n}", sweep, quick, workers, scheduler)
+        rows["N"] = n
+        tables.append(rows[["N", "controller.eta", "replicate", "v_a"]])
     data = pd.concat(tables, ignore_index=True).rename(columns={"controller.eta": "eta"})
     means = data.groupby(["N", "eta"], as_index=False)["v_a"].mean()
     save_table(result, out, "order", means)

@@ -44,6 +44,39 @@ def time_to_target(traj: Trajectory, fraction: float = 0.9, radius: float | None
     return float(traj.time.values[hits[0]]) if hits.size else None
 
 
+def centroid_arrival(traj: Trajectory, radius: float | None = None):
+    """First record time (s) at which the centroid of the active agents (Eq. 6) is within
+    ``radius`` (default: mission.radius + mission.slowdown) of the target; None if never.
+
+    The paper's "time to reach the target point" (Fig. 2) read for the swarm as a whole; it
+    does not depend on how many drones fit inside the target area.
+    """
+    sc = scenario_of(traj)
+    radius = sc.mission.radius + sc.mission.slowdown if radius is None else radius
+    hits = np.flatnonzero(centroid_distance(traj).values <= radius)
+    return float(traj.time.values[hits[0]]) if hits.size else None
+
+
+def tracking_error(traj: Trajectory, radius: float | None = None) -> tuple[float, float]:
+    """(mean centroid-to-target distance in m, share of records with the centroid farther
+    than ``radius`` from the target) over the records of ``traj`` (the summary passes its
+    steady window).
+
+    The "path measurement and error rate" of Su, Wang and Lin 2009 as the paper uses it
+    (Fig. 4), read as the tracking error of the flock's centre and how often the flock is
+    off its target (docs/model.md, mission metrics).
+    """
+    sc = scenario_of(traj)
+    radius = sc.mission.radius + sc.mission.slowdown if radius is None else radius
+    dist = centroid_distance(traj).values
+    return float(dist.mean()), float((dist > radius).mean())
+
+
+def target_path_length(traj: Trajectory) -> float:
+    """Length (m) of the recorded target path (0 for a static target)."""
+    return float(np.linalg.norm(np.diff(target_positions(traj), axis=0), axis=-1).sum())
+
+
 def path_length(traj: Trajectory) -> xr.DataArray:
     """Length (m) of each agent's recorded path: the sum of straight segments between records.
 

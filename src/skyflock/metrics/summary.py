@@ -8,7 +8,14 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock.metrics.graph import graph_metrics
-from skyflock.metrics.mission import centroid_distance, path_length, time_to_target
+from skyflock.metrics.mission import (
+    centroid_arrival,
+    centroid_distance,
+    path_length,
+    target_path_length,
+    time_to_target,
+    tracking_error,
+)
 from skyflock.metrics.order import (
     obstacle_clearance,
     phi_coll,
@@ -128,8 +135,12 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
     if scenario_of(traj).mission.has_target:
         reached = time_to_target(full)
         out["time_to_target_s"] = float("nan") if reached is None else reached
+        arrived = centroid_arrival(full)
+        out["centroid_arrival_s"] = float("nan") if arrived is None else arrived
         out["centroid_distance_end_m"] = float(centroid_distance(full)[-1])
+        out["tracking_error_m"], out["off_target_share"] = tracking_error(w)
         out["path_length_mean_m"] = float(path_length(full).mean())
+        out["target_path_m"] = target_path_length(full)
     return out
 
 

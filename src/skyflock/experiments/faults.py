@@ -1,0 +1,121 @@
+"""``faults``: online least-squares estimates of actuator faults (the paper's Eqs. 11-13,
+a_r = alpha_f + beta_f a_c) over time, with and without compensation.
+
+A 30-drone ``default`` flock in a 200 m arena; three drones get an additive fault
+alpha_f = (1.0, -0.6) m/s^2 and a multiplicative beta_f = 0.5 from t = 20 s. Each drone
+estimates its own fault from its commanded and realised accelerations (batch least squares over
+a 10 s window, or recursive least squares with forgetting 0.995; docs/model.md section 14).
+With compensation on, the drone divides out the estimate before actuating.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from skyflock import simulate
+from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+
+FAULTY = (0, 1, 2)
+TRUTH = {"alpha_x": 1.0, "alpha_y": -0.6, "beta": 0.5}
+START = 20.0
+BASE = ("swarm.count=30", "swarm.extent=150", "arena.size=200", "noise.outer=0.01",
+        f"faults.agents={list(FAULTY)}", "faults.additive=[1.0, -0.6]",
+        "faults.multiplicative=0.5", f"faults.start={START}")  # fmt: skip
+
+
+def series(estimator: str, compensate: bool, duration: float) -> pd.DataFrame:
+    """Per record: the median estimate over the faulty drones (NaN while not identifiable)
+    and their mean speed deviation from the healthy drones' mean velocity (m/s)."""
+    traj = simulate("default", [*BASE, f'faults.estimator="{estimator}"',
+                                f"faults.compensate={str(compensate).lower()}",
+                                f"run.duration={duration}"], metrics=False)  # fmt: skip
+    est = traj.fault_estimate.values[:, list(FAULTY)]
+    with warnings.catch_warnings():  # all-NaN records: not identifiable yet
+        warnings.simplefilter("ignore", RuntimeWarning)
+        median = np.nanmedian(est, axis=1)
+    vel = traj.vel.values
+    healthy = np.setdiff1d(np.arange(vel.shape[1]), FAULTY)
+    deviation = np.linalg.norm(vel[:, list(FAULTY)] - vel[:, healthy].mean(axis=1)[:, None],
+                               axis=-1).mean(axis=1)  # fmt: skip
+    frame = pd.DataFrame(median, columns=list(traj.param.values))
+    return frame.assign(time_s=traj.time.values, estimator=estimator, compensate=compensate,
+                        deviation_m_s=deviation)  # fmt: skip
+
+
+def plot(data: pd.DataFrame):
+    fig, axes = figure(13.0, 8.0, 2, 3)
+    for (est, comp), part in data.groupby(["estimator", "compensate"]):
+        style = {"color": "C0" if est == "rls" else "C1", "linestyle": "-" if comp else ":"}
+        label = f"{est}, {'compensated' if comp else 'not compensated'}"
+        for ax, key in zip(axes[0], TRUTH, strict=True):
+            ax.plot(part.time_s, part[key], label=label, **style)
+        axes[1][0].plot(part.time_s, part.deviation_m_s.rolling(10, min_periods=1).mean(),
+                        label=label, **style)  # fmt: skip
+    units = {"alpha_x": "α_x (m/s²)", "alpha_y": "α_y (m/s²)", "beta": "β (-)"}
+    for ax, (key, value) in zip(axes[0], TRUTH.items(), strict=True):
+        ax.axhline(value, color="k", lw=1, ls="--", label="injected")
+        ax.axvline(START, color="0.6", lw=1)
+        ax.set_ylabel(f"estimated {units[key]}")
+        ax.set_xlabel("time (s)")
+        ax.set_title(f"{units[key]}: median over the faulty drones")
+    axes[0][0].legend(fontsize=8)
+    axes[1][0].axvline(START, color="0.6", lw=1)
+    axes[1][0].set_xlabel("time (s)")
+    axes[1][0].set_ylabel("|v_faulty − mean v_healthy| (m/s)")
+    axes[1][0].set_title("faulty drones off the flock's velocity (10-record mean)")
+    axes[1][0].legend(fontsize=8)
+    errors = error_table(data)
+    labels = [f"{e}\n{'comp.' if c else 'no comp.'}" for e, c in
+              zip(errors.estimator, errors.compensated, strict=True)]  # fmt: skip
+    x = np.arange(len(errors))
+    for k, key in enumerate(TRUTH):
+        axes[1][1].bar(x + (k - 1) * 0.25, errors[f"|Δ{key}|"], 0.25, label=units[key])
+    axes[1][1].set_ylabel("mean |estimate − injected|")
+    axes[1][2].bar(x, errors["deviation (m/s)"], 0.5, color="C2")
+    axes[1][2].set_ylabel("velocity deviation (m/s)")
+    for ax in axes[1][1:]:
+        ax.set_xticks(x, labels)
+        ax.set_title("last quarter of the run")
+    axes[1][1].legend(fontsize=8)
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def error_table(data: pd.DataFrame) -> pd.DataFrame:
+    """Per run: mean |estimate - truth| and the mean deviation over the last quarter."""
+    rows = []
+    for (est, comp), part in data.groupby(["estimator", "compensate"]):
+        late = part[part.time_s >= 0.75 * part.time_s.max()]
+        rows.append({"estimator": est, "compensated": comp,
+                     **{f"|Δ{k}|": float(np.nanmean(np.abs(late[k] - v)))
+                        for k, v in TRUTH.items()},
+                     "deviation (m/s)": float(late.deviation_m_s.mean())})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+@experiment("faults", "Least-squares estimates of actuator faults, with and without compensation")
+def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
+    duration = 200.0 if quick else 600.0
+    result = Result("faults")
+    data = pd.concat([series(est, comp, duration) for est in ("batch", "rls")
+                      for comp in (False, True)], ignore_index=True)  # fmt: skip
+    save_table(result, out, "series", data)
+    errors = error_table(data)
+    save_table(result, out, "errors", errors)
+    save_figure(result, out, plot(data))
+    before = data[(data.time_s < START) & (data.time_s > 5)].deviation_m_s.mean()
+    worst = errors[[c for c in errors.columns if c.startswith("|Δ")]].to_numpy().max()
+    off = errors.groupby("compensated")["deviation (m/s)"].mean()
+    result.finding = (
+        f"Both estimators recover the injected α_f = (1.0, -0.6) m/s² and β_f = 0.5 within "
+        f"{worst:.3f} over the last quarter of the run. Compensation brings the faulty drones' "
+        f"velocity deviation from {off[False]:.2f} to {off[True]:.2f} m/s (before the fault: "
+        f"{before:.2f} m/s)."
+    )
+    return result
