@@ -40,8 +40,55 @@ def test_consensus_convergence_flips_at_the_analytic_margin():
 def test_delay_margin_experiment(tmp_path):
     result = REGISTRY["delay_margin"].run(tmp_path, quick=True)
     table = pd.read_csv(result.data["runs"])
-    assert list(table["converges"]) == [True, True, False]
+    margined = table[(table.placement == "whole-state") | table.model.str.startswith("agent")]
+    assert len(margined) == 5
+    assert (margined.converges == (margined.tau_over_margin < 1)).all()  # flips at the margin
+    neighbour = table[(table.placement == "neighbour-only") & table.model.str.startswith("first")]
+    assert neighbour.converges.all() and neighbour.tau_over_margin.max() >= 5  # no margin
+    pair = table[table.model.str.startswith("agent pair")]
+    # skyflock's pair follows the delay equation; explicit Euler adds w^2 dt / 2 of growth
+    euler = 2 * pair.k_p.iloc[0] * 0.001 / 2
+    np.testing.assert_allclose(pair.rate_simulated_per_s, pair.rate_theory_per_s + euler,
+                               atol=0.005)  # fmt: skip
     assert all(p.exists() for p in result.figures)
+
+
+def second_order(adj, k_p, k_v, tau, duration, own_delayed, dt=1e-3):
+    """x'' = -(k_p + k_v d/dt)(D x_own - A x(t - tau)) by semi-implicit Euler (Laplacian
+    coupling; x_own delayed too when ``own_delayed``); returns |x - mean x| over time."""
+    n, lag = len(adj), round(tau / dt)
+    deg = adj.sum(axis=1)
+    x = np.random.default_rng(5).normal(size=n) * 0.01
+    v = np.zeros(n)
+    hist_x, hist_v = np.repeat(x[None], lag + 1, 0), np.repeat(v[None], lag + 1, 0)
+    out = []
+    for k in range(round(duration / dt)):
+        old_x, old_v = hist_x[k % (lag + 1)], hist_v[k % (lag + 1)]
+        own_x, own_v = (old_x, old_v) if own_delayed else (x, v)
+        u = -k_p * (deg * own_x - adj @ old_x) - k_v * (deg * own_v - adj @ old_v)
+        hist_x[k % (lag + 1)], hist_v[k % (lag + 1)] = x, v
+        v = v + dt * u
+        x = x + dt * v
+        out.append(np.linalg.norm(x - x.mean()))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("own_delayed", [False, True])
+def test_second_order_margins_on_a_ring_match_linear_simulation(own_delayed):
+    from skyflock.experiments.delay import pair_margin, regular_mode_margin, whole_state_margin
+
+    n, k_p, k_v = 8, 4.0, 0.5
+    adj = np.roll(np.eye(n), 1, axis=1) + np.roll(np.eye(n), -1, axis=1)
+    mus = 2 * np.cos(2 * np.pi * np.arange(1, n) / n)  # adjacency eigenvalues but the 2
+    if own_delayed:
+        margin = min(whole_state_margin(k_p, k_v, 2 - mu) for mu in mus)
+    else:
+        margin = min(regular_mode_margin(k_p, k_v, 2.0, mu) for mu in mus)
+    assert regular_mode_margin(1.0, 0.2, 1.0, -1.0) == pytest.approx(pair_margin(1.0, 0.2))
+    below = second_order(adj, k_p, k_v, 0.8 * margin, 60.0, own_delayed)
+    above = second_order(adj, k_p, k_v, 1.2 * margin, 60.0, own_delayed)
+    assert below[-2000:].max() < below[:2000].max()
+    assert above[-2000:].max() > 3 * above[:2000].max()
 
 
 def test_pair_probability_in_a_square_matches_monte_carlo():

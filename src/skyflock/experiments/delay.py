@@ -7,9 +7,17 @@ uses its own state with the same delay as its neighbours'). The eigenmode of lam
 becomes oscillatory at tau*: s = i pi / (2 tau*) solves s + lambda_max e^{-s tau} = 0.
 
 This is not how skyflock's agent model places the delay (neighbours' data are delayed, the
-agent's own state is current; docs/model.md section 3); the derivation for that placement is in
-docs/stability.md. The graph here is the communication graph of the ``default`` preset's
-initial placement, so the margin is the one of that swarm's topology.
+agent's own state is current; docs/model.md section 3). For that placement first-order
+consensus has no delay margin at all, and the second-order agent pair (Olfati-Saber's lattice
+linearised, k_p and k_v from ``olfati_saber.link_gains``) has
+
+    tau*_pair = 2 atan(k_v sqrt(2 / k_p)) / sqrt(2 k_p)         (neighbour-only delay)
+
+against tau* = atan(k_v w / k_p) / w, w^4 = 4 (k_p^2 + k_v^2 w^2), with a whole-state delay
+(derivations in docs/stability.md). The pair is simulated with skyflock itself (the
+``olfati2006`` controller, 1 ms steps, every step refreshed) just below and above tau*_pair.
+The graph of the consensus part is the communication graph of the ``default`` preset's
+initial placement, so that margin is the one of that swarm's topology.
 """
 
 from __future__ import annotations
@@ -20,9 +28,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from skyflock.api import simulate
 from skyflock.config import load_scenario
 from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
 from skyflock.metrics.swarmlab import laplacian
+from skyflock.sim.controllers.olfati_saber import link_gains
 from skyflock.sim.init import placement
 
 
@@ -32,10 +42,14 @@ def delay_margin(lap: np.ndarray) -> float:
 
 
 def simulate_consensus(lap: np.ndarray, tau: float, duration: float, x0: np.ndarray,
-                       steps_per_delay: int = 200) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+                       steps_per_delay: int = 200,
+                       neighbour_only: bool = False) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Integrate x' = -L x(t - tau) (x = x0 for t <= 0) by explicit Euler with
     tau / dt = ``steps_per_delay`` (the delayed state is the one steps_per_delay + 1 steps
-    back, a delay of tau + dt); returns times (s) and the disagreement |x - mean(x)|."""
+    back, a delay of tau + dt); returns times (s) and the disagreement |x - mean(x)|.
+    With ``neighbour_only``, x' = -D x(t) + A x(t - tau) (own state current, as skyflock)."""
+    degree = np.diag(lap) if neighbour_only else np.zeros(len(lap))
+    coupling = lap - np.diag(degree)  # -A when neighbour_only, else L
     dt = tau / steps_per_delay
     n_steps = round(duration / dt)
     history = np.repeat(x0[None], steps_per_delay + 1, axis=0)  # ring of delayed states
@@ -44,49 +58,186 @@ def simulate_consensus(lap: np.ndarray, tau: float, duration: float, x0: np.ndar
     out[0] = np.linalg.norm(x - x.mean())
     for k in range(n_steps):
         slot = k % (steps_per_delay + 1)  # holds x from steps_per_delay + 1 steps ago
-        step = dt * (lap @ history[slot])
+        step = dt * (coupling @ history[slot] + degree * x)
         history[slot] = x
         x = x - step
         out[k + 1] = np.linalg.norm(x - x.mean())
     return np.arange(n_steps + 1) * dt, out
 
 
+def pair_margin(k_p: float, k_v: float) -> float:
+    """tau* (s) of the agent pair with a neighbour-only delay: the difference mode
+    s^2 + (k_v s + k_p)(1 + e^{-s tau}) = 0 crosses the imaginary axis at w = sqrt(2 k_p)."""
+    omega = math.sqrt(2.0 * k_p)
+    return 2.0 * math.atan(k_v * omega / k_p) / omega
+
+
+def pair_root(k_p: float, k_v: float, tau: float) -> complex:
+    """The rightmost root (1/s) of the pair's difference mode s^2 + (k_v s + k_p)(1 + e^{-s tau})
+    = 0, by Newton's method from the delay-free root -k_v + i sqrt(2 k_p - k_v^2)."""
+    s = complex(-k_v, math.sqrt(max(2.0 * k_p - k_v * k_v, 0.0)))
+    for _ in range(100):
+        e = np.exp(-s * tau)
+        f = s * s + (k_v * s + k_p) * (1.0 + e)
+        step = f / (2.0 * s + k_v * (1.0 + e) - (k_v * s + k_p) * tau * e)
+        s -= step
+        if abs(step) < 1e-14:
+            break
+    return complex(s)
+
+
+def growth_rate(t: np.ndarray, signal: np.ndarray, window: float = 2.0) -> float:
+    """Exponential growth rate (1/s) of an oscillation: a line through the log of its
+    envelope (the largest |signal| per ``window`` s), skipping the first two windows."""
+    per = max(round(float(window / (t[1] - t[0]))), 1)
+    n = len(signal) // per * per
+    env = np.abs(signal[:n]).reshape(-1, per).max(axis=1)
+    times = t[:n].reshape(-1, per)[:, 0]
+    return float(np.polyfit(times[2:], np.log(env[2:]), 1)[0])
+
+
+def whole_state_margin(k_p: float, k_v: float, lam: float) -> float:
+    """tau* (s) of the mode s^2 + lam (k_v s + k_p) e^{-s tau} = 0 (second-order consensus,
+    whole-state delay, Laplacian eigenvalue lam; the pair has lam = 2)."""
+    a = (lam * k_v) ** 2
+    omega = math.sqrt((a + math.sqrt(a * a + 4.0 * (lam * k_p) ** 2)) / 2.0)
+    return math.atan(k_v * omega / k_p) / omega
+
+
+def regular_mode_margin(k_p: float, k_v: float, degree: float, mu: float) -> float:
+    """tau* (s) of s^2 + (k_v s + k_p)(degree - mu e^{-s tau}) = 0: second-order consensus
+    with a neighbour-only delay on a degree-regular graph, adjacency eigenvalue mu
+    (|mu| <= degree); inf if the mode never reaches the imaginary axis. On s = i w the
+    crossing needs |degree - w^2 / (k_p + i k_v w)| = |mu|; the delay is the phase over w."""
+    from scipy.optimize import brentq
+
+    def gap(w):
+        return abs(degree - w * w / (k_p + 1j * k_v * w)) - abs(mu)
+
+    grid = np.geomspace(1e-6, 1e3, 20000) * math.sqrt(k_p)
+    values = np.array([gap(w) for w in grid])
+    best = math.inf
+    for k in np.flatnonzero(np.sign(values[:-1]) != np.sign(values[1:])):
+        w = brentq(gap, grid[k], grid[k + 1], xtol=1e-14)
+        rotation = (degree - w * w / (k_p + 1j * k_v * w)) / mu  # = e^{-i w tau}
+        best = min(best, (-np.angle(rotation)) % (2 * math.pi) / w)
+    return best
+
+
+def simulate_pair(delay: float, duration: float, start_gap: float = 0.02):
+    """Two ``olfati2006`` agents (no target, ideal sensing, 1 ms steps, every step refreshed)
+    starting at rest ``start_gap`` m beyond the lattice distance (small: phi_alpha is linear
+    only within about 0.1 m of it), with a neighbour-only delay (s). Returns record times (s)
+    and the distance error |q_2 - q_1| - d (m)."""
+    sc = load_scenario("olfati2006")
+    d = sc.controller.d
+    spacing = d + start_gap  # a 2 x 2 grid with no jitter puts agents 0 and 1 this far apart
+    traj = simulate("olfati2006", [
+        "swarm.count=2", 'swarm.placement="grid"', f"swarm.extent={2 * spacing}",
+        f"swarm.min_separation={spacing}", "swarm.speed=0", 'mission.kind="none"',
+        "run.dt=0.001", "sensing.refresh_period=0.001",
+        f"comms.delay={delay}", f"run.duration={duration}", "run.record_interval=0.01"],
+        metrics=False)  # fmt: skip
+    gap = np.linalg.norm(traj.pos.values[:, 1] - traj.pos.values[:, 0], axis=-1) - d
+    return traj.time.values, gap
+
+
+def pair_runs(factors, duration: float) -> tuple[float, pd.DataFrame, dict]:
+    """The pair's margin and runs at ``factors`` x margin (rounded to whole 1 ms steps)."""
+    sc = load_scenario("olfati2006")
+    k_p, k_v = link_gains(sc.controller, sc.controller.d)
+    margin = pair_margin(k_p, k_v)
+    rows, curves = [], {}
+    for factor in factors:
+        delay = round(factor * margin, 3)
+        t, gap = simulate_pair(delay, duration)
+        curves[factor] = (t, gap)
+        tail = int(0.9 * len(gap))
+        rows.append({"model": "agent pair, second order", "placement": "neighbour-only",
+                     "margin_s": margin, "k_p": k_p, "k_v": k_v, "tau_s": delay,
+                     "tau_over_margin": delay / margin,
+                     "amplitude_start": float(abs(gap[0])),
+                     "amplitude_end": float(np.abs(gap[tail:]).max()),
+                     "converges": bool(np.abs(gap[tail:]).max() < abs(gap[0])),
+                     "rate_theory_per_s": pair_root(k_p, k_v, delay).real,
+                     "rate_simulated_per_s": growth_rate(t, gap)})  # fmt: skip
+    return margin, pd.DataFrame(rows), curves
+
+
 @experiment(
-    "delay_margin", "Consensus delay margin pi/(2 lambda_max): converge below, diverge above"
+    "delay_margin",
+    "Delay margins of consensus and of the agent pair: converge below, diverge above",
 )
 def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
+    result = Result("delay_margin")
+    consensus, curves = consensus_runs(quick)
+    pair_margin_s, pair, pair_curves = pair_runs((0.75, 1.25), 40.0 if quick else 80.0)
+    sc = load_scenario("olfati2006")
+    k_p, k_v = link_gains(sc.controller, sc.controller.d)
+    margins = pd.DataFrame([
+        {"model": "first-order consensus", "placement": "whole-state",
+         "margin_s": consensus.margin_s[0], "source": "Olfati-Saber & Murray 2004"},
+        {"model": "first-order consensus", "placement": "neighbour-only", "margin_s": math.inf,
+         "source": "docs/stability.md (regular graphs)"},
+        {"model": "agent pair, second order", "placement": "whole-state",
+         "margin_s": whole_state_margin(k_p, k_v, 2.0), "source": "docs/stability.md"},
+        {"model": "agent pair, second order", "placement": "neighbour-only",
+         "margin_s": pair_margin_s, "source": "docs/stability.md, as skyflock"}])  # fmt: skip
+    save_table(result, out, "margins", margins)
+    save_table(result, out, "runs", pd.concat([consensus, pair], ignore_index=True))
+    fig, axes = figure(13.0, 4.8, 1, 2)
+    margin = consensus.margin_s[0]
+    for (factor, placed), (t, spread) in curves.items():
+        axes[0][0].semilogy(t / margin, spread / spread[0], label=f"τ = {factor:g} τ*, {placed}",
+                            linestyle="-" if placed == "whole-state" else "--")  # fmt: skip
+    axes[0][0].set_xlabel("time / τ*")
+    axes[0][0].set_ylabel("disagreement |x − x̄| / initial")
+    axes[0][0].set_title(f"First-order consensus, N = "
+                         f"{consensus.n_agents[0]}: τ* = {margin * 1e3:.2f} ms")  # fmt: skip
+    for (t, gap), row in zip(pair_curves.values(), pair.itertuples(), strict=True):
+        axes[0][1].plot(t, gap, lw=0.8, label=f"τ = {row.tau_s * 1e3:.0f} ms = "
+                        f"{row.tau_over_margin:.2f} τ*")  # fmt: skip
+    axes[0][1].set_xlabel("time (s)")
+    axes[0][1].set_ylabel("pair distance − d (m)")
+    axes[0][1].set_title(f"skyflock Olfati-Saber pair, neighbour-only delay: "
+                         f"τ* = {pair_margin_s * 1e3:.1f} ms")  # fmt: skip
+    for ax in axes.flat:
+        ax.grid(alpha=0.3, which="both")
+        ax.legend()
+    fig.tight_layout()
+    save_figure(result, out, fig)
+    runs = pd.concat([consensus, pair], ignore_index=True)
+    verdict = "; ".join(f"{r.model} ({r.placement}) {'converges' if r.converges else 'diverges'}"
+                        f" at {r.tau_over_margin:.2f} τ*" for r in runs.itertuples())  # fmt: skip
+    result.finding = (
+        f"First-order consensus with a whole-state delay: λ_max = "
+        f"{consensus.lambda_max[0]:.1f}, τ* = π/(2 λ_max) = {margin * 1e3:.2f} ms. The "
+        f"Olfati-Saber pair (k_p = {k_p:.2f} s⁻², k_v = {k_v:.3f} s⁻¹) has τ* = "
+        f"{pair_margin_s * 1e3:.1f} ms with skyflock's neighbour-only delay, "
+        f"{whole_state_margin(k_p, k_v, 2.0) * 1e3:.1f} ms with a whole-state delay. "
+        f"Simulated: {verdict}."
+    )
+    return result
+
+
+def consensus_runs(quick: bool) -> tuple[pd.DataFrame, dict]:
+    """x' = -L x(t - tau) on the default placement's graph at 0.5, 0.9, 1.1 tau*, and the
+    neighbour-only placement at 1.1 and 5 tau* (it converges at any delay)."""
     sc = load_scenario("default", ["swarm.count=40" if quick else "swarm.count=100"])
     lap = laplacian(placement(sc), sc.comms.range)
     if np.linalg.eigvalsh(lap)[1] < 1e-9:
         raise RuntimeError("the placement's communication graph is not connected")
     margin = delay_margin(lap)
     x0 = np.random.default_rng(0).normal(size=len(lap))
-    result = Result("delay_margin")
     rows, curves = [], {}
-    for factor in (0.5, 0.9, 1.1):
-        t, spread = simulate_consensus(lap, factor * margin, 60 * margin, x0)
-        curves[factor] = (t, spread)
-        growth = math.log(spread[-1] / spread[0]) / t[-1]
-        rows.append({"tau_over_margin": factor, "tau_s": factor * margin,
-                     "disagreement_end": spread[-1], "growth_rate_per_s": growth,
+    for factor, placed in ((0.5, "whole-state"), (0.9, "whole-state"), (1.1, "whole-state"),
+                           (1.1, "neighbour-only"), (5.0, "neighbour-only")):  # fmt: skip
+        t, spread = simulate_consensus(lap, factor * margin, 60 * margin, x0,
+                                       neighbour_only=placed == "neighbour-only")  # fmt: skip
+        curves[(factor, placed)] = (t, spread)
+        rows.append({"model": "first-order consensus", "placement": placed,
+                     "margin_s": margin, "lambda_max": float(np.linalg.eigvalsh(lap)[-1]),
+                     "n_agents": len(lap), "tau_s": factor * margin, "tau_over_margin": factor,
+                     "amplitude_start": spread[0], "amplitude_end": spread[-1],
                      "converges": bool(spread[-1] < spread[0])})  # fmt: skip
-    table = pd.DataFrame(rows)
-    table.insert(0, "margin_s", margin)
-    table.insert(1, "lambda_max", float(np.linalg.eigvalsh(lap)[-1]))
-    save_table(result, out, "runs", table)
-    fig, ax = figure()
-    for factor, (t, spread) in curves.items():
-        ax.semilogy(t / margin, spread / spread[0], label=f"τ = {factor:g} τ*")
-    ax.set_xlabel("time / τ*")
-    ax.set_ylabel("disagreement |x − x̄| / initial")
-    ax.set_title(f"First-order consensus on {len(lap)} drones, τ* = {margin * 1e3:.2f} ms")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend()
-    save_figure(result, out, fig)
-    verdict = "; ".join(f"{'converges' if r['converges'] else 'diverges'} at "
-                        f"{r['tau_over_margin']:g} τ*" for _, r in table.iterrows())  # fmt: skip
-    result.finding = (
-        f"With λ_max = {table['lambda_max'][0]:.1f} the margin is "
-        f"τ* = π/(2 λ_max) = {margin * 1e3:.2f} ms; the simulation {verdict}."
-    )
-    return result
+    return pd.DataFrame(rows), curves

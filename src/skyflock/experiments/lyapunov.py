@@ -5,9 +5,9 @@ H(t) = V(q) + 1/2 sum |p_i - p_r|^2 + U_gamma (docs/model.md section 9b) is non-
 for the ideal flock (Olfati-Saber 2006, Theorem 2); a delay or noise breaks that.
 
 Linearisation (a scalar approximation): around the final lattice of the ideal run, each link
-(i, j) within r is a spring of stiffness k = phi_alpha'(d_alpha) (d sigma / d|q|)^2 at the
-lattice distance d (phi_alpha(d_alpha) = 0, so only the along-link stiffness is kept) and a
-damper of weight a_ij; per axis x'' = -(k L_s + c1 I) x - (w L_a + c2 I) x'. The closed loop
+(i, j) within r is a spring of stiffness k = phi_alpha'(z) (dz / d|q|)^2 at its length (only
+the along-link stiffness is kept; ``olfati_saber.link_gains``) and a damper of weight a_ij;
+per axis x'' = -(k L_s + c1 I) x - (w L_a + c2 I) x'. The closed loop
 A = [[0, I], [-(k L_s + c1 I), -(w L_a + c2 I)]] is Hurwitz iff A^T P + P A = -I has a
 positive definite solution P (scipy).
 """
@@ -22,7 +22,7 @@ import pandas as pd
 from skyflock.api import simulate
 from skyflock.config import load_scenario
 from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
-from skyflock.sim.controllers.olfati_saber import EPS, R_ALPHA, H, action, bump, pack
+from skyflock.sim.controllers.olfati_saber import link_gains
 from skyflock.sim.neighbors import pairs_within
 
 CASES = {"ideal": [], "delay 0.5 s": ["comms.delay=0.5"],
@@ -32,18 +32,13 @@ CASES = {"ideal": [], "delay 0.5 s": ["comms.delay=0.5"],
 def linearised_loop(sc, positions: np.ndarray) -> np.ndarray:
     """The closed-loop matrix A (2N x 2N) of the scalar linearisation above."""
     c = sc.controller
-    prm = pack(c)
     n = len(positions)
     ii, jj, rr = pairs_within(positions, np.ones(n, np.bool_), c.r, 0.0)
-    d_alpha = prm[4]
-    dz = 1e-6
-    slope = (action(d_alpha + dz, prm) - action(d_alpha - dz, prm)) / (2 * dz)
     stiff, damp = np.zeros((n, n)), np.zeros((n, n))
     for i, j, r in zip(ii, jj, rr, strict=True):
-        grad = r / np.sqrt(1 + prm[EPS] * r * r)  # d sigma / d |q|
-        z = (np.sqrt(1 + prm[EPS] * r * r) - 1) / prm[EPS]
-        stiff[i, j] = stiff[j, i] = -slope * grad * grad
-        damp[i, j] = damp[j, i] = -c.alignment_weight * bump(z / prm[R_ALPHA], prm[H])
+        k_p, k_v = link_gains(c, r)
+        stiff[i, j] = stiff[j, i] = -k_p
+        damp[i, j] = damp[j, i] = -k_v
     for m in (stiff, damp):
         m[np.arange(n), np.arange(n)] = -m.sum(axis=1)
     w = c.tracking_weight

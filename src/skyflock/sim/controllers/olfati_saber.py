@@ -72,6 +72,21 @@ def pack(cfg: OlfatiSaber) -> np.ndarray:
     )  # fmt: skip
 
 
+def link_gains(cfg: OlfatiSaber, distance: float) -> tuple[float, float]:
+    """Linearised link at an equilibrium distance (m): (k_p in 1/s^2, k_v in 1/s) such that
+    u_i = k_p (|q_j - q_i| - distance) along the link + k_v (p_j - p_i).
+
+    k_p = phi_alpha'(z) (dz/d|q|)^2 with z = ||q_j - q_i||_sigma (phi_alpha is 0 at the
+    lattice distance, so only the along-link stiffness is kept); k_v = w_align a_ij.
+    """
+    prm = pack(cfg)
+    z = sigma_norm_of(distance, cfg.epsilon)
+    dz = 1e-6
+    slope = (action(z + dz, prm) - action(z - dz, prm)) / (2 * dz)
+    grad = distance / np.sqrt(1.0 + cfg.epsilon * distance**2)  # dz / d|q|
+    return float(slope * grad**2), float(cfg.alignment_weight * bump(z / prm[R_ALPHA], cfg.h))
+
+
 @kernel(inline="always")
 def bump(z, h):
     """rho_h(z): 1 on [0, h), a half-cosine down to 0 on [h, 1], 0 beyond."""
