@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
 
-.PHONY: run test bench lint docs clean
+.PHONY: run test bench lint docs baselines clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,10 @@ run: $(STAMP)
 
 test: $(DEVSTAMP)
 	$(BIN)/python -m pytest -q
+
+# redraw the image-test baselines (tests/figures/baseline) after an intended figure change
+baselines: $(DEVSTAMP)
+	SKYFLOCK_REGEN_BASELINES=1 $(BIN)/python -m pytest -q tests/test_figures.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_core.py
