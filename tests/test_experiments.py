@@ -242,3 +242,20 @@ def test_faults_experiment(tmp_path):
     assert dev[("batch", False)] == pytest.approx(dev[("rls", False)], rel=1e-12)
     for est in ("batch", "rls"):
         assert dev[(est, True)] < 0.6 * dev[(est, False)]
+
+
+def test_experiment_sweeps_resume_and_replace_stale_definitions(tmp_path):
+    from skyflock.experiments.base import sweep_dir, sweep_table
+    from skyflock.sweep import Sweep
+    from skyflock.sweep.spec import Axis
+
+    first = Sweep("tiny", ("run.duration=2",), (Axis("run.seed", "grid", (1, 2)),))
+    table = sweep_table(tmp_path, "demo", first, quick=True)
+    results = sweep_dir(tmp_path, "demo", True) / "results"
+    stamp = {p.name: p.stat().st_mtime_ns for p in results.iterdir()}
+    again = sweep_table(tmp_path, "demo", first, quick=True)  # nothing re-run
+    assert {p.name: p.stat().st_mtime_ns for p in results.iterdir()} == stamp
+    pd.testing.assert_frame_equal(table, again)
+    changed = Sweep("tiny", ("run.duration=2",), (Axis("run.seed", "grid", (1, 2, 3)),))
+    assert len(sweep_table(tmp_path, "demo", changed, quick=True)) == 3  # old one replaced
+    assert not sweep_dir(tmp_path, "demo", False).exists()  # quick and full kept apart

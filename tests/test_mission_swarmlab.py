@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skyflock.metrics.mission import centroid_distance, path_length, time_to_target
+from skyflock.metrics.mission import (
+    centroid_arrival,
+    centroid_distance,
+    path_length,
+    target_path_length,
+    time_to_target,
+    tracking_error,
+)
 from skyflock.metrics.order import phi_coll
 from skyflock.metrics.swarmlab import connectivity, order, safety, union
 from test_metrics import synthetic
@@ -32,6 +39,17 @@ def test_centroid_distance_and_time_to_target():
     assert time_to_target(traj, fraction=1.0) == 10.0
     assert time_to_target(traj, fraction=1.0, radius=15.0) == 9.0
     assert time_to_target(marching(n_t=5), fraction=0.5) is None
+
+
+def test_centroid_arrival_and_tracking_error():
+    traj = marching()  # the centroid is 100 - 10 t m from the target, R + d = 10 m
+    assert centroid_arrival(traj) == 9.0
+    assert centroid_arrival(traj, radius=35.0) == 7.0
+    assert centroid_arrival(marching(n_t=5)) is None
+    mean, share = tracking_error(traj)  # distances 100, 90, ..., 0: 9 of 11 beyond 10 m
+    assert mean == pytest.approx(50.0) and share == pytest.approx(9 / 11)
+    assert tracking_error(traj, radius=100.0)[1] == 0.0
+    assert target_path_length(traj) == 0.0  # a static target
 
 
 def test_path_length_of_straight_flight():

@@ -187,9 +187,10 @@ app.add_typer(experiment_app, name="experiment")
 def experiment_list() -> None:
     """List the experiments."""
     from skyflock.experiments import REGISTRY
+    from skyflock.experiments.report import ordered
 
-    for name, exp in REGISTRY.items():
-        typer.echo(f"{name:<20} {exp.description}")
+    for name in ordered():
+        typer.echo(f"{name:<20} {REGISTRY[name].description}")
 
 
 @experiment_app.command("run")

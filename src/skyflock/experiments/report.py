@@ -7,14 +7,23 @@ from pathlib import Path
 
 from skyflock.experiments.base import REGISTRY, Result
 
+# the paper's table and figures first, then the theory checks
+ORDER = ("table1", "fig2", "fig3", "fig4", "faults", "delay_margin", "lyapunov", "poisson",
+         "centroid", "vicsek_transition")  # fmt: skip
+
+
+def ordered() -> list[str]:
+    """Registered experiment names, in ORDER and then any others."""
+    return [n for n in ORDER if n in REGISTRY] + [n for n in REGISTRY if n not in ORDER]
+
 
 def run_all(out: Path, quick: bool, workers=None, scheduler=None,
             results_md: Path | None = None) -> list[Result]:  # fmt: skip
     """Run every registered experiment into ``out`` and write the results page
     (``out``/results.md unless ``results_md`` is given)."""
     out.mkdir(parents=True, exist_ok=True)
-    results = [exp.run(out, quick=quick, workers=workers, scheduler=scheduler)
-               for exp in REGISTRY.values()]  # fmt: skip
+    results = [REGISTRY[name].run(out, quick=quick, workers=workers, scheduler=scheduler)
+               for name in ordered()]  # fmt: skip
     write_results(results, results_md or out / "results.md", quick)
     return results
 
