@@ -259,3 +259,18 @@ def test_experiment_sweeps_resume_and_replace_stale_definitions(tmp_path):
     changed = Sweep("tiny", ("run.duration=2",), (Axis("run.seed", "grid", (1, 2, 3)),))
     assert len(sweep_table(tmp_path, "demo", changed, quick=True)) == 3  # old one replaced
     assert not sweep_dir(tmp_path, "demo", False).exists()  # quick and full kept apart
+
+
+def test_poisson_experiment(tmp_path):
+    result = REGISTRY["poisson"].run(tmp_path, quick=True)
+    dist = pd.read_csv(result.data["distribution"])
+    means = pd.read_csv(result.data["means"]).set_index("quantity")["value"]
+    for column in ("uniform", "random_waypoint"):
+        assert dist[column].sum() == pytest.approx(1.0)
+    mean = (dist.k * dist.uniform).sum()
+    assert mean == pytest.approx(means["measured, uniform"])
+    sd = math.sqrt((dist.k**2 * dist.uniform).sum() - mean**2)
+    # conservative: one independent value per sample (40 samples in the quick form)
+    assert abs(mean - means["exact mean with borders"]) < 4 * sd / math.sqrt(40)
+    assert means["Eq. 1 mean rho pi r^2"] > means["exact mean with borders"]
+    assert means["measured, random waypoint"] > 1.2 * means["exact mean with borders"]

@@ -14,6 +14,9 @@ The two algorithms fly the paper's setting (v0 = 2 m/s, m = 1 kg via the ``quad_
 R + d = 34 m of the target (``metrics.mission.centroid_arrival``); runs that never get there
 within the run are shown as not reached. Swarm sizes keep the initial density of N = 100
 (the start square grows as sqrt(N)), so a larger swarm has more interferers, not closer ones.
+The SINR links use log-distance path loss, Rayleigh fading and ALOHA with a transmit
+probability of 0.1 per refresh: one slot per refresh, so at most 10 % of the in-range links
+can work at any refresh, and fewer as interferers are added (docs/model.md section 14).
 """
 
 from __future__ import annotations
@@ -147,39 +150,57 @@ def plot(data: pd.DataFrame, duration: float):
     return fig
 
 
-def _trend(data: pd.DataFrame, panel: str, x: str, duration: float, **where) -> dict[str, float]:
-    """Per algorithm: mean arrival at the largest x minus at the smallest (s)."""
+def _means(data: pd.DataFrame, panel: str, x: str, duration: float,
+           **where) -> dict[str, pd.Series]:  # fmt: skip
+    """Per algorithm: mean arrival time (s; never arrived counts as ``duration``) against x."""
     part = data[data.panel == panel]
     for key, value in where.items():
         part = part[part[key] == value]
     part = part.assign(arrival_s=part.arrival_s.fillna(duration))
-    out = {}
-    for name, rows in part.groupby("algorithm"):
-        mean = rows.groupby(x)["arrival_s"].mean()
-        out[name] = float(mean.iloc[-1] - mean.iloc[0])
-    return out
+    return {name: rows.groupby(x)["arrival_s"].mean() for name, rows in part.groupby("algorithm")}
+
+
+def _verdict(curves: dict[str, pd.Series], claim: str, holds) -> str:
+    yes = [name for name, c in sorted(curves.items()) if holds(c)]
+    no = [name for name in sorted(curves) if name not in yes]
+    if not no:
+        return f"{claim}: reproduced for both algorithms"
+    if not yes:
+        return f"{claim}: not reproduced"
+    return f"{claim}: reproduced for {', '.join(yes)}, not for {', '.join(no)}"
 
 
 def finding(data: pd.DataFrame, s: dict) -> str:
     dur, d0, d1 = s["duration"], s["delays"][0], s["delays"][-1]
-    delay = _trend(data, "noise", "delay_s", dur, outer_noise=0.0)
-    noise = {d: _trend(data, "noise", "outer_noise", dur, delay_s=d) for d in (d0, d1)}
-    sinr = {thr: _trend(data, "sinr", "N", dur, sinr_threshold=thr) for thr in s["thresholds"]}
+    slack = 2.0  # s: the record interval, the resolution of the arrival time
+    delay = _means(data, "noise", "delay_s", dur, outer_noise=0.0)
+    noisy = {d: _means(data, "noise", "outer_noise", dur, delay_s=d) for d in (d0, d1)}
+    low = min(s["thresholds"], key=lambda t: float(t.split()[0]))
+    sinr = _means(data, "sinr", "N", dur, sinr_threshold=low)
     missed = int(data.arrival_s.isna().sum())
 
-    def fmt(trend: dict[str, float]) -> str:
-        return ", ".join(f"{k} {v:+.0f} s" for k, v in sorted(trend.items()))
+    def change(curves: dict[str, pd.Series]) -> str:
+        return ", ".join(f"{k} {c.iloc[-1] - c.iloc[0]:+.0f} s" for k, c in sorted(curves.items()))
 
+    def rises(c: pd.Series) -> bool:
+        return bool(c.iloc[-1] > c.iloc[0] + slack)
+
+    claims = [
+        _verdict(delay, "delay lengthens the time", rises),
+        _verdict(noisy[d1], "noise adds to it under delay", rises),
+        _verdict(sinr, f"the time rises monotonically with N at θ = {low}",
+                 lambda c: rises(c) and bool((c.diff().dropna() >= -slack).all())),
+    ]  # fmt: skip
+    noise_change = {d: change(c) for d, c in noisy.items()}
     return (
-        f"From t_del = {d0:g} to {d1:g} s without noise the arrival time changes by "
-        f"{fmt(delay)}. Raising σ_out from {s['noises'][0]:g} to {s['noises'][-1]:g} changes it "
-        f"by {fmt(noise[d0])} at t_del = {d0:g} s and by {fmt(noise[d1])} at {d1:g} s. With "
-        f"SINR links (t_del = {s['sinr_delay']:g} s) going from N = {s['counts'][0]} to "
-        f"{s['counts'][-1]} changes it by "
-        + "; ".join(f"{fmt(v)} at θ = {k}" for k, v in sinr.items())
-        + f". {missed} of {len(data)} runs never reached the target. The paper's claims are "
-        "that delay lengthens the time and noise adds to it, and that the time rises "
-        "monotonically with N at a low SINR threshold; the signs above say where that holds."
+        f"From t_del = {d0:g} to {d1:g} s (no outer noise) the arrival time changes by "
+        f"{change(delay)}; raising σ_out from {s['noises'][0]:g} to {s['noises'][-1]:g} "
+        f"changes it by {noise_change[d0]} at t_del = {d0:g} s and by {noise_change[d1]} at "
+        f"{d1:g} s; with SINR links at θ = {low} (t_del = {s['sinr_delay']:g} s), N = "
+        f"{s['counts'][0]} to {s['counts'][-1]} changes it by {change(sinr)}. "
+        f"{missed} of {len(data)} runs never reached the target. Against the paper's claims: "
+        + "; ".join(claims)
+        + "."
     )
 
 
