@@ -136,16 +136,21 @@ def finding(data: pd.DataFrame) -> str:
     err = means["tracking_error_m"].unstack(0)
     rate = means["off_target_share"].unstack(0)
     low, high = err.index.min(), err.index.max()
-    better = [x for x in err.index
-              if err.loc[x, "tracking (proposed)"] < err.loc[x, "implicit leaders"]]  # fmt: skip
+    ours, theirs = "tracking (proposed)", "implicit leaders"
+
+    def at(x: float) -> str:
+        e, r = err.loc[x], 100 * rate.loc[x]
+        return (f"{e[ours]:.1f} m against {e[theirs]:.1f} m (error rate {r[ours]:.0f} % "
+                f"against {r[theirs]:.0f} %)")  # fmt: skip
+
+    similar = abs(err.loc[low, ours] - err.loc[low, theirs]) <= 0.25 * err.loc[low].max()
+    better = err.loc[high, ours] < err.loc[high, theirs]
+    verdict = ("reproduced" if similar and better else
+               "partly reproduced" if similar or better else "not reproduced")  # fmt: skip
     return (
-        f"Tracking error of the proposed scheme: {err.loc[low, 'tracking (proposed)']:.1f} m "
-        f"at traffic {low:.3f} and {err.loc[high, 'tracking (proposed)']:.1f} m at {high:.3f} "
-        f"(error rate {100 * rate.loc[low, 'tracking (proposed)']:.0f}-"
-        f"{100 * rate.loc[high, 'tracking (proposed)']:.0f} %); implicit leaders "
-        f"{err.loc[low, 'implicit leaders']:.1f} m and {err.loc[high, 'implicit leaders']:.1f} m "
-        f"(error rate {100 * rate.loc[low, 'implicit leaders']:.0f}-"
-        f"{100 * rate.loc[high, 'implicit leaders']:.0f} %). The proposed scheme tracks better "
-        f"at {len(better)} of {len(err)} traffic intensities. The paper reports similar "
-        "performance at low traffic and an advantage for the proposed scheme as traffic grows."
+        f"Tracking error, proposed against implicit leaders: {at(low)} at traffic intensity "
+        f"{low:.3f}; {at(high)} at {high:.3f}. The paper's claim (similar at low traffic, the "
+        f"proposed scheme better as traffic grows) is {verdict}: the two are "
+        f"{'similar' if similar else 'not similar'} at low traffic and the proposed scheme is "
+        f"{'better' if better else 'not better'} at the highest."
     )
