@@ -259,6 +259,9 @@ def test_experiment_sweeps_resume_and_replace_stale_definitions(tmp_path):
     changed = Sweep("tiny", ("run.duration=2",), (Axis("run.seed", "grid", (1, 2, 3)),))
     assert len(sweep_table(tmp_path, "demo", changed, quick=True)) == 3  # old one replaced
     assert not sweep_dir(tmp_path, "demo", False).exists()  # quick and full kept apart
+    broken = Sweep("tiny", ("run.duration=2",), (Axis("swarm.min_separation", "grid", (1, 900)),))
+    with pytest.raises(RuntimeError, match="1 of 2 runs"):  # no silent gap in the data
+        sweep_table(tmp_path, "broken", broken, quick=True)
 
 
 def test_poisson_experiment(tmp_path):

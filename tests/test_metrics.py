@@ -75,6 +75,15 @@ def test_phi_coll_normalisation():
     np.testing.assert_allclose(phi_coll(traj).values, [0, 1 / 10, 0.5 / 10])
 
 
+def test_phi_coll_stays_finite_when_the_last_pair_is_gone():
+    """The last pair crashes (or every drone has landed): no pair left at the record."""
+    active = np.array([[True] * 5, [False] * 5, [False] * 5])
+    steps = np.array([0, 40, 0])
+    traj = synthetic(np.zeros((3, 5, 2)), np.ones((3, 5, 2)), active, collision_steps=steps)
+    np.testing.assert_allclose(phi_coll(traj).values, [0, 40 / 100, 0])
+    assert np.isfinite(fitness(traj)["F_coll"])
+
+
 def test_fitness_by_hand():
     n_t, n = 9, 6
     rng = np.random.default_rng(0)

@@ -7,6 +7,7 @@ function.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,7 +61,8 @@ def sweep_table(out: Path, key: str, sweep, quick: bool, workers=None,
     """Run ``sweep`` in ``sweep_dir(out, key, quick)`` and return its per-task table.
 
     An interrupted experiment continues where it stopped; a directory left by a different
-    sweep definition (older code) is replaced.
+    sweep definition (older code) is replaced. Failed runs raise (they are retried next time)
+    rather than leave gaps in the data.
     """
     import shutil
 
@@ -71,7 +73,14 @@ def sweep_table(out: Path, key: str, sweep, quick: bool, workers=None,
         old, tasks = store.load(directory)
         if old != sweep or tasks != expand(sweep):
             shutil.rmtree(directory)
-    run_sweep(sweep, directory, workers=workers, scheduler=scheduler)
+    counts = run_sweep(sweep, directory, workers=workers, scheduler=scheduler)
+    if counts["failed"]:
+        first = json.loads(next((directory / "failed").glob("*.json")).read_text())
+        raise RuntimeError(
+            f"{counts['failed']} of {counts['tasks']} runs of {directory} failed (first: "
+            f"{first['error']}); see `skyflock sweep status {directory}`, fix, and run the "
+            "experiment again to retry them"
+        )
     return store.table(directory)
 
 

@@ -47,7 +47,7 @@ ALGORITHMS = {  # name -> (preset, overrides, start extent of 100 drones in m)
 SINR = ("comms.link=sinr", "comms.path_loss=log_distance", "comms.tx_probability=0.1")
 FULL = {"delays": (0.0, 0.25, 0.5, 1.0, 1.5, 2.0), "noises": (0.0, 0.5, 1.0),
         "counts": (25, 50, 100, 200, 400), "thresholds": ("0 dB", "10 dB"),
-        "replicates": 3, "duration": 900.0, "sinr_delay": 1.0}  # fmt: skip
+        "replicates": 3, "duration": 600.0, "sinr_delay": 1.0}  # fmt: skip
 QUICK = {"delays": (0.0, 1.0, 2.0), "noises": (0.0, 1.0), "counts": (25, 100),
          "thresholds": ("0 dB", "10 dB"), "replicates": 1, "duration": 600.0,
          "sinr_delay": 1.0}  # fmt: skip
@@ -78,8 +78,9 @@ def sweeps(name: str, s: dict) -> dict[str, Sweep]:
 
 
 def collect(out: Path, quick: bool, workers, scheduler) -> pd.DataFrame:
-    """One row per run: algorithm, panel, delay, noise, N, threshold, arrival time (NaN if
-    never), link success and collision events."""
+    """One row per run (600 s, below the quad_1kg endurance of about 700 s): algorithm,
+    panel, delay, noise, N, threshold, arrival time (NaN if never), link success and
+    collision events."""
     s = QUICK if quick else FULL
     keep = {"comms.delay": "delay_s", "noise.outer": "outer_noise", "swarm.count": "N",
             "comms.sinr_threshold": "sinr_threshold", "replicate": "replicate",

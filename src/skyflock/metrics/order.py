@@ -90,10 +90,13 @@ def obstacle_clearance(traj: Trajectory) -> xr.DataArray:
 
 def phi_coll(traj: Trajectory) -> xr.DataArray:
     """Collision ratio: colliding pairs per step over all pairs N(N-1)/2, averaged over
-    the steps of each record interval (every step counts, not only the snapshots)."""
+    the steps of each record interval (every step counts, not only the snapshots).
+
+    N is the active count at the record; when fewer than two drones are left (all landed, or
+    the last pair crashed) the pair count is taken as 1, so the ratio stays finite.
+    """
     n = _active_count(traj).astype(float)
     steps = traj.attrs["steps_per_record"]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        val = traj.collision_steps.values / (steps * n * (n - 1) / 2)
+    val = traj.collision_steps.values / (steps * np.maximum(n * (n - 1) / 2, 1.0))
     val[0] = 0.0
     return xr.DataArray(val, coords={"time": traj.time})
