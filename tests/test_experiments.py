@@ -189,7 +189,7 @@ def test_fig3_active_drones_fall_to_zero_at_the_battery_endurance(tmp_path):
                         q["hover_induced_velocity"], parasite)  # fmt: skip
         return 25000 * q["efficiency"] / p
 
-    for _, part in data.groupby(["d_m", "c_r_m"]):
+    for _, part in data.groupby(["d_m", "c_r_m", "replicate"]):
         active = part.sort_values("time_s")
         assert (np.diff(active["active"]) <= 0).all()  # never increases
         gone = active.time_s[active.active == 0].min()

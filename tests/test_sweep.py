@@ -89,6 +89,17 @@ def test_one_worker_and_two_workers_give_the_same_table(tmp_path, reference):
     assert np.isfinite(reference["phi_corr"]).all()
 
 
+def test_a_finished_sweep_leaves_no_worker_processes(tmp_path):
+    """An experiment runs many sweeps in one process: each LocalCluster must shut down."""
+    import multiprocessing
+
+    before = {p.pid for p in multiprocessing.active_children()}
+    for k in range(2):
+        run_sweep(_sweep("swarm.speed=1,2", replicates=1), tmp_path / str(k), workers=2)
+    time.sleep(0.5)
+    assert {p.pid for p in multiprocessing.active_children()} <= before
+
+
 def test_a_failing_task_is_recorded_and_the_others_finish(tmp_path):
     counts = run_sweep(_sweep("swarm.min_separation=1,900", replicates=1), tmp_path, workers=2)
     assert counts == {"tasks": 2, "done": 1, "failed": 1, "pending": 0}

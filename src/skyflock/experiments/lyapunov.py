@@ -75,7 +75,8 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     save_table(result, out, "lyapunov_equation", lyap)
     fig, ax = figure()
     for label, (t, energy) in curves.items():
-        ax.plot(t, energy, label=label)
+        wide = label == "ideal"  # drawn wide: the weak-noise curve lies on top of it
+        ax.plot(t, energy, label=label, lw=5 if wide else 1.5, alpha=0.5 if wide else 1.0)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("H (m²/s²)")
     ax.set_yscale("log")

@@ -2,7 +2,9 @@
 
 ``table1`` prints each Table 1 entry next to the value the ``paper`` preset uses and how it is
 read. ``fig3`` runs the preset for d in {2, 4, 6} m (the transition width of the smooth
-cut-off) and several target sizes c_r, with battery drain and crash mode on, as a sweep.
+cut-off) and several target sizes c_r, with battery drain and crash mode on, as a sweep. Its
+target is 500 m away (the preset's is 1.8 km, 900 s at v0 = 2 m/s, beyond the battery's
+endurance of about 720 s): d only acts near the target, so the flock has to get there.
 """
 
 from __future__ import annotations
@@ -66,14 +68,39 @@ def table1(out: Path, quick: bool = False, workers=None, scheduler=None) -> Resu
     return result
 
 
+def plot_fig3(data: pd.DataFrame, rows: pd.DataFrame, quick: bool):
+    """Active drones over time (mean over replicates), with a zoom on the landings."""
+    fig, ax = figure()
+    zoom = ax.inset_axes([0.07, 0.12, 0.4, 0.45])
+    styles = {2.0: "-", 4.0: "--", 6.0: ":"}
+    means = data.groupby(["d_m", "c_r_m", "time_s"], as_index=False)["active"].mean()
+    for (d, c_r), part in means.groupby(["d_m", "c_r_m"]):
+        for target in (ax, zoom):
+            target.plot(part["time_s"], part["active"], styles[d],
+                        label=f"d = {d:g} m, c_r = {c_r:g} m")  # fmt: skip
+    landing = data[(data.active < data.active.max()) & (data.active > 0)].time_s
+    if len(landing):
+        zoom.set_xlim(landing.min() - 10, landing.max() + 10)
+    zoom.set_title("landings", fontsize=9)
+    zoom.tick_params(labelsize=8)
+    zoom.grid(alpha=0.3)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("active drones (mean over runs)")
+    ax.set_title(f"paper preset, target 500 m away: {int(rows.crashed.sum())} crashes in "
+                 f"{len(rows)} runs" + (" (quick: small battery)" if quick else ""))  # fmt: skip
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, ncol=1, loc="center right")
+    return fig
+
+
 @experiment("fig3", "Active drones against time for d in {2, 4, 6} m and several c_r (Fig. 3)")
 def fig3(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     radii = (50.0, 500.0) if quick else (50.0, 200.0, 1000.0)
-    fixed = ("run.duration=1200",) if not quick else ("run.duration=300",
-                                                      "vehicle.battery_energy=25000",
-                                                      "vehicle.battery_reserve=0")  # fmt: skip
+    near = "mission.target=[400.0, 300.0]"
+    small = ("run.duration=300", "vehicle.battery_energy=25000", "vehicle.battery_reserve=0")
+    fixed = (near, *small) if quick else (near, "run.duration=1200")
     sweep = Sweep("paper", fixed, (Axis("mission.slowdown", "grid", (2.0, 4.0, 6.0)),
-                                   Axis("mission.radius", "grid", radii)), 1, 3,
+                                   Axis("mission.radius", "grid", radii)), 1 if quick else 3, 3,
                   trajectories=True)  # fmt: skip
     result = Result("fig3")
     rows = sweep_table(out, "fig3", sweep, quick, workers, scheduler)
@@ -82,30 +109,20 @@ def fig3(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result
     for _, row in rows.iterrows():
         traj = load_trajectory(directory / "trajectories" / f"{row.task_id}.nc")
         curves.append(pd.DataFrame({"d_m": row["mission.slowdown"],
-                                    "c_r_m": row["mission.radius"],
+                                    "c_r_m": row["mission.radius"], "replicate": row.replicate,
                                     "time_s": traj.time.values,
                                     "active": traj.active.values.sum(axis=1)}))  # fmt: skip
     data = pd.concat(curves, ignore_index=True)
     save_table(result, out, "active", data)
-    fig, ax = figure()
-    styles = {2.0: "-", 4.0: "--", 6.0: ":"}
-    for (d, c_r), part in data.groupby(["d_m", "c_r_m"]):
-        ax.plot(part["time_s"], part["active"], styles[d], label=f"d = {d:g} m, c_r = {c_r:g} m")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("active drones")
-    ax.set_title("paper preset: battery drain and crashes" + (" (quick: small battery)"
-                                                              if quick else ""))  # fmt: skip
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, ncol=2)
-    save_figure(result, out, fig)
+    save_figure(result, out, plot_fig3(data, rows, quick))
     crashed = rows.groupby("mission.slowdown")["crashed"].mean()
-    last = data.groupby(["d_m", "c_r_m"]).apply(lambda p: p.active.iloc[-1], include_groups=False)
+    flying = data[data.active > 0].groupby(["d_m", "c_r_m", "replicate"]).time_s.max()
     result.finding = (
         f"Mean crashes per run for d = 2, 4, 6 m: "
-        f"{', '.join(f'{crashed.get(d, np.nan):.1f}' for d in (2.0, 4.0, 6.0))}; drones "
-        f"flying at the end: {int(last.min())}-{int(last.max())}. The paper reports that the "
-        f"number of flying drones falls drastically as d decreases; "
+        f"{', '.join(f'{crashed.get(d, np.nan):.1f}' for d in (2.0, 4.0, 6.0))}; the last "
+        f"drone lands between {flying.min():.0f} and {flying.max():.0f} s. The paper reports "
+        f"that the number of flying drones falls drastically as d decreases; "
         + ("we see that." if crashed.get(2.0, 0) > crashed.get(6.0, 0) + 1 else
-           "we do not see a clear trend with d here.")
+           "we do not see that: the battery, not d, ends the flight.")
     )  # fmt: skip
     return result

@@ -15,6 +15,7 @@ import tempfile
 import time
 import traceback
 from collections.abc import Callable
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -69,28 +70,37 @@ def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)))
 
 
+@contextmanager
 def connect(scheduler: str | None, workers: int | None, timeout: float = 5.0):
-    """A Dask client: to ``scheduler`` if given, else to a new loopback LocalCluster."""
+    """A Dask client (context manager): to ``scheduler`` if given, else to a new loopback
+    LocalCluster, whose worker processes are shut down on exit (closing a client does not
+    close a cluster it was handed)."""
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
         try:
-            return Client(scheduler, timeout=f"{timeout}s")
+            client = Client(scheduler, timeout=f"{timeout}s")
         except (OSError, TimeoutError) as exc:
             raise ConfigError(
                 "--scheduler", scheduler, f"a reachable Dask scheduler ({type(exc).__name__})"
             ) from None
+        with client:
+            yield client
+        return
     os.environ["SKYFLOCK_THREADS"] = "1"  # one core per worker process
     logging.getLogger("distributed").setLevel(logging.ERROR)  # the in-process scheduler
-    cluster = LocalCluster(
-        n_workers=workers or default_workers(),
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address="127.0.0.1:0",
-        silence_logs=logging.ERROR,
-    )
-    return Client(cluster)
+    with (
+        LocalCluster(
+            n_workers=workers or default_workers(),
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client
 
 
 def execute(
