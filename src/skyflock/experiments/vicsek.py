@@ -20,7 +20,9 @@ from skyflock.sweep import Sweep
 from skyflock.sweep.spec import Axis
 
 FULL = {"counts": (40, 100, 400, 4000), "etas": tuple(0.25 * k for k in range(1, 21)),
-        "steps": 4000, "replicates": 3}  # fmt: skip
+        "steps": 4000, "replicates": 3,
+        # N = 4000 costs a minute per run on 2 cores: every other eta, 2 replicates
+        "coarse": {4000: (tuple(0.5 * k for k in range(1, 11)), 2)}}  # fmt: skip
 QUICK = {"counts": (40, 100, 400), "etas": (0.5, 1.5, 2.5, 3.5, 4.5), "steps": 1000,
          "replicates": 1}  # fmt: skip
 
@@ -29,11 +31,12 @@ def sweeps(settings: dict) -> list[Sweep]:
     """One sweep per swarm size: the box side keeps the density at 4."""
     out = []
     for n in settings["counts"]:
+        etas, reps = settings.get("coarse", {}).get(n, (settings["etas"], settings["replicates"]))
         side = math.sqrt(n / 4.0)
         fixed = (f"swarm.count={n}", f"swarm.extent={side}", f"arena.size={side}",
                  f"run.duration={settings['steps']}", "run.record_interval=10")  # fmt: skip
-        out.append(Sweep("vicsek1995", fixed, (Axis("controller.eta", "grid", settings["etas"]),),
-                         settings["replicates"], seed=1995))  # fmt: skip
+        out.append(Sweep("vicsek1995", fixed, (Axis("controller.eta", "grid", etas),), reps,
+                         seed=1995))  # fmt: skip
     return out
 
 
