@@ -69,27 +69,39 @@ def table1(out: Path, quick: bool = False, workers=None, scheduler=None) -> Resu
 
 
 def plot_fig3(data: pd.DataFrame, rows: pd.DataFrame, quick: bool):
-    """Active drones over time (mean over replicates), with a zoom on the landings."""
-    fig, ax = figure()
-    zoom = ax.inset_axes([0.07, 0.12, 0.4, 0.45])
+    """Active drones over time (mean over runs; inset: the battery landings), and the crashes
+    per run against d for each c_r."""
+    fig, axes = figure(13.0, 5.0, 1, 2)
+    ax, bars = axes[0]
+    zoom = ax.inset_axes([0.08, 0.12, 0.38, 0.45])
     styles = {2.0: "-", 4.0: "--", 6.0: ":"}
     means = data.groupby(["d_m", "c_r_m", "time_s"], as_index=False)["active"].mean()
     for (d, c_r), part in means.groupby(["d_m", "c_r_m"]):
         for target in (ax, zoom):
             target.plot(part["time_s"], part["active"], styles[d],
                         label=f"d = {d:g} m, c_r = {c_r:g} m")  # fmt: skip
-    landing = data[(data.active < data.active.max()) & (data.active > 0)].time_s
-    if len(landing):
-        zoom.set_xlim(landing.min() - 10, landing.max() + 10)
-    zoom.set_title("landings", fontsize=9)
+    half = means[means.active < 0.5 * means.active.max()].time_s
+    if len(half):
+        zoom.set_xlim(half.min() - 20, half.min() + 20)
+    zoom.set_title("battery landings", fontsize=9)
     zoom.tick_params(labelsize=8)
     zoom.grid(alpha=0.3)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("active drones (mean over runs)")
-    ax.set_title(f"paper preset, target 500 m away: {int(rows.crashed.sum())} crashes in "
-                 f"{len(rows)} runs" + (" (quick: small battery)" if quick else ""))  # fmt: skip
+    ax.set_title("paper preset, target 500 m away" + (" (quick: small battery)" if quick else ""))
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, ncol=1, loc="center right")
+    ax.legend(fontsize=8, loc="center right")
+    crashes = rows.groupby(["mission.radius", "mission.slowdown"])["crashed"].mean().unstack(0)
+    width = 0.8 / max(len(crashes.columns), 1)
+    for k, c_r in enumerate(crashes.columns):
+        bars.bar(np.arange(len(crashes)) + (k - (len(crashes.columns) - 1) / 2) * width,
+                 crashes[c_r], width, label=f"c_r = {c_r:g} m")  # fmt: skip
+    bars.set_xticks(np.arange(len(crashes)), [f"d = {d:g} m" for d in crashes.index])
+    bars.set_ylabel("crashed drones per run (mean)")
+    bars.set_title(f"{int(rows.crashed.sum())} crashed drones in {len(rows)} runs")
+    bars.grid(alpha=0.3)
+    bars.legend()
+    fig.tight_layout()
     return fig
 
 
@@ -116,10 +128,16 @@ def fig3(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result
     save_table(result, out, "active", data)
     save_figure(result, out, plot_fig3(data, rows, quick))
     crashed = rows.groupby("mission.slowdown")["crashed"].mean()
+    by_size = rows.groupby("mission.radius")["crashed"].mean()
     flying = data[data.active > 0].groupby(["d_m", "c_r_m", "replicate"]).time_s.max()
     result.finding = (
-        f"Mean crashes per run for d = 2, 4, 6 m: "
-        f"{', '.join(f'{crashed.get(d, np.nan):.1f}' for d in (2.0, 4.0, 6.0))}; the last "
+        f"Mean crashed drones per run for d = 2, 4, 6 m: "
+        f"{', '.join(f'{crashed.get(d, np.nan):.2f}' for d in (2.0, 4.0, 6.0))}; for c_r = "
+        f"{', '.join(f'{r:g}' for r in by_size.index)} m: "
+        f"{', '.join(f'{v:.2f}' for v in by_size.values)}"
+        + (" (the smallest target area crowds the flock most)"
+           if by_size.max() > 0 and by_size.idxmax() == by_size.index.min() else "")
+        + ". The last "
         f"drone lands between {flying.min():.0f} and {flying.max():.0f} s. The paper reports "
         f"that the number of flying drones falls drastically as d decreases; "
         + ("we see that." if crashed.get(2.0, 0) > crashed.get(6.0, 0) + 1 else
