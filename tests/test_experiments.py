@@ -120,6 +120,16 @@ def test_vicsek_transition_quick(tmp_path):
     assert len(result.figures) == 2
 
 
+def test_vicsek_rise_weighs_a_rise_against_the_replicate_spread():
+    from skyflock.experiments.vicsek import rise
+
+    table = pd.DataFrame({"eta": [1.0, 2.0, 3.0, 4.0], "v_a": [0.9, 0.5, 0.52, 0.1],
+                          "sem": [0.0, 0.03, 0.04, 0.0]})  # fmt: skip
+    size, noise = rise(table)
+    assert size == pytest.approx(0.02) and noise == pytest.approx(0.05)
+    assert rise(table.assign(v_a=[0.9, 0.6, 0.3, 0.1])) == (0.0, 0.0)
+
+
 def test_geometric_median_minimises_the_summed_distance():
     from scipy.optimize import minimize
 

@@ -50,11 +50,14 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
         rows["N"] = n
         tables.append(rows[["N", "controller.eta", "replicate", "v_a"]])
     data = pd.concat(tables, ignore_index=True).rename(columns={"controller.eta": "eta"})
-    means = data.groupby(["N", "eta"], as_index=False)["v_a"].mean()
+    means = data.groupby(["N", "eta"], as_index=False)["v_a"].agg(
+        v_a="mean", sem=lambda v: v.std(ddof=1) / math.sqrt(len(v)) if len(v) > 1 else 0.0
+    )
     save_table(result, out, "order", means)
     fig, ax = figure()
     for n, part in means.groupby("N"):
-        ax.plot(part["eta"], part["v_a"], "o-", label=f"N = {n}")
+        ax.errorbar(part["eta"], part["v_a"], yerr=part["sem"], fmt="o-", capsize=2,
+                    label=f"N = {n}")  # fmt: skip
     ax.set_xlabel("noise width η (rad)")
     ax.set_ylabel("order parameter $v_a$ (last third of the run)")
     ax.set_title("Vicsek model, density 4 (classic mode)")
@@ -63,12 +66,29 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     ax.legend()
     save_figure(result, out, fig)
     low, high = means.groupby("N")["v_a"].max().min(), means.groupby("N")["v_a"].min().max()
-    rising = [n for n, part in means.groupby("N")
-              if (part.sort_values("eta")["v_a"].diff().dropna() >= 0).any()]  # fmt: skip
-    trend = ("falls monotonically with the noise for every N" if not rising else
-             f"does not fall monotonically for N = {', '.join(map(str, rising))}")  # fmt: skip
+    rises = {n: rise(part) for n, part in means.groupby("N")}
+    real = [n for n, (size, noise) in rises.items() if size > 0 and size > 2 * noise]
+    within = [n for n, (size, noise) in rises.items() if 0 < size <= 2 * noise]
+    trend = ("falls monotonically with the noise for every N" if not real else
+             f"does not fall monotonically for N = {', '.join(map(str, real))}")  # fmt: skip
+    if within:
+        trend += (f" (rises of at most {max(rises[n][0] for n in within):.3f} for N = "
+                  f"{', '.join(map(str, within))} lie within two standard errors of the "
+                  "replicates)")  # fmt: skip
     result.finding = (
         f"v_a {trend}, from at least {low:.2f} at the lowest η to at most "
         f"{high:.2f} at the highest (compare Vicsek et al. 1995, Fig. 2a)."
     )
     return result
+
+
+def rise(part: pd.DataFrame) -> tuple[float, float]:
+    """Largest rise of v_a between neighbouring etas, and the standard error of that
+    difference (0 when v_a never rises)."""
+    part = part.sort_values("eta")
+    steps = part["v_a"].diff().to_numpy()[1:]
+    noise = (part["sem"].to_numpy()[1:] ** 2 + part["sem"].to_numpy()[:-1] ** 2) ** 0.5
+    if len(steps) == 0 or steps.max() <= 0:
+        return 0.0, 0.0
+    k = int(steps.argmax())
+    return float(steps[k]), float(noise[k])
