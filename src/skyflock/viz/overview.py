@@ -41,13 +41,13 @@ def overview(traj: Trajectory, path: str | Path | None = None):
     ax_order.set_title("Order parameters")
     ax_order.grid(alpha=0.3)
     ax_dist = fig.add_subplot(grid[1, 1], sharex=ax_order)
-    ax_dist.plot(t, traj.min_distance, label="minimum pair distance")
-    ax_dist.plot(t, traj.nn_mean, label="mean nearest-neighbour distance")
+    ax_dist.plot(t, traj.min_distance, label="minimum pair")
+    ax_dist.plot(t, traj.nn_mean, label="mean nearest neighbour")
     ax_dist.axhline(sc.vehicle.collision_distance, color="red", ls="--",
-                    label=f"collision distance ({sc.vehicle.collision_distance:g} m)")  # fmt: skip
+                    label=f"collision ({sc.vehicle.collision_distance:g} m)")  # fmt: skip
     ax_dist.set_ylabel("distance (m)")
     top = np.nanmax(traj.nn_mean.values) if np.isfinite(traj.nn_mean.values).any() else 10.0
-    ax_dist.set_ylim(0, 1.5 * max(top, sc.vehicle.collision_distance))
+    ax_dist.set_ylim(0, 1.8 * max(top, sc.vehicle.collision_distance))  # room for the legend
     ax_dist.legend(loc="upper right", ncols=2, fontsize=9)
     ax_dist.grid(alpha=0.3)
     _fleet(fig.add_subplot(grid[2, 1], sharex=ax_order), traj)
