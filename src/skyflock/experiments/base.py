@@ -91,7 +91,8 @@ def save_figure(result: Result, out: Path, fig, key: str = "") -> list[Path]:
     stem = Path(out) / (f"{result.name}_{key}" if key else result.name)
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
     fig.savefig(paths[0], dpi=130)
-    fig.savefig(paths[1])
+    with plt.rc_context({"svg.hashsalt": "skyflock"}):  # same runs, same SVG bytes
+        fig.savefig(paths[1], metadata={"Date": None})
     plt.close(fig)
     result.figures += paths
     return paths

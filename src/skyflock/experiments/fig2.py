@@ -186,12 +186,14 @@ def finding(data: pd.DataFrame, s: dict) -> str:
     def rises(c: pd.Series) -> bool:
         return bool(c.iloc[-1] > c.iloc[0] + slack)
 
+    def steady(c: pd.Series) -> bool:
+        return rises(c) and bool((c.diff().dropna() >= -slack).all())
+
     claims = [
-        _verdict(delay, "delay lengthens the time", rises),
+        _verdict(delay, "the time rises steadily with the delay", steady),
         _verdict(noisy[d1], "noise adds to it under delay", rises),
-        _verdict(sinr, f"the time rises monotonically with N at θ = {low}",
-                 lambda c: rises(c) and bool((c.diff().dropna() >= -slack).all())),
-    ]  # fmt: skip
+        _verdict(sinr, f"the time rises steadily with N at θ = {low}", steady),
+    ]
     noise_change = {d: change(c) for d, c in noisy.items()}
     return (
         f"From t_del = {d0:g} to {d1:g} s (no outer noise) the arrival time changes by "

@@ -60,7 +60,9 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
                     label=f"N = {n}")  # fmt: skip
     ax.set_xlabel("noise width η (rad)")
     ax.set_ylabel("order parameter $v_a$ (last third of the run)")
-    ax.set_title("Vicsek model, density 4 (classic mode)")
+    ax.set_title(
+        "Vicsek model, density 4 (classic mode); bars: standard error over replicates", fontsize=10
+    )
     ax.set_ylim(0, 1.02)
     ax.grid(alpha=0.3)
     ax.legend()
