@@ -143,3 +143,17 @@ def test_the_comparison_catches_a_changed_figure(tiny_target, tmp_path):
     drawn = save(overview(other), tmp_path, "overview")
     assert compare_images(str(BASELINE / "overview.png"), str(drawn), TOLERANCE) is not None
     assert np.asarray(plt.imread(BASELINE / "overview.png")).shape[0] > 100  # a real image
+
+
+def test_drawing_leaves_the_callers_rcparams_alone():
+    """skyflock's font sizes apply to its own figures only (viz/style.py), so an image does
+    not depend on which figure was drawn before it, and a notebook keeps its settings."""
+    from skyflock.experiments import faults
+
+    with matplotlib.rc_context({"font.size": 7.0, "legend.fontsize": 6.0}):
+        fig = faults.plot(pd.read_csv(DATA / "faults_series.csv"))
+        assert plt.rcParams["font.size"] == 7.0 and plt.rcParams["legend.fontsize"] == 6.0
+    ax = fig.axes[0]
+    assert ax.title.get_fontsize() == 12.0
+    assert ax.xaxis.get_ticklabels()[0].get_fontsize() == 11.0
+    plt.close(fig)

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from skyflock.viz.style import styled
+
 
 @dataclass
 class Result:
@@ -39,6 +41,7 @@ def experiment(name: str, description: str):
     """Register ``func(out, quick=False, workers=None, scheduler=None) -> Result``."""
 
     def wrap(func: Callable[..., Result]) -> Callable[..., Result]:
+        func = styled(func)
         REGISTRY[name] = Experiment(name, description, func)
         return func
 
@@ -99,11 +102,11 @@ def save_figure(result: Result, out: Path, fig, key: str = "") -> list[Path]:
 
 
 def figure(width: float = 7.0, height: float = 4.5, rows: int = 1, cols: int = 1):
-    """A figure and its axes (an array for several panels), readable fonts, Agg backend."""
+    """A figure and its axes (an array for several panels), Agg backend. Draw it inside a
+    ``styled`` function (every registered experiment is one) for skyflock's font sizes."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    plt.rcParams.update({"font.size": 11, "axes.titlesize": 12, "legend.fontsize": 10})
     return plt.subplots(rows, cols, figsize=(width, height), squeeze=rows * cols == 1)

@@ -18,6 +18,7 @@ import pandas as pd
 
 from skyflock import simulate
 from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+from skyflock.viz.style import styled
 
 FAULTY = (0, 1, 2)
 TRUTH = {"alpha_x": 1.0, "alpha_y": -0.6, "beta": 0.5}
@@ -46,6 +47,7 @@ def series(estimator: str, compensate: bool, duration: float) -> pd.DataFrame:
                         deviation_m_s=deviation)  # fmt: skip
 
 
+@styled
 def plot(data: pd.DataFrame):
     fig, axes = figure(13.0, 8.0, 2, 3)
     for (est, comp), part in data.groupby(["estimator", "compensate"]):

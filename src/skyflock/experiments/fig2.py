@@ -37,6 +37,7 @@ from skyflock.experiments.base import (
 )
 from skyflock.sweep import Sweep
 from skyflock.sweep.spec import Axis
+from skyflock.viz.style import styled
 
 TARGET = ("mission.kind=target", "mission.target=[400.0, 300.0]", "mission.radius=30",
           "mission.slowdown=4", "vehicle.preset=quad_1kg", "run.record_interval=2")  # fmt: skip
@@ -109,6 +110,7 @@ def _curve(ax, part: pd.DataFrame, x: str, duration: float, label: str, style, c
     ax.plot(missed, np.full(len(missed), duration), "x", color=color, markersize=10, mew=2)
 
 
+@styled
 def plot(data: pd.DataFrame, duration: float):
     fig, axes = figure(12.0, 9.0, 2, 2)
     colors = {v: f"C{k}" for k, v in enumerate(sorted(set(data.outer_noise) | set(data.N)))}

@@ -36,6 +36,7 @@ from skyflock.experiments.base import (
 from skyflock.metrics.mission import path_length, target_path_length, target_positions
 from skyflock.sweep import Sweep
 from skyflock.sweep.spec import Axis
+from skyflock.viz.style import styled
 
 SCHEMES = {"tracking (proposed)": (), "implicit leaders": (
     "controller.name=implicit_leaders", "controller.informed_fraction=0.1")}  # fmt: skip
@@ -67,6 +68,7 @@ def trajectories(s: dict) -> dict:
             for name, extra in SCHEMES.items()}  # fmt: skip
 
 
+@styled
 def plot(runs: dict, data: pd.DataFrame):
     fig, axes = figure(13.0, 9.0, 2, 2)
     for ax, (name, traj) in zip(axes[0], runs.items(), strict=True):

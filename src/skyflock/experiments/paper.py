@@ -27,6 +27,7 @@ from skyflock.experiments.base import (
 from skyflock.record import load_trajectory
 from skyflock.sweep import Sweep
 from skyflock.sweep.spec import Axis
+from skyflock.viz.style import styled
 
 TABLE1 = [
     ("N", "Number of drones", "100", "swarm.count", "as given"),
@@ -68,6 +69,7 @@ def table1(out: Path, quick: bool = False, workers=None, scheduler=None) -> Resu
     return result
 
 
+@styled
 def plot_fig3(data: pd.DataFrame, rows: pd.DataFrame, quick: bool):
     """Active drones over time (mean over runs; inset: the battery landings), and the crashes
     per run against d for each c_r."""

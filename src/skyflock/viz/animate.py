@@ -18,6 +18,7 @@ from skyflock.errors import ConfigError
 from skyflock.record import Trajectory, scenario_of
 from skyflock.sim.neighbors import pairs_within
 from skyflock.viz.overview import draw_environment
+from skyflock.viz.style import styled
 
 
 def frame_indices(n_records: int, max_frames: int) -> np.ndarray:
@@ -27,6 +28,7 @@ def frame_indices(n_records: int, max_frames: int) -> np.ndarray:
     return np.unique(np.linspace(0, n_records - 1, max_frames).round().astype(int))
 
 
+@styled
 def animate(traj: Trajectory, path: str | Path, links: bool = False, fps: int = 10,
             max_frames: int = 200) -> Path:  # fmt: skip
     """Write the animation to ``path`` (.gif or .mp4); returns the path."""

@@ -14,14 +14,15 @@ from matplotlib.collections import LineCollection
 
 from skyflock.metrics import add_time_series
 from skyflock.record import Trajectory, scenario_of
+from skyflock.viz.style import styled
 
 
+@styled
 def overview(traj: Trajectory, path: str | Path | None = None):
     """Draw the overview; save it to ``path`` when given. Returns the figure."""
     if "phi_corr" not in traj:
         traj = add_time_series(traj)
     sc = scenario_of(traj)
-    plt.rcParams.update({"font.size": 11})
     fig = plt.figure(figsize=(13, 8.5), layout="constrained")
     grid = fig.add_gridspec(3, 2, width_ratios=[1.15, 1])
     ax_xy = fig.add_subplot(grid[:, 0])
