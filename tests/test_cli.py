@@ -290,3 +290,21 @@ def test_animate_writes_a_gif_with_one_frame_per_record(tiny_run):
     assert not np.array_equal(first, np.asarray(gif.convert("RGB")))  # the drones moved
     assert list(frame_indices(5, 8)) == [0, 1, 2, 3, 4]
     assert list(frame_indices(101, 3)) == [0, 50, 100]
+
+
+def test_animation_view_takes_in_a_nearby_arena_but_not_a_far_one():
+    from types import SimpleNamespace
+
+    from skyflock.viz.animate import arena_in_view, view_box
+
+    pos = np.array([[[0.0, 0.0], [30.0, 20.0]], [[10.0, 5.0], [40.0, 25.0]]])  # (T, N, 2) m
+    near = SimpleNamespace(arena=SimpleNamespace(shape="square", size=100.0))
+    lo, hi = view_box(pos, None, near)
+    assert np.allclose(lo, [-50, -50]) and np.allclose(hi, [50, 50])
+    assert arena_in_view(near, lo, hi)
+    far = SimpleNamespace(arena=SimpleNamespace(shape="square", size=5000.0))
+    lo, hi = view_box(pos, np.array([[60.0, 0.0]]), far)
+    assert np.allclose(lo, [0, 0]) and np.allclose(hi, [60, 25])  # flock and target only
+    assert not arena_in_view(far, lo, hi)
+    none = SimpleNamespace(arena=SimpleNamespace(shape="none", size=100.0))
+    assert not arena_in_view(none, *view_box(pos, None, none))

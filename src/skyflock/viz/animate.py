@@ -28,6 +28,23 @@ def frame_indices(n_records: int, max_frames: int) -> np.ndarray:
     return np.unique(np.linspace(0, n_records - 1, max_frames).round().astype(int))
 
 
+def view_box(pos: np.ndarray, target: np.ndarray | None, sc) -> tuple[np.ndarray, np.ndarray]:
+    """Corners (m) of the region to show: every drone position (T, N, 2) and the target path,
+    widened to the arena when the arena is at most 4 times the flock's extent."""
+    span = np.concatenate([pos.reshape(-1, 2), *([target] if target is not None else [])])
+    lo, hi = span.min(axis=0), span.max(axis=0)
+    if sc.arena.shape != "none" and sc.arena.size <= 4 * max((hi - lo).max(), 1.0):
+        h = sc.arena.size / 2
+        lo, hi = np.minimum(lo, -h), np.maximum(hi, h)
+    return lo, hi
+
+
+def arena_in_view(sc, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether the arena boundary lies inside the box [lo, hi] (m)."""
+    h = sc.arena.size / 2
+    return sc.arena.shape != "none" and bool(np.all(lo <= -h) and np.all(hi >= h))
+
+
 @styled
 def animate(traj: Trajectory, path: str | Path, links: bool = False, fps: int = 10,
             max_frames: int = 200) -> Path:  # fmt: skip
@@ -43,9 +60,7 @@ def animate(traj: Trajectory, path: str | Path, links: bool = False, fps: int = 
     frames = frame_indices(len(times), max_frames)
     fig, ax = plt.subplots(figsize=(7, 7))
     draw_environment(ax, sc)
-    span = np.concatenate([pos.reshape(-1, 2), *(
-        [traj["target"].values[:, :2]] if "target" in traj else [])])  # fmt: skip
-    lo, hi = span.min(axis=0), span.max(axis=0)
+    lo, hi = view_box(pos, traj["target"].values[:, :2] if "target" in traj else None, sc)
     pad = 0.05 * (hi - lo).max() + 1.0
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
@@ -57,11 +72,17 @@ def animate(traj: Trajectory, path: str | Path, links: bool = False, fps: int = 
     scale = 0.04 * (hi - lo).max() / max(np.linalg.norm(vel, axis=-1).max(), 1e-9)
     arrows = ax.quiver(pos[0, :, 0], pos[0, :, 1], vel[0, :, 0], vel[0, :, 1], color="black",
                        angles="xy", scale_units="xy", scale=1 / scale, width=0.004)  # fmt: skip
-    landed = ax.scatter([], [], marker="x", color="gray", label="inactive")
-    target = ax.plot([], [], marker="*", ms=16, color="red", ls="", label="target")[0]
-    clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=12)
+    landed = ax.scatter([], [], marker="x", color="gray",
+                        label="inactive" if not act.all() else None)  # fmt: skip
+    target = ax.plot([], [], marker="*", ms=16, color="red", ls="",
+                     label="target" if "target" in traj else None)[0]  # fmt: skip
+    clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=12,
+                    bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})  # fmt: skip
     ax.set_title(f"{sc.swarm.count} drones, {sc.controller.name}")
-    ax.legend(loc="upper right", fontsize=9)
+    shown = [(h, lab) for h, lab in zip(*ax.get_legend_handles_labels(), strict=True)
+             if lab not in ("arena", "periodic box") or arena_in_view(sc, lo, hi)]  # fmt: skip
+    if shown:
+        ax.legend(*zip(*shown, strict=True), loc="upper right", fontsize=9)
 
     def draw(k: int):
         live = act[k]
