@@ -287,3 +287,22 @@ def test_poisson_experiment(tmp_path):
     assert abs(mean - means["exact mean with borders"]) < 4 * sd / math.sqrt(40)
     assert means["Eq. 1 mean rho pi r^2"] > means["exact mean with borders"]
     assert means["measured, random waypoint"] > 1.2 * means["exact mean with borders"]
+
+
+def test_results_page_lists_command_figure_data_finding_and_small_tables(tmp_path):
+    from skyflock.experiments import Result
+    from skyflock.experiments.report import write_results
+
+    small, big = tmp_path / "poisson_means.csv", tmp_path / "poisson_distribution.csv"
+    pd.DataFrame({"case": ["a|b"], "mean": [5.7312345]}).to_csv(small, index=False)
+    pd.DataFrame({"k": range(40), "p": 0.025}).to_csv(big, index=False)
+    figures = [tmp_path / "poisson.png", tmp_path / "poisson.svg"]
+    result = Result("poisson", {"means": small, "distribution": big}, figures, "It matches.")
+    page = write_results([result], tmp_path / "results.md", quick=True).read_text()
+    assert "`skyflock experiment run poisson --quick`" in page
+    assert "![poisson](poisson.png)" in page and "poisson.svg)" not in page
+    assert "[means](poisson_means.csv)" in page
+    assert "[distribution](poisson_distribution.csv)" in page
+    assert "| a\\|b | 5.731 |" in page  # the small table inline, pipes escaped
+    assert "| 39 |" not in page  # the big one only linked
+    assert page.rstrip().endswith("It matches.")

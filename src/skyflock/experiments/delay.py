@@ -178,7 +178,7 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
         {"model": "first-order consensus", "placement": "whole-state",
          "margin_s": consensus.margin_s[0], "source": "Olfati-Saber & Murray 2004"},
         {"model": "first-order consensus", "placement": "neighbour-only", "margin_s": math.inf,
-         "source": "docs/stability.md (regular graphs)"},
+         "source": "docs/stability.md (any connected graph)"},
         {"model": "agent pair, second order", "placement": "whole-state",
          "margin_s": whole_state_margin(k_p, k_v, 2.0), "source": "docs/stability.md"},
         {"model": "agent pair, second order", "placement": "neighbour-only",

@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import pandas as pd
+
 from skyflock.experiments.base import REGISTRY, Result
 
 # the paper's table and figures first, then the theory checks
@@ -40,11 +42,30 @@ def write_results(results: list[Result], path: Path, quick: bool) -> Path:
         exp = REGISTRY[r.name]
         lines += [f"## {r.name}", "", exp.description + ".", "",
                   f"`skyflock experiment run {r.name}{flag}`", ""]  # fmt: skip
-        for fig in r.figures:
-            if fig.suffix == ".png":
-                lines.append(f"![{r.name}]({os.path.relpath(fig, path.parent)})")
-        lines.append("")
+        pngs = [f for f in r.figures if f.suffix == ".png"]
+        lines += [f"![{r.name}]({os.path.relpath(f, path.parent)})" for f in pngs]
+        lines += [""] if pngs else []
         data = ", ".join(f"[{k}]({os.path.relpath(p, path.parent)})" for k, p in r.data.items())
-        lines += [f"Data: {data}.", "", r.finding, ""]
+        lines += [f"Data: {data}.", ""]
+        for p in r.data.values():
+            table = pd.read_csv(p)
+            if len(table) <= INLINE_ROWS and table.shape[1] <= INLINE_COLUMNS:
+                lines += [markdown_table(table), ""]
+        lines += [r.finding, ""]
     path.write_text("\n".join(lines))
     return path
+
+
+INLINE_ROWS, INLINE_COLUMNS = 12, 8  # data tables this small are also shown on the page
+
+
+def markdown_table(table: pd.DataFrame, digits: int = 4) -> str:
+    """A Markdown table; floats to ``digits`` significant digits, ``|`` escaped."""
+
+    def cell(value) -> str:
+        text = f"{value:.{digits}g}" if isinstance(value, float) else str(value)
+        return text.replace("|", "\\|")
+
+    rows = [[cell(c) for c in table.columns], ["---"] * table.shape[1]]
+    rows += [[cell(v) for v in row] for row in table.itertuples(index=False)]
+    return "\n".join("| " + " | ".join(row) + " |" for row in rows)
