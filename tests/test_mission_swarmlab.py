@@ -52,6 +52,18 @@ def test_centroid_arrival_and_tracking_error():
     assert target_path_length(traj) == 0.0  # a static target
 
 
+def test_a_flock_with_no_active_drone_has_no_centre():
+    traj = marching()
+    traj["active"].values[6:] = False  # every drone down from t = 6 s, at x = 60 m
+    dist = centroid_distance(traj).values
+    assert np.isnan(dist[6:]).all() and np.isfinite(dist[:6]).all()
+    mean, share = tracking_error(traj)  # only the six records with drones: 100, 90, ..., 50
+    assert mean == pytest.approx(75.0) and share == 1.0
+    assert centroid_arrival(traj, radius=45.0) is None  # not "arrived" at the origin's centroid
+    traj["active"].values[:] = False
+    assert all(np.isnan(v) for v in tracking_error(traj))
+
+
 def test_path_length_of_straight_flight():
     np.testing.assert_allclose(path_length(marching()).values, [100.0] * 3)
 

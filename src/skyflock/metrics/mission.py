@@ -20,10 +20,13 @@ def target_positions(traj: Trajectory) -> np.ndarray:
 
 
 def centroid_distance(traj: Trajectory) -> xr.DataArray:
-    """Distance (m) from the centroid of the active agents (the paper's Eq. 6) to the target."""
+    """Distance (m) from the centroid of the active agents (the paper's Eq. 6) to the target;
+    NaN at records with no active agent (no flock, no centre)."""
     act = traj.active.values[..., None]
-    centroid = (traj.pos.values * act).sum(axis=1) / np.maximum(act.sum(axis=1), 1)
+    count = act.sum(axis=1)
+    centroid = (traj.pos.values * act).sum(axis=1) / np.maximum(count, 1)
     dist = np.linalg.norm(centroid - target_positions(traj), axis=-1)
+    dist[count[:, 0] == 0] = np.nan
     return xr.DataArray(dist, coords={"time": traj.time}, attrs={"units": "m"})
 
 
@@ -60,7 +63,7 @@ def centroid_arrival(traj: Trajectory, radius: float | None = None):
 def tracking_error(traj: Trajectory, radius: float | None = None) -> tuple[float, float]:
     """(mean centroid-to-target distance in m, share of records with the centroid farther
     than ``radius`` from the target) over the records of ``traj`` (the summary passes its
-    steady window).
+    steady window), counting only records with an active agent; NaN, NaN if there is none.
 
     The "path measurement and error rate" of Su, Wang and Lin 2009 as the paper uses it
     (Fig. 4), read as the tracking error of the flock's centre and how often the flock is
@@ -69,6 +72,9 @@ def tracking_error(traj: Trajectory, radius: float | None = None) -> tuple[float
     sc = scenario_of(traj)
     radius = sc.mission.radius + sc.mission.slowdown if radius is None else radius
     dist = centroid_distance(traj).values
+    dist = dist[np.isfinite(dist)]
+    if dist.size == 0:
+        return float("nan"), float("nan")
     return float(dist.mean()), float((dist > radius).mean())
 
 
