@@ -53,6 +53,17 @@ def test_delay_margin_experiment(tmp_path):
     assert all(p.exists() for p in result.figures)
 
 
+def test_pair_growth_rate_is_fitted_in_the_linear_regime_of_a_long_run():
+    """At full size (80 s) the diverging pair swings far past the linear range; the fit
+    must stop there and still match the delay equation plus the Euler term."""
+    from skyflock.experiments.delay import pair_runs
+
+    _, pair, _ = pair_runs((1.25,), 80.0)
+    assert pair.amplitude_end.iloc[0] > 0.3  # well outside the linear regime at the end
+    euler = pair.k_p.iloc[0] * 0.001
+    assert abs(pair.rate_simulated_per_s.iloc[0] - pair.rate_theory_per_s.iloc[0] - euler) < 0.005
+
+
 def second_order(adj, k_p, k_v, tau, duration, own_delayed, dt=1e-3):
     """x'' = -(k_p + k_v d/dt)(D x_own - A x(t - tau)) by semi-implicit Euler (Laplacian
     coupling; x_own delayed too when ``own_delayed``); returns |x - mean x| over time."""
@@ -240,7 +251,7 @@ def test_fig4_same_target_for_both_schemes_and_plausible_paths(tmp_path):
     proposed = data[data.scheme == "tracking (proposed)"]
     assert (proposed.n_clusters == 1).all()  # the whole flock keeps together
     paths = pd.read_csv(result.data["trajectories"])
-    assert paths.target_path_m.nunique() == 1  # one target path for both schemes
+    assert paths.target_path_m.nunique() == 1  # each run's own target: the same path
 
 
 def test_faults_experiment(tmp_path):

@@ -86,14 +86,21 @@ def pair_root(k_p: float, k_v: float, tau: float) -> complex:
     return complex(s)
 
 
-def growth_rate(t: np.ndarray, signal: np.ndarray, window: float = 2.0) -> float:
+LINEAR_LIMIT = 0.1  # m: the pair's forces are close to linear within this of d
+
+
+def growth_rate(t: np.ndarray, signal: np.ndarray, window: float = 2.0,
+                limit: float = np.inf) -> float:  # fmt: skip
     """Exponential growth rate (1/s) of an oscillation: a line through the log of its
-    envelope (the largest |signal| per ``window`` s), skipping the first two windows."""
+    envelope (the largest |signal| per ``window`` s), skipping the first two windows and
+    stopping before the first window whose envelope exceeds ``limit`` (the linear regime)."""
     per = max(round(float(window / (t[1] - t[0]))), 1)
     n = len(signal) // per * per
     env = np.abs(signal[:n]).reshape(-1, per).max(axis=1)
     times = t[:n].reshape(-1, per)[:, 0]
-    return float(np.polyfit(times[2:], np.log(env[2:]), 1)[0])
+    over = np.flatnonzero(env > limit)
+    stop = max(int(over[0]) if over.size else len(env), 5)
+    return float(np.polyfit(times[2:stop], np.log(env[2:stop]), 1)[0])
 
 
 def whole_state_margin(k_p: float, k_v: float, lam: float) -> float:
@@ -160,7 +167,7 @@ def pair_runs(factors, duration: float) -> tuple[float, pd.DataFrame, dict]:
                      "amplitude_end": float(np.abs(gap[tail:]).max()),
                      "converges": bool(np.abs(gap[tail:]).max() < abs(gap[0])),
                      "rate_theory_per_s": pair_root(k_p, k_v, delay).real,
-                     "rate_simulated_per_s": growth_rate(t, gap)})  # fmt: skip
+                     "rate_simulated_per_s": growth_rate(t, gap, limit=LINEAR_LIMIT)})  # fmt: skip
     return margin, pd.DataFrame(rows), curves
 
 
