@@ -29,8 +29,9 @@ BASE = ("swarm.count=30", "swarm.extent=150", "arena.size=200", "noise.outer=0.0
 
 
 def series(estimator: str, compensate: bool, duration: float) -> pd.DataFrame:
-    """Per record: the median estimate over the faulty drones (NaN while not identifiable)
-    and their mean speed deviation from the healthy drones' mean velocity (m/s)."""
+    """Per record: the median estimate over the faulty drones (NaN while not identifiable),
+    their mean deviation from the healthy drones' mean velocity (m/s), and the healthy
+    drones' own mean deviation from it (the reference a healthy drone achieves)."""
     traj = simulate("default", [*BASE, f'faults.estimator="{estimator}"',
                                 f"faults.compensate={str(compensate).lower()}",
                                 f"run.duration={duration}"], metrics=False)  # fmt: skip
@@ -40,11 +41,12 @@ def series(estimator: str, compensate: bool, duration: float) -> pd.DataFrame:
         median = np.nanmedian(est, axis=1)
     vel = traj.vel.values
     healthy = np.setdiff1d(np.arange(vel.shape[1]), FAULTY)
-    deviation = np.linalg.norm(vel[:, list(FAULTY)] - vel[:, healthy].mean(axis=1)[:, None],
-                               axis=-1).mean(axis=1)  # fmt: skip
+    flock = vel[:, healthy].mean(axis=1)[:, None]
+    deviation = np.linalg.norm(vel[:, list(FAULTY)] - flock, axis=-1).mean(axis=1)
+    spread = np.linalg.norm(vel[:, healthy] - flock, axis=-1).mean(axis=1)
     frame = pd.DataFrame(median, columns=list(traj.param.values))
     return frame.assign(time_s=traj.time.values, estimator=estimator, compensate=compensate,
-                        deviation_m_s=deviation)  # fmt: skip
+                        deviation_m_s=deviation, healthy_spread_m_s=spread)  # fmt: skip
 
 
 @styled
@@ -77,8 +79,12 @@ def plot(data: pd.DataFrame):
     for k, key in enumerate(TRUTH):
         axes[1][1].bar(x + (k - 1) * 0.25, errors[f"|Δ{key}|"], 0.25, label=units[key])
     axes[1][1].set_ylabel("mean |estimate − injected|")
-    axes[1][2].bar(x, errors["deviation (m/s)"], 0.5, color="C2")
+    axes[1][2].bar(x, errors["deviation (m/s)"], 0.5, color="C2", label="faulty drones")
+    axes[1][2].axhline(errors["healthy (m/s)"].mean(), color="k", ls="--",
+                       label="a healthy drone")  # fmt: skip
     axes[1][2].set_ylabel("velocity deviation (m/s)")
+    axes[1][2].set_ylim(0, 1.3 * errors["deviation (m/s)"].max())  # room for the legend
+    axes[1][2].legend(fontsize=8, loc="upper right")
     for ax in axes[1][1:]:
         ax.set_xticks(x, labels)
         ax.set_title("last quarter of the run")
@@ -90,14 +96,16 @@ def plot(data: pd.DataFrame):
 
 
 def error_table(data: pd.DataFrame) -> pd.DataFrame:
-    """Per run: mean |estimate - truth| and the mean deviation over the last quarter."""
+    """Per run: mean |estimate - truth|, the faulty drones' mean deviation and the healthy
+    drones' spread over the last quarter."""
     rows = []
     for (est, comp), part in data.groupby(["estimator", "compensate"]):
         late = part[part.time_s >= 0.75 * part.time_s.max()]
         rows.append({"estimator": est, "compensated": comp,
                      **{f"|Δ{k}|": float(np.nanmean(np.abs(late[k] - v)))
                         for k, v in TRUTH.items()},
-                     "deviation (m/s)": float(late.deviation_m_s.mean())})  # fmt: skip
+                     "deviation (m/s)": float(late.deviation_m_s.mean()),
+                     "healthy (m/s)": float(late.healthy_spread_m_s.mean())})  # fmt: skip
     return pd.DataFrame(rows)
 
 
@@ -111,13 +119,14 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     errors = error_table(data)
     save_table(result, out, "errors", errors)
     save_figure(result, out, plot(data))
-    before = data[(data.time_s < START) & (data.time_s > 5)].deviation_m_s.mean()
     worst = errors[[c for c in errors.columns if c.startswith("|Δ")]].to_numpy().max()
-    off = errors.groupby("compensated")["deviation (m/s)"].mean()
+    dev = errors.set_index(["estimator", "compensated"])["deviation (m/s)"]
     result.finding = (
         f"Both estimators recover the injected α_f = (1.0, -0.6) m/s² and β_f = 0.5 within "
-        f"{worst:.3f} over the last quarter of the run. Compensation brings the faulty drones' "
-        f"velocity deviation from {off[False]:.2f} to {off[True]:.2f} m/s (before the fault: "
-        f"{before:.2f} m/s)."
+        f"{worst:.3f} over the last quarter of the run. Over that quarter the faulty drones "
+        f"deviate from the healthy drones' mean velocity by {dev[('batch', False)]:.2f} m/s "
+        f"uncompensated, and by {dev[('batch', True)]:.2f} (batch) and "
+        f"{dev[('rls', True)]:.2f} m/s (RLS) with compensation; a healthy drone deviates by "
+        f"{errors['healthy (m/s)'].mean():.2f} m/s."
     )
     return result

@@ -180,10 +180,18 @@ def finding(data: pd.DataFrame, s: dict) -> str:
     noisy = {d: _means(data, "noise", "outer_noise", dur, delay_s=d) for d in (d0, d1)}
     low = min(s["thresholds"], key=lambda t: float(t.split()[0]))
     sinr = _means(data, "sinr", "N", dur, sinr_threshold=low)
+    disk = _means(data, "size", "N", dur, delay_s=s["sinr_delay"])
     missed = int(data.arrival_s.isna().sum())
 
     def change(curves: dict[str, pd.Series]) -> str:
         return ", ".join(f"{k} {c.iloc[-1] - c.iloc[0]:+.0f} s" for k, c in sorted(curves.items()))
+
+    def peak(curves: dict[str, pd.Series]) -> str:
+        return ", ".join(f"{k} {c.max() - c.iloc[0]:+.0f} s at {c.idxmax():g} s"
+                         for k, c in sorted(curves.items()))  # fmt: skip
+
+    more = [k for k in sorted(sinr) if (disk[k].iloc[-1] - disk[k].iloc[0])
+            >= (sinr[k].iloc[-1] - sinr[k].iloc[0])]  # fmt: skip
 
     def rises(c: pd.Series) -> bool:
         return bool(c.iloc[-1] > c.iloc[0] + slack)
@@ -197,15 +205,17 @@ def finding(data: pd.DataFrame, s: dict) -> str:
         _verdict(sinr, f"the time rises steadily with N at θ = {low}", steady),
     ]
     noise_change = {d: change(c) for d, c in noisy.items()}
+    interference = (f", so for {' and '.join(more)} the growth with N is not an interference "
+                    "effect" if more else "")  # fmt: skip
     return (
         f"From t_del = {d0:g} to {d1:g} s (no outer noise) the arrival time changes by "
-        f"{change(delay)}; raising σ_out from {s['noises'][0]:g} to {s['noises'][-1]:g} "
-        f"changes it by {noise_change[d0]} at t_del = {d0:g} s and by {noise_change[d1]} at "
-        f"{d1:g} s; with SINR links at θ = {low} (t_del = {s['sinr_delay']:g} s), N = "
-        f"{s['counts'][0]} to {s['counts'][-1]} changes it by {change(sinr)}. "
-        f"{missed} of {len(data)} runs never reached the target. Against the paper's claims: "
-        + "; ".join(claims)
-        + "."
+        f"{change(delay)} (largest rise over t_del = {d0:g}: {peak(delay)}); raising σ_out "
+        f"from {s['noises'][0]:g} to {s['noises'][-1]:g} changes it by {noise_change[d0]} at "
+        f"t_del = {d0:g} s and by {noise_change[d1]} at {d1:g} s; with SINR links at "
+        f"θ = {low} (t_del = {s['sinr_delay']:g} s), N = {s['counts'][0]} to "
+        f"{s['counts'][-1]} changes it by {change(sinr)}, and with disk links (no "
+        f"interference) by {change(disk)}{interference}. {missed} of {len(data)} runs never "
+        "reached the target. Against the paper's claims: " + "; ".join(claims) + "."
     )
 
 

@@ -9,10 +9,12 @@ the same target path (the target has its own random stream).
 
 Traffic intensity is our reading (docs/model.md, mission metrics): the dimensionless
 N c_r^2 / A, the expected number of drones in a c_r x c_r square if the N drones were spread
-over the waypoint region of area A. It is varied through N, the start grid keeping its 7 m
-spacing. Path measurement: each drone's path length over the target's (1 = flew no farther
-than the target). Error: the centroid's distance to the target over the last half of the run,
-and the error rate, the share of that time the centroid is farther than 20 m from the target.
+over the waypoint region of area A, with c_r the communication range (``comms.range``, 8.4 m
+in ``tracking``; not Table 1's c_r, the size of the target area). It is varied through N, the
+start grid keeping its 7 m spacing. Path measurement: each drone's path length over the
+target's (1 = flew no farther than the target). Error: the centroid's distance to the target
+over the steady window (the last third of the run, as every summary metric), and the error
+rate, the share of that window the centroid is farther than 20 m from the target.
 """
 
 from __future__ import annotations
@@ -93,7 +95,7 @@ def plot(runs: dict, data: pd.DataFrame):
                                 xytext=(4, 4), fontsize=8)  # fmt: skip
     axes[1][0].set_ylabel("path length / target path length")
     axes[1][0].set_title("path measurement")
-    axes[1][1].set_ylabel("centroid to target, last half (m)")
+    axes[1][1].set_ylabel("centroid to target, last third (m)")
     axes[1][1].set_title("tracking error (labels: error rate, share > 20 m)")
     for ax in axes[1]:
         ax.set_xlabel("traffic intensity N c_r² / A")
@@ -110,7 +112,6 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     s = QUICK if quick else FULL
     result = Result("fig4")
     runs = trajectories(s)
-    target_length = target_path_length(next(iter(runs.values())))
     parts = []
     for k, name in enumerate(SCHEMES):
         rows = sweep_table(out, f"fig4_{k}", sweep(name, s), quick, workers, scheduler)
@@ -124,10 +125,9 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
             "n_clusters": rows["n_clusters"]}))  # fmt: skip
     data = pd.concat(parts, ignore_index=True)
     save_table(result, out, "runs", data)
-    lengths = {name: float(path_length(traj).mean()) for name, traj in runs.items()}
     save_table(result, out, "trajectories", pd.DataFrame(
-        [{"scheme": n, "path_length_mean_m": v, "target_path_m": target_length}
-         for n, v in lengths.items()]))  # fmt: skip
+        [{"scheme": name, "path_length_mean_m": float(path_length(traj).mean()),
+          "target_path_m": target_path_length(traj)} for name, traj in runs.items()]))  # fmt: skip
     save_figure(result, out, plot(runs, data))
     result.finding = finding(data)
     return result

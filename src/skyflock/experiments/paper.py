@@ -4,7 +4,9 @@
 read. ``fig3`` runs the preset for d in {2, 4, 6} m (the transition width of the smooth
 cut-off) and several target sizes c_r, with battery drain and crash mode on, as a sweep. Its
 target is 500 m away (the preset's is 1.8 km, 900 s at v0 = 2 m/s, beyond the battery's
-endurance of about 720 s): d only acts near the target, so the flock has to get there.
+endurance of about 720 s): d only acts near the target, so the flock has to get there. The
+target radii c_r (50, 200, 400 m) stay below 500 m so that the flock starts outside the
+target area.
 """
 
 from __future__ import annotations
@@ -109,7 +111,7 @@ def plot_fig3(data: pd.DataFrame, rows: pd.DataFrame, quick: bool):
 
 @experiment("fig3", "Active drones against time for d in {2, 4, 6} m and several c_r (Fig. 3)")
 def fig3(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
-    radii = (50.0, 500.0) if quick else (50.0, 200.0, 1000.0)
+    radii = (50.0, 400.0) if quick else (50.0, 200.0, 400.0)  # m; the start stays outside
     near = "mission.target=[400.0, 300.0]"
     small = ("run.duration=300", "vehicle.battery_energy=25000", "vehicle.battery_reserve=0")
     fixed = (near, *small) if quick else (near, "run.duration=1200")
@@ -129,20 +131,17 @@ def fig3(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result
     data = pd.concat(curves, ignore_index=True)
     save_table(result, out, "active", data)
     save_figure(result, out, plot_fig3(data, rows, quick))
-    crashed = rows.groupby("mission.slowdown")["crashed"].mean()
-    by_size = rows.groupby("mission.radius")["crashed"].mean()
-    flying = data[data.active > 0].groupby(["d_m", "c_r_m", "replicate"]).time_s.max()
+    crashed = rows.groupby("mission.slowdown")["crashed"].sum()
+    by_size = rows.groupby("mission.radius")["crashed"].sum()
+    drones = int(rows.active_end.sum() + rows.landed.sum() + rows.crashed.sum())
     result.finding = (
-        f"Mean crashed drones per run for d = 2, 4, 6 m: "
-        f"{', '.join(f'{crashed.get(d, np.nan):.2f}' for d in (2.0, 4.0, 6.0))}; for c_r = "
-        f"{', '.join(f'{r:g}' for r in by_size.index)} m: "
-        f"{', '.join(f'{v:.2f}' for v in by_size.values)}"
-        + (" (the smallest target area crowds the flock most)"
-           if by_size.max() > 0 and by_size.idxmax() == by_size.index.min() else "")
-        + ". The last "
-        f"drone lands between {flying.min():.0f} and {flying.max():.0f} s. The paper reports "
-        f"that the number of flying drones falls drastically as d decreases; "
-        + ("we see that." if crashed.get(2.0, 0) > crashed.get(6.0, 0) + 1 else
-           "we do not see that: the battery, not d, ends the flight.")
+        f"{int(rows.crashed.sum())} of {drones} drones crashed in {len(rows)} runs: "
+        f"{', '.join(f'{int(crashed.get(d, 0))}' for d in (2.0, 4.0, 6.0))} for d = 2, 4, 6 m "
+        f"and {', '.join(f'{int(v)}' for v in by_size.values)} for c_r = "
+        f"{', '.join(f'{r:g}' for r in by_size.index)} m. The last drone lands between "
+        f"{rows.last_landing_s.min():.0f} and {rows.last_landing_s.max():.0f} s (the battery). "
+        "The paper reports that the number of flying drones falls drastically as d decreases; "
+        + ("we see that." if crashed.get(2.0, 0) > crashed.get(6.0, 0) + len(rows) / 3 else
+           "we do not see that: crashes are rare, and the battery, not d, ends the flight.")
     )  # fmt: skip
     return result
