@@ -48,7 +48,7 @@ def write_results(results: list[Result], path: Path, quick: bool) -> Path:
         data = ", ".join(f"[{k}]({os.path.relpath(p, path.parent)})" for k, p in r.data.items())
         lines += [f"Data: {data}.", ""]
         for p in r.data.values():
-            table = pd.read_csv(p)
+            table = pd.read_csv(p, nrows=INLINE_ROWS + 1)  # enough to tell a small table
             if len(table) <= INLINE_ROWS and table.shape[1] <= INLINE_COLUMNS:
                 lines += [markdown_table(table), ""]
         lines += [r.finding, ""]
