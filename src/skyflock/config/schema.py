@@ -155,8 +155,43 @@ class Comms(Section):
     rician_k: float = Field(
         5.0, ge=0, le=1000, description="sinr: Rician K-factor (linear; 0 is Rayleigh)."
     )
+    mac: Literal["tdma", "csma", "aloha"] = Field(
+        "tdma",
+        description="sinr: medium access; each sensing.refresh_period is one frame. tdma: "
+        "slots slots, drone i broadcasts once per frame in slot i mod slots; csma: each drone "
+        "draws a start slot and a backoff and sends in the first slot from its start where "
+        "it senses no carrier >= carrier_sense, else skips the frame; aloha: one shared slot "
+        "(each drone sends with tx_probability). tdma and csma are half-duplex. Ignored by "
+        "disk and lossy links, which have no interference.",
+    )
+    slots: StrictInt = Field(
+        100,
+        ge=1,
+        le=100_000,
+        description="sinr, tdma and csma: slots per frame, 1 to 100000 (100 slots of 2 ms in a "
+        "0.2 s frame: a ~100-byte broadcast at 1 Mbit/s with guard time). Ignored by aloha.",
+    )
+    carrier_sense: str = Field(
+        "-82 dBm",
+        description="sinr, csma: carrier-sense threshold with its unit ('-82 dBm', 'W'); a "
+        "drone finds a slot busy when an earlier transmission in it reaches the drone with "
+        "at least this mean power.",
+    )
     tx_probability: float = Field(
-        1.0, gt=0, le=1, description="sinr: ALOHA-like chance that a drone transmits per refresh."
+        1.0,
+        gt=0,
+        le=1,
+        description="sinr: chance that a drone takes part in a frame, in (0, 1] (aloha's "
+        "transmit probability; tdma and csma drones skip the frame otherwise).",
+    )
+    max_age: float = Field(
+        1.0,
+        ge=0,
+        le=3600,
+        description="Lossy links (lossy, sinr, weather.link_loss > 0): a receiver keeps the "
+        "last message of each neighbour and uses it until it was heard more than max_age "
+        "ago, in s, 0 to 3600; the data are then comms.delay plus the time since reception "
+        "old. Below sensing.refresh_period: only this refresh's messages (no table).",
     )
     interference_cutoff: float = Field(
         0.1,
@@ -166,7 +201,7 @@ class Comms(Section):
         "noise floor are left out (bounds the interference sum).",
     )
 
-    @field_validator("tx_power", "noise_floor", mode="before")
+    @field_validator("tx_power", "noise_floor", "carrier_sense", mode="before")
     @classmethod
     def _power_unit(cls, value: Any) -> str:
         to_watts(value)
@@ -489,6 +524,80 @@ class Vasarhelyi(ControllerConfig):
     )
 
 
+class Viragh2014(ControllerConfig):
+    """Virágh et al. 2014 self-propelled flocking (Bioinspir. Biomim. 9:025012), reconstructed.
+
+    The paper's full text was not at hand: the terms are read from its abstract, later
+    implementations of the model family and DESIGN section 3 (docs/model.md section 9b says
+    which choice comes from where). With a mission target, self-propulsion points to it with
+    speed v_flock s(x, R, d), as in ``vasarhelyi``.
+    """
+
+    name: Literal["viragh2014"] = "viragh2014"
+    v_flock: float = Field(4.0, gt=0, le=100, description="Self-propulsion speed, in m/s.")
+    r0_rep: float = Field(28.0, gt=0, description="Repulsion range r0, in m.")
+    p_rep: float = Field(0.2, ge=0, description="Repulsion gain D (linear half-spring), in 1/s.")
+    r_rep_max: float = Field(
+        20.0, gt=0, description="Cap on the compression r0 - r_ij of one pair, in m."
+    )
+    c_frict: float = Field(
+        400.0,
+        ge=0,
+        description="C_f of the viscous-friction alignment C_f sum (v_j - v_i)/r^2, in m^2.",
+    )
+    r_frict_min: float = Field(
+        20.0, gt=0, description="r_min: distances below it count as r_min in 1/r^2, in m."
+    )
+    r_frict_offset: float = Field(
+        0.0,
+        ge=0,
+        description="Offset variant of the friction law: 1/max(r_min, r - offset)^2, in m "
+        "(0: the plain 1/r^2 law).",
+    )
+    alignment_weight: float = Field(
+        1.0, ge=0, le=1, description="Weight alpha of the friction (alignment) term, in [0, 1]."
+    )
+    wall_gain: float = Field(
+        1.0, ge=0, description="C_w of the shill wall C_w s(delta, R_w - d_w, d_w)(v n_in - v_i)."
+    )
+    wall_width: float = Field(
+        60.0, gt=0, description="d_w: width of the band inside the wall where it acts, in m."
+    )
+    v_max: float = Field(6.0, gt=0, le=100, description="Cap on the desired speed, in m/s.")
+
+
+class ViraghCTT(Viragh2014):
+    """Virágh et al. 2014 collective target tracking, reconstructed (docs/model.md section 9b).
+
+    No self-propulsion: each agent steers its own least-squares estimate c_i of the flock
+    centre (Eq. 6: the mean of its own and its received neighbours' positions) towards the
+    target, v0 s(|x_T - c_i|, R, d)(x_T - c_i)/|x_T - c_i| (Eq. 8 cut-off; R = mission.radius,
+    d = mission.slowdown), weighted by beta; plus repulsion, the viscous-friction alignment
+    (weighted by alpha), the shill walls at speed v0 and an optional shape term towards c_i.
+    Agents that do not know the target (mission.known_by) follow through the friction term.
+    """
+
+    name: Literal["viragh_ctt"] = "viragh_ctt"
+    v_flock: float = Field(
+        2.0,
+        gt=0,
+        le=100,
+        description="v0: tracking speed far from the target (times tracking_weight), in m/s.",
+    )
+    tracking_weight: float = Field(
+        1.0, ge=0, le=1, description="Weight beta of the target-tracking term, in [0, 1]."
+    )
+    v_shape: float = Field(
+        0.0, ge=0, description="Speed of the shape term towards c_i (0: off), in m/s."
+    )
+    r_shape: float = Field(
+        30.0, ge=0, description="Distance to c_i within which the shape term is 0, in m."
+    )
+    shape_width: float = Field(
+        20.0, gt=0, description="Width of the shape term's cut-off band, in m."
+    )
+
+
 class OlfatiSaber(ControllerConfig):
     """Parameters of Olfati-Saber 2006 flocking (IEEE TAC 51(3):401-420, Algorithms 1 and 2).
 
@@ -616,6 +725,8 @@ CONTROLLERS: dict[str, type[ControllerConfig]] = {
     "vicsek": Vicsek,
     "reynolds": Reynolds,
     "vasarhelyi": Vasarhelyi,
+    "viragh2014": Viragh2014,
+    "viragh_ctt": ViraghCTT,
     "olfati_saber": OlfatiSaber,
     "implicit_leaders": ImplicitLeaders,
 }

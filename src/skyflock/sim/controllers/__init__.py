@@ -6,6 +6,8 @@ from skyflock.sim.controllers import (  # noqa: F401  (each module registers its
     reynolds,
     vasarhelyi,
     vicsek,
+    viragh2014,
+    viragh_ctt,
 )
 from skyflock.sim.controllers.base import REGISTRY, ControllerSpec, agent_params, get, register
 

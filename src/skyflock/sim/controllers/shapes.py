@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from skyflock.sim.controllers.base import TARGET
 from skyflock.sim.jit import kernel
 
 
@@ -32,3 +33,39 @@ def smooth_cutoff(x, radius, width):
     if x >= radius + width:
         return 1.0
     return 0.5 * (1.0 - np.cos(np.pi * (x - radius) / width))
+
+
+TINY = 1e-9  # m/s or m: below this a heading is undefined and self-propulsion is 0
+
+
+@kernel(inline="always")
+def self_propulsion(own_pos, own_vel, speed, mission, out):
+    """Write speed * (unit heading) into out (D,) and return the preferred speed (m/s).
+
+    The heading is the agent's own velocity, or the direction to the mission target
+    (mission[3:3+D]) when there is one; near a target the speed is shaped by the cut-off
+    s(x, R, d) with R = mission[1], d = mission[2] (Vásárhelyi et al. 2018's target seeking).
+    """
+    dim = own_pos.shape[0]
+    norm2 = 0.0
+    for k in range(dim):
+        out[k] = mission[3 + k] - own_pos[k] if mission[0] == TARGET else own_vel[k]
+        norm2 += out[k] * out[k]
+    norm = np.sqrt(norm2)
+    if mission[0] == TARGET:
+        speed *= smooth_cutoff(norm, mission[1], mission[2])
+    for k in range(dim):
+        out[k] = speed * out[k] / norm if norm > TINY else 0.0
+    return speed
+
+
+@kernel(inline="always")
+def cap_speed(out, limit):
+    """Scale the vector out (D,) down to |out| <= limit (m/s)."""
+    speed2 = 0.0
+    for k in range(out.shape[0]):
+        speed2 += out[k] * out[k]
+    if speed2 > limit * limit:
+        scale = limit / np.sqrt(speed2)
+        for k in range(out.shape[0]):
+            out[k] *= scale

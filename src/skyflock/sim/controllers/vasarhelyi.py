@@ -22,15 +22,14 @@ import numpy as np
 
 from skyflock.config.schema import Vasarhelyi
 from skyflock.sim import step
-from skyflock.sim.controllers.base import CIRCLE, SQUARE, TARGET, ControllerSpec, register
-from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
+from skyflock.sim.controllers.base import CIRCLE, SQUARE, ControllerSpec, register
+from skyflock.sim.controllers.shapes import braking_curve, self_propulsion
 from skyflock.sim.jit import kernel
 
 IDENT = 0
 (V_FLOCK, R0_REP, P_REP, V_REP_MAX, R0_FRICT, C_FRICT, V_FRICT, P_FRICT, A_FRICT,
  R0_SHILL, V_SHILL, P_SHILL, A_SHILL, V_MAX, MODE) = range(15)  # fmt: skip
 SPEED_LIMITS = {"cap": 0, "normalize": 1}
-TINY = 1e-9  # m/s or m: below this a heading is undefined and self-propulsion is 0
 
 
 def pack(cfg: Vasarhelyi) -> np.ndarray:
@@ -95,17 +94,7 @@ def _walls(x, v, prm, arena, out):
 def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]
-    # self-propulsion (towards the target if there is one); direction built in ``out``
-    preferred = prm[V_FLOCK]
-    norm2 = 0.0
-    for k in range(dim):
-        out[k] = mission[3 + k] - own_pos[k] if mission[0] == TARGET else own_vel[k]
-        norm2 += out[k] * out[k]
-    norm = np.sqrt(norm2)
-    if mission[0] == TARGET:
-        preferred *= smooth_cutoff(norm, mission[1], mission[2])
-    for k in range(dim):
-        out[k] = preferred * out[k] / norm if norm > TINY else 0.0
+    preferred = self_propulsion(own_pos, own_vel, prm[V_FLOCK], mission, out)
     r0_rep2 = prm[R0_REP] * prm[R0_REP]
     r0_frict2 = prm[R0_FRICT] * prm[R0_FRICT]
     for j in range(nb_pos.shape[0]):
