@@ -271,7 +271,7 @@ def test_viragh2014_preset_flocks_in_the_default_arena(seed):
 @pytest.mark.slow
 def test_viragh_ctt_brings_the_flock_500_m_to_a_static_target_and_holds_it():
     target = np.array([400.0, 300.0])
-    traj = simulate("free", [*TRACK, f"mission.target={list(target)}", "mission.radius=30",
+    traj = simulate("free", [*TRACK, "mission.target=[400.0, 300.0]", "mission.radius=30",
                              "mission.slowdown=20"])  # fmt: skip
     s = summary(traj)
     assert s["centroid_arrival_s"] < 400.0  # 500 m at 2 m/s is 250 s
@@ -288,11 +288,12 @@ def test_viragh_ctt_follows_a_random_waypoint_target():
     rwp = ['mission.kind="random_waypoint"', "mission.region_low=[-300.0, -300.0]",
            "mission.region_high=[300.0, 300.0]", "mission.speed_min=0.5",
            "mission.speed_max=1.5", "mission.radius=20", "mission.slowdown=20"]  # fmt: skip
-    traj = simulate("free", [*TRACK, *rwp])
-    s = summary(traj)
+    s = summary(simulate("free", [*TRACK, *rwp, "controller.tracking_weight=1"]))
     assert s["target_path_m"] > 300.0  # the target did move
-    assert s["tracking_error_m"] < 40.0
+    # it follows at the distance where the cut-off balances the target's speed (R + d = 40 m),
+    # farther than a static hold: measured 40 m (seed 0)
+    assert s["tracking_error_m"] < 50.0
     assert s["collision_events_total"] == 0
     assert s["n_clusters"] == pytest.approx(1.0)
     idle = summary(simulate("free", [*TRACK, *rwp, "controller.tracking_weight=0"]))
-    assert idle["tracking_error_m"] > 2 * s["tracking_error_m"]  # not luck: tracking does it
+    assert idle["tracking_error_m"] > 3 * s["tracking_error_m"]  # not luck: tracking does it
