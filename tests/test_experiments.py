@@ -170,12 +170,66 @@ def test_centroid_error_follows_the_closed_form_and_the_median_resists_outliers(
 
 
 def test_lyapunov_experiment(tmp_path):
+    from skyflock.config import load_scenario
+    from skyflock.experiments.lyapunov import stacked_pair_rate
+
     result = REGISTRY["lyapunov"].run(tmp_path, quick=True)
     energy = pd.read_csv(result.data["energy"]).set_index("case")
-    assert energy.loc["ideal", "non_increasing"]  # Olfati-Saber 2006, Theorem 2
+    ideal = energy.loc["ideal"]
+    assert ideal.non_increasing  # Olfati-Saber 2006, Theorem 2
+    assert ideal.stacked_pairs_end == 0 and ideal.min_distance_steady_m > 5.0  # a lattice
     assert not energy.loc["outer noise 0.05 m²/s³", "non_increasing"]
-    lyap = pd.read_csv(result.data["lyapunov_equation"]).iloc[0]
-    assert lyap.max_real_eig_A < 0 and lyap.min_eig_P > 0 and lyap.residual < 1e-8
+    preset = energy.loc["ideal, preset c1 = 0.2 s⁻²"]
+    assert preset.non_increasing and preset.stacked_pairs_end > 0  # H falls, pairs merge
+    lyap = pd.read_csv(result.data["lyapunov_equation"]).set_index("case")
+    flock = lyap.loc["flock lattice"]
+    assert flock.verdict == "stable" and flock.equilibrium_residual < 1e-8
+    assert flock.max_real_eig_A < 0 and flock.min_eig_P > 0 and flock.residual < 1e-8
+    pair = lyap.loc["stacked pair"]
+    assert pair.verdict == "unstable" and pair.unstable_modes == 2  # both axes
+    rate = stacked_pair_rate(load_scenario("olfati2006").controller)
+    assert pair.max_real_eig_A == pytest.approx(rate, rel=1e-9)
+    assert pair.negative_eig_P == pair.unstable_modes  # inertia theorem
+    for case in ("3 x 3 square lattice", "two triangles 100 m apart"):
+        assert lyap.loc[case, "verdict"] == "marginal" and lyap.loc[case, "marginal_modes"] > 0
+
+
+def test_lyapunov_linearisation_is_the_controllers_jacobian():
+    """alpha_forces is the compiled controller's lattice term; alpha_jacobian its
+    derivative (central differences); the relative loop keeps every other eigenvalue."""
+    from skyflock.config import load_scenario
+    from skyflock.experiments import lyapunov as ly
+    from skyflock.sim.controllers.olfati_saber import lattice, pack
+
+    cfg = load_scenario("olfati2006").controller
+    gen = np.random.default_rng(3)
+    patch = 7.0 * np.array([[i + 0.5 * (j % 2), 0.87 * j] for i in range(4) for j in range(3)])
+    rough = patch + gen.normal(0, 0.5, patch.shape)  # links under tension and compression
+    for pts in (rough, np.column_stack([rough, gen.normal(0, 1.0, 12)])):  # 2-D and 3-D
+        n, dim = pts.shape
+        force = np.zeros_like(pts)
+        for i in range(n):
+            lattice(pts[i], np.zeros(dim), np.delete(pts, i, 0), np.zeros((n - 1, dim)),
+                    pack(cfg), force[i])  # fmt: skip
+        np.testing.assert_allclose(ly.alpha_forces(cfg, pts), force, atol=1e-12)
+        step, jac = 1e-6, ly.alpha_jacobian(cfg, pts)
+        for k in range(pts.size):
+            dq = np.zeros(pts.size)
+            dq[k] = step
+            diff = ly.alpha_forces(cfg, pts + dq.reshape(n, dim)) - ly.alpha_forces(
+                cfg, pts - dq.reshape(n, dim))  # fmt: skip
+            np.testing.assert_allclose(jac[:, k], diff.ravel() / (2 * step), atol=1e-6)
+    q = ly.relax(cfg, patch + gen.normal(0, 0.2, patch.shape))  # a triangulated patch
+    assert np.abs(ly.alpha_forces(cfg, q)).max() < 1e-9
+    full = np.linalg.eigvals(ly.closed_loop(cfg, q))
+    loop = ly.relative_loop(cfg, q)
+    assert loop.shape == (2 * 24 - 2 * 2 - 1,) * 2  # 12 agents in 2-D, less the rigid motions
+    assert np.sum(np.abs(full) < 1e-6) == 2 * 2 + 1  # translation (a Jordan pair), rotation
+    np.testing.assert_allclose(np.sort_complex(full[np.abs(full) >= 1e-6]),
+                               np.sort_complex(np.linalg.eigvals(loop)), atol=1e-8)  # fmt: skip
+    assert ly.lyapunov_check(loop)["verdict"] == "stable"
+    dangling = ly.relax(cfg, np.vstack([q, q[0] + [0.0, -7.0]]))  # one link: it swings freely
+    assert ly.lyapunov_check(ly.relative_loop(cfg, dangling))["verdict"] == "marginal"
 
 
 def test_centroid_experiment(tmp_path):
