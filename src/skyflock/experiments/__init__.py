@@ -6,6 +6,7 @@ from skyflock.experiments import (  # noqa: F401
     faults,
     fig2,
     fig4,
+    friction,
     lyapunov,
     paper,
     poisson,

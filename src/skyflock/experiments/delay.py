@@ -131,20 +131,22 @@ def regular_mode_margin(k_p: float, k_v: float, degree: float, mu: float) -> flo
     return best
 
 
-def simulate_pair(delay: float, duration: float, start_gap: float = 0.02):
+def simulate_pair(delay: float, duration: float, start_gap: float = 0.02,
+                  extra: tuple[str, ...] = ()):  # fmt: skip
     """Two ``olfati2006`` agents (no target, ideal sensing, 1 ms steps, every step refreshed)
     starting at rest ``start_gap`` m beyond the lattice distance (small: phi_alpha is linear
-    only within about 0.1 m of it), with a neighbour-only delay (s). Returns record times (s)
-    and the distance error |q_2 - q_1| - d (m)."""
-    sc = load_scenario("olfati2006")
+    only within about 0.1 m of it), with a neighbour-only delay (s). ``extra`` overrides
+    (applied last) change the controller or the mission. Returns record times (s) and the
+    distance error |q_2 - q_1| - d (m)."""
+    sc = load_scenario("olfati2006", list(extra))
     d = sc.controller.d
     spacing = d + start_gap  # a 2 x 2 grid with no jitter puts agents 0 and 1 this far apart
     traj = simulate("olfati2006", [
         "swarm.count=2", 'swarm.placement="grid"', f"swarm.extent={2 * spacing}",
         f"swarm.min_separation={spacing}", "swarm.speed=0", 'mission.kind="none"',
         "run.dt=0.001", "sensing.refresh_period=0.001",
-        f"comms.delay={delay}", f"run.duration={duration}", "run.record_interval=0.01"],
-        metrics=False)  # fmt: skip
+        f"comms.delay={delay}", f"run.duration={duration}", "run.record_interval=0.01",
+        *extra], metrics=False)  # fmt: skip
     gap = np.linalg.norm(traj.pos.values[:, 1] - traj.pos.values[:, 0], axis=-1) - d
     return traj.time.values, gap
 

@@ -10,8 +10,8 @@ import pandas as pd
 from skyflock.experiments.base import REGISTRY, Result
 
 # the paper's table and figures first, then the theory checks
-ORDER = ("table1", "fig2", "fig3", "fig4", "faults", "delay_margin", "lyapunov", "poisson",
-         "centroid", "vicsek_transition")  # fmt: skip
+ORDER = ("table1", "fig2", "fig3", "fig4", "faults", "delay_margin", "friction_margin",
+         "lyapunov", "poisson", "centroid", "vicsek_transition")  # fmt: skip
 
 
 def ordered() -> list[str]:
