@@ -312,11 +312,22 @@ def test_faults_experiment(tmp_path):
     result = REGISTRY["faults"].run(tmp_path, quick=True)
     errors = pd.read_csv(result.data["errors"]).set_index(["estimator", "compensated"])
     assert (errors.filter(like="|Δ") < 0.15).all().all()
-    dev = errors["deviation (m/s)"]
+    dev, healthy = errors["deviation (m/s)"], errors["healthy (m/s)"]
     # without compensation the estimate does not act: batch and rls fly the same flight
     assert dev[("batch", False)] == pytest.approx(dev[("rls", False)], rel=1e-12)
     for est in ("batch", "rls"):
         assert dev[(est, True)] < 0.6 * dev[(est, False)]
+        assert dev[(est, False)] > 2 * healthy[(est, False)]  # the fault shows
+        assert dev[(est, True)] < 1.3 * healthy[(est, True)]  # compensated: nearly healthy
+    # the healthy reference is each run's own: its last quarter of the series
+    series = pd.read_csv(result.data["series"])
+    for (est, comp), part in series.groupby(["estimator", "compensate"]):
+        late = part[part.time_s >= 0.75 * part.time_s.max()]
+        assert healthy[(est, comp)] == pytest.approx(late.healthy_spread_m_s.mean())
+    assert (errors["outer noise (m²/s³)"] == 0.01).all()
+    assert (errors["GPS σ (m²/s²)"] == 0.005).all()
+    assert "outer noise 0.01 m²/s³" in result.finding and "σ_gps = 0.005 m²/s²" in result.finding
+    assert (errors.collisions == 0).all() and (errors.clusters == 1).all()
 
 
 def test_experiment_sweeps_resume_and_replace_stale_definitions(tmp_path):

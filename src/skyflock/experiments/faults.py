@@ -6,6 +6,11 @@ alpha_f = (1.0, -0.6) m/s^2 and a multiplicative beta_f = 0.5 from t = 20 s. Eac
 estimates its own fault from its commanded and realised accelerations (batch least squares over
 a 10 s window, or recursive least squares with forgetting 0.995; docs/model.md section 14).
 With compensation on, the drone divides out the estimate before actuating.
+
+Noise: outer noise 0.01 m^2/s^3 (a twentieth of the preset's 0.2), the preset's GPS error
+sigma_gps = 0.005 m^2/s^2 and its 1 s delay; the tables state them as the runs used them. Each
+run's faulty drones are compared with the healthy drones of the same run (same flock, same
+noise draws up to the fault's effect).
 """
 
 from __future__ import annotations
@@ -18,6 +23,9 @@ import pandas as pd
 
 from skyflock import simulate
 from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+from skyflock.metrics import summary
+from skyflock.record import scenario_of
+from skyflock.sim.sensing import stationary_covariance
 from skyflock.viz.style import styled
 
 FAULTY = (0, 1, 2)
@@ -31,7 +39,10 @@ BASE = ("swarm.count=30", "swarm.extent=150", "arena.size=200", "noise.outer=0.0
 def series(estimator: str, compensate: bool, duration: float) -> pd.DataFrame:
     """Per record: the median estimate over the faulty drones (NaN while not identifiable),
     their mean deviation from the healthy drones' mean velocity (m/s), and the healthy
-    drones' own mean deviation from it (the reference a healthy drone achieves)."""
+    drones' own mean deviation from it (the reference a healthy drone achieves in the same
+    run). Constant per run: the noise levels the run used (outer noise in m^2/s^3, GPS
+    sigma_gps in m^2/s^2 and the stationary GPS position spread in m), its delay (s), its
+    collision events and its mean cluster count over the last third."""
     traj = simulate("default", [*BASE, f'faults.estimator="{estimator}"',
                                 f"faults.compensate={str(compensate).lower()}",
                                 f"run.duration={duration}"], metrics=False)  # fmt: skip
@@ -45,8 +56,15 @@ def series(estimator: str, compensate: bool, duration: float) -> pd.DataFrame:
     deviation = np.linalg.norm(vel[:, list(FAULTY)] - flock, axis=-1).mean(axis=1)
     spread = np.linalg.norm(vel[:, healthy] - flock, axis=-1).mean(axis=1)
     frame = pd.DataFrame(median, columns=list(traj.param.values))
+    sc, run = scenario_of(traj), summary(traj)
+    gps = stationary_covariance(sc.sensing.refresh_period, sc.sensing.gps_damping,
+                                sc.sensing.gps_spring, sc.sensing.gps_noise)  # fmt: skip
     return frame.assign(time_s=traj.time.values, estimator=estimator, compensate=compensate,
-                        deviation_m_s=deviation, healthy_spread_m_s=spread)  # fmt: skip
+                        deviation_m_s=deviation, healthy_spread_m_s=spread,
+                        outer_noise_m2_s3=sc.noise.outer, gps_noise_m2_s2=sc.sensing.gps_noise,
+                        gps_position_sd_m=float(np.sqrt(gps[0, 0])), delay_s=sc.comms.delay,
+                        collision_events=run["collision_events_total"],
+                        clusters=run["n_clusters"])  # fmt: skip
 
 
 @styled
@@ -79,9 +97,9 @@ def plot(data: pd.DataFrame):
     for k, key in enumerate(TRUTH):
         axes[1][1].bar(x + (k - 1) * 0.25, errors[f"|Δ{key}|"], 0.25, label=units[key])
     axes[1][1].set_ylabel("mean |estimate − injected|")
-    axes[1][2].bar(x, errors["deviation (m/s)"], 0.5, color="C2", label="faulty drones")
-    axes[1][2].axhline(errors["healthy (m/s)"].mean(), color="k", ls="--",
-                       label="a healthy drone")  # fmt: skip
+    axes[1][2].bar(x - 0.2, errors["deviation (m/s)"], 0.4, color="C2", label="faulty drones")
+    axes[1][2].bar(x + 0.2, errors["healthy (m/s)"], 0.4, color="0.6",
+                   label="healthy drones, same run")  # fmt: skip
     axes[1][2].set_ylabel("velocity deviation (m/s)")
     axes[1][2].set_ylim(0, 1.3 * errors["deviation (m/s)"].max())  # room for the legend
     axes[1][2].legend(fontsize=8, loc="upper right")
@@ -91,21 +109,34 @@ def plot(data: pd.DataFrame):
     axes[1][1].legend(fontsize=8)
     for ax in axes.flat:
         ax.grid(alpha=0.3)
+    first = errors.iloc[0]
+    noise = (f"outer noise {first['outer noise (m²/s³)']:g} m²/s³, GPS σ_gps "
+             f"{first['GPS σ (m²/s²)']:g} m²/s², delay {first['delay (s)']:g} s")  # fmt: skip
+    fig.suptitle(f"30 drones, {len(FAULTY)} faulty; {noise}")
     fig.tight_layout()
     return fig
 
 
+RUN_COLUMNS = {"outer_noise_m2_s3": "outer noise (m²/s³)", "gps_noise_m2_s2": "GPS σ (m²/s²)",
+               "gps_position_sd_m": "GPS sd (m)", "delay_s": "delay (s)",
+               "collision_events": "collisions",
+               "clusters": "clusters"}  # fmt: skip
+
+
 def error_table(data: pd.DataFrame) -> pd.DataFrame:
     """Per run: mean |estimate - truth|, the faulty drones' mean deviation and the healthy
-    drones' spread over the last quarter."""
+    drones' spread in the same run over the last quarter, their ratio, and the run's noise
+    levels, collisions and clusters (``RUN_COLUMNS``)."""
     rows = []
     for (est, comp), part in data.groupby(["estimator", "compensate"]):
         late = part[part.time_s >= 0.75 * part.time_s.max()]
+        faulty, healthy = float(late.deviation_m_s.mean()), float(late.healthy_spread_m_s.mean())
         rows.append({"estimator": est, "compensated": comp,
                      **{f"|Δ{k}|": float(np.nanmean(np.abs(late[k] - v)))
                         for k, v in TRUTH.items()},
-                     "deviation (m/s)": float(late.deviation_m_s.mean()),
-                     "healthy (m/s)": float(late.healthy_spread_m_s.mean())})  # fmt: skip
+                     "deviation (m/s)": faulty, "healthy (m/s)": healthy,
+                     "faulty / healthy": faulty / healthy,
+                     **{name: part[key].iloc[0] for key, name in RUN_COLUMNS.items()}})  # fmt: skip
     return pd.DataFrame(rows)
 
 
@@ -119,14 +150,29 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     errors = error_table(data)
     save_table(result, out, "errors", errors)
     save_figure(result, out, plot(data))
-    worst = errors[[c for c in errors.columns if c.startswith("|Δ")]].to_numpy().max()
-    dev = errors.set_index(["estimator", "compensated"])["deviation (m/s)"]
-    result.finding = (
-        f"Both estimators recover the injected α_f = (1.0, -0.6) m/s² and β_f = 0.5 within "
-        f"{worst:.3f} over the last quarter of the run. Over that quarter the faulty drones "
-        f"deviate from the healthy drones' mean velocity by {dev[('batch', False)]:.2f} m/s "
-        f"uncompensated, and by {dev[('batch', True)]:.2f} (batch) and "
-        f"{dev[('rls', True)]:.2f} m/s (RLS) with compensation; a healthy drone deviates by "
-        f"{errors['healthy (m/s)'].mean():.2f} m/s."
-    )
+    result.finding = finding(errors)
     return result
+
+
+def finding(errors: pd.DataFrame) -> str:
+    """The sentence for docs/results.md, from every column of the error table."""
+    worst = errors[[c for c in errors.columns if c.startswith("|Δ")]].to_numpy().max()
+    first = errors.iloc[0]
+    noise_columns = [RUN_COLUMNS[k] for k in ("outer_noise_m2_s3", "gps_noise_m2_s2")]
+    same = all(errors[c].nunique() == 1 for c in noise_columns)
+    noise = (f"outer noise {first['outer noise (m²/s³)']:g} m²/s³ and GPS error "
+             f"σ_gps = {first['GPS σ (m²/s²)']:g} m²/s² (stationary position spread "
+             f"{first['GPS sd (m)']:.2f} m), with a {first['delay (s)']:g} s delay")  # fmt: skip
+    runs = []
+    for _, row in errors.iterrows():
+        label = f"{row.estimator}, {'compensated' if row.compensated else 'not compensated'}"
+        runs.append(f"{label}: faulty {row['deviation (m/s)']:.2f} m/s against healthy "
+                    f"{row['healthy (m/s)']:.2f} m/s ({row['faulty / healthy']:.2f}x), "
+                    f"{row.collisions} collision events, {row.clusters:.3g} clusters")  # fmt: skip
+    return (
+        f"Every run flies with {noise}{'' if same else ' (the levels differ between runs)'}. "
+        f"Both estimators recover the injected α_f = (1.0, -0.6) m/s² and β_f = 0.5 within "
+        f"{worst:.3f} over the last quarter of the run. Over that quarter, the faulty drones' "
+        "mean deviation from the healthy drones' mean velocity against the healthy drones' "
+        "own deviation in the same run: " + "; ".join(runs) + "."
+    )
