@@ -299,7 +299,8 @@ def plot(curves: dict, spectra: dict):
     ax.set_xlabel("time (s)")
     ax.set_ylabel("H (m²/s²)")
     ax.set_yscale("log")
-    ax.set_title(f"Olfati-Saber flock ({PRESET}), 100 agents")
+    ax.set_title(f"Olfati-Saber flock ({PRESET}, 100 agents, {ANCHOR.split('.')[1]} s⁻² "
+                 "unless noted)")  # fmt: skip
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     for (label, eig), marker in zip(spectra.items(), "o^sx", strict=True):
