@@ -48,15 +48,22 @@ def test_acceleration_clamp_in_a_run():
     a_max=st.floats(0.1, 20.0),
 )
 def test_vehicle_step_respects_limits(vel, cmd, rate, tau, a_max):
-    """Before noise, |v' - v| <= a_max dt and |v'| <= v_max, for any input."""
+    """Before noise, |v' - v| <= a_max dt and |v'| <= v_max, for any input (both: scaling v'
+    onto the v_max ball is a projection, which cannot lengthen the step from v inside it),
+    and v' is the plain reference a = (v_d - v - e)/tau cut to a_max, v' = v + a dt cut to
+    v_max (DESIGN section 2, step 6)."""
     dt, v_max = 0.01, 12.0
     v = np.array([vel]) * min(1.0, v_max / max(np.linalg.norm(vel), 1e-12))
     out = np.empty_like(v)
     vehicle_step(v, np.array([rate]), np.array([cmd]), np.ones(1, np.bool_), dt, tau, a_max,
                  v_max, np.zeros_like(v), 0.0, out)  # fmt: skip
-    assert np.linalg.norm(out - v) <= a_max * dt * (1 + 1e-9) + 1e-12 or \
-        np.linalg.norm(out) <= v_max * (1 + 1e-12)  # fmt: skip
+    assert np.linalg.norm(out - v) <= a_max * dt * (1 + 1e-9) + 1e-12
     assert np.linalg.norm(out) <= v_max * (1 + 1e-12)
+    acc = (np.array(cmd) - v[0] - np.array(rate)) / tau
+    acc *= min(1.0, a_max / max(np.linalg.norm(acc), 1e-300))
+    ref = v[0] + acc * dt
+    ref *= min(1.0, v_max / max(np.linalg.norm(ref), 1e-300))
+    np.testing.assert_allclose(out[0], ref, rtol=1e-12, atol=1e-12)
 
 
 def _free_diffusion(dt: float, dims: int = 2):
