@@ -264,7 +264,8 @@ def test_fig3_active_drones_fall_to_zero_at_the_battery_endurance(tmp_path):
                         q["hover_induced_velocity"], parasite)  # fmt: skip
         return 25000 * q["efficiency"] / p
 
-    for _, part in data.groupby(["d_m", "c_r_m", "replicate"]):
+    assert set(data["mode"]) == {"static target", "random directions"}
+    for _, part in data.groupby(["mode", "d_m", "c_r_m", "replicate"]):
         active = part.sort_values("time_s")
         assert (np.diff(active["active"]) <= 0).all()  # never increases
         gone = active.time_s[active.active == 0].min()
@@ -272,38 +273,63 @@ def test_fig3_active_drones_fall_to_zero_at_the_battery_endurance(tmp_path):
 
 
 @pytest.mark.slow
-def test_fig2_delay_slows_the_flock_and_interference_grows_with_n(tmp_path):
-    from skyflock.experiments.fig2 import QUICK
+def test_fig2_counts_only_flocks_and_radios_that_carry_them(tmp_path):
+    from skyflock.metrics.quality import STATUSES, is_flock
 
     result = REGISTRY["fig2"].run(tmp_path, quick=True, workers=2)
     data = pd.read_csv(result.data["runs"])
-    assert np.isfinite(data.arrival_s).all()
-    # no flock arrives faster than its cruise speed v0 = 2 m/s (10 % margin for noise):
-    # 500 m to go, arrival counted R + d = 34 m out
-    assert (data.arrival_s >= (500.0 - 34.0) / 2.2).all()
+    assert set(data.status) <= set(STATUSES)
+    flock = data[is_flock(data.status)]
+    # no flock arrives faster than its cruise speed beta v0 = c1/c2 = 2 m/s (10 % margin for
+    # noise): 500 m to go, arrival counted R + d = 34 m out
+    assert (flock.arrival_s.dropna() >= (500.0 - 34.0) / 2.2).all()
     quiet = data[(data.panel == "noise") & (data.outer_noise == 0)]
-    vas = quiet[quiet.algorithm == "vasarhelyi"].set_index("delay_s").arrival_s
-    assert vas[max(QUICK["delays"])] > vas[0.0] + 30  # the delay costs time
-    sinr = data[data.panel == "sinr"].groupby(["algorithm", "sinr_threshold", "N"])
-    share = sinr.link_success.mean().unstack("N")
-    assert (share[25] > share[100]).all()  # more drones, more interference
-    by_threshold = share.groupby(level="algorithm")
-    assert all((part.loc[(name, "0 dB")] > part.loc[(name, "10 dB")]).all()
-               for name, part in by_threshold)  # fmt: skip
+    ours = quiet[quiet.algorithm == "viragh_ctt"].set_index("delay_s")
+    assert is_flock(ours.status).all()
+    assert ours.arrival_s[2.0] > ours.arrival_s[0.0] + 30  # the delay costs time
+    radio = data[data.panel.isin(["sinr", "aloha"])].groupby(["algorithm", "mac"])
+    share = radio.link_success.mean().unstack("mac")
+    assert (share.tdma > 0.5).all()  # the default MAC carries the flock ...
+    assert (share.aloha < 0.1).all()  # ... one shared slot per refresh does not
+    tdma = data[(data.mac == "tdma") & (data.algorithm == "viragh_ctt")]
+    assert is_flock(tdma.status).all() and (tdma.n_clusters == 1).all()
     again = REGISTRY["fig2"].run(tmp_path, quick=True, workers=2)  # resumes, runs nothing new
     pd.testing.assert_frame_equal(pd.read_csv(again.data["runs"]), data)
 
 
+def test_fig2_means_and_verdicts_leave_out_runs_without_a_flock():
+    from skyflock.experiments.fig2 import _means, _verdict
+
+    status = ["ok", "collisions", "ok", "collapsed", "fragmented"]
+    data = pd.DataFrame({"panel": "noise", "algorithm": "viragh_ctt", "outer_noise": 0.0,
+                         "delay_s": [0.0, 0.0, 1.0, 1.0, 2.0],
+                         "arrival_s": [250.0, 260.0, 300.0, 10.0, 20.0],
+                         "status": status})  # fmt: skip
+    curve = _means(data, "noise", "delay_s", 600.0)["viragh_ctt"]
+    assert curve.to_dict() == {0.0: 255.0, 1.0: 300.0}  # the collapsed 10 s run is not in
+    text = _verdict({"viragh_ctt": curve}, (0.0, 1.0, 2.0), "claim", lambda c: True)
+    assert "not judged for viragh_ctt (no flock at 2)" in text
+
+
 @pytest.mark.slow
-def test_fig4_same_target_for_both_schemes_and_plausible_paths(tmp_path):
+def test_fig4_compares_the_schemes_under_the_same_conditions(tmp_path):
+    from skyflock.experiments import fig4
+    from skyflock.metrics.quality import STATUSES, is_flock
+
     result = REGISTRY["fig4"].run(tmp_path, quick=True, workers=2)
     data = pd.read_csv(result.data["runs"])
-    assert set(data.scheme) == {"tracking (proposed)", "implicit leaders"}
-    np.testing.assert_allclose(data.traffic_intensity, data.N * 8.4**2 / 400.0**2)  # N c_r^2/A
-    assert ((data.path_ratio > 0.5) & (data.path_ratio < 1.5)).all()
+    assert set(data.scheme) == set(fig4.schemes(1.0))
+    assert set(data.status) <= set(STATUSES)
+    np.testing.assert_allclose(data.traffic_intensity, data.N * 100.0**2 / 2000.0**2)
     assert (data.off_target_share.between(0, 1)).all()
-    proposed = data[data.scheme == "tracking (proposed)"]
-    assert (proposed.n_clusters == 1).all()  # the whole flock keeps together
+    ours = data[data.scheme == "viragh_ctt (proposed), all"]
+    assert is_flock(ours.status).all() and (ours.n_clusters == 1).all()
+    assert (ours.collision_events == 0).all()
+    trials = pd.read_csv(result.data["baseline"])  # the documented choice of the baseline
+    flock = trials[is_flock(trials.status)]
+    rule = (flock.loc[flock.tracking_error_m.idxmin()] if len(flock)
+            else trials.loc[trials.collision_events.idxmin()])  # fmt: skip
+    assert f"a = b = {rule.a_m_s2:g} m/s²" in result.finding
     paths = pd.read_csv(result.data["trajectories"])
     assert paths.target_path_m.nunique() == 1  # each run's own target: the same path
 

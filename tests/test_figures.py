@@ -115,10 +115,9 @@ def test_faults_image(tmp_path):
 def test_fig4_image(tmp_path):
     from skyflock.experiments import fig4
 
-    runs = {name: simulate("tracking", [*fig4.COMMON, *extra, "swarm.count=16",
-                                        "swarm.extent=28", "run.duration=60", "run.seed=4"],
-                           metrics=False)
-            for name, extra in fig4.SCHEMES.items()}  # fmt: skip
+    runs = {name: simulate("paper", [*fig4.COMMON, *extra, "swarm.count=16", "swarm.extent=80",
+                                     "run.duration=60", "run.seed=4"], metrics=False)
+            for name, extra in fig4.schemes(0.2).items()}  # fmt: skip
     fig = fig4.plot(runs, pd.read_csv(DATA / "fig4_runs.csv"))
     assert labelled(fig)
     check_image(save(fig, tmp_path, "fig4"), "fig4")
@@ -130,6 +129,14 @@ def test_delay_margin_image(tmp_path):
     result = REGISTRY["delay_margin"].run(tmp_path, quick=True)
     png = next(p for p in result.figures if p.suffix == ".png")
     check_image(png, "delay_margin")
+
+
+def test_friction_margin_image(tmp_path):
+    from skyflock.experiments import REGISTRY
+
+    result = REGISTRY["friction_margin"].run(tmp_path, quick=True)
+    png = next(p for p in result.figures if p.suffix == ".png")
+    check_image(png, "friction_margin")
 
 
 @pytest.mark.skipif(REGEN, reason="nothing to compare while regenerating")

@@ -55,14 +55,21 @@ def read_source(source: str | Path) -> dict[str, Any]:
 
 
 def parse_override(item: str) -> tuple[list[str], Any]:
-    """Split ``section.key=value``; the value is read as a TOML literal, else as a string."""
+    """Split ``section.key=value``; the value is read as a TOML literal, else as a string.
+
+    ``section={key = value, ...}`` (a TOML inline table) replaces a whole section, e.g.
+    ``controller={name = "olfati_saber", c1 = 1.0}`` to swap the controller of a preset
+    without inheriting the old controller's keys.
+    """
     if "=" not in item:
-        raise ConfigError("--set", item, "section.key=value")
+        raise ConfigError("--set", item, "section.key=value or section={inline table}")
     path, raw = item.split("=", 1)
     keys = path.strip().split(".")
-    if len(keys) < 2 or not all(keys):
-        raise ConfigError("--set", item, "section.key=value")
-    return keys, parse_value(raw)
+    value = parse_value(raw)
+    whole = len(keys) == 1 and keys[0] and isinstance(value, dict)
+    if not whole and (len(keys) < 2 or not all(keys)):
+        raise ConfigError("--set", item, "section.key=value or section={inline table}")
+    return keys, value
 
 
 def parse_value(raw: str) -> Any:

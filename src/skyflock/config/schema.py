@@ -158,18 +158,20 @@ class Comms(Section):
     mac: Literal["tdma", "csma", "aloha"] = Field(
         "tdma",
         description="sinr: medium access; each sensing.refresh_period is one frame. tdma: "
-        "slots slots, drone i broadcasts once per frame in slot i mod slots; csma: each drone "
+        "a frame of `slots` slots, drone i broadcasts once per frame in slot i mod slots; "
+        "csma: each drone "
         "draws a start slot and a backoff and sends in the first slot from its start where "
         "it senses no carrier >= carrier_sense, else skips the frame; aloha: one shared slot "
         "(each drone sends with tx_probability). tdma and csma are half-duplex. Ignored by "
         "disk and lossy links, which have no interference.",
     )
     slots: StrictInt = Field(
-        100,
+        400,
         ge=1,
         le=100_000,
-        description="sinr, tdma and csma: slots per frame, 1 to 100000 (100 slots of 2 ms in a "
-        "0.2 s frame: a ~100-byte broadcast at 1 Mbit/s with guard time). Ignored by aloha.",
+        description="sinr, tdma and csma: slots per frame, 1 to 100000 (400: slots of 0.5 ms "
+        "in the default 0.2 s frame, a 50-byte state message at 2 Mbit/s with preamble and "
+        "guard time). Ignored by aloha.",
     )
     carrier_sense: str = Field(
         "-82 dBm",
@@ -429,6 +431,11 @@ class Mission(Section):
     )
     region_high: tuple[float, ...] = Field(
         (200.0, 200.0), description="random_waypoint: upper corner of the waypoint box, in m."
+    )
+    start: tuple[float, ...] = Field(
+        (),
+        description="random_waypoint: the target's first waypoint, in m (run.dims coordinates; "
+        "empty: drawn in the box like the others).",
     )
     speed_min: float = Field(1.0, gt=0, description="random_waypoint: slowest leg, in m/s.")
     speed_max: float = Field(2.0, gt=0, description="random_waypoint: fastest leg, in m/s.")
@@ -981,6 +988,8 @@ def check_waypoint_box(mission: Mission, dims: int) -> None:
         raise _CrossError(
             "mission.speed_min", mission.speed_min, f"<= mission.speed_max = {mission.speed_max}"
         )
+    if mission.start and len(mission.start) != dims:
+        raise _CrossError("mission.start", mission.start, f"{dims} coordinates or empty")
 
 
 def placement_half_diagonal(placement: str, extent: float) -> float:

@@ -1,11 +1,12 @@
 """Moving targets as paths in time: a waypoint route, and the random waypoint model
 (Johnson and Maltz 1996).
 
-A target starts at a uniform random point of the region, picks a uniform random waypoint
-and a uniform random speed in [v_min, v_max], flies there in a straight line, pauses, and
-repeats. The path is drawn up front from its own named stream, so it does not depend on
-the flock. ``track_target`` writes the target's position and velocity at time t into the
-mission array before each refresh (DESIGN section 1: moving targets the flock tracks).
+A target starts at a uniform random point of the region (or at ``mission.start``), picks a
+uniform random waypoint and a uniform random speed in [v_min, v_max], flies there in a
+straight line, pauses, and repeats. The path is drawn up front from its own named stream,
+so it does not depend on the flock. ``track_target`` writes the target's position and
+velocity at time t into the mission array before each refresh (DESIGN section 1: moving
+targets the flock tracks).
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ def random_waypoint(
     v_max: float,
     pause: float,
     duration: float,
+    start=None,
 ) -> Path:
     """A random-waypoint path covering at least ``duration`` seconds.
 
@@ -52,11 +54,14 @@ def random_waypoint(
         v_min, v_max: speed range in m/s (0 < v_min <= v_max), uniform per leg.
         pause: time spent at each waypoint, in s (>= 0).
         duration: time the path must cover, in s.
+        start: (D,) the first waypoint in m, or None to draw it like the others (the first
+            draw is made either way, so the rest of the path does not depend on ``start``).
     """
     if not 0 < v_min <= v_max:
         raise ValueError(f"need 0 < v_min <= v_max, got {v_min}, {v_max}")
     low, high = np.asarray(low, float), np.asarray(high, float)
-    times, points = [0.0], [rng.uniform(low, high)]
+    first = rng.uniform(low, high)
+    times, points = [0.0], [first if start is None else np.asarray(start, float)]
     while times[-1] < duration:
         nxt = rng.uniform(low, high)
         speed = rng.uniform(v_min, v_max)
@@ -102,7 +107,7 @@ def target_path(sc: Scenario) -> Path | None:
     if m.kind == "random_waypoint":
         gen = streams.stream(sc.run.seed, "target")
         return random_waypoint(gen, m.region_low, m.region_high, m.speed_min, m.speed_max,
-                               m.pause, sc.run.duration)  # fmt: skip
+                               m.pause, sc.run.duration, m.start or None)  # fmt: skip
     return None
 
 
