@@ -24,7 +24,7 @@ def test_an_isolated_pair_links_up_to_the_budget_distance_and_not_beyond(path_lo
     want = 1768.0 if path_loss == "free_space" else 255.0
     assert d == pytest.approx(want, rel=0.01)
     for r, works in ((d * (1 - 1e-9), True), (d * (1 + 1e-6), False)):
-        alone = m.noise_w + mean_power(m, r)  # the receiver's sum holds only the sender
+        alone = mean_power(m, r)  # the sender's slot holds only the sender
         assert link_ok(m, r, 3, 0, 1, alone) == works
 
 
@@ -33,8 +33,8 @@ def test_rayleigh_fading_gives_the_closed_form_success_probability():
     sc = load_scenario("default", [*SINR, "comms.range=5000"])
     m = build_model(sc)
     r = 200.0
-    floor = m.noise_w + mean_power(m, r)
-    ok = np.array([link_ok(m, r, k, 0, 1, floor) for k in range(20000)])
+    alone = mean_power(m, r)
+    ok = np.array([link_ok(m, r, k, 0, 1, alone) for k in range(20000)])
     p = np.exp(-m.threshold * m.noise_w / mean_power(m, r))
     assert ok.mean() == pytest.approx(p, abs=4 * np.sqrt(p * (1 - p) / ok.size))
 
@@ -50,8 +50,10 @@ def test_rician_gain_has_unit_mean_and_shrinking_spread(k_factor):
 
 
 def _success(extent, *extra):
-    traj = simulate("default", [*SINR, "comms.range=100", f"swarm.extent={extent}",
-                                "arena.size=4000", "run.duration=4", *extra])  # fmt: skip
+    """ALOHA (every drone in one slot): the interference-limited case."""
+    traj = simulate("default", [*SINR, 'comms.mac="aloha"', "comms.range=100",
+                                f"swarm.extent={extent}", "arena.size=4000", "run.duration=4",
+                                *extra])  # fmt: skip
     return float(traj.link_success.values[1:].mean()), float(traj.neighbors_in_range[1:].mean())
 
 

@@ -12,6 +12,7 @@ from skyflock.sim.init import arena_array, build_model, initial_state, mission_a
 from skyflock.sim.rngkernel import hash_uniform
 from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
 from skyflock.sim.step import collision_candidates, stage_flags
+from test_mac import heard_reference, schedule_reference
 
 
 def braking(r, a, p):
@@ -65,6 +66,8 @@ def reference_run(sc, n_steps, noise, gps):
                                                          st.sent_rate))  # fmt: skip
     first_message = (pos + sent_e, vel + sent_r)
     sent = {}
+    held = [{} for _ in pos]  # per receiver: sender -> refresh at which it was last heard
+    table = sc.comms.link != "disk" and m.medium.hold > 0
     h, lam, k_s, gain = m.gps_h, m.gps_damping, m.gps_spring, m.gps_gain
     coll_steps = coll_events = 0
     used = 0
@@ -77,7 +80,10 @@ def reference_run(sc, n_steps, noise, gps):
             used += 1
         sent[k] = (pos + sent_e, vel + sent_r)
         if refresh:
+            q = k // m.refresh_steps
             src_x, src_v = sent.get(k - m.delay_steps, first_message)
+            active = np.ones(len(pos), bool)
+            slots = schedule_reference(m, pos, active, q) if sc.comms.link == "sinr" else None
             for i in range(len(pos)):
                 heard = []
                 for j in range(len(pos)):
@@ -86,14 +92,28 @@ def reference_run(sc, n_steps, noise, gps):
                         continue
                     if sc.comms.link == "lossy":
                         drop = min(m.loss_p * (r / m.loss_range) ** 2, 1.0)
-                        if hash_uniform(m.link_key, k // m.refresh_steps, i, j) < drop:
+                        if hash_uniform(m.link_key, q, i, j) < drop:
                             continue
+                    if sc.comms.link == "sinr" and not heard_reference(m, pos, slots, q, i, j):
+                        continue
                     heard.append(j)
                 own = pos[i] + own_e[i]
-                nb_x = own + image(src_x[heard] - own, L)  # the images nearest the agent
-                cmd[i] = vasarhelyi_reference(own, vel[i] + own_r[i], nb_x, src_v[heard],
-                                              sc.controller, sc.arena.shape,
-                                              sc.arena.size)  # fmt: skip
+                if table:  # the last message of each sender, until held longer than max_age
+                    for j in [j for j, at in held[i].items() if q - at > m.medium.hold]:
+                        del held[i][j]
+                    held[i].update(dict.fromkeys(heard, q))
+                    msgs = [sent.get(at * m.refresh_steps - m.delay_steps, first_message)
+                            for at in held[i].values()]  # fmt: skip
+                    ids = list(held[i])
+                    nb_x = np.array([x[j] for (x, _), j in zip(msgs, ids, strict=True)])
+                    nb_v = np.array([v[j] for (_, v), j in zip(msgs, ids, strict=True)])
+                    nb_x = nb_x.reshape(-1, pos.shape[1])
+                    nb_v = nb_v.reshape(-1, pos.shape[1])
+                else:
+                    nb_x, nb_v = src_x[heard], src_v[heard]
+                nb_x = own + image(nb_x - own, L)  # the images nearest the agent
+                cmd[i] = vasarhelyi_reference(own, vel[i] + own_r[i], nb_x, nb_v, sc.controller,
+                                              sc.arena.shape, sc.arena.size)  # fmt: skip
         new_v = vel.copy()
         for i in range(len(pos)):
             dv = (m.dt / m.tau) * (cmd[i] - vel[i] - own_r[i])
@@ -124,8 +144,9 @@ def compiled_run(sc, n_steps, noise, gps):
     acc = np.zeros(ACC_SIZE, np.int64)
     ii, jj = collision_candidates(m, st)
     entry = controllers.get(sc.controller.name).advance
+    stages = stage_flags(m, len(st.pos))  # lossy links: a table of N - 1 entries, never full
     entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), np.zeros(0),
-          np.zeros((0, 2)), noise, gps, ii, jj, acc, 0, False, *stage_flags(m))  # fmt: skip
+          np.zeros((0, 2)), noise, gps, ii, jj, acc, 0, False, *stages)  # fmt: skip
     return st.pos, st.vel, st.command, acc[ACC_COLL_STEPS], acc[ACC_COLL_EVENTS]
 
 
@@ -134,6 +155,16 @@ CASES = {
     "no_delay": ["comms.delay=0", "sensing.refresh_period=0.03"],
     "delay_not_multiple_of_refresh": ["comms.delay=0.07", "sensing.refresh_period=0.03"],
     "lossy_links": ["comms.delay=0.05", 'comms.link="lossy"', "comms.loss_range=30"],
+    "lossy_fresh_only": ["comms.delay=0.05", 'comms.link="lossy"', "comms.loss_range=30",
+                         "comms.max_age=0"],
+    "lossy_held": ['comms.link="lossy"', "comms.loss_range=30", "comms.delay=0.07",
+                   "sensing.refresh_period=0.03", "comms.max_age=0.1"],
+    "sinr_tdma": ['comms.link="sinr"', "comms.slots=3", "comms.delay=0.05",
+                  "sensing.refresh_period=0.03", "comms.max_age=0.1"],
+    "sinr_csma": ['comms.link="sinr"', 'comms.mac="csma"', "comms.slots=3", "comms.delay=0.05",
+                  "sensing.refresh_period=0.03", "comms.max_age=0.1"],
+    "sinr_aloha": ['comms.link="sinr"', 'comms.mac="aloha"', "comms.tx_probability=0.8",
+                   "comms.delay=0.05", "sensing.refresh_period=0.03", "comms.max_age=0.1"],
     "close_quarters": ["swarm.min_separation=1", "swarm.extent=12", "comms.delay=0.02",
                        "controller.p_rep=0"],
     "periodic_box": ['arena.shape="periodic"', "arena.size=60", "comms.range=25",

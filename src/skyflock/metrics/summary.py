@@ -122,6 +122,7 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
         "min_distance_run": float(full.min_distance.min()),
         "neighbors_in_range": float(w.neighbors_in_range.mean()),
         "link_success": float(w.link_success.mean()),
+        "link_age_mean_s": float(w.link_age.mean()) if "link_age" in w else float("nan"),
         "steady_from_s": float(w.time[0]),
     }
     out.update(fitness(full, fraction))

@@ -40,6 +40,8 @@ def to_trajectory(rec: Recording) -> Trajectory:
         in_range = c[:, state.ACC_PAIRS_IN_RANGE] / (refreshes * agents)
         heard = c[:, state.ACC_LINKS_OK] / (refreshes * agents)
         success = c[:, state.ACC_LINKS_OK] / c[:, state.ACC_PAIRS_IN_RANGE]
+        used = c[:, state.ACC_VIEW_SIZE] / (refreshes * agents)
+        age = sc.run.dt * c[:, state.ACC_VIEW_AGE_STEPS] / c[:, state.ACC_VIEW_SIZE]
     # counters: summed (or averaged) over the record interval that ends at ``time``
     ds = xr.Dataset(
         {
@@ -70,6 +72,16 @@ def to_trajectory(rec: Recording) -> Trajectory:
                 "time",
                 success,
                 {"long_name": "fraction of in-range links that delivered"},
+            ),
+            "neighbors_used": (
+                "time",
+                used,
+                {"long_name": "mean neighbours in the view (heard now or held), per agent"},
+            ),
+            "link_age": (
+                "time",
+                age,
+                {"units": "s", "long_name": "mean age of the neighbours' data in the views"},
             ),
         },
         coords={

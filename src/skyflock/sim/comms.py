@@ -1,58 +1,150 @@
-"""Link models (DESIGN section 2, step 3): whether i hears j at one refresh.
+"""Link models, medium access and the neighbour table (DESIGN section 2, steps 2 and 3).
 
-The link is tested on the current true distance r <= comms.range, then:
+Whether receiver i hears sender j at one refresh. The link is tested on the current true
+distance r <= comms.range, then:
 
 - ``disk``: always kept;
 - ``lossy``: kept unless a uniform draw falls below p*(r/r_loss)^2 (capped at 1);
-- ``sinr``: kept iff sender j transmits in this refresh (ALOHA-like, probability
-  ``tx_probability``) and SINR_ij = P_j(r) |h_ij|^2 / (N0 + I_i - Pbar_j) >= threshold, with
-  the mean received power Pbar(r) = P_t (c / (4 pi f))^2 max(r, 1 m)^(-n) (n = 2 in free
+- ``sinr``: kept iff j transmits in this frame (the medium access below), i listens in j's
+  slot, and SINR_ij = Pbar_j(r) |h_ij|^2 / (N0 + I_i(s_j) - Pbar_j) >= threshold, with the
+  mean received power Pbar(r) = P_t (c / (4 pi f))^2 max(r, 1 m)^(-n) (n = 2 in free
   space), |h|^2 the fading gain (1, Rayleigh: exponential, or Rician with factor K) and
-  I_i the sum of the mean powers of every transmitting drone within the interference
-  radius, where Pbar falls to ``interference_cutoff`` times the noise floor. A drone
-  receives while it transmits (no half-duplex constraint).
+  I_i(s) the sum of the mean powers at i of every drone transmitting in slot s within the
+  interference radius, where Pbar falls to ``interference_cutoff`` times the noise floor.
 
-Every draw is counter-based on (stream key, refresh index, receiver, sender): one per link
-per refresh, independent of threads. ``weather.link_loss`` drops any link with a further
-fixed probability (stream "weather_links").
+Medium access (``comms.mac``, sinr only; disk and lossy links have no interference): every
+refresh period t_s is one frame. ``tdma``: S = ``comms.slots`` slots, drone i owns slot
+i mod S; ``csma``: each drone draws a start slot and a backoff and sends in the first slot
+from its start in which it senses no carrier of at least ``comms.carrier_sense``, else
+skips the frame; ``aloha``: one shared slot. Under every MAC a drone takes part in a frame
+with probability ``tx_probability``. With tdma and csma a drone cannot receive in the slot
+it sends in (half-duplex); aloha keeps the older full-duplex reading.
+
+Neighbour table (every lossy link model, ``comms.max_age`` >= t_s): a receiver keeps the
+last message heard from each sender and uses it, t_del + (refreshes since heard) t_s old,
+until it was heard more than max_age ago; entries of inactive drones are dropped at once.
+The messages themselves stay in the delay ring (``state.history_slots``), so an entry is
+only (sender, refresh heard). Capacity per receiver is fixed, and a refresh that would
+overflow it reports the capacity it needs; the caller grows the table and redoes the
+refresh (see ``run``), never truncating.
+
+Every draw is counter-based on (stream key, refresh index, receiver or sender, ...): one
+per link (or per drone) per refresh, independent of threads. ``weather.link_loss`` drops
+any link with a further fixed probability (stream "weather_links").
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
+from skyflock import rng
 from skyflock.config.schema import Scenario, to_ratio, to_watts
 from skyflock.sim.jit import kernel
-from skyflock.sim.neighbors import wrap_delta
+from skyflock.sim.neighbors import build_grid, candidates, wrap_delta
 from skyflock.sim.rngkernel import hash_uniform
 
 LINKS = {"disk": 0, "lossy": 1, "sinr": 2}
 DISK, LOSSY, SINR = LINKS["disk"], LINKS["lossy"], LINKS["sinr"]
 FADINGS = {"none": 0, "rayleigh": 1, "rician": 2}
 RAYLEIGH, RICIAN = FADINGS["rayleigh"], FADINGS["rician"]
+MACS = {"tdma": 0, "csma": 1, "aloha": 2}
+TDMA, CSMA, ALOHA = MACS["tdma"], MACS["csma"], MACS["aloha"]
 LIGHT_SPEED = 299_792_458.0  # m/s
+INITIAL_CAPACITY = 32  # table entries per receiver before the first growth
+SILENT = -1  # schedule entry of a drone that does not transmit in this frame
 
 
 def link_budget(sc: Scenario) -> dict[str, float]:
-    """The SINR model's numbers in SI units, and the two radii it implies.
+    """The SINR model's numbers in SI units, and the radii they imply.
 
     ``budget_range``: the largest distance (m) at which an isolated pair without fading
     links up (SNR = threshold); ``interference_range``: where the mean received power
-    falls to ``interference_cutoff`` times the noise floor.
+    falls to ``interference_cutoff`` times the noise floor; ``carrier_sense_range``: where
+    it falls to the carrier-sense threshold.
     """
     c = sc.comms
     tx, noise, threshold = to_watts(c.tx_power), to_watts(c.noise_floor), to_ratio(c.sinr_threshold)
     gain = (LIGHT_SPEED / (4 * math.pi * c.frequency)) ** 2  # free-space gain at 1 m
     n = 2.0 if c.path_loss == "free_space" else c.path_loss_exponent
 
-    def reach(ratio: float) -> float:
-        return max(1.0, (tx * gain / (ratio * noise)) ** (1.0 / n))
+    def reach(watts: float) -> float:
+        return max(1.0, (tx * gain / watts) ** (1.0 / n))
 
     return {"tx_w": tx, "noise_w": noise, "threshold": threshold, "gain_1m": gain,
-            "exponent": n, "budget_range": reach(threshold),
-            "interference_range": reach(c.interference_cutoff)}  # fmt: skip
+            "exponent": n, "budget_range": reach(threshold * noise),
+            "interference_range": reach(c.interference_cutoff * noise),
+            "carrier_sense_range": reach(to_watts(c.carrier_sense))}  # fmt: skip
+
+
+class Medium(NamedTuple):
+    """Parameters of the medium access and of the neighbour table (SI units)."""
+
+    mac: int  # MACS code
+    slots: int  # slots per frame (1 for aloha)
+    carrier_sense_w: float  # W, csma: a slot is busy at this mean received power
+    carrier_sense_range: float  # m, where the mean received power falls to it
+    mac_key: int  # stream key of the csma draws
+    hold: int  # refreshes a message is used after it was heard: floor(max_age / t_s)
+
+
+def medium_params(sc: Scenario) -> Medium:
+    """The :class:`Medium` of a scenario."""
+    c = sc.comms
+    hold = math.floor(c.max_age / sc.sensing.refresh_period + 1e-9)
+    return Medium(
+        mac=MACS[c.mac],
+        slots=1 if c.mac == "aloha" else c.slots,
+        carrier_sense_w=to_watts(c.carrier_sense),
+        carrier_sense_range=link_budget(sc)["carrier_sense_range"],
+        mac_key=rng.stream_key(sc.run.seed, "mac"),
+        hold=hold if lossy_links(sc) else 0,
+    )
+
+
+def lossy_links(sc: Scenario) -> bool:
+    """True when links can fail (lossy or sinr, or weather loss): the link stages run."""
+    return sc.comms.link != "disk" or sc.weather.link_loss > 0.0
+
+
+class LinkState(NamedTuple):
+    """The link layer's state in a run with lossy links. N agents, K table entries each.
+
+    The table row of receiver i holds ``held_count[i]`` entries (sender, refresh at which
+    it was last heard), in the order they were first heard.
+    """
+
+    schedule: np.ndarray  # (N,) int64, the slot each drone transmits in this frame, or SILENT
+    held_id: np.ndarray  # (N, K) int32, senders in each receiver's table
+    held_at: np.ndarray  # (N, K) int32, refresh index at which each was last heard
+    held_count: np.ndarray  # (N,) int32, entries in use per receiver
+    report: np.ndarray  # (3,) int64: capacity needed (0: it fits), chunk step, GPS draws used
+
+
+def new_link_state(m, n: int, capacity: int | None = None) -> LinkState:
+    """An empty link state for N agents (K = 0 without a neighbour table)."""
+    k = 0 if m.medium.hold == 0 else min(max(n - 1, 1), capacity or INITIAL_CAPACITY)
+    return LinkState(
+        schedule=np.full(n, SILENT, np.int64),
+        held_id=np.zeros((n, k), np.int32),
+        held_at=np.zeros((n, k), np.int32),
+        held_count=np.zeros(n, np.int32),
+        report=np.zeros(3, np.int64),
+    )
+
+
+def with_capacity(links: LinkState, need: int) -> LinkState:
+    """The same table with room for at least ``need`` entries per receiver (doubling)."""
+    n, k = links.held_id.shape
+    k_new = min(max(n - 1, 1), max(need, 2 * k))
+    held_id = np.zeros((n, k_new), np.int32)
+    held_at = np.zeros((n, k_new), np.int32)
+    held_id[:, :k] = links.held_id
+    held_at[:, :k] = links.held_at
+    links.report[0] = 0
+    return links._replace(held_id=held_id, held_at=held_at)
 
 
 @kernel(inline="always")
@@ -63,6 +155,7 @@ def mean_power(m, r):
 
 @kernel(inline="always")
 def transmits(m, refresh, sender):
+    """The sender takes part in this frame (probability ``tx_probability``)."""
     return m.tx_probability >= 1.0 or hash_uniform(m.tx_key, refresh, sender, 0) < m.tx_probability
 
 
@@ -83,27 +176,15 @@ def fading_gain(m, refresh, receiver, sender):
 
 
 @kernel(inline="always")
-def interference(m, pos, i, cand, count, refresh):
-    """Sum (W) of the mean powers at receiver i of the transmitting candidates in range."""
-    total = 0.0
-    reach2 = m.interference_range * m.interference_range
-    for t in range(count):
-        j = cand[t]
-        r2 = 0.0
-        for a in range(pos.shape[1]):
-            r2 += wrap_delta(pos[i, a] - pos[j, a], a, m.period) ** 2
-        if r2 <= reach2 and transmits(m, refresh, j):
-            total += mean_power(m, np.sqrt(r2))
-    return total
-
-
-@kernel(inline="always")
-def link_ok(m, r, refresh, receiver, sender, noise_and_interference):
+def link_ok(m, r, refresh, receiver, sender, slot_power):
     """True when a message from ``sender`` reaches ``receiver`` (r: true distance, m).
 
-    The caller has already found r <= comm_range; this adds the link model's losses and
+    The caller has already found r <= comm_range and, for ``sinr``, that the sender
+    transmits in a slot the receiver listens to; this adds the link model's losses and
     the weather's extra loss (an independent draw with its own key).
-    ``noise_and_interference``: N0 + I_receiver in W (used by ``sinr`` only).
+    ``slot_power``: I_receiver(slot of the sender) in W, the summed mean powers of the
+    slot's transmitters within r_I, the sender included (``sinr`` only). Its own power is
+    taken out before the noise is added, so a sender alone in its slot meets N0 exactly.
     """
     if m.extra_loss > 0.0 and hash_uniform(m.extra_key, refresh, receiver, sender) < m.extra_loss:
         return False
@@ -111,9 +192,224 @@ def link_ok(m, r, refresh, receiver, sender, noise_and_interference):
         drop = min(m.loss_p * (r / m.loss_range) ** 2, 1.0)
         return hash_uniform(m.link_key, refresh, receiver, sender) >= drop
     if m.link == SINR:
-        if not transmits(m, refresh, sender):
-            return False
         own = mean_power(m, r)
-        rest = noise_and_interference - (own if r <= m.interference_range else 0.0)
+        rest = m.noise_w + (slot_power - own if r <= m.interference_range else slot_power)
         return own * fading_gain(m, refresh, receiver, sender) >= m.threshold * rest
     return True
+
+
+@kernel
+def schedule_frame(m, pos, active, refresh, links):
+    """The medium access of one frame: ``links.schedule[i]`` = slot drone i sends in, or SILENT.
+
+    A serial pre-pass before the receptions, a pure function of the positions and the
+    refresh (so independent of threads, and the same when a refresh is redone).
+    pos: (N, D) m, true positions; active: (N,) bool.
+    """
+    md = m.medium
+    schedule = links.schedule
+    for i in range(pos.shape[0]):
+        schedule[i] = SILENT
+        if active[i] and transmits(m, refresh, i):
+            schedule[i] = 0 if md.mac == ALOHA else i % md.slots
+    if md.mac == CSMA:
+        csma_frame(m, pos, refresh, schedule)
+
+
+@kernel
+def csma_frame(m, pos, refresh, schedule):
+    """Carrier sense over one frame of S slots (``schedule``: >= 0 for the contenders).
+
+    Each contender i draws a start slot s_i ~ U{0..S-1} and a backoff b_i ~ U[0, 1) (stream
+    "mac"). Slot by slot, in backoff order, a contender whose slot is busy (an earlier
+    transmitter of this slot reaches it with mean power >= carrier_sense) defers to the next
+    slot with the same backoff; else it sends, and every drone it reaches that strongly
+    finds the slot busy. Contenders still deferring after the last slot skip the frame.
+    """
+    md = m.medium
+    n, slots, key = pos.shape[0], md.slots, md.mac_key
+    contenders = np.empty(n, np.int64)
+    order_key = np.empty(n)
+    start = np.empty(n, np.int64)
+    backoff = np.empty(n)
+    count = 0
+    for i in range(n):
+        if schedule[i] != SILENT:
+            start[i] = min(int(hash_uniform(key, refresh, i, 0) * slots), slots - 1)
+            backoff[i] = hash_uniform(key, refresh, i, 1)
+            contenders[count] = i
+            order_key[count] = start[i] + backoff[i]
+            count += 1
+            schedule[i] = SILENT
+    order = contenders[:count][np.argsort(order_key[:count], kind="mergesort")]
+    awake = np.zeros(n, np.bool_)
+    for t in range(count):
+        awake[order[t]] = True
+    grid = build_grid(pos, awake, md.carrier_sense_range, 4 * n + 64, m.period)
+    busy = np.full(n, -1, np.int64)  # the last slot in which each drone sensed a carrier
+    cand = np.empty(n, np.int64)
+    waiting = np.empty(count, np.int64)
+    deferred = np.empty(count, np.int64)
+    n_wait = 0
+    t = 0
+    for s in range(slots):
+        if n_wait == 0 and t == count:
+            break
+        a = 0
+        n_def = 0
+        while a < n_wait or (t < count and start[order[t]] == s):
+            late = t < count and start[order[t]] == s
+            if a < n_wait and (not late or backoff[waiting[a]] <= backoff[order[t]]):
+                i = waiting[a]
+                a += 1
+            else:
+                i = order[t]
+                t += 1
+            if busy[i] == s:
+                deferred[n_def] = i
+                n_def += 1
+                continue
+            schedule[i] = s
+            c = candidates(pos[i], i, grid, cand)
+            for u in range(c):
+                j = cand[u]
+                r2 = 0.0
+                for ax in range(pos.shape[1]):
+                    r2 += wrap_delta(pos[i, ax] - pos[j, ax], ax, m.period) ** 2
+                if mean_power(m, np.sqrt(r2)) >= md.carrier_sense_w:
+                    busy[j] = s
+        waiting, deferred = deferred, waiting
+        n_wait = n_def
+
+
+@kernel(inline="always")
+def slot_interference(m, schedule, pos, i, cand, count, level, stamp):
+    """Per slot s, I_i(s) = sum of mean powers (W) at i of its transmitters within r_I.
+
+    ``level[s]`` is valid for receiver i only where ``stamp[s] == i`` (no O(S) reset per
+    receiver).
+    """
+    reach2 = m.interference_range * m.interference_range
+    for t in range(count):
+        j = cand[t]
+        s = schedule[j]
+        if s == SILENT:
+            continue
+        r2 = 0.0
+        for a in range(pos.shape[1]):
+            r2 += wrap_delta(pos[i, a] - pos[j, a], a, m.period) ** 2
+        if r2 <= reach2:
+            if stamp[s] != i:
+                stamp[s] = i
+                level[s] = 0.0
+            level[s] += mean_power(m, np.sqrt(r2))
+
+
+@kernel(inline="always")
+def heard(m, schedule, r, refresh, i, j, level, stamp):
+    """The message of in-range sender j reaches receiver i at this refresh (r in m)."""
+    if m.link != SINR:
+        return link_ok(m, r, refresh, i, j, 0.0)
+    s = schedule[j]
+    if s == SILENT or (m.medium.mac != ALOHA and schedule[i] == s):  # half-duplex
+        return False
+    return link_ok(m, r, refresh, i, j, level[s] if stamp[s] == i else 0.0)
+
+
+@kernel(inline="always")
+def update_table(links, i, fresh, k, refresh, hold, active, mark, new_id, new_at):
+    """Receiver i's table after this refresh, into new_id/new_at; returns its length.
+
+    fresh[:k]: the senders heard now. Entries heard more than ``hold`` refreshes ago and
+    entries of inactive senders leave; senders heard now get this refresh; new senders are
+    appended in the order heard. The row is written only if it fits (the caller grows the
+    table otherwise). ``mark`` (N,) int64 is all -1 on entry and on return.
+    """
+    for t in range(k):
+        mark[fresh[t]] = refresh
+    n_new = 0
+    for e in range(links.held_count[i]):
+        j = links.held_id[i, e]
+        q = links.held_at[i, e]
+        if mark[j] == refresh:
+            q = refresh
+            mark[j] = -2  # already in the table
+        elif not active[j] or refresh - q > hold:
+            continue
+        new_id[n_new] = j
+        new_at[n_new] = q
+        n_new += 1
+    for t in range(k):
+        j = fresh[t]
+        if mark[j] == refresh:
+            new_id[n_new] = j
+            new_at[n_new] = refresh
+            n_new += 1
+        mark[j] = -1
+    if n_new <= links.held_id.shape[1]:
+        for e in range(n_new):
+            links.held_id[i, e] = new_id[e]
+            links.held_at[i, e] = new_at[e]
+        links.held_count[i] = n_new
+    return n_new
+
+
+@kernel(inline="always")
+def scratch(m, n):
+    """Work arrays of one block of receivers for :func:`receive` (N agents)."""
+    slots = m.medium.slots
+    return (np.empty(slots), np.full(slots, -1, np.int64), np.empty(n, np.int64),
+            np.full(n, -1, np.int64), np.empty(n, np.int64), np.empty(n, np.int64))  # fmt: skip
+
+
+@kernel(inline="always")
+def receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos, nb_pos, nb_vel,
+            work):  # fmt: skip
+    """Receiver i's view at this refresh through lossy links, into nb_pos/nb_vel.
+
+    cand[:c]: the grid candidates around i. Returns (pairs in range, links heard, view
+    size, summed age of the view's data in steps, table capacity needed: 0 if it fit).
+    Without a table the view is the fresh messages (age t_del); with one, every entry of
+    the table (age t_del + refreshes since heard times t_s), read from the delay ring.
+    In a periodic box each neighbour is placed at its image nearest the agent.
+    """
+    level, stamp, fresh, mark, new_id, new_at = work
+    pos, dim, period = st.pos, st.pos.shape[1], m.period
+    if m.link == SINR:
+        slot_interference(m, links.schedule, pos, i, cand, c, level, stamp)
+    range2 = m.comm_range * m.comm_range
+    in_range = 0
+    k = 0
+    for t in range(c):
+        j = cand[t]
+        r2 = 0.0
+        for a in range(dim):
+            r2 += wrap_delta(pos[i, a] - pos[j, a], a, period) ** 2
+        if r2 <= range2:
+            in_range += 1
+            if heard(m, links.schedule, np.sqrt(r2), refresh, i, j, level, stamp):
+                fresh[k] = j
+                k += 1
+    hold = m.medium.hold
+    if hold == 0:
+        for t in range(k):
+            j = fresh[t]
+            for a in range(dim):
+                nb_pos[t, a] = own_pos[a] + wrap_delta(sent_pos[j, a] - own_pos[a], a, period)
+                nb_vel[t, a] = sent_vel[j, a]
+        return in_range, k, k, k * m.delay_steps, 0
+    size = update_table(links, i, fresh, k, refresh, hold, st.active, mark, new_id, new_at)
+    if size > links.held_id.shape[1]:
+        return in_range, k, 0, 0, size
+    ring = st.hist_pos.shape[0]
+    age = 0
+    for e in range(size):
+        j = new_id[e]
+        q = new_at[e]
+        slot = q % ring
+        for a in range(dim):
+            nb_pos[e, a] = own_pos[a] + wrap_delta(st.hist_pos[slot, j, a] - own_pos[a], a,
+                                                   period)  # fmt: skip
+            nb_vel[e, a] = st.hist_vel[slot, j, a]
+        age += m.delay_steps + (refresh - q) * m.refresh_steps
+    return in_range, k, size, age, 0

@@ -8,7 +8,7 @@ from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.sim import controllers
-from skyflock.sim.comms import FADINGS, LINKS, link_budget
+from skyflock.sim.comms import FADINGS, LINKS, link_budget, medium_params
 from skyflock.sim.controllers.base import (
     ARENA_SHAPES,
     MISSION_KINDS,
@@ -59,6 +59,7 @@ def build_model(sc: Scenario) -> Model:
         tx_key=rng.stream_key(sc.run.seed, "transmit"),
         fade_key=rng.stream_key(sc.run.seed, "fading"),
         fade_key2=rng.stream_key(sc.run.seed, "fading2"),
+        medium=medium_params(sc),
         extra_loss=sc.weather.link_loss,
         extra_key=rng.stream_key(sc.run.seed, "weather_links"),
         gps_h=sc.sensing.refresh_period,
@@ -299,7 +300,7 @@ def initial_state(sc: Scenario, m: Model) -> State:
     args = (s.refresh_period, s.gps_damping, s.gps_spring, sc.gps_noise)
     own_err, own_rate = initial_errors(gen, (n, dim), *args)
     sent_err, sent_rate = initial_errors(gen, (n, dim), *args)
-    slots = history_slots(m.delay_steps, m.refresh_steps)
+    slots = history_slots(m.delay_steps, m.refresh_steps, m.medium.hold)
     full_battery = sc.vehicle.battery_energy if m.power_on else np.inf
     return State(
         pos=pos,

@@ -19,6 +19,7 @@ from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.sim import controllers
+from skyflock.sim.comms import SINR, LinkState, medium_params, schedule_frame, with_capacity
 from skyflock.sim.controllers.base import REFRESH_INDEX
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
 from skyflock.sim.mission import target_path, track_target
@@ -75,8 +76,8 @@ def memory_needed(sc: Scenario) -> int:
     """Bytes of the recording (pos, vel, active per record) and of the delay ring."""
     n, dim = sc.swarm.count, sc.run.dims
     records = round(sc.run.duration / sc.run.record_interval) + 1
-    slots = history_slots(round(sc.comms.delay / sc.run.dt), round(sc.sensing.refresh_period
-                                                                     / sc.run.dt))  # fmt: skip
+    steps = round(sc.comms.delay / sc.run.dt), round(sc.sensing.refresh_period / sc.run.dt)
+    slots = history_slots(*steps, medium_params(sc).hold)
     battery = 8 if sc.vehicle.power_model != "none" else 0
     estimates = 8 * (dim + 1) if sc.faults.estimator != "none" else 0
     window = round(sc.faults.window / sc.run.dt) if sc.faults.estimator == "batch" else 0
@@ -166,7 +167,7 @@ def run(
     draws = _prefetch(_noise_chunks(sc, m, chunks, n, dim))
     ii, jj = collision_candidates(m, st)
     acc = np.zeros(ACC_SIZE, dtype=np.int64)
-    stages = stage_flags(m)
+    *stages, links = stage_flags(m, n)
     try:
         with ThreadPoolExecutor(max_workers=threads) as pool:
             for (k, n_steps), (noise, gps) in zip(chunks, draws, strict=True):
@@ -176,11 +177,24 @@ def run(
                     mission[REFRESH_INDEX] = k // m.refresh_steps
                     if path_t.shape[0] > 1:
                         track_target(mission, path_t, path_x, k * m.dt)
-                    _threaded_refresh(pool, threads, spec, m, st, k // m.refresh_steps, params,
-                                      arena, mission, acc, stages[-1])  # fmt: skip
+                    links = _threaded_refresh(pool, threads, spec, m, st, k // m.refresh_steps,
+                                              params, arena, mission, acc, links)  # fmt: skip
                     sensed = True
-                ii, jj = spec.advance(m, st, k, n_steps, params, arena, mission, path_t, path_x,
-                                      noise, gps, ii, jj, acc, used, sensed, *stages)  # fmt: skip
+                done = 0
+                while True:
+                    ii, jj = spec.advance(m, st, k + done, n_steps - done, params, arena, mission,
+                                          path_t, path_x, noise[done:], gps, ii, jj, acc, used,
+                                          sensed, *stages, links)  # fmt: skip
+                    if links is None or links.report[0] == 0:
+                        break
+                    # a neighbour table was full at the refresh of step k + done + s: grow it,
+                    # redo that refresh here and go on from its motion stage
+                    done += int(links.report[1])
+                    used = int(links.report[2])
+                    links = _threaded_refresh(pool, threads, spec, m, st,
+                                              (k + done) // m.refresh_steps, params, arena,
+                                              mission, acc, links)  # fmt: skip
+                    sensed = True
                 k += n_steps
                 if k % every == 0:
                     _snapshot(rec, k // every, st)
@@ -196,18 +210,34 @@ def run(
 
 
 def _threaded_refresh(pool, threads, spec, m, st, refresh, params, arena, mission, acc,
-                      links) -> None:  # fmt: skip
-    """The refresh stage with blocks of agents on threads (the kernels release the GIL)."""
+                      links: LinkState | None) -> LinkState | None:  # fmt: skip
+    """The refresh stage with blocks of agents on threads (the kernels release the GIL).
+
+    The medium access is decided first, serially. A full neighbour table grows and the
+    refresh is redone (receivers that fitted get the same result again). Returns the link
+    state (a new one if the table grew).
+    """
     sent_pos, sent_vel, grid = refresh_view(m, st, refresh)
+    if links is not None and m.link == SINR:
+        schedule_frame(m, st.pos, st.active, refresh, links)
     bounds = np.linspace(0, st.pos.shape[0], 4 * threads + 1).astype(np.int64)
     args = (sent_pos, sent_vel, grid)
-    tail = (refresh, params, arena, mission, st.command, links)
-    jobs = [
-        pool.submit(spec.refresh, m, st, *args, lo, hi, *tail)
-        for lo, hi in itertools.pairwise(bounds)
-    ]
-    counts = np.array([job.result() for job in jobs]).sum(axis=0)
-    count_links(acc, counts[0], counts[1])
+    while True:
+        if links is not None and links.report[0] > 0:
+            links = with_capacity(links, int(links.report[0]))
+        tail = (refresh, params, arena, mission, st.command, links)
+        jobs = [
+            pool.submit(spec.refresh, m, st, *args, lo, hi, *tail)
+            for lo, hi in itertools.pairwise(bounds)
+        ]
+        counts = np.array([job.result() for job in jobs])
+        need = int(counts[:, 4].max())
+        if need == 0:
+            break
+        links.report[0] = need
+    total = counts.sum(axis=0)
+    count_links(acc, total[0], total[1], total[2], total[3])
+    return links
 
 
 def chunk_plan(total: int, every: int, cap: int, boundary: int) -> list[tuple[int, int]]:

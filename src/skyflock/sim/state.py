@@ -38,6 +38,7 @@ class Model(NamedTuple):
     tx_key: int
     fade_key: int
     fade_key2: int
+    medium: tuple  # comms.Medium: medium access and neighbour table
     extra_loss: float  # weather: extra drop probability per link and refresh
     extra_key: int  # stream key of those draws
     gps_h: float  # s, GPS process step (= t_s)
@@ -115,15 +116,19 @@ class State(NamedTuple):
     built_pos: np.ndarray  # (N, D) m, positions when the collision list was built
 
 
-def history_slots(delay_steps: int, refresh_steps: int) -> int:
+def history_slots(delay_steps: int, refresh_steps: int, hold: int = 0) -> int:
     """Ring size: a snapshot is written t_del before the refresh that reads it.
 
     Only snapshots that some refresh will read are stored: one per refresh, and
-    floor(t_del / t_s) + 1 of them are in flight at once.
+    floor(t_del / t_s) + 1 of them are in flight at once. A neighbour table that uses a
+    message up to ``hold`` refreshes after it was heard keeps ``hold`` more.
     """
-    return delay_steps // refresh_steps + 1
+    return delay_steps // refresh_steps + 1 + hold
 
 
-# accumulator slots filled by the kernels between two recordings
+# accumulator slots filled by the kernels between two recordings: pairs within range and
+# links heard (per refresh, summed), refreshes, colliding pair-steps and contact events,
+# neighbours in the views (fresh and held) and the summed age of their data (in steps)
 ACC_PAIRS_IN_RANGE, ACC_LINKS_OK, ACC_REFRESHES, ACC_COLL_STEPS, ACC_COLL_EVENTS = range(5)
-ACC_SIZE = 5
+ACC_VIEW_SIZE, ACC_VIEW_AGE_STEPS = 5, 6
+ACC_SIZE = 7

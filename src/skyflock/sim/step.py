@@ -4,7 +4,8 @@ One step, all agents from one snapshot (synchronous update):
 
 1. refresh (every t_s): step the GPS error processes;
 2. broadcast: store each agent's measured state for the refresh t_del later;
-3. refresh (every t_s): links, view and controller -> held command (zero-order hold);
+3. refresh (every t_s): medium access, links, neighbour table, view and controller ->
+   held command (zero-order hold);
 4. vehicle: inertia tau and a_max clamp towards the command, then outer noise;
 5. position: x <- x + v_old dt;
 6. collisions: pairs closer than r_coll, from a Verlet candidate list.
@@ -16,7 +17,7 @@ import numpy as np
 from numba import literally
 
 from skyflock.sim import state
-from skyflock.sim.comms import DISK, SINR, interference, link_ok
+from skyflock.sim.comms import DISK, SINR, new_link_state, receive, schedule_frame, scratch
 from skyflock.sim.controllers.base import REFRESH_INDEX
 from skyflock.sim.controllers.dispatch import command
 from skyflock.sim.energy import CRASH, deactivate, drain
@@ -51,17 +52,23 @@ def broadcast(m, st, slot):
 @kernel(nogil=True)
 def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh, params, arena,
                    mission, cmd, links):  # fmt: skip
-    """Views and commands of agents first..last-1; returns (pairs in range, links heard).
+    """Views and commands of agents first..last-1.
+
+    Returns (pairs in range, links heard, neighbours in the views, summed age of their data
+    in steps, table capacity needed). A capacity > 0 means some receiver's neighbour table
+    was full: those receivers kept their old table and command, and the caller must grow
+    the table and redo the refresh (which is idempotent for the others).
 
     ``params`` is (N, P): one parameter row per agent (identical rows unless the controller
     gives agents roles, as implicit leaders do).
 
     Links are tested on the current true distance; the data used are the neighbours'
-    broadcasts from t - t_del, the agent's own state is current plus its own GPS error.
-    Each agent's command depends only on its own view, so blocks can run in any order.
-    ``ident`` (the controller id) is a compile-time literal: see ``controllers.dispatch``.
-    ``links`` is None for disk links without weather loss: the link models are then pruned
-    at compile time.
+    broadcasts from t - t_del (or older ones held in the table), the agent's own state is
+    current plus its own GPS error. Each agent's command depends only on its own view, so
+    blocks can run in any order. ``ident`` (the controller id) is a compile-time literal:
+    see ``controllers.dispatch``. ``links`` is None for disk links without weather loss:
+    the link models are then pruned at compile time; else the ``comms.LinkState`` whose
+    schedule this refresh's ``schedule_frame`` has filled.
     """
     ident = literally(ident)
     n, dim = st.pos.shape
@@ -77,7 +84,12 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
     blind[0] = 0.0
     in_range = 0
     heard = 0
+    views = 0
+    age = 0
+    need = 0
     period = m.period
+    if links is not None:
+        work = scratch(m, n)
     for i in range(first, last):
         if not active[i]:
             continue
@@ -85,29 +97,39 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
             own_pos[a] = pos[i, a] + own_err[i, a]
             own_vel[a] = vel[i, a] + own_rate[i, a]
         c = candidates(pos[i], i, grid, cand)
-        floor = 0.0
-        if links is not None and m.link == SINR:
-            floor = m.noise_w + interference(m, pos, i, cand, c, refresh)
-        k = 0
-        for t in range(c):
-            j = cand[t]
-            r2 = 0.0
-            for a in range(dim):  # scalar loop: no row views in the hottest loop
-                r2 += wrap_delta(pos[i, a] - pos[j, a], a, period) ** 2
-            if r2 <= range2:
-                in_range += 1
-                if links is None or link_ok(m, np.sqrt(r2), refresh, i, j, floor):
+        if links is None:
+            k = 0
+            for t in range(c):
+                j = cand[t]
+                r2 = 0.0
+                for a in range(dim):  # scalar loop: no row views in the hottest loop
+                    r2 += wrap_delta(pos[i, a] - pos[j, a], a, period) ** 2
+                if r2 <= range2:
+                    in_range += 1
                     for a in range(dim):  # in a box: the image nearest the agent
                         nb_pos[k, a] = own_pos[a] + wrap_delta(sent_pos[j, a] - own_pos[a], a,
                                                                period)  # fmt: skip
                         nb_vel[k, a] = sent_vel[j, a]
                     k += 1
-        heard += k
+            heard += k
+            views += k
+            age += k * m.delay_steps
+        else:
+            got = receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos,
+                          nb_pos, nb_vel, work)  # fmt: skip
+            in_range += got[0]
+            heard += got[1]
+            if got[4] > 0:  # table full: no command now, the refresh is redone
+                need = max(need, got[4])
+                continue
+            k = got[2]
+            views += k
+            age += got[3]
         command(ident, own_pos, own_vel, nb_pos[:k], nb_vel[:k], params[i], arena,
                 mission if st.informed[i] else blind, out)  # fmt: skip
         for a in range(dim):
             cmd[i, a] = own_vel[a] + m.tau * out[a] if m.accel_output else out[a]
-    return in_range, heard
+    return in_range, heard, views, age, need
 
 
 @kernel(nogil=True, inline="always")
@@ -119,24 +141,34 @@ def refresh_view(m, st, refresh):
 
 
 @kernel(inline="always")
-def count_links(acc, in_range, heard):
+def count_links(acc, in_range, heard, views, age_steps):
     acc[state.ACC_PAIRS_IN_RANGE] += in_range
     acc[state.ACC_LINKS_OK] += heard
     acc[state.ACC_REFRESHES] += 1
+    acc[state.ACC_VIEW_SIZE] += views
+    acc[state.ACC_VIEW_AGE_STEPS] += age_steps
 
 
 @kernel
 def refresh_commands(ident, m, st, refresh, params, arena, mission, acc, links):
     """Recompute every active agent's held command (DESIGN section 2, steps 2-5), serially.
 
-    ``run`` splits the same work over threads for large swarms (bit-identical result).
+    With sinr links the medium access of the frame is decided first (a serial pre-pass).
+    Returns False, counting nothing, when the neighbour table must grow first
+    (``links.report[0]``: the capacity needed). ``run`` splits the same work over threads
+    for large swarms (bit-identical result).
     """
     ident = literally(ident)
     sent_pos, sent_vel, grid = refresh_view(m, st, refresh)
-    in_range, heard = refresh_agents(ident, m, st, sent_pos, sent_vel, grid, 0, st.pos.shape[0],
-                                     refresh, params, arena, mission, st.command,
-                                     links)  # fmt: skip
-    count_links(acc, in_range, heard)
+    if links is not None and m.link == SINR:
+        schedule_frame(m, st.pos, st.active, refresh, links)
+    got = refresh_agents(ident, m, st, sent_pos, sent_vel, grid, 0, st.pos.shape[0], refresh,
+                         params, arena, mission, st.command, links)  # fmt: skip
+    if links is not None and got[4] > 0:
+        links.report[0] = got[4]
+        return False
+    count_links(acc, got[0], got[1], got[2], got[3])
+    return True
 
 
 @kernel(nogil=True, inline="always")
@@ -257,8 +289,9 @@ def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, n
     """Run steps k0 .. k0 + n_steps - 1 in compiled code.
 
     wind, faults, estimating, power, links: None to leave that optional stage out (links:
-    disk links without loss), anything else to run it (see ``stage_flags``). A None
-    argument prunes the stage at compile time, so a run compiles only the stages it uses.
+    disk links without loss), anything else to run it (see ``stage_flags``; links is then
+    the ``comms.LinkState``). A None argument prunes the stage at compile time, so a run
+    compiles only the stages it uses.
 
     noise: (n_steps, N, D) standard normals (or (0, N, D) when sigma_out = 0);
     gps_noise: (R, 2, N, D) standard normals, one slice per refresh in the chunk (own and
@@ -266,6 +299,11 @@ def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, n
     (K, D) m: the target's path (K = 0 without a target). ii, jj: the collision
     candidate list. With ``first_sensed``, stages 1-3 of step k0 were done by the caller
     (the threaded refresh of large swarms). Returns the (possibly rebuilt) candidate list.
+
+    If a refresh finds the neighbour table full, the loop stops before that refresh's
+    motion stage with ``links.report`` = (capacity needed, chunk step s, GPS draws used):
+    the caller grows the table, redoes the refresh and resumes at step k0 + s with
+    ``first_sensed``.
     """
     ident = literally(ident)  # one compiled loop per controller (controllers.dispatch)
     for s in range(n_steps):
@@ -276,14 +314,25 @@ def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, n
                 mission[REFRESH_INDEX] = k // m.refresh_steps
                 if path_t.shape[0] > 1:
                     track_target(mission, path_t, path_x, k * m.dt)
-                refresh_commands(ident, m, st, k // m.refresh_steps, params, arena, mission, acc,
-                                 links)  # fmt: skip
+                done = refresh_commands(ident, m, st, k // m.refresh_steps, params, arena,
+                                        mission, acc, links)  # fmt: skip
+                if links is not None and not done:  # stop: the table grows (see run)
+                    links.report[1] = s
+                    links.report[2] = used
+                    return ii, jj
         ii, jj = motion(m, st, noise, s, ii, jj, acc, k, wind, faults, estimating, power)
     return ii, jj
 
 
-def stage_flags(m) -> tuple:
-    """(wind, faults, estimating, power, links) for ``advance``: True to run, else None."""
+def stage_flags(m, n: int = 0) -> tuple:
+    """(wind, faults, estimating, power, links) for ``advance`` with N = ``n`` agents.
+
+    The first four are True to run the stage, else None; links is None for disk links
+    without loss, else a fresh ``comms.LinkState`` (which needs ``n``).
+    """
     lossy = m.link != DISK or m.extra_loss > 0.0
-    return tuple(True if on else None for on in (m.wind_on, m.faults_on, m.estimator != 0,
-                                                 m.power_on, lossy))  # fmt: skip
+    if lossy and n < 1:
+        raise ValueError("lossy links keep a link state: give the number of agents")
+    flags = tuple(True if on else None for on in (m.wind_on, m.faults_on, m.estimator != 0,
+                                                  m.power_on))  # fmt: skip
+    return (*flags, new_link_state(m, n) if lossy else None)
