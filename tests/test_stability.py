@@ -49,6 +49,39 @@ def test_characteristic_function_is_the_determinant_of_the_matrix_form(placement
 
 
 @pytest.mark.parametrize("placement", PLACEMENTS)
+def test_boundary_solves_the_real_and_imaginary_parts(placement):
+    """The closed forms of docs/stability.md: on the boundary cos(wT) and sin(wT) (sin > 0,
+    so the first crossing has 0 < wT < pi) and the characteristic function vanishes."""
+    omega = np.geomspace(0.05, 30, 50)
+    for c, tau in ((0.0, 1.0), (0.5, 0.4), (1.0, 1.0), (2.0, 2.0)):
+        w = omega[omega > stability.lowest_frequency(c, tau, placement)]
+        k, delay = stability.boundary(w, c, tau, placement)
+        norm = k * k + c * c * w * w
+        if placement == "whole-state":
+            cos, sin = w * w * (tau * k - c) / norm, w * (k + c * tau * w * w) / norm
+        else:
+            cos = (tau**4 * w**4 - (1 + c) ** 2 - c * (2 + c) * tau**2 * w * w) / (tau**2 * norm)
+            sin = 2 * w * (1 + c) * (tau**2 * w * w + 1) / (tau * norm)
+        np.testing.assert_allclose(np.cos(w * delay), cos, atol=1e-12)
+        np.testing.assert_allclose(np.sin(w * delay), sin, atol=1e-12)
+        assert (sin > 0).all()
+        value = stability.characteristic(1j * w, k, c, tau, delay, placement)
+        assert np.abs(value).max() < 1e-9 * (1 + k.max())
+
+
+@pytest.mark.parametrize("placement", PLACEMENTS)
+def test_no_stability_switch_at_longer_delays(placement):
+    """For a fixed spring every crossing is destabilising: stable below T*(k), unstable at
+    every longer delay (Cooke and van den Driessche 1986)."""
+    for c, k in ((0.0, 2.0), (0.5, 4.0), (2.0, 8.0)):
+        limit = float(stability.critical_delay(k, c, 1.0, placement))
+        assert stability.rightmost_root(k, c, 1.0, 0.98 * limit, placement).real < 0
+        for factor in (1.02, 1.5, 2.5, 4.0):
+            root = stability.rightmost_root(k, c, 1.0, factor * limit, placement, nodes=80)
+            assert root.real > 0
+
+
+@pytest.mark.parametrize("placement", PLACEMENTS)
 def test_without_delay_every_spring_is_stable(placement):
     assert stability.critical_spring(0.0, 0.5, 1.0, placement) == math.inf
     for k in (0.01, 1.0, 100.0):  # tau s^2 + (1 + c) s + k: both roots left

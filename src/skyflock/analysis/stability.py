@@ -208,10 +208,10 @@ def roots(now: np.ndarray, delayed: np.ndarray, delay: float, nodes: int = 40) -
             e = np.exp(-s * delay)
             mat = s * np.eye(dim) - now - delayed * e
             slope = np.eye(dim) + delay * delayed * e
-            trace = np.trace(np.linalg.solve(mat, slope)) if np.linalg.cond(mat) < 1e14 else 0
-            if trace == 0:
+            try:
+                step = 1.0 / np.trace(np.linalg.solve(mat, slope))
+            except (np.linalg.LinAlgError, ZeroDivisionError):
                 break  # det(mat) = 0 to working precision: s is a root
-            step = 1.0 / trace
             s = s - step
             if abs(step) < 1e-13 * max(1.0, abs(s)):
                 break

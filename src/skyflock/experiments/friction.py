@@ -36,8 +36,9 @@ FACTORS = (0.8, 1.2)  # spring / k*: just inside, just outside
 STEP = 0.001  # s: skyflock's step for the pairs, refreshed every step
 START_GAP = 0.001  # m beyond d: phi_alpha is linear to 0.2 % within 0.02 m of d
 LINEAR_LIMIT = 0.02  # m: the fit stops where the envelope leaves this
-FIT_START = 10.0  # s: later than the faster roots' transients
-NO_STABLE_SPRING = 0.1  # 1/s: the spring run where no spring is stable (k* = 0)
+FIT_START = 10.0  # s: skyflock's fits start here, after the faster roots' transients
+DDE_FIT_START = 20.0  # s: later for the delay equation, whose slow real root can beat longer
+NO_STABLE_SPRING = 0.5  # 1/s: the spring run where no spring is stable (k* = 0)
 QUICK = {"dde_frictions": (0.0, 1.0), "dde_delays": (1.0,), "dde_duration": 40.0,
          "sky_frictions": (0.5, 2.0), "sky_delays": (1.0,), "sky_duration": 30.0}  # fmt: skip
 FULL = {"dde_frictions": FRICTIONS, "dde_delays": (0.5, 1.0, 1.5), "dde_duration": 60.0,
@@ -104,17 +105,19 @@ def dde_runs(spec: dict, inertia: float) -> pd.DataFrame:
         times, z = stability.integrate_pair(k, c, inertia, t, placement, spec["dde_duration"])
         root = stability.rightmost_root(k, c, inertia, t, placement)
         rows.append(row("linear delay equation", placement, c, t, k_star, k, f, root,
-                        root.real, times, z, np.inf))  # fmt: skip
+                        root.real, times, z, DDE_FIT_START, np.inf))  # fmt: skip
     return pd.DataFrame(rows)
 
 
-def row(source, placement, c, t, k_star, k, f, root, expected, times, z, limit) -> dict:
+def row(source, placement, c, t, k_star, k, f, root, expected, times, z, start, limit) -> dict:
+    """One run's table row: the point, the root, and the envelope rate fitted from ``start``
+    (s) while the envelope stays below ``limit`` (m); ``expected`` is the rate to match."""
     tail = np.abs(z[int(0.9 * len(z)) :]).max()
     return {"source": source, "placement": placement, "friction": c, "delay_s": t,
             "critical_spring_per_s": k_star, "spring_per_s": k, "spring_over_critical": f,
             "inside": bool(f < 1), "root_real_per_s": root.real, "root_imag_per_s": root.imag,
             "expected_rate_per_s": expected,
-            "fitted_rate_per_s": stability.envelope_rate(times, z, FIT_START, limit),
+            "fitted_rate_per_s": stability.envelope_rate(times, z, start, limit),
             "amplitude_start_m": abs(z[0]), "amplitude_end_m": tail,
             "decays": bool(tail < abs(z[0]))}  # fmt: skip
 
@@ -154,7 +157,7 @@ def skyflock_runs(spec: dict, inertia: float) -> tuple[pd.DataFrame, dict]:
         discrete = stability.euler_root(now, delayed, t, STEP, root)
         curves[(placement, c, t, f)] = (times, gap)
         rows.append(row("skyflock olfati_saber pair", placement, c, t, k_star, k, f, root,
-                        discrete.real, times, gap, LINEAR_LIMIT)
+                        discrete.real, times, gap, FIT_START, LINEAR_LIMIT)
                     | {"k_p_per_s2": k_p, "k_v_per_s": k_v})  # fmt: skip
     return pd.DataFrame(rows), curves
 
@@ -231,16 +234,26 @@ def plot(table: pd.DataFrame, runs: pd.DataFrame, curves: dict, inertia: float):
         ax.legend(handles=handles, fontsize="small", ncol=2, loc="upper right")
     ax = axes[1][0]
     shown = max(t for _, _, t, _ in curves)
+    handles = {}
     for (_, c, t, f), (times, gap) in curves.items():
         if t == shown:
             peak_t, peaks = stability.envelope(times, gap)
             ax.semilogy(peak_t, peaks / abs(gap[0]), color=colours[c], marker=".", ms=3,
-                        ls="-" if f < 1 else "--", label=f"c = {c:g}, k = {f:g} k*")  # fmt: skip
+                        ls="-" if f < 1 else "--")  # fmt: skip
+            handles[c] = Line2D([], [], color=colours[c], label=f"c = {c:g}")
+    fit_end = LINEAR_LIMIT / START_GAP
+    ax.axhline(fit_end, color="grey", lw=0.7, ls=":")
+    ax.text(0.98, fit_end / 1.2, f"{LINEAR_LIMIT * 100:g} cm from d: the fits stop",
+            transform=ax.get_yaxis_transform(), ha="right", va="top", fontsize="small",
+            color="grey")  # fmt: skip
+    ax.set_ylim(top=max(ax.get_ylim()[1], 8 * fit_end))
     ax.set_xlabel("time (s)")
     ax.set_ylabel("envelope of |pair distance − d| / initial")
-    ax.set_title(f"skyflock pairs, neighbour-only, T = {shown:g} s: envelope (peaks of |z|)",
+    ax.set_title(f"skyflock pairs, neighbour-only, T = {shown:g} s: envelope (peaks of |z|),\n"
+                 f"solid k = {FACTORS[0]:g} k*, dashed k = {FACTORS[1]:g} k*",
                  fontsize="medium")  # fmt: skip
-    ax.legend(fontsize="small", ncol=2)
+    ax.legend(handles=list(handles.values()), fontsize="small", ncol=len(handles),
+              loc="upper left")  # fmt: skip
     ax = axes[1][1]
     for source, (marker, size) in markers.items():
         pick = runs[runs.source == source]
