@@ -11,6 +11,7 @@ from skyflock.experiments import (  # noqa: F401
     paper,
     poisson,
     vicsek,
+    weights,
 )
 from skyflock.experiments.base import REGISTRY, Result, experiment
 

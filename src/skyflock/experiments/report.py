@@ -10,7 +10,7 @@ import pandas as pd
 from skyflock.experiments.base import REGISTRY, Result
 
 # the paper's table and figures first, then the theory checks
-ORDER = ("table1", "fig2", "fig3", "fig4", "faults", "delay_margin", "friction_margin",
+ORDER = ("table1", "fig2", "fig3", "fig4", "weights", "faults", "delay_margin", "friction_margin",
          "lyapunov", "poisson", "centroid", "vicsek_transition")  # fmt: skip
 
 

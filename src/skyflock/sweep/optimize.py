@@ -109,15 +109,17 @@ def check_fitness(expression: str) -> None:
 
 
 def score(expression: str, summary: dict[str, Any]) -> float:
-    """The fitness of one run's summary."""
+    """The fitness of one run's summary; NaN (a metric the run left undefined, such as the
+    arrival time of a flock that never arrived) scores as a failed run (``FAILED``)."""
     if expression == "vasarhelyi":
         return float(summary["fitness"])
     names = {k: v for k, v in summary.items() if isinstance(v, int | float)}
     try:
-        return float(eval(compile(expression, "<fitness>", "eval"),
-                          {"__builtins__": {}, **FUNCTIONS}, names))  # fmt: skip
+        value = float(eval(compile(expression, "<fitness>", "eval"),
+                           {"__builtins__": {}, **FUNCTIONS}, names))  # fmt: skip
     except NameError as exc:
         raise ConfigError("--fitness", expression, f"known metric names ({exc})") from None
+    return value if math.isfinite(value) else FAILED
 
 
 def _parametrization(problem: Problem):
