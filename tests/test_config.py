@@ -428,3 +428,22 @@ def test_load_scenario_from_path(tmp_path):
     path.write_text(dump_toml(load_scenario("tiny", ["run.seed=11"])))
     assert load_scenario(path).run.seed == 11
     assert load_scenario(str(path), ["run.seed=12"]).run.seed == 12
+
+
+def test_an_inline_table_replaces_a_whole_section():
+    """Swapping the controller of a preset drops the old controller's keys."""
+    sc = load_scenario("paper", ['controller={name = "olfati_saber", c1 = 1.0}',
+                                 "controller.c2=0.5"])  # fmt: skip
+    assert sc.controller.name == "olfati_saber"
+    assert (sc.controller.c1, sc.controller.c2) == (1.0, 0.5)
+    assert sc.controller.a == 5.0  # the new controller's own default
+    err = config_error("paper", ['controller.name="olfati_saber"'])  # keeps viragh keys
+    assert err.field.startswith("controller.") and "known keys" in err.allowed
+
+
+def test_random_waypoint_start_needs_run_dims_coordinates():
+    base = ['mission.kind="random_waypoint"', "mission.start=[1.0, 2.0, 3.0]"]
+    err = config_error("tiny", base)
+    assert err.field == "mission.start"
+    sc = load_scenario("tiny", [*base[:1], "mission.start=[1.0, 2.0]"])
+    assert sc.mission.start == (1.0, 2.0)

@@ -408,3 +408,22 @@ def test_results_page_lists_command_figure_data_finding_and_small_tables(tmp_pat
     assert "| a\\|b | 5.731 |" in page  # the small table inline, pipes escaped
     assert "| 39 |" not in page  # the big one only linked
     assert page.rstrip().endswith("It matches.")
+
+
+@pytest.mark.slow
+def test_weights_experiment_optimises_alpha_beta_and_resumes(tmp_path):
+    from skyflock.experiments import weights
+
+    result = REGISTRY["weights"].run(tmp_path, quick=True, workers=2)
+    table = pd.read_csv(result.data["evaluations"])
+    assert len(table) == weights.QUICK["budget"]
+    assert table.alpha.between(0, 1).all() and table.beta.between(0, 1).all()
+    best = table.loc[table.fitness.idxmax()]
+    assert f"alpha = {best.alpha:.2f}, beta = {best.beta:.2f}" in result.finding
+    paper = pd.read_csv(result.data["paper_point"]).iloc[0]
+    assert paper.fitness < 600 and f"against {paper.fitness:.0f} s" in result.finding
+    files = sorted((tmp_path / "sweeps" / "weights_quick" / "evaluations").glob("*.json"))
+    stamps = [p.stat().st_mtime_ns for p in files]
+    again = REGISTRY["weights"].run(tmp_path, quick=True, workers=2)  # resumes: nothing new
+    assert [p.stat().st_mtime_ns for p in files] == stamps
+    pd.testing.assert_frame_equal(pd.read_csv(again.data["evaluations"]), table)

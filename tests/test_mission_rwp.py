@@ -38,3 +38,13 @@ def test_pauses_hold_the_target_still_and_positions_interpolate():
     np.testing.assert_allclose(path.position(half), 0.5 * (path.points[0] + path.points[1]))
     with pytest.raises(ValueError):
         random_waypoint(rng.stream(2, "target"), [0, 0], [1, 1], 0.0, 1.0, 0.0, 10.0)
+
+
+def test_a_given_start_moves_only_the_first_waypoint():
+    args = ([-100.0, -100.0], [100.0, 100.0], 1.0, 2.0, 0.0, 300.0)
+    free = random_waypoint(rng.stream(3, "target"), *args)
+    fixed = random_waypoint(rng.stream(3, "target"), *args, start=[5.0, -7.0])
+    np.testing.assert_array_equal(fixed.points[0], [5.0, -7.0])
+    # the same later waypoints (the path may end one leg earlier or later: legs differ)
+    np.testing.assert_array_equal(fixed.points[1:4], free.points[1:4])
+    assert fixed.times[1] != free.times[1]  # the first leg has another length
