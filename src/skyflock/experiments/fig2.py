@@ -258,6 +258,14 @@ def finding(data: pd.DataFrame, s: dict) -> str:
         _verdict(sinr, s["counts"], f"the time rises steadily with N at θ = {low}", steady),
     ]
     noise_change = {d: _change(c) for d, c in noisy.items()}
+
+    def rise(c: pd.Series) -> float:
+        return float(c.iloc[-1] - c.iloc[0]) if len(c) > 1 else float("nan")
+
+    same = [k for k in sorted(sinr) if k in disk and rise(disk[k]) >= 0.5 * rise(sinr[k])]
+    interference = (f" (for {' and '.join(same)} at least half of that rise is there without "
+                    "interference, so N slows the flock mostly through its size)"
+                    if same else "")  # fmt: skip
     return (
         f"Runs by status: {_status_text(data)}. Only flock runs are counted below. From "
         f"t_del = {d0:g} to {d1:g} s (no outer noise) the arrival time changes by "
@@ -266,7 +274,7 @@ def finding(data: pd.DataFrame, s: dict) -> str:
         f"{d1:g} s. With SINR links (t_del = {s['sinr_delay']:g} s): {_links_text(data)}; "
         f"under TDMA at θ = {low}, N = {s['counts'][0]} to {s['counts'][-1]} changes the "
         f"arrival time by {_change(sinr)}, with disk links (t_del = {near:g} s) by "
-        f"{_change(disk)}. "
+        f"{_change(disk)}{interference}. "
         f"{int(data[is_flock(data.status)].arrival_s.isna().sum())} flock runs never reached "
         "the target. Against the paper's claims: " + "; ".join(claims) + "."
     )

@@ -260,7 +260,10 @@ def finding(data: pd.DataFrame, stiffness: float, trials: pd.DataFrame) -> str:
     trial_text = ", ".join(f"a = {r.a_m_s2:g}: {r.status}, {r.tracking_error_m:.0f} m"
                            for r in trials.itertuples())  # fmt: skip
     return (
-        f"Baseline stiffness a = b = {stiffness:g} m/s² ({trial_text}). The paper's claim "
+        f"Baseline stiffness a = b = {stiffness:g} m/s² ({trial_text}). By design the proposed "
+        "scheme stops pulling its centre estimate within R = 10 m of the target (the cut-off), "
+        "so it trails a moving target by at least R, while the baseline's gamma-term pulls its "
+        "centroid onto the target. The paper's claim "
         "(similar at low traffic, the proposed scheme better as traffic grows), by share: "
         + "; ".join(_compare(data, share) for share in SHARES)
         + "."
