@@ -535,9 +535,10 @@ class Viragh2014(ControllerConfig):
     """Virágh et al. 2014 self-propelled flocking (Bioinspir. Biomim. 9:025012), reconstructed.
 
     The paper's full text was not at hand: the terms are read from its abstract, later
-    implementations of the model family and DESIGN section 3 (docs/model.md section 9b says
+    implementations of the model family and DESIGN section 3 (docs/model.md section 9e says
     which choice comes from where). With a mission target, self-propulsion points to it with
-    speed v_flock s(x, R, d), as in ``vasarhelyi``.
+    speed v_flock s(x, R, d), as in ``vasarhelyi``. The defaults are round, untuned values;
+    the ``viragh2014`` preset carries the parameters tuned by CMA-ES.
     """
 
     name: Literal["viragh2014"] = "viragh2014"
@@ -574,7 +575,7 @@ class Viragh2014(ControllerConfig):
 
 
 class ViraghCTT(Viragh2014):
-    """Virágh et al. 2014 collective target tracking, reconstructed (docs/model.md section 9b).
+    """Virágh et al. 2014 collective target tracking, reconstructed (docs/model.md section 9e).
 
     No self-propulsion: each agent steers its own least-squares estimate c_i of the flock
     centre (Eq. 6: the mean of its own and its received neighbours' positions) towards the

@@ -15,7 +15,7 @@ only if there was a flock. Each run gets one status, the first that applies:
 - ``ok``: none of these.
 
 Only ``ok`` and ``collisions`` runs count as a flock (``is_flock``). The thresholds are choices,
-stated here and in docs/model.md (section 13), not results.
+stated here and in docs/model.md (section 11), not results.
 """
 
 from __future__ import annotations

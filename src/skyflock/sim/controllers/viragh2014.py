@@ -2,7 +2,7 @@
 
 The paper's full text was not at hand. The terms below are read from its abstract (a
 self-propelled model with a viscous-friction-like alignment), from later implementations of
-the same model family and from DESIGN section 3; docs/model.md section 9b lists each choice.
+the same model family and from DESIGN section 3; docs/model.md section 9e lists each choice.
 With r_ij = |x_j - x_i| and u_ij = (x_j - x_i)/r_ij over the received neighbours j:
 
 - self-propulsion v_flock v_i/|v_i| (towards the target with speed v_flock s(x, R, d) when
