@@ -7,9 +7,24 @@ import json
 import pytest
 
 from skyflock.errors import ConfigError
-from skyflock.sweep.optimize import Problem, check_fitness, optimize, parse_param, resume
+from skyflock.sweep.optimize import (
+    OPTIMIZERS,
+    Problem,
+    check_fitness,
+    optimize,
+    parse_param,
+    resume,
+)
 
 SPEED = "-(phi_vel - 3)**2"  # best: a mean speed of 3 m/s
+# A smooth, deterministic problem: one drone alone (no arena, noise or delay) for 20 s with
+# the rotary-wing power model. Its steady speed phi_vel is v_flock and the energy it uses
+# grows with the profile power P0, so the fitness has one maximum, near v_flock = 3 m/s and
+# P0 = 72 W (E = 20 s (P0 + 77 W) = 3000 J).
+ALONE = ("swarm.count=1", 'arena.shape="none"', "sensing.gps_noise=0", "noise.outer=0",
+         "comms.delay=0", 'swarm.heading="aligned"', "run.duration=20",
+         'vehicle.power_model="rotary_wing"')  # fmt: skip
+SPEED_AND_ENERGY = "-(phi_vel - 3)**2 - ((energy_used_mean_J - 3000) / 400)**2"
 
 
 def _problem(name: str, budget: int) -> Problem:
@@ -31,6 +46,24 @@ def test_optimizers_improve_the_fitness_over_their_budget(tmp_path, name):
     assert abs(best["params"]["controller.v_flock"] - 3.5) < 1.5
     assert (tmp_path / "best.toml").read_text().count("v_flock") == 1
     assert (tmp_path / "convergence.png").stat().st_size > 0
+
+
+def test_cma_beats_random_search_with_the_same_budget(tmp_path, monkeypatch):
+    """CMA-ES against nevergrad's RandomSearch with the same 24 evaluations and the same seed
+    tree (the problem's seed seeds the parametrisation and the replicate runs). On this
+    problem CMA-ES found the better maximum for every seed 0-11 tried when this test was
+    written. PSO is not compared: nevergrad's PSO draws its first 40 particles at random, so
+    at a budget a test can afford it is a random search."""
+    monkeypatch.setitem(OPTIMIZERS, "random", "RandomSearch")
+    params = (parse_param("controller.v_flock=1:8"), parse_param("vehicle.profile_power=20:200"))
+    best = {}
+    for name in ("cma", "random"):
+        problem = Problem("default", ALONE, params, SPEED_AND_ENERGY, name, 24, 1, 0, 2)
+        best[name] = optimize(problem, tmp_path / name, workers=2)
+        assert len(_fitness(tmp_path / name)) == 24
+    assert best["cma"]["fitness"] > best["random"]["fitness"]
+    assert abs(best["cma"]["params"]["controller.v_flock"] - 3.0) < 0.2
+    assert abs(best["cma"]["params"]["vehicle.profile_power"] - 72.0) < 8.0
 
 
 def test_resume_continues_without_re_evaluating(tmp_path):
