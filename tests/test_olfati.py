@@ -229,3 +229,56 @@ def test_energy_is_recorded_when_asked_for():
                         ("olfati2006", 'mission.kind="random_waypoint"')):  # fmt: skip
         with pytest.raises(ConfigError, match=r"run\.record_energy"):
             load_scenario(preset, ["run.record_energy=true", bad])
+
+
+LATTICE_KEYS = ("relative_connectivity", "velocity_mismatch_m2_s2", "deviation_energy")
+
+
+def _lattice_by_hand(traj, cfg: OlfatiSaber) -> dict[str, float]:
+    """Steady-window (last third) means of the three lattice metrics, from the arrays."""
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial.distance import pdist, squareform
+
+    times = traj.time.values
+    conn, mismatch, dev = [], [], []
+    for t in np.flatnonzero(times >= times[-1] * 2 / 3 - 1e-9):
+        act = traj.active.values[t]
+        q, p = traj.pos.values[t, act], traj.vel.values[t, act]
+        dist = squareform(pdist(q))
+        n, parts = len(q), connected_components(dist <= cfg.r, directed=False)[0]
+        conn.append((n - parts) / (n - 1))  # rank(L) / (N - 1)
+        mismatch.append(((p - p.mean(axis=0)) ** 2).sum(axis=1).mean())
+        links = dist[np.triu_indices(n, 1)]
+        links = links[links <= cfg.r]
+        dev.append(((links - cfg.d) ** 2).sum() / cfg.d**2 / (links.size + 1))
+    return dict(zip(LATTICE_KEYS, map(np.mean, (conn, mismatch, dev)), strict=True))
+
+
+def test_summary_and_metrics_json_report_the_lattice_metrics_of_olfati_runs(tmp_path):
+    """relative connectivity, velocity mismatch (m^2/s^2) and deviation energy: the
+    steady-window means for olfati_saber and implicit_leaders runs, absent for others."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from skyflock.cli import app
+
+    small = ["swarm.count=16", "swarm.extent=20", "run.duration=12"]
+    runs = {"olfati2006": small, "implicit_leaders": [*small, 'swarm.placement="square"',
+                                                      "swarm.min_separation=3"]}  # fmt: skip
+    for preset, sets in runs.items():
+        traj = simulate(preset, sets)
+        got = metric_summary(traj)
+        want = _lattice_by_hand(traj, load_scenario(preset, sets).controller)
+        for key in LATTICE_KEYS:
+            assert got[key] == pytest.approx(want[key], rel=1e-9, abs=1e-12), (preset, key)
+        assert 0 < got["relative_connectivity"] <= 1 and got["velocity_mismatch_m2_s2"] > 0
+    assert not set(LATTICE_KEYS) & set(metric_summary(simulate("tiny", ["run.duration=3"])))
+    out = tmp_path / "out"
+    args = ["run", "olfati2006", *(a for s in small for a in ("--set", s)), "--out", str(out)]
+    result = CliRunner().invoke(app, [*args, "--quiet"])
+    assert result.exit_code == 0, result.output
+    written = json.loads((out / "metrics.json").read_text())["summary"]
+    want = _lattice_by_hand(simulate("olfati2006", small), load_scenario("olfati2006").controller)
+    for key in LATTICE_KEYS:
+        assert written[key] == pytest.approx(want[key], rel=1e-9, abs=1e-12)

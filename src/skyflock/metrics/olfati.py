@@ -128,3 +128,14 @@ def cohesion_radius(traj: Trajectory) -> xr.DataArray:
     centre = np.nanmean(pos, axis=1, keepdims=True)
     radius = np.nanmax(np.linalg.norm(pos - centre, axis=-1), axis=1)
     return xr.DataArray(radius, coords={"time": traj.time}, attrs={"units": "m"})
+
+
+def lattice_summary(window: Trajectory) -> dict[str, float]:
+    """Means over ``window`` (the steady window) of Olfati-Saber 2006's lattice metrics:
+    ``relative_connectivity`` (rank(L)/(N - 1), dimensionless), ``velocity_mismatch_m2_s2``
+    and ``deviation_energy`` (dimensionless). Olfati-Saber-family runs only (raises else)."""
+    return {
+        "relative_connectivity": float(relative_connectivity(window).mean()),
+        "velocity_mismatch_m2_s2": float(velocity_mismatch(window).mean()),
+        "deviation_energy": float(deviation_energy(window).mean()),
+    }

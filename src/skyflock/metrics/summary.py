@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from skyflock.config.schema import OlfatiSaber
 from skyflock.metrics.graph import graph_metrics
 from skyflock.metrics.mission import (
     centroid_arrival,
@@ -103,7 +104,8 @@ def fitness(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
 
 
 def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, float]:
-    """Steady-state means of the per-time metrics, run totals, and the fitness."""
+    """Steady-state means of the per-time metrics, run totals, and the fitness; for an
+    Olfati-Saber-family run also the lattice metrics of ``metrics.olfati.lattice_summary``."""
     full = _with_series(traj)
     w = steady_window(full, fraction)
     out = {
@@ -133,6 +135,10 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
         out["energy_max_rise"] = float(np.maximum(np.diff(full.energy.values), 0.0).max())
     if scenario_of(traj).arena.obstacles:
         out["obstacle_clearance_min_m"] = float(obstacle_clearance(full).min())
+    if isinstance(scenario_of(traj).controller, OlfatiSaber):  # implicit_leaders too
+        from skyflock.metrics.olfati import lattice_summary  # loads the controller module
+
+        out.update(lattice_summary(w))
     if scenario_of(traj).mission.has_target:
         reached = time_to_target(full)
         out["time_to_target_s"] = float("nan") if reached is None else reached
