@@ -41,12 +41,22 @@ def test_target_mission_gathers_the_flock_near_the_target():
 
 
 def test_3d_run_is_finite_and_flocks():
+    """Eq. 9-10 in 3-D: 12 drones placed in a 50 m cube (every pair within c_r = 100 m at
+    the start) form one ordered, collision-free flock. Seeds 0-9 gave phi_corr 0.86-0.94 over
+    the last third, one cluster of 12, no collision and a minimum distance of 17.6 m or more
+    (with the preset's 80 m cube, 2 of 8 seeds lost a drone). The arena's walls are vertical
+    and z is unbounded, so the flock ends up flying along z."""
     sc = load_scenario("tiny", ["run.dims=3", "mission.target=[0.0, 0.0, 0.0]",
-                                "run.duration=60"])  # fmt: skip
+                                "swarm.extent=50", "run.duration=60"])  # fmt: skip
     traj = simulate(sc)
+    s = summary(traj)
     assert traj.pos.shape[2] == 3
     assert np.isfinite(traj.pos.values).all()
-    assert int(traj.collision_events.sum()) == 0
+    assert s["phi_corr"] > 0.8
+    assert s["n_clusters"] == pytest.approx(1.0) and s["min_cluster_size"] == sc.swarm.count
+    assert s["collision_events_total"] == 0
+    assert s["min_distance"] > 5 * sc.vehicle.collision_distance
+    assert traj.pos.values[-1, :, 2].std() > 5.0  # a 3-D cloud, not a plane
 
 
 @pytest.mark.parametrize("name", sorted(list_presets()))
