@@ -177,10 +177,12 @@ def test_lyapunov_experiment(tmp_path):
     energy = pd.read_csv(result.data["energy"]).set_index("case")
     ideal = energy.loc["ideal"]
     assert ideal.non_increasing  # Olfati-Saber 2006, Theorem 2
-    assert ideal.stacked_pairs_end == 0 and ideal.min_distance_steady_m > 5.0  # a lattice
+    assert ideal.stacked_pairs_end == 0 and ideal.min_distance_steady_m > 5.0
+    assert ideal.state == "lattice" and energy.loc["delay 0.5 s", "state"] != "lattice"
     assert not energy.loc["outer noise 0.05 m²/s³", "non_increasing"]
     preset = energy.loc["ideal, preset c1 = 0.2 s⁻²"]
     assert preset.non_increasing and preset.stacked_pairs_end > 0  # H falls, pairs merge
+    assert preset.state == "collapsed"
     lyap = pd.read_csv(result.data["lyapunov_equation"]).set_index("case")
     flock = lyap.loc["flock lattice"]
     assert flock.verdict == "stable" and flock.equilibrium_residual < 1e-8

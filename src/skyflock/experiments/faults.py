@@ -168,7 +168,7 @@ def finding(errors: pd.DataFrame) -> str:
         label = f"{row.estimator}, {'compensated' if row.compensated else 'not compensated'}"
         runs.append(f"{label}: faulty {row['deviation (m/s)']:.2f} m/s against healthy "
                     f"{row['healthy (m/s)']:.2f} m/s ({row['faulty / healthy']:.2f}x), "
-                    f"{row.collisions} collision events, {row.clusters:.3g} clusters")  # fmt: skip
+                    f"collision events {row.collisions}, clusters {row.clusters:.3g}")  # fmt: skip
     return (
         f"Every run flies with {noise}{'' if same else ' (the levels differ between runs)'}. "
         f"Both estimators recover the injected α_f = (1.0, -0.6) m/s² and β_f = 0.5 within "

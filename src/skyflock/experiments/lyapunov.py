@@ -257,6 +257,16 @@ def _stacked_pairs(traj) -> int:
     return len(pairs_within(traj.pos.values[-1], act, STACKED, 0.0)[2])
 
 
+def lattice_state(row: dict, collision_distance: float) -> str:
+    """What became of the lattice over the last third: "lattice" if it held, else
+    "collapsed" (agents closer than the collision distance, or stacked at the end) and/or
+    "fragmented" (more than one cluster)."""
+    collapsed = row["stacked_pairs_end"] > 0 or row["min_distance_steady_m"] < collision_distance
+    fragmented = row["clusters_steady"] > 1.0 + 1e-9
+    broken = [word for word, bad in (("collapsed", collapsed), ("fragmented", fragmented)) if bad]
+    return " and ".join(broken) or "lattice"
+
+
 @experiment("lyapunov", "Olfati-Saber energy H(t) with and without delay/noise; Lyapunov equation")
 def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     duration = 45 if quick else 120  # noise lifts H once the flock holds (~36 s)
@@ -269,13 +279,15 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
         energy = traj.energy.values
         curves[label] = (traj.time.values, energy)
         rise = float(np.maximum(np.diff(energy), 0).max())
-        rows.append({"case": label, "c1": load_scenario(PRESET, extra).controller.c1,
+        sc = load_scenario(PRESET, extra)
+        rows.append({"case": label, "c1": sc.controller.c1,
                      "H_start": energy[0], "H_end": energy[-1], "largest_rise": rise,
                      "non_increasing": rise <= 1e-6 * energy[0],
                      "collision_events": s["collision_events_total"],
                      "min_distance_steady_m": s["min_distance"],
                      "clusters_steady": s["n_clusters"],
                      "stacked_pairs_end": _stacked_pairs(traj)})  # fmt: skip
+        rows[-1]["state"] = lattice_state(rows[-1], sc.vehicle.collision_distance)
         if label == "ideal":
             final = traj.pos.values[-1]
     table = pd.DataFrame(rows)
@@ -283,23 +295,27 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     sc = load_scenario(PRESET, [ANCHOR])
     lyap, spectra = stability_table(sc.controller, final)
     save_table(result, out, "lyapunov_equation", lyap)
-    save_figure(result, out, plot(curves, spectra))
+    save_figure(result, out, plot(curves, spectra, table.set_index("case").state))
     result.finding = finding(table.set_index("case"), lyap.set_index("case"),
                              stacked_pair_rate(sc.controller))  # fmt: skip
     return result
 
 
-def plot(curves: dict, spectra: dict):
-    """H(t) per case (left) and the eigenvalues of each relative closed loop (right)."""
+def plot(curves: dict, spectra: dict, states: pd.Series):
+    """H(t) per case (left; a case whose lattice did not hold is marked in the legend and
+    dashed) and the eigenvalues of each relative closed loop (right)."""
     fig, axes = figure(13.0, 4.8, 1, 2)
     ax, bx = axes[0]
     for label, (t, energy) in curves.items():
         wide = label == "ideal"  # drawn wide: the weak-noise curve lies on top of it
-        ax.plot(t, energy, label=label, lw=5 if wide else 1.5, alpha=0.5 if wide else 1.0)
+        kept = states[label] == "lattice"
+        ax.plot(t, energy, label=label if kept else f"{label}: {states[label]}",
+                lw=5 if wide else 1.5, alpha=0.5 if wide else 1.0,
+                ls="-" if kept else "--")  # fmt: skip
     ax.set_xlabel("time (s)")
     ax.set_ylabel("H (m²/s²)")
     ax.set_yscale("log")
-    ax.set_title(f"Olfati-Saber flock ({PRESET}, 100 agents, {ANCHOR.split('.')[1]} s⁻² "
+    ax.set_title(f"Olfati-Saber flock ({PRESET}, 100 agents, {ANCHOR.partition('.')[2]} s⁻² "
                  "unless noted)")  # fmt: skip
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
@@ -324,10 +340,10 @@ def finding(energy: pd.DataFrame, lyap: pd.DataFrame, pair_rate: float) -> str:
         rise = ("never rises" if row.non_increasing else
                 f"rises by up to {row.largest_rise:.3g} m²/s² between records")  # fmt: skip
         parts.append(f"{label} (c1 = {row.c1:g} s⁻²): H {rise} ({row.H_start:.3g} to "
-                     f"{row.H_end:.3g} m²/s²); {row.collision_events} collision events, "
-                     f"{row.clusters_steady:.3g} clusters and minimum distance "
-                     f"{row.min_distance_steady_m:.2f} m over the last third, "
-                     f"{row.stacked_pairs_end} stacked pairs at the end")  # fmt: skip
+                     f"{row.H_end:.3g} m²/s²); {row.state}: collision events "
+                     f"{row.collision_events}, over the last third {row.clusters_steady:.3g} "
+                     f"cluster(s) and minimum distance {row.min_distance_steady_m:.2f} m, pairs "
+                     f"at one point at the end {row.stacked_pairs_end}")  # fmt: skip
     text = "Energy: " + "; ".join(parts) + "."
     merged = energy[energy.non_increasing & (energy.stacked_pairs_end > 0)]
     if len(merged):
@@ -340,8 +356,8 @@ def finding(energy: pd.DataFrame, lyap: pd.DataFrame, pair_rate: float) -> str:
                    f"{int(row.negative_eig_P)} negative eigenvalues")  # fmt: skip
         lines.append(f"{case} ({row.agents} agents, residual "
                      f"force {row.equilibrium_residual:.1e} m/s²): max Re λ = "
-                     f"{row.max_real_eig_A:.3g} 1/s, {row.unstable_modes} unstable and "
-                     f"{row.marginal_modes} marginal modes, {p_range}: {row.verdict}")  # fmt: skip
+                     f"{row.max_real_eig_A:.3g} 1/s, unstable modes {row.unstable_modes}, "
+                     f"marginal modes {row.marginal_modes}, {p_range}: {row.verdict}")  # fmt: skip
     checks = "; ".join(lines)
     moved = lyap.loc["flock lattice", "relaxed_by_m"]
     return text + (
