@@ -126,7 +126,7 @@ class Radio:
         nb_pos, nb_vel = np.empty((n, dim)), np.empty((n, dim))
         got = receive(m, self.links, st, st.hist_pos[q % ring], st.hist_vel[q % ring], i, cand,
                       c, q, st.pos[i].copy(), nb_pos, nb_vel, work)  # fmt: skip
-        return got, set(work[2][: got[1]].tolist()), nb_pos[: got[2]], nb_vel[: got[2]]
+        return got, set(work[4][: got[1]].tolist()), nb_pos[: got[2]], nb_vel[: got[2]]
 
 
 def scatter(n, side, seed):

@@ -283,26 +283,23 @@ def csma_frame(m, pos, refresh, schedule):
 
 
 @kernel(inline="always")
-def slot_interference(m, schedule, pos, i, cand, count, level, stamp):
+def slot_interference(m, schedule, i, cand, count, dist2, level, stamp, wanted):
     """Per slot s, I_i(s) = sum of mean powers (W) at i of its transmitters within r_I.
 
-    ``level[s]`` is valid for receiver i only where ``stamp[s] == i`` (no O(S) reset per
-    receiver).
+    Only the slots with ``wanted[s] == i`` (an in-range sender that i can hear uses them)
+    are summed, in candidate order. dist2[:count]: squared distances (m^2) of the
+    candidates. ``level[s]`` is valid for receiver i only where ``stamp[s] == i`` (no O(S)
+    reset per receiver).
     """
     reach2 = m.interference_range * m.interference_range
     for t in range(count):
-        j = cand[t]
-        s = schedule[j]
-        if s == SILENT:
+        s = schedule[cand[t]]
+        if s == SILENT or wanted[s] != i or dist2[t] > reach2:
             continue
-        r2 = 0.0
-        for a in range(pos.shape[1]):
-            r2 += wrap_delta(pos[i, a] - pos[j, a], a, m.period) ** 2
-        if r2 <= reach2:
-            if stamp[s] != i:
-                stamp[s] = i
-                level[s] = 0.0
-            level[s] += mean_power(m, np.sqrt(r2))
+        if stamp[s] != i:
+            stamp[s] = i
+            level[s] = 0.0
+        level[s] += mean_power(m, np.sqrt(dist2[t]))
 
 
 @kernel(inline="always")
@@ -358,8 +355,9 @@ def update_table(links, i, fresh, k, refresh, hold, active, mark, new_id, new_at
 def scratch(m, n):
     """Work arrays of one block of receivers for :func:`receive` (N agents)."""
     slots = m.medium.slots
-    return (np.empty(slots), np.full(slots, -1, np.int64), np.empty(n, np.int64),
-            np.full(n, -1, np.int64), np.empty(n, np.int64), np.empty(n, np.int64))  # fmt: skip
+    return (np.empty(slots), np.full(slots, -1, np.int64), np.full(slots, -1, np.int64),
+            np.empty(n), np.empty(n, np.int64), np.full(n, -1, np.int64), np.empty(n, np.int64),
+            np.empty(n, np.int64))  # fmt: skip
 
 
 @kernel(inline="always")
@@ -373,21 +371,28 @@ def receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos, nb_p
     the table (age t_del + refreshes since heard times t_s), read from the delay ring.
     In a periodic box each neighbour is placed at its image nearest the agent.
     """
-    level, stamp, fresh, mark, new_id, new_at = work
-    pos, dim, period = st.pos, st.pos.shape[1], m.period
-    if m.link == SINR:
-        slot_interference(m, links.schedule, pos, i, cand, c, level, stamp)
+    level, stamp, wanted, dist2, fresh, mark, new_id, new_at = work
+    pos, dim, period, schedule = st.pos, st.pos.shape[1], m.period, links.schedule
     range2 = m.comm_range * m.comm_range
-    in_range = 0
-    k = 0
+    sinr = m.link == SINR
+    own_slot = schedule[i] if m.medium.mac != ALOHA else SILENT
     for t in range(c):
         j = cand[t]
         r2 = 0.0
         for a in range(dim):
             r2 += wrap_delta(pos[i, a] - pos[j, a], a, period) ** 2
-        if r2 <= range2:
+        dist2[t] = r2
+        if sinr and r2 <= range2 and schedule[j] != SILENT and schedule[j] != own_slot:
+            wanted[schedule[j]] = i
+    if sinr:
+        slot_interference(m, schedule, i, cand, c, dist2, level, stamp, wanted)
+    in_range = 0
+    k = 0
+    for t in range(c):
+        if dist2[t] <= range2:
             in_range += 1
-            if heard(m, links.schedule, np.sqrt(r2), refresh, i, j, level, stamp):
+            j = cand[t]
+            if heard(m, schedule, np.sqrt(dist2[t]), refresh, i, j, level, stamp):
                 fresh[k] = j
                 k += 1
     hold = m.medium.hold
