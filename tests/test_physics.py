@@ -152,9 +152,9 @@ def test_positions_move_with_old_velocity():
 
 def test_head_on_pass_is_one_collision_event():
     """Two drones fly through each other (no interactions): one event, exact pair-steps."""
+    from skyflock.record.recording import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
     from skyflock.sim import controllers
     from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
-    from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
     from skyflock.sim.step import collision_candidates, stage_flags
 
     sc = quiet_single(["swarm.count=2", "comms.range=0.001", 'swarm.placement="grid"',

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
-KERNEL_DIRS = ("sim", "sim/controllers", "metrics")
+KERNEL_DIRS = ("sim", "sim/controllers", "metrics", "record")  # record: the counter layout
 
 
 def _source_hash() -> str:

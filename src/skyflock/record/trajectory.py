@@ -16,8 +16,16 @@ import xarray as xr
 
 from skyflock import __version__
 from skyflock.config import Scenario, dump_toml, validate
-from skyflock.sim import state
-from skyflock.sim.run import Recording
+from skyflock.record.recording import (
+    ACC_COLL_EVENTS,
+    ACC_COLL_STEPS,
+    ACC_LINKS_OK,
+    ACC_PAIRS_IN_RANGE,
+    ACC_REFRESHES,
+    ACC_VIEW_AGE_STEPS,
+    ACC_VIEW_SIZE,
+    Recording,
+)
 
 Trajectory = xr.Dataset
 
@@ -34,14 +42,14 @@ def to_trajectory(rec: Recording) -> Trajectory:
     sc = rec.scenario
     dim = rec.pos.shape[2]
     c = rec.counters
-    refreshes = c[:, state.ACC_REFRESHES]
+    refreshes = c[:, ACC_REFRESHES]
     agents = np.maximum(rec.active.sum(axis=1), 1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        in_range = c[:, state.ACC_PAIRS_IN_RANGE] / (refreshes * agents)
-        heard = c[:, state.ACC_LINKS_OK] / (refreshes * agents)
-        success = c[:, state.ACC_LINKS_OK] / c[:, state.ACC_PAIRS_IN_RANGE]
-        used = c[:, state.ACC_VIEW_SIZE] / (refreshes * agents)
-        age = sc.run.dt * c[:, state.ACC_VIEW_AGE_STEPS] / c[:, state.ACC_VIEW_SIZE]
+        in_range = c[:, ACC_PAIRS_IN_RANGE] / (refreshes * agents)
+        heard = c[:, ACC_LINKS_OK] / (refreshes * agents)
+        success = c[:, ACC_LINKS_OK] / c[:, ACC_PAIRS_IN_RANGE]
+        used = c[:, ACC_VIEW_SIZE] / (refreshes * agents)
+        age = sc.run.dt * c[:, ACC_VIEW_AGE_STEPS] / c[:, ACC_VIEW_SIZE]
     # counters: summed (or averaged) over the record interval that ends at ``time``
     ds = xr.Dataset(
         {
@@ -50,12 +58,12 @@ def to_trajectory(rec: Recording) -> Trajectory:
             "active": (("time", "agent"), rec.active),
             "collision_steps": (
                 "time",
-                c[:, state.ACC_COLL_STEPS],
+                c[:, ACC_COLL_STEPS],
                 {"long_name": "colliding pairs summed over the steps of the interval"},
             ),
             "collision_events": (
                 "time",
-                c[:, state.ACC_COLL_EVENTS],
+                c[:, ACC_COLL_EVENTS],
                 {"long_name": "pairs that came closer than r_coll during the interval"},
             ),
             "neighbors_in_range": (

@@ -11,19 +11,19 @@ import itertools
 import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import numpy as np
 
 from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
+from skyflock.record.recording import ACC_SIZE, Recording
 from skyflock.sim import controllers
 from skyflock.sim.comms import SINR, LinkState, medium_params, schedule_frame, with_capacity
 from skyflock.sim.controllers.base import REFRESH_INDEX
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
 from skyflock.sim.mission import target_path, track_target
-from skyflock.sim.state import ACC_SIZE, Model, State, history_slots
+from skyflock.sim.state import Model, State, history_slots
 from skyflock.sim.step import (
     collision_candidates,
     count_links,
@@ -33,43 +33,6 @@ from skyflock.sim.step import (
 )
 
 NOISE_BUDGET = 2_000_000  # float64 numbers of pre-drawn outer noise per chunk
-
-
-@dataclass
-class Recording:
-    """Snapshots every record interval. T records, N agents, D axes.
-
-    ``counters[t]`` holds the kernel accumulators (see ``state.ACC_*``) summed over the
-    interval that ends at ``times[t]`` (zeros at t = 0).
-    """
-
-    scenario: Scenario
-    times: np.ndarray  # (T,) s
-    pos: np.ndarray  # (T, N, D) m
-    vel: np.ndarray  # (T, N, D) m/s
-    active: np.ndarray  # (T, N) bool
-    counters: np.ndarray  # (T, ACC_SIZE) int64
-    model: Model
-    final: State
-    target: np.ndarray | None = None  # (T, D) m, the target's position at each record
-    battery: np.ndarray | None = None  # (T, N) J, energy left (with a power model)
-    estimate: np.ndarray | None = None  # (T, N, D + 1) fault estimates (with an estimator)
-    recorded: int = 1  # records filled so far; all of them unless interrupted
-
-    @property
-    def complete(self) -> bool:
-        """True when every record of the run was made."""
-        return self.recorded == self.times.shape[0]
-
-    def filled(self) -> Recording:
-        """This recording cut to the records actually made."""
-        r = self.recorded
-        target = None if self.target is None else self.target[:r]
-        battery = None if self.battery is None else self.battery[:r]
-        estimate = None if self.estimate is None else self.estimate[:r]
-        return Recording(self.scenario, self.times[:r], self.pos[:r], self.vel[:r],
-                         self.active[:r], self.counters[:r], self.model, self.final, target,
-                         battery, estimate, r)  # fmt: skip
 
 
 def memory_needed(sc: Scenario) -> int:

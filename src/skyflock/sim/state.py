@@ -10,6 +10,18 @@ from typing import NamedTuple
 
 import numpy as np
 
+# the counter layout lives with the Recording; the kernels read it as ``state.ACC_*``
+from skyflock.record.recording import (  # noqa: F401
+    ACC_COLL_EVENTS,
+    ACC_COLL_STEPS,
+    ACC_LINKS_OK,
+    ACC_PAIRS_IN_RANGE,
+    ACC_REFRESHES,
+    ACC_SIZE,
+    ACC_VIEW_AGE_STEPS,
+    ACC_VIEW_SIZE,
+)
+
 
 class Model(NamedTuple):
     """Scalar parameters of the agent model, SI units (DESIGN section 2)."""
@@ -124,11 +136,3 @@ def history_slots(delay_steps: int, refresh_steps: int, hold: int = 0) -> int:
     message up to ``hold`` refreshes after it was heard keeps ``hold`` more.
     """
     return delay_steps // refresh_steps + 1 + hold
-
-
-# accumulator slots filled by the kernels between two recordings: pairs within range and
-# links heard (per refresh, summed), refreshes, colliding pair-steps and contact events,
-# neighbours in the views (fresh and held) and the summed age of their data (in steps)
-ACC_PAIRS_IN_RANGE, ACC_LINKS_OK, ACC_REFRESHES, ACC_COLL_STEPS, ACC_COLL_EVENTS = range(5)
-ACC_VIEW_SIZE, ACC_VIEW_AGE_STEPS = 5, 6
-ACC_SIZE = 7
