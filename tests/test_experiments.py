@@ -8,15 +8,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from skyflock.experiments import REGISTRY
-from skyflock.experiments.delay import delay_margin, simulate_consensus
-from skyflock.experiments.poisson import (
+from skyflock.analysis.delay import delay_margin, simulate_consensus
+from skyflock.analysis.poisson import (
     RANGE,
     SIDE,
     pair_probability,
     uniform_counts,
     waypoint_counts,
 )
+from skyflock.experiments import REGISTRY
 
 
 def ring(n: int) -> np.ndarray:
@@ -86,7 +86,7 @@ def second_order(adj, k_p, k_v, tau, duration, own_delayed, dt=1e-3):
 
 @pytest.mark.parametrize("own_delayed", [False, True])
 def test_second_order_margins_on_a_ring_match_linear_simulation(own_delayed):
-    from skyflock.experiments.delay import pair_margin, regular_mode_margin, whole_state_margin
+    from skyflock.analysis.delay import pair_margin, regular_mode_margin, whole_state_margin
 
     n, k_p, k_v = 8, 4.0, 0.5
     adj = np.roll(np.eye(n), 1, axis=1) + np.roll(np.eye(n), -1, axis=1)
@@ -144,7 +144,7 @@ def test_vicsek_rise_weighs_a_rise_against_the_replicate_spread():
 def test_geometric_median_minimises_the_summed_distance():
     from scipy.optimize import minimize
 
-    from skyflock.experiments.centroid import geometric_median
+    from skyflock.analysis.centroid import geometric_median
 
     pts = np.random.default_rng(2).normal(size=(50, 2)) * [3.0, 1.0]
     pts[:5] += 40.0
@@ -170,8 +170,8 @@ def test_centroid_error_follows_the_closed_form_and_the_median_resists_outliers(
 
 
 def test_lyapunov_experiment(tmp_path):
+    from skyflock.analysis.lyapunov import stacked_pair_rate
     from skyflock.config import load_scenario
-    from skyflock.experiments.lyapunov import stacked_pair_rate
 
     result = REGISTRY["lyapunov"].run(tmp_path, quick=True)
     energy = pd.read_csv(result.data["energy"]).set_index("case")
@@ -199,8 +199,8 @@ def test_lyapunov_experiment(tmp_path):
 def test_lyapunov_linearisation_is_the_controllers_jacobian():
     """alpha_forces is the compiled controller's lattice term; alpha_jacobian its
     derivative (central differences); the relative loop keeps every other eigenvalue."""
+    from skyflock.analysis import lyapunov as ly
     from skyflock.config import load_scenario
-    from skyflock.experiments import lyapunov as ly
     from skyflock.sim.controllers.olfati_saber import lattice, pack
 
     cfg = load_scenario("olfati2006").controller

@@ -18,24 +18,10 @@ import numpy as np
 import pandas as pd
 
 from skyflock import rng
+from skyflock.analysis.centroid import geometric_median
 from skyflock.config import load_scenario
 from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
 from skyflock.sim.init import placement
-
-
-def geometric_median(points: np.ndarray, tol: float = 1e-7, iterations: int = 500) -> np.ndarray:
-    """Weiszfeld's iteration for argmin_y sum_i |x_i - y| (points (N, D), in m)."""
-    y = points.mean(axis=0)
-    for _ in range(iterations):
-        dist = np.linalg.norm(points - y, axis=1)
-        if np.any(dist < 1e-12):  # on a data point: stop there
-            return y
-        weights = 1.0 / dist
-        nxt = (points * weights[:, None]).sum(axis=0) / weights.sum()
-        if np.linalg.norm(nxt - y) < tol:
-            return nxt
-        y = nxt
-    return y
 
 
 def errors(true: np.ndarray, sigma: float, fraction: float, outlier: float, trials: int,
