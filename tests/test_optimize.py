@@ -7,7 +7,7 @@ import json
 import pytest
 
 from skyflock.errors import ConfigError
-from skyflock.sweep.optimize import (
+from skyflock.optimize import (
     OPTIMIZERS,
     Problem,
     check_fitness,

@@ -158,7 +158,7 @@ def optimize(
     ] = None,
 ) -> None:
     """Tune controller parameters with PSO or CMA-ES (nevergrad); resumable."""
-    from skyflock.sweep import optimize as opt
+    from skyflock import optimize as opt
 
     def show(done: int, total: int, best: float) -> None:
         typer.echo(f"evaluations {done}/{total}  best fitness {best:.6g}")

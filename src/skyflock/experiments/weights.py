@@ -10,7 +10,7 @@ target is beta v_flock = beta 4 m/s) on the fig2 flight: the ``paper`` preset, 1
     600 - (time to reach the target) - 10 s per collision event - 100 s per extra cluster,
 
 averaged over the replicate seeds (the same seeds for every candidate); a run that never
-arrives scores as failed (``sweep.optimize.FAILED``). The paper's alpha = beta = 0.5 is
+arrives scores as failed (``skyflock.optimize.FAILED``). The paper's alpha = beta = 0.5 is
 evaluated on the same seeds for comparison. The optimisation lives in OUT/sweeps/weights and
 resumes after an interruption.
 """
@@ -25,7 +25,7 @@ import pandas as pd
 
 from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
 from skyflock.experiments.base import sweep_dir as opt_dir
-from skyflock.sweep.optimize import Param, Problem, optimize, score
+from skyflock.optimize import Param, Problem, optimize, score
 from skyflock.sweep.spec import task_seed
 from skyflock.viz.style import styled
 
