@@ -154,7 +154,7 @@ def test_killed_worker_is_survived(tmp_path, reference):
 
 
 def test_a_sweep_declared_in_toml_equals_the_command_line(tmp_path):
-    from skyflock.sweep.cli import build
+    from skyflock.cli.sweep import build
 
     spec = tmp_path / "delay.toml"
     spec.write_text(

@@ -119,7 +119,7 @@ def sweep(
     y: Annotated[str | None, typer.Option("--y", help="plot: the metric.")] = None,
 ) -> None:
     """Sweeps with replicates on a local or remote Dask cluster; resumable."""
-    from skyflock.sweep.cli import main
+    from skyflock.cli.sweep import main
 
     main(what, directory, sets=set_ or [], grids=grid or [], lists=values or [],
          randoms=random or [], lhs=lhs or [], samples=samples, replicates=replicates, seed=seed,
@@ -333,7 +333,3 @@ def _print_summary(summary: dict[str, float]) -> None:
 
 def main() -> None:  # pragma: no cover
     app()
-
-
-if __name__ == "__main__":  # pragma: no cover
-    main()

@@ -1,0 +1,5 @@
+"""``python -m skyflock.cli``: the same as the ``skyflock`` command."""
+
+from skyflock.cli.main import main
+
+main()
