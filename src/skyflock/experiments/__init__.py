@@ -5,11 +5,12 @@ from skyflock.experiments import (  # noqa: F401
     delay,
     faults,
     fig2,
+    fig3,
     fig4,
     friction,
     lyapunov,
-    paper,
     poisson,
+    table1,
     vicsek,
     weights,
 )
