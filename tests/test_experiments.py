@@ -132,7 +132,7 @@ def test_vicsek_transition_quick(tmp_path):
 
 
 def test_vicsek_rise_weighs_a_rise_against_the_replicate_spread():
-    from skyflock.experiments.vicsek import rise
+    from skyflock.experiments.vicsek_transition import rise
 
     table = pd.DataFrame({"eta": [1.0, 2.0, 3.0, 4.0], "v_a": [0.9, 0.5, 0.52, 0.1],
                           "sem": [0.0, 0.03, 0.04, 0.0]})  # fmt: skip
@@ -359,7 +359,7 @@ def test_faults_experiment(tmp_path):
 
 
 def test_experiment_sweeps_resume_and_replace_stale_definitions(tmp_path):
-    from skyflock.experiments.base import sweep_dir, sweep_table
+    from skyflock.experiments.framework import sweep_dir, sweep_table
     from skyflock.sweep import Sweep
     from skyflock.sweep.spec import Axis
 

@@ -105,7 +105,7 @@ def test_fig2_image(tmp_path):
 
 
 def test_faults_image(tmp_path):
-    from skyflock.experiments import faults
+    from skyflock.experiments import fault_estimation as faults
 
     fig = faults.plot(pd.read_csv(DATA / "faults_series.csv"))
     assert labelled(fig)
@@ -155,7 +155,7 @@ def test_the_comparison_catches_a_changed_figure(tiny_target, tmp_path):
 def test_drawing_leaves_the_callers_rcparams_alone():
     """skyflock's font sizes apply to its own figures only (viz/style.py), so an image does
     not depend on which figure was drawn before it, and a notebook keeps its settings."""
-    from skyflock.experiments import faults
+    from skyflock.experiments import fault_estimation as faults
 
     with matplotlib.rc_context({"font.size": 7.0, "legend.fontsize": 6.0}):
         fig = faults.plot(pd.read_csv(DATA / "faults_series.csv"))

@@ -58,8 +58,8 @@ def progress_bar():
 
 def main(what: str | None, directory: Path | None, **options) -> None:
     """Dispatch ``skyflock sweep BASE ...``, ``--resume DIR``, ``status|table|plot DIR``."""
-    from skyflock.sweep import report, store
-    from skyflock.sweep.run import resume, run_sweep
+    from skyflock.sweep import aggregate, store
+    from skyflock.sweep.launch import resume, run_sweep
 
     if what in ACTIONS:
         if directory is None:
@@ -76,7 +76,7 @@ def main(what: str | None, directory: Path | None, **options) -> None:
             x, y = options["x"], options["y"]
             if not x or not y:
                 raise ConfigError("sweep plot", (x, y), "--x AXIS and --y METRIC")
-            typer.echo(f"plot: {report.plot(directory, x, y)}")
+            typer.echo(f"plot: {aggregate.plot(directory, x, y)}")
         return
     run_opts = {k: options[k] for k in ("workers", "scheduler", "batch")}
     bar, update = progress_bar()
@@ -113,15 +113,15 @@ def _print_table(directory: Path, metrics: list[str] | None) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from skyflock.sweep import report, store
+    from skyflock.sweep import aggregate, store
 
     rows = store.table(directory)
     if rows.empty:
         typer.echo("no finished tasks yet")
         return
     metrics = metrics or [m for m in TABLE_METRICS if m in rows.columns]
-    table = report.summarise(directory, metrics)
-    axes = report.axis_columns(directory)
+    table = aggregate.summarise(directory, metrics)
+    axes = aggregate.axis_columns(directory)
     out = Table()
     for column in [*axes, "n", *metrics]:
         out.add_column(column, justify="right")

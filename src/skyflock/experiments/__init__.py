@@ -1,9 +1,9 @@
-"""The paper's experiments and the theory checks, as library functions (see base.py)."""
+"""The paper's experiments and the theory checks, as library functions (see framework.py)."""
 
 from skyflock.experiments import (  # noqa: F401
     centroid,
     delay,
-    faults,
+    fault_estimation,
     fig2,
     fig3,
     fig4,
@@ -11,9 +11,9 @@ from skyflock.experiments import (  # noqa: F401
     lyapunov,
     poisson,
     table1,
-    vicsek,
+    vicsek_transition,
     weights,
 )
-from skyflock.experiments.base import REGISTRY, Result, experiment
+from skyflock.experiments.framework import REGISTRY, Result, experiment
 
 __all__ = ["REGISTRY", "Result", "experiment"]

@@ -20,7 +20,7 @@ import pandas as pd
 from skyflock import rng
 from skyflock.analysis.centroid import geometric_median
 from skyflock.config import load_scenario
-from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
 from skyflock.sim.init import placement
 
 

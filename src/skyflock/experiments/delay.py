@@ -40,7 +40,7 @@ from skyflock.analysis.delay import (
 )
 from skyflock.api import simulate
 from skyflock.config import load_scenario
-from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
 from skyflock.metrics.swarmlab import laplacian
 from skyflock.sim.controllers.olfati_saber import link_gains
 from skyflock.sim.init import placement

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from skyflock.experiments.base import (
+from skyflock.experiments.framework import (
     Result,
     experiment,
     figure,

@@ -40,7 +40,7 @@ import pandas as pd
 
 from skyflock import simulate
 from skyflock.config import load_scenario
-from skyflock.experiments.base import (
+from skyflock.experiments.framework import (
     Result,
     experiment,
     figure,

@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from skyflock.analysis import stability
-from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
 
 FRICTIONS = (0.0, 0.25, 0.5, 1.0, 2.0)  # c, dimensionless
 FACTORS = (0.8, 1.2)  # spring / k*: just inside, just outside

@@ -27,7 +27,7 @@ from skyflock.analysis.lyapunov import (
 from skyflock.api import simulate
 from skyflock.config import load_scenario
 from skyflock.config.schema import OlfatiSaber
-from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
 from skyflock.metrics import summary
 from skyflock.sim.neighbors import pairs_within
 

@@ -17,7 +17,7 @@ from skyflock.analysis.poisson import (
     uniform_counts,
     waypoint_counts,
 )
-from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
 
 
 @experiment("poisson", "Neighbours in range: Poisson model (Eq. 1), exact with borders, RWP")

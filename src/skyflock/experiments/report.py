@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from skyflock.experiments.base import REGISTRY, Result
+from skyflock.experiments.framework import REGISTRY, Result
 
 # the paper's table and figures first, then the theory checks
 ORDER = ("table1", "fig2", "fig3", "fig4", "weights", "faults", "delay_margin", "friction_margin",

@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from skyflock.config import load_scenario
-from skyflock.experiments.base import Result, experiment, save_table
+from skyflock.experiments.framework import Result, experiment, save_table
 
 TABLE1 = [
     ("N", "Number of drones", "100", "swarm.count", "as given"),

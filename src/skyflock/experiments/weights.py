@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
-from skyflock.experiments.base import sweep_dir as opt_dir
+from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import sweep_dir as opt_dir
 from skyflock.optimize import Param, Problem, optimize, score
 from skyflock.sweep.spec import task_seed
 from skyflock.viz.style import styled

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from skyflock import simulate
-from skyflock.experiments.base import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
 from skyflock.metrics import summary
 from skyflock.record import scenario_of
 from skyflock.sim.sensing import stationary_covariance

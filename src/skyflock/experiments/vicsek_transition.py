@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from skyflock.experiments.base import (
+from skyflock.experiments.framework import (
     Result,
     experiment,
     figure,
