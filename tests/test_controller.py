@@ -13,16 +13,15 @@ from skyflock.config.schema import Vasarhelyi
 from skyflock.sim.controllers import REGISTRY
 from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
 from skyflock.sim.controllers.vasarhelyi import desired_velocity, pack
+from skyflock.testing import call
 
 NO_ARENA = np.zeros(3)  # no walls, no obstacles
-NO_MISSION = np.zeros(10)
+NO_MISSION = np.zeros(9)
 
 
 def run_controller(own_p, own_v, nb_p, nb_v, cfg=None, arena=NO_ARENA, mission=NO_MISSION):
-    out = np.empty(own_p.shape[0])
     params = pack(cfg or Vasarhelyi(v_max=50.0))
-    desired_velocity(own_p, own_v, nb_p, nb_v, params, arena, mission, out)
-    return out
+    return call(desired_velocity, own_p, own_v, nb_p, nb_v, params, arena, mission)
 
 
 def separated(own_p, nb_p) -> bool:
@@ -163,12 +162,31 @@ def test_braking_curve_continuous_and_c1_at_a_over_p2(a, p):
 
 def test_every_registered_controller_is_dispatched_and_in_the_schema():
     from skyflock.config.schema import CONTROLLERS
+    from skyflock.plugins import BUILTIN
+    from skyflock.sim.controllers.dispatch import BY_IDENT
 
-    assert set(REGISTRY) == set(CONTROLLERS)
+    assert set(BUILTIN) <= set(REGISTRY)
+    assert set(BUILTIN) == set(CONTROLLERS)
     assert len({spec.ident for spec in REGISTRY.values()}) == len(REGISTRY)
-    for spec in REGISTRY.values():  # each module wires its own kernel and entry points
-        module = spec.kernel.py_func.__module__
-        assert spec.advance.py_func.__module__ == module == spec.refresh.py_func.__module__
+    for name, spec in REGISTRY.items():  # one mechanism: the registry's entry points
+        assert spec.params.model_fields["name"].default == name
+        assert BY_IDENT[spec.ident] is spec
+        assert spec.advance.py_func.__module__ == "skyflock.sim.controllers.registry"
+        assert spec.output == spec.params.output
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_every_registered_controller_is_equivariant(name):
+    """Translation, rotation and permutation, with and without a target, 2-D and 3-D."""
+    from skyflock.testing import check_equivariance
+
+    spec = REGISTRY[name]
+    cfg = spec.params()
+    if spec.pack_agents is not None:  # roles: the uninformed row, and (target) an informed one
+        params = spec.pack(cfg)
+        check_equivariance(spec.kernel, params, target=False)
+    else:
+        check_equivariance(spec.kernel, spec.pack(cfg))
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))

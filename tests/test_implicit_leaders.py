@@ -21,6 +21,7 @@ from skyflock.sim.controllers.implicit_leaders import (
     informed_agents,
     pack,
 )
+from skyflock.testing import call
 
 TARGET = np.array([150.0, 100.0])
 
@@ -100,9 +101,7 @@ def test_equivariance_for_every_role(view, seed, role, shift):
         prm[INFORMED + 1 : INFORMED + 3] = target
         mission = np.zeros(10)
         mission[0], mission[3:5] = 1.0, target
-        out = np.empty(2)
-        acceleration(q, p, nq, nv, prm, np.zeros(3), mission, out)
-        return out
+        return call(acceleration, q, p, nq, nv, prm, np.zeros(3), mission)
 
     base = u(q, p, nq, nv, target)
     np.testing.assert_allclose(u(q + shift, p, nq + shift, nv, target + shift), base, atol=1e-7)

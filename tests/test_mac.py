@@ -123,9 +123,11 @@ class Radio:
         c = candidates(st.pos[i], i, grid, cand)
         work = scratch(m, n)
         ring = st.hist_pos.shape[0]
-        nb_pos, nb_vel = np.empty((n, dim)), np.empty((n, dim))
+        nb_pos, nb_vel, nb_age = np.empty((n, dim)), np.empty((n, dim)), np.empty(n)
         got = receive(m, self.links, st, st.hist_pos[q % ring], st.hist_vel[q % ring], i, cand,
-                      c, q, st.pos[i].copy(), nb_pos, nb_vel, work)  # fmt: skip
+                      c, q, st.pos[i].copy(), nb_pos, nb_vel, nb_age, work)  # fmt: skip
+        # each entry's age (s), as the kernel gets it, sums to the counted age (steps)
+        assert nb_age[: got[2]].sum() == pytest.approx(got[3] * m.dt, abs=1e-9)
         return got, set(work[4][: got[1]].tolist()), nb_pos[: got[2]], nb_vel[: got[2]]
 
 

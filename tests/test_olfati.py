@@ -21,6 +21,7 @@ from skyflock.metrics.olfati import (
     velocity_mismatch,
 )
 from skyflock.sim.controllers.olfati_saber import acceleration, action, pack
+from skyflock.testing import call
 
 NO_ARENA = np.zeros(3)  # no walls, no obstacles
 
@@ -62,9 +63,7 @@ def run_kernel(q, p, nq, nv, cfg, target=None):
     if target is not None:
         mission[0] = 1.0
         mission[3 : 3 + len(target)] = target
-    out = np.empty(len(q))
-    acceleration(q, p, nq, nv, pack(cfg), NO_ARENA, mission, out)
-    return out
+    return call(acceleration, q, p, nq, nv, pack(cfg), NO_ARENA, mission)
 
 
 CONFIGS = [OlfatiSaber(), OlfatiSaber(a=3.0, b=7.0, gamma="bounded", alignment_weight=0.5,

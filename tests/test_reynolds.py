@@ -13,6 +13,7 @@ from skyflock.api import simulate
 from skyflock.config.schema import Reynolds
 from skyflock.metrics import summary
 from skyflock.sim.controllers.reynolds import desired_velocity, pack
+from skyflock.testing import call
 
 
 def run_kernel(q, p, nq, nv, target=None):
@@ -20,9 +21,7 @@ def run_kernel(q, p, nq, nv, target=None):
     if target is not None:
         mission[:3] = [1.0, 5.0, 20.0]
         mission[3 : 3 + len(target)] = target
-    out = np.empty(len(q))
-    desired_velocity(q, p, nq, nv, pack(Reynolds()), np.zeros(3), mission, out)
-    return out
+    return call(desired_velocity, q, p, nq, nv, pack(Reynolds()), np.zeros(3), mission)
 
 
 @settings(max_examples=150, deadline=None)

@@ -12,6 +12,7 @@ from skyflock.sim.init import arena_array, build_model, initial_state, mission_a
 from skyflock.sim.rngkernel import hash_uniform
 from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
 from skyflock.sim.step import collision_candidates, stage_flags
+from skyflock.testing import call
 from test_mac import heard_reference, schedule_reference
 
 
@@ -65,6 +66,8 @@ def reference_run(sc, n_steps, noise, gps):
     own_e, own_r, sent_e, sent_r = (a.copy() for a in (st.own_err, st.own_rate, st.sent_err,
                                                          st.sent_rate))  # fmt: skip
     first_message = (pos + sent_e, vel + sent_r)
+    spec = controllers.for_scenario(sc)
+    params = controllers.agent_params(sc)
     sent = {}
     held = [{} for _ in pos]  # per receiver: sender -> refresh at which it was last heard
     table = sc.comms.link != "disk" and m.medium.hold > 0
@@ -112,8 +115,18 @@ def reference_run(sc, n_steps, noise, gps):
                 else:
                     nb_x, nb_v = src_x[heard], src_v[heard]
                 nb_x = own + image(nb_x - own, L)  # the images nearest the agent
-                cmd[i] = vasarhelyi_reference(own, vel[i] + own_r[i], nb_x, nb_v, sc.controller,
-                                              sc.arena.shape, sc.arena.size)  # fmt: skip
+                own_v = vel[i] + own_r[i]
+                if sc.controller.name == "vasarhelyi":  # the controller in plain Python too
+                    cmd[i] = vasarhelyi_reference(own, own_v, nb_x, nb_v, sc.controller,
+                                                  sc.arena.shape, sc.arena.size)  # fmt: skip
+                    continue
+                ages = (np.array([m.delay_steps + (q - at) * m.refresh_steps
+                                  for at in held[i].values()]) if table
+                        else np.full(len(nb_x), m.delay_steps)) * m.dt  # fmt: skip
+                mission = mission_array(sc) if st.informed[i] else np.zeros(9)
+                out = call(spec.kernel, own, own_v, nb_x, nb_v, params[i], arena_array(sc),
+                           mission, ages, [q, i, m.controller_key])  # fmt: skip
+                cmd[i] = own_v + m.tau * out if spec.output == "acceleration" else out
         new_v = vel.copy()
         for i in range(len(pos)):
             dv = (m.dt / m.tau) * (cmd[i] - vel[i] - own_r[i])
@@ -143,7 +156,7 @@ def compiled_run(sc, n_steps, noise, gps):
     params = controllers.agent_params(sc)
     acc = np.zeros(ACC_SIZE, np.int64)
     ii, jj = collision_candidates(m, st)
-    entry = controllers.get(sc.controller.name).advance
+    entry = controllers.for_scenario(sc).advance
     stages = stage_flags(m, len(st.pos))  # lossy links: a table of N - 1 entries, never full
     entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), np.zeros(0),
           np.zeros((0, 2)), noise, gps, ii, jj, acc, 0, False, *stages)  # fmt: skip
@@ -171,6 +184,17 @@ CASES = {
                      "swarm.speed=6", "controller.r0_frict=20", "comms.delay=0.05",
                      "vehicle.collision_distance=4"],
 }  # fmt: skip
+
+
+def controller_case(name: str) -> list[str]:
+    """A whole controller section: the tiny preset's Vasarhelyi keys do not carry over."""
+    return [f'controller={{name = "{name}"}}', 'mission.kind="target"',
+            "mission.target=[30.0, 10.0]", "comms.delay=0.05", 'comms.link="lossy"',
+            "comms.loss_range=30", "comms.max_age=0.1"]  # fmt: skip
+
+
+CASES |= {f"controller_{name}": controller_case(name) for name in sorted(controllers.REGISTRY)
+          if name != "vasarhelyi"}  # fmt: skip
 
 
 @pytest.mark.parametrize("case", sorted(CASES))

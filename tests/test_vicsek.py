@@ -15,16 +15,12 @@ from skyflock.config import load_scenario
 from skyflock.config.schema import Vicsek
 from skyflock.errors import ConfigError
 from skyflock.sim.controllers.vicsek import desired_velocity, pack
+from skyflock.testing import call
 
 
 def run_kernel(q, p, nq, nv, eta=0.8, refresh=3):
-    prm = pack(Vicsek(eta=eta))
-    prm[2], prm[3] = 12345.0, 7.0  # noise key and agent index
-    mission = np.zeros(10)
-    mission[9] = refresh
-    out = np.empty(2)
-    desired_velocity(q, p, nq, nv, prm, np.zeros(3), mission, out)
-    return out
+    ctx = [refresh, 7, 12345]  # refresh index, agent index, noise key
+    return call(desired_velocity, q, p, nq, nv, pack(Vicsek(eta=eta)), ctx=ctx)
 
 
 @settings(max_examples=150, deadline=None)

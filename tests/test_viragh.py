@@ -14,6 +14,7 @@ from skyflock.api import simulate
 from skyflock.config.schema import Viragh2014, ViraghCTT
 from skyflock.metrics import summary
 from skyflock.sim.controllers import viragh2014, viragh_ctt
+from skyflock.testing import call
 
 NO_ARENA = np.zeros(3)
 CONTROLLERS = {"viragh2014": (viragh2014, Viragh2014), "viragh_ctt": (viragh_ctt, ViraghCTT)}
@@ -23,7 +24,7 @@ CFG = {"viragh2014": Viragh2014(v_max=50.0, r_frict_offset=3.0),
 
 
 def mission(target=None, radius=30.0, width=20.0) -> np.ndarray:
-    out = np.zeros(10)
+    out = np.zeros(9)
     if target is not None:
         out[:3] = [1.0, radius, width]
         out[3 : 3 + len(target)] = target
@@ -32,11 +33,9 @@ def mission(target=None, radius=30.0, width=20.0) -> np.ndarray:
 
 def run(name, own_p, own_v, nb_p, nb_v, cfg=None, arena=NO_ARENA, miss=None):
     module, _ = CONTROLLERS[name]
-    out = np.empty(own_p.shape[0])
     prm = module.pack(cfg or CFG[name])
-    module.desired_velocity(own_p, own_v, nb_p, nb_v, prm, arena,
-                            mission() if miss is None else miss, out)  # fmt: skip
-    return out
+    return call(module.kernel, own_p, own_v, nb_p, nb_v, prm, arena,
+                mission() if miss is None else miss)  # fmt: skip
 
 
 # --- plain-Python reference of every term (DESIGN section 3) ------------------------------

@@ -8,7 +8,7 @@ in :class:`Scenario` after the fields themselves.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import annotated_types
 import numpy as np
@@ -496,9 +496,33 @@ class Run(Section):
 
 
 class ControllerConfig(Section):
-    """Base of every controller's parameters; `name` selects the controller."""
+    """Base of every controller's parameters; ``name`` selects the controller.
+
+    A controller's capabilities live on its parameter model (class attributes), not in
+    lists elsewhere: ``output`` ("velocity": the kernel returns a desired velocity in m/s;
+    "acceleration": in m/s^2, applied as v_d = v_meas + tau u), ``avoids_obstacles`` (it
+    reads ``arena.obstacles``), ``interaction_range`` (m, the farthest neighbour it uses,
+    which must be within ``comms.range``; None: any it hears) and ``check(scenario)`` for
+    its own cross-field rules. Outside controllers subclass this model (docs/controllers.md).
+    """
+
+    output: ClassVar[Literal["velocity", "acceleration"]] = "velocity"
+    avoids_obstacles: ClassVar[bool] = False
 
     name: str
+    module: str | None = Field(
+        None,
+        description="An outside controller: a Python file ('my_flock.py') or an importable "
+        "module ('package.module') that defines it; imported only when allowed (--plugin).",
+    )
+
+    @property
+    def interaction_range(self) -> float | None:
+        """The farthest neighbour the controller uses, in m (None: every one it hears)."""
+        return None
+
+    def check(self, scenario: Scenario) -> None:
+        """Cross-field rules of this controller (raise a ConfigError-like _CrossError)."""
 
 
 class Vasarhelyi(ControllerConfig):
@@ -566,7 +590,8 @@ class Viragh2014(ControllerConfig):
         1.0, ge=0, le=1, description="Weight alpha of the friction (alignment) term, in [0, 1]."
     )
     wall_gain: float = Field(
-        1.0, ge=0, description="C_w of the shill wall C_w s(delta, R_w - d_w, d_w)(v n_in - v_i)."
+        1.0, ge=0, description="C_w of the shill wall C_w s(delta, R_w - d_w, d_w)(v n_in - v_i) "
+        "(dimensionless)."
     )
     wall_width: float = Field(
         60.0, gt=0, description="d_w: width of the band inside the wall where it acts, in m."
@@ -614,6 +639,9 @@ class OlfatiSaber(ControllerConfig):
     h = 0.2, d = 7 m, r = 1.2 d).
     """
 
+    output: ClassVar[Literal["velocity", "acceleration"]] = "acceleration"
+    avoids_obstacles: ClassVar[bool] = True
+
     name: Literal["olfati_saber"] = "olfati_saber"
     a: float = Field(5.0, gt=0, description="Action function parameter a, in m/s^2.")
     b: float = Field(5.0, gt=0, description="Action function parameter b (b >= a), in m/s^2.")
@@ -655,6 +683,11 @@ class OlfatiSaber(ControllerConfig):
         return self
 
     @property
+    def interaction_range(self) -> float:
+        """r, in m."""
+        return self.r
+
+    @property
     def velocity_gain(self) -> float:
         """c2, defaulting to 2 sqrt(c1) (critical damping of the gamma term)."""
         return self.c2 if self.c2 is not None else 2.0 * math.sqrt(self.c1)
@@ -683,7 +716,7 @@ class ImplicitLeaders(OlfatiSaber):
         0.1, ge=0, le=1, description="Fraction of informed agents (used when no count is given)."
     )
     informed_count: int | None = Field(
-        None, ge=0, description="Number of informed agents (overrides informed_fraction)."
+        None, ge=0, description="Number of informed agents, a count (overrides informed_fraction)."
     )
     selection: Literal["random", "index"] = Field(
         "random", description="Informed agents drawn at random (stream 'roles') or the first ones."
@@ -693,6 +726,9 @@ class ImplicitLeaders(OlfatiSaber):
         description="Targets of the leader groups, in m; informed agents are dealt to the groups "
         "in turn. Empty: every informed agent tracks mission.target.",
     )
+
+    def check(self, scenario: Scenario) -> None:
+        check_leaders(scenario)
 
 
 class Reynolds(ControllerConfig):
@@ -763,10 +799,18 @@ class Scenario(Section):
             return value
         if not isinstance(value, dict):
             raise _CrossError("controller", value, "a table with a 'name' key")
-        name = value.get("name", "vasarhelyi")
-        model = CONTROLLERS.get(name)
-        if model is None:
-            raise _CrossError("controller.name", name, f"one of: {', '.join(CONTROLLERS)}")
+        name, module = value.get("name", "vasarhelyi"), value.get("module")
+        model = None if module else CONTROLLERS.get(name)
+        if model is None:  # an installed or a named outside controller (skyflock.plugins)
+            from skyflock import plugins
+
+            model = plugins.module_for(name, module).Params
+            own = model.model_fields["name"].default
+            if "name" not in value:
+                value = {**value, "name": own}
+            elif own != name:
+                raise _CrossError("controller.name", name, f"{own!r}, the controller that "
+                                  f"{module or 'the installed module'} defines")  # fmt: skip
         return model.model_validate(value)
 
     @model_validator(mode="after")
@@ -788,9 +832,8 @@ class Scenario(Section):
                 "run.dt", run.dt, f"<= vehicle.tau = {self.vehicle.tau} s (stable inertia update)"
             )
         check_gps_stable(self.sensing)
-        if isinstance(self.controller, ImplicitLeaders):
-            check_leaders(self)
-        reach = getattr(self.controller, "r", None)
+        self.controller.check(self)
+        reach = self.controller.interaction_range
         if reach is not None and reach > self.comms.range:
             raise _CrossError(
                 "controller.r", reach, f"<= comms.range = {self.comms.range} m (who can be heard)"
@@ -901,9 +944,6 @@ def check_periodic(sc: Scenario) -> None:
         raise _CrossError("mission.kind", sc.mission.kind, "'none' in a periodic arena")
 
 
-OBSTACLE_CONTROLLERS = ("olfati_saber", "implicit_leaders")
-
-
 def check_faults(sc: Scenario) -> None:
     """Faulty drones exist, the fault has the run's dimensions, the window whole steps."""
     f = sc.faults
@@ -922,10 +962,10 @@ def check_faults(sc: Scenario) -> None:
 
 def check_energy(sc: Scenario) -> None:
     """H(t) is the Olfati-Saber lattice energy, for one static target or none."""
-    if sc.controller.name not in OBSTACLE_CONTROLLERS:
+    if not isinstance(sc.controller, OlfatiSaber):
         raise _CrossError(
             "run.record_energy", True, f"false with controller {sc.controller.name!r} (H is "
-            f"defined for {', '.join(OBSTACLE_CONTROLLERS)})",
+            "defined for the Olfati-Saber family: olfati_saber, implicit_leaders)",
         )  # fmt: skip
     if sc.mission.kind not in ("none", "target"):
         raise _CrossError("run.record_energy", True, "false with a moving target")
@@ -935,12 +975,13 @@ def check_energy(sc: Scenario) -> None:
 
 def check_obstacles(sc: Scenario) -> None:
     """Obstacles need a controller that avoids them, and centres in the run's dimensions."""
-    if sc.controller.name not in OBSTACLE_CONTROLLERS:
+    if not sc.controller.avoids_obstacles:
+        avoiders = [name for name, m in CONTROLLERS.items() if m.avoids_obstacles]
         raise _CrossError(
             "arena.obstacles",
             f"{len(sc.arena.obstacles)} obstacle(s)",
             f"none with controller {sc.controller.name!r} (obstacles are avoided by: "
-            f"{', '.join(OBSTACLE_CONTROLLERS)})",
+            f"{', '.join(avoiders)})",
         )
     if sc.arena.shape == "periodic":
         raise _CrossError("arena.obstacles", "obstacles", "none in a periodic arena")

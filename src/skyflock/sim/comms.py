@@ -362,8 +362,9 @@ def scratch(m, n):
 
 @kernel(inline="always")
 def receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos, nb_pos, nb_vel,
-            work):  # fmt: skip
-    """Receiver i's view at this refresh through lossy links, into nb_pos/nb_vel.
+            nb_age, work):  # fmt: skip
+    """Receiver i's view at this refresh through lossy links, into nb_pos/nb_vel (and the
+    age of each entry's data, in s, into nb_age).
 
     cand[:c]: the grid candidates around i. Returns (pairs in range, links heard, view
     size, summed age of the view's data in steps, table capacity needed: 0 if it fit).
@@ -402,6 +403,7 @@ def receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos, nb_p
             for a in range(dim):
                 nb_pos[t, a] = own_pos[a] + wrap_delta(sent_pos[j, a] - own_pos[a], a, period)
                 nb_vel[t, a] = sent_vel[j, a]
+            nb_age[t] = m.delay_steps * m.dt
         return in_range, k, k, k * m.delay_steps, 0
     size = update_table(links, i, fresh, k, refresh, hold, st.active, mark, new_id, new_at)
     if size > links.held_id.shape[1]:
@@ -416,5 +418,7 @@ def receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos, nb_p
             nb_pos[e, a] = own_pos[a] + wrap_delta(st.hist_pos[slot, j, a] - own_pos[a], a,
                                                    period)  # fmt: skip
             nb_vel[e, a] = st.hist_vel[slot, j, a]
-        age += m.delay_steps + (refresh - q) * m.refresh_steps
+        steps = m.delay_steps + (refresh - q) * m.refresh_steps
+        nb_age[e] = steps * m.dt
+        age += steps
     return in_range, k, size, age, 0

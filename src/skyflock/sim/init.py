@@ -25,7 +25,7 @@ from skyflock.sim.wind import gust_field, mean_wind_speed
 def build_model(sc: Scenario) -> Model:
     """The frozen :class:`Model` of a scenario."""
     dt = sc.run.dt
-    spec = controllers.get(sc.controller.name)
+    spec = controllers.for_scenario(sc)
     classic = sc.run.mode == "classic"  # tau = dt: v' = v_d in one step; no limits
     v = sc.vehicle
     gusts, s0, ds = gust_field(sc)
@@ -72,6 +72,7 @@ def build_model(sc: Scenario) -> Model:
         collision_distance=sc.vehicle.collision_distance,
         skin=2.0 * sc.vehicle.collision_distance,
         accel_output=spec.output == "acceleration",
+        controller_key=rng.stream_key(sc.run.seed, spec.name) % 2**52,
         period=sc.arena.period,
         crash=sc.vehicle.collisions == "crash",
         power_on=v.power_model == "rotary_wing",

@@ -20,7 +20,6 @@ from skyflock.errors import ConfigError
 from skyflock.record.recording import ACC_SIZE, Recording
 from skyflock.sim import controllers
 from skyflock.sim.comms import SINR, LinkState, medium_params, schedule_frame, with_capacity
-from skyflock.sim.controllers.base import REFRESH_INDEX
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
 from skyflock.sim.mission import target_path, track_target
 from skyflock.sim.state import Model, State, history_slots
@@ -97,7 +96,7 @@ def run(
     check_memory(sc)
     m = build_model(sc)
     st = initial_state(sc, m)
-    spec = controllers.get(sc.controller.name)
+    spec = controllers.for_scenario(sc)
     params = controllers.agent_params(sc)
     arena, mission = arena_array(sc), mission_array(sc)
     n, dim = st.pos.shape
@@ -137,7 +136,6 @@ def run(
                 used, sensed = 0, False
                 if threaded and k % m.refresh_steps == 0:
                     used = sense(m, st, k, gps, 0)
-                    mission[REFRESH_INDEX] = k // m.refresh_steps
                     if path_t.shape[0] > 1:
                         track_target(mission, path_t, path_x, k * m.dt)
                     links = _threaded_refresh(pool, threads, spec, m, st, k // m.refresh_steps,

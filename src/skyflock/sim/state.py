@@ -61,6 +61,7 @@ class Model(NamedTuple):
     collision_distance: float  # m
     skin: float  # m, Verlet skin of the collision candidate list
     accel_output: bool  # the controller returns an acceleration
+    controller_key: int  # the controller's random stream key (the kernel context's ctx[2])
     period: float  # m, side of the periodic box (arena shape "periodic"), 0 otherwise
     crash: bool  # colliding drones leave the flock
     power_on: bool  # batteries drain (rotary-wing power model)

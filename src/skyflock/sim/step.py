@@ -18,7 +18,7 @@ from numba import literally
 
 from skyflock.sim import state
 from skyflock.sim.comms import DISK, SINR, new_link_state, receive, schedule_frame, scratch
-from skyflock.sim.controllers.base import REFRESH_INDEX
+from skyflock.sim.controllers.base import CTX_AGENT, CTX_KEY, CTX_REFRESH, CTX_SIZE
 from skyflock.sim.controllers.dispatch import command
 from skyflock.sim.energy import CRASH, deactivate, drain
 from skyflock.sim.faults import actuate, estimate
@@ -76,6 +76,11 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
     cand = np.empty(n, np.int64)
     nb_pos = np.empty((n, dim))
     nb_vel = np.empty((n, dim))
+    nb_age = np.empty(n)
+    ctx = np.empty(CTX_SIZE, np.int64)
+    ctx[CTX_REFRESH] = refresh
+    ctx[CTX_KEY] = m.controller_key
+    fresh_age = m.delay_steps * m.dt
     own_pos = np.empty(dim)
     own_vel = np.empty(dim)
     out = np.empty(dim)
@@ -110,13 +115,14 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
                         nb_pos[k, a] = own_pos[a] + wrap_delta(sent_pos[j, a] - own_pos[a], a,
                                                                period)  # fmt: skip
                         nb_vel[k, a] = sent_vel[j, a]
+                    nb_age[k] = fresh_age
                     k += 1
             heard += k
             views += k
             age += k * m.delay_steps
         else:
             got = receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos,
-                          nb_pos, nb_vel, work)  # fmt: skip
+                          nb_pos, nb_vel, nb_age, work)  # fmt: skip
             in_range += got[0]
             heard += got[1]
             if got[4] > 0:  # table full: no command now, the refresh is redone
@@ -125,8 +131,9 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
             k = got[2]
             views += k
             age += got[3]
-        command(ident, own_pos, own_vel, nb_pos[:k], nb_vel[:k], params[i], arena,
-                mission if st.informed[i] else blind, out)  # fmt: skip
+        ctx[CTX_AGENT] = i
+        command(ident, own_pos, own_vel, nb_pos[:k], nb_vel[:k], nb_age[:k], params[i], arena,
+                mission if st.informed[i] else blind, ctx, out)  # fmt: skip
         for a in range(dim):
             cmd[i, a] = own_vel[a] + m.tau * out[a] if m.accel_output else out[a]
     return in_range, heard, views, age, need
@@ -311,7 +318,6 @@ def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, n
         if s > 0 or not first_sensed:
             used = sense(m, st, k, gps_noise, used)
             if k % m.refresh_steps == 0:
-                mission[REFRESH_INDEX] = k // m.refresh_steps
                 if path_t.shape[0] > 1:
                     track_target(mission, path_t, path_x, k * m.dt)
                 done = refresh_commands(ident, m, st, k // m.refresh_steps, params, arena,

@@ -2,8 +2,9 @@
 
 With no address a ``dask.distributed.LocalCluster`` of single-threaded worker processes,
 bound to 127.0.0.1, runs the tasks; with ``scheduler="tcp://HOST:PORT"`` an existing cluster
-does. Workers only need skyflock installed: they return rows (and trajectory bytes when
-asked), and the client writes every result as it arrives.
+does. Workers only need skyflock installed (and any outside controller, at the same path or
+as a package: checked before anything is submitted); they return rows (and trajectory bytes
+when asked), and the client writes every result as it arrives.
 """
 
 from __future__ import annotations
@@ -51,9 +52,37 @@ def run_task(sweep: Sweep, task: Task) -> dict[str, Any]:
         return {"error": f"{type(exc).__name__}: {exc}", "trace": traceback.format_exc()}
 
 
-def run_batch(sweep: Sweep, tasks: list[Task]) -> list[dict[str, Any]]:
-    """Run a batch of tasks on one worker, in order."""
+def run_batch(sweep: Sweep, tasks: list[Task], allowed: tuple[str, ...] = ()) -> list[dict]:
+    """Run a batch of tasks on one worker, in order, with the client's plugin permissions."""
+    if allowed:
+        from skyflock import plugins
+
+        plugins.allow(*allowed)
     return [run_task(sweep, task) | {"task_id": task.task_id} for task in tasks]
+
+
+def missing_plugins(specs: tuple[str, ...]) -> list[str]:
+    """The allowed plugins this process cannot import (run on each worker)."""
+    import importlib.util
+
+    from skyflock import plugins
+
+    return [s for s in specs if not (Path(s).is_file() if plugins.is_file(s)
+                                     else importlib.util.find_spec(s) is not None)]  # fmt: skip
+
+
+def check_plugins(client) -> tuple[str, ...]:
+    """The client's plugin permissions, after checking every worker can import them."""
+    from skyflock import plugins
+
+    specs = tuple(sorted(plugins.allowed()))
+    if specs:
+        for worker, missing in client.run(missing_plugins, specs).items():
+            if missing:
+                raise ConfigError("--plugin", missing[0], "a file at the same path on every "
+                                  "worker, or a package installed there (not on "
+                                  f"{worker})")  # fmt: skip
+    return specs
 
 
 def batch_size(sweep: Sweep, n_tasks: int, workers: int) -> int:
@@ -119,7 +148,9 @@ def execute(
     size = batch or batch_size(sweep, len(tasks), workers)
     by_id = {t.task_id: t for t in tasks}
     batches = [tasks[i : i + size] for i in range(0, len(tasks), size)]
-    futures = [client.submit(run_batch, sweep, b, pure=False, retries=2) for b in batches]
+    allowed = check_plugins(client)
+    futures = [client.submit(run_batch, sweep, b, allowed, pure=False, retries=2)
+               for b in batches]  # fmt: skip
     for future in as_completed(futures):
         for outcome in future.result():
             on_result(by_id[outcome["task_id"]], outcome)

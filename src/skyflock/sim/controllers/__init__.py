@@ -1,14 +1,17 @@
-"""Controllers: a registry of compiled kernels sharing one protocol (see ``base``)."""
+"""Controllers: kernels sharing one protocol (``base``), compiled into the loop by ``registry``."""
 
-from skyflock.sim.controllers import (  # noqa: F401  (each module registers itself)
-    implicit_leaders,
-    olfati_saber,
-    reynolds,
-    vasarhelyi,
-    vicsek,
-    viragh2014,
-    viragh_ctt,
+from skyflock.sim.controllers.registry import (
+    BY_IDENT,
+    REGISTRY,
+    Controller,
+    agent_params,
+    for_scenario,
+    get,
+    register,
+    register_builtins,
 )
-from skyflock.sim.controllers.base import REGISTRY, ControllerSpec, agent_params, get, register
 
-__all__ = ["REGISTRY", "ControllerSpec", "agent_params", "get", "register"]
+register_builtins()
+
+__all__ = ["BY_IDENT", "REGISTRY", "Controller", "agent_params", "for_scenario", "get",
+           "register", "register_builtins"]  # fmt: skip

@@ -15,13 +15,11 @@ import numpy as np
 
 from skyflock import rng
 from skyflock.config.schema import ImplicitLeaders, Scenario
-from skyflock.sim import step
-from skyflock.sim.controllers.base import TARGET, ControllerSpec, register
+from skyflock.sim.controllers.base import TARGET
 from skyflock.sim.controllers.olfati_saber import SIZE, W_TRACK, lattice, navigation, obstacles
 from skyflock.sim.controllers.olfati_saber import pack as pack_lattice
 from skyflock.sim.jit import kernel
 
-IDENT = 2
 INFORMED = SIZE  # index of the role flag; a static target follows it (position, velocity)
 USE_MISSION = 2.0  # role flag value: informed, tracking the mission's (possibly moving) target
 
@@ -60,7 +58,7 @@ def pack(cfg: ImplicitLeaders) -> np.ndarray:
 
 
 @kernel
-def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
+def acceleration(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
     lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out)
     obstacles(own_pos, own_vel, prm, arena, out)
@@ -71,32 +69,5 @@ def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
             navigation(own_pos, own_vel, mission[3:], prm, out)
 
 
-@kernel(nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj, acc,
-            used, sensed, wind, faults, estimating, power, links):  # fmt: skip
-    """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
-    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise,
-                        gps, ii, jj, acc, used, sensed, wind, faults, estimating, power,
-                        links)  # fmt: skip
-
-
-@kernel(nogil=True)
-def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd,
-            links):  # fmt: skip
-    """``step.refresh_agents`` compiled for this controller only."""
-    return step.refresh_agents(IDENT, m, st, sent_pos, sent_vel, grid, first, last, index,
-                               params, arena, mission, cmd, links)  # fmt: skip
-
-
-SPEC = register(
-    ControllerSpec(
-        name="implicit_leaders",
-        ident=IDENT,
-        output="acceleration",
-        pack=pack,
-        kernel=acceleration,
-        advance=advance,
-        refresh=refresh,
-        pack_agents=pack_agents,
-    )
-)
+Params = ImplicitLeaders
+kernel = acceleration

@@ -34,7 +34,6 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock.config.schema import OlfatiSaber
-from skyflock.sim import step
 from skyflock.sim.controllers.base import (
     CIRCLE,
     CYLINDER,
@@ -42,12 +41,9 @@ from skyflock.sim.controllers.base import (
     OBSTACLES_AT,
     SQUARE,
     TARGET,
-    ControllerSpec,
-    register,
 )
 from skyflock.sim.jit import kernel
 
-IDENT = 1
 (A, B, EPS, H, D_ALPHA, R_ALPHA, C_SHIFT, C1, C2, BOUNDED, W_ALIGN, W_TRACK, C1_BETA, C2_BETA,
  D_BETA, R_BETA) = range(16)  # fmt: skip
 SIZE = 16  # length of the parameter vector
@@ -223,7 +219,7 @@ def obstacles(q, p, prm, arena, out):
 
 
 @kernel
-def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
+def acceleration(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
     lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out)
     obstacles(own_pos, own_vel, prm, arena, out)
@@ -231,31 +227,5 @@ def acceleration(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
         navigation(own_pos, own_vel, mission[3:], prm, out)
 
 
-@kernel(nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj, acc,
-            used, sensed, wind, faults, estimating, power, links):  # fmt: skip
-    """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
-    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise,
-                        gps, ii, jj, acc, used, sensed, wind, faults, estimating, power,
-                        links)  # fmt: skip
-
-
-@kernel(nogil=True)
-def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd,
-            links):  # fmt: skip
-    """``step.refresh_agents`` compiled for this controller only."""
-    return step.refresh_agents(IDENT, m, st, sent_pos, sent_vel, grid, first, last, index,
-                               params, arena, mission, cmd, links)  # fmt: skip
-
-
-SPEC = register(
-    ControllerSpec(
-        name="olfati_saber",
-        ident=IDENT,
-        output="acceleration",
-        pack=pack,
-        kernel=acceleration,
-        advance=advance,
-        refresh=refresh,
-    )
-)
+Params = OlfatiSaber
+kernel = acceleration

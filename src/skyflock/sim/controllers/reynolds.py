@@ -14,12 +14,10 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock.config.schema import Reynolds
-from skyflock.sim import step
-from skyflock.sim.controllers.base import TARGET, ControllerSpec, register
+from skyflock.sim.controllers.base import TARGET
 from skyflock.sim.controllers.shapes import smooth_cutoff
 from skyflock.sim.jit import kernel
 
-IDENT = 3
 R_SEP, R_ALIGN, R_COH, K_SEP, W_ALIGN, W_COH, K_TARGET, V_MIN, V_MAX = range(9)
 
 
@@ -30,7 +28,7 @@ def pack(cfg: Reynolds) -> np.ndarray:
 
 
 @kernel
-def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
+def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]
     sep = np.zeros(dim)
@@ -84,31 +82,5 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
         out[k] *= scale
 
 
-@kernel(nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj, acc,
-            used, sensed, wind, faults, estimating, power, links):  # fmt: skip
-    """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
-    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise,
-                        gps, ii, jj, acc, used, sensed, wind, faults, estimating, power,
-                        links)  # fmt: skip
-
-
-@kernel(nogil=True)
-def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd,
-            links):  # fmt: skip
-    """``step.refresh_agents`` compiled for this controller only."""
-    return step.refresh_agents(IDENT, m, st, sent_pos, sent_vel, grid, first, last, index,
-                               params, arena, mission, cmd, links)  # fmt: skip
-
-
-SPEC = register(
-    ControllerSpec(
-        name="reynolds",
-        ident=IDENT,
-        output="velocity",
-        pack=pack,
-        kernel=desired_velocity,
-        advance=advance,
-        refresh=refresh,
-    )
-)
+Params = Reynolds
+kernel = desired_velocity

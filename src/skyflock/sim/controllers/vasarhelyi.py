@@ -21,12 +21,10 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock.config.schema import Vasarhelyi
-from skyflock.sim import step
-from skyflock.sim.controllers.base import CIRCLE, SQUARE, ControllerSpec, register
+from skyflock.sim.controllers.base import CIRCLE, SQUARE
 from skyflock.sim.controllers.shapes import braking_curve, self_propulsion
 from skyflock.sim.jit import kernel
 
-IDENT = 0
 (V_FLOCK, R0_REP, P_REP, V_REP_MAX, R0_FRICT, C_FRICT, V_FRICT, P_FRICT, A_FRICT,
  R0_SHILL, V_SHILL, P_SHILL, A_SHILL, V_MAX, MODE) = range(15)  # fmt: skip
 SPEED_LIMITS = {"cap": 0, "normalize": 1}
@@ -91,7 +89,7 @@ def _walls(x, v, prm, arena, out):
 
 
 @kernel
-def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
+def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]
     preferred = self_propulsion(own_pos, own_vel, prm[V_FLOCK], mission, out)
@@ -121,31 +119,5 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
             out[k] *= limit / speed
 
 
-@kernel(nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj, acc,
-            used, sensed, wind, faults, estimating, power, links):  # fmt: skip
-    """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
-    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise,
-                        gps, ii, jj, acc, used, sensed, wind, faults, estimating, power,
-                        links)  # fmt: skip
-
-
-@kernel(nogil=True)
-def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd,
-            links):  # fmt: skip
-    """``step.refresh_agents`` compiled for this controller only."""
-    return step.refresh_agents(IDENT, m, st, sent_pos, sent_vel, grid, first, last, index,
-                               params, arena, mission, cmd, links)  # fmt: skip
-
-
-SPEC = register(
-    ControllerSpec(
-        name="vasarhelyi",
-        ident=IDENT,
-        output="velocity",
-        pack=pack,
-        kernel=desired_velocity,
-        advance=advance,
-        refresh=refresh,
-    )
-)
+Params = Vasarhelyi
+kernel = desired_velocity

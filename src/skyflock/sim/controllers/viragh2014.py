@@ -25,12 +25,10 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock.config.schema import Viragh2014
-from skyflock.sim import step
-from skyflock.sim.controllers.base import CIRCLE, SQUARE, ControllerSpec, register
+from skyflock.sim.controllers.base import CIRCLE, SQUARE
 from skyflock.sim.controllers.shapes import cap_speed, self_propulsion, smooth_cutoff
 from skyflock.sim.jit import kernel
 
-IDENT = 5
 (V_FLOCK, R0_REP, P_REP, R_REP_MAX, C_FRICT, R_FRICT_MIN, R_FRICT_OFFSET, W_ALIGN, WALL_GAIN,
  WALL_WIDTH, V_MAX) = range(11)  # fmt: skip
 SIZE = 11
@@ -87,7 +85,7 @@ def shill_wall(own_pos, own_vel, speed, gain, width, arena, out):
 
 
 @kernel
-def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
+def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     self_propulsion(own_pos, own_vel, prm[V_FLOCK], mission, out)
     interactions(own_pos, own_vel, nb_pos, nb_vel, prm, out)
@@ -95,31 +93,5 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
     cap_speed(out, prm[V_MAX])
 
 
-@kernel(nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj, acc,
-            used, sensed, wind, faults, estimating, power, links):  # fmt: skip
-    """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
-    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise,
-                        gps, ii, jj, acc, used, sensed, wind, faults, estimating, power,
-                        links)  # fmt: skip
-
-
-@kernel(nogil=True)
-def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd,
-            links):  # fmt: skip
-    """``step.refresh_agents`` compiled for this controller only."""
-    return step.refresh_agents(IDENT, m, st, sent_pos, sent_vel, grid, first, last, index,
-                               params, arena, mission, cmd, links)  # fmt: skip
-
-
-SPEC = register(
-    ControllerSpec(
-        name="viragh2014",
-        ident=IDENT,
-        output="velocity",
-        pack=pack,
-        kernel=desired_velocity,
-        advance=advance,
-        refresh=refresh,
-    )
-)
+Params = Viragh2014
+kernel = desired_velocity

@@ -25,13 +25,11 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock.config.schema import ViraghCTT
-from skyflock.sim import step
 from skyflock.sim.controllers import viragh2014 as flocking
-from skyflock.sim.controllers.base import TARGET, ControllerSpec, register
+from skyflock.sim.controllers.base import TARGET
 from skyflock.sim.controllers.shapes import cap_speed, smooth_cutoff
 from skyflock.sim.jit import kernel
 
-IDENT = 6
 W_TRACK, V_SHAPE, R_SHAPE, SHAPE_WIDTH = range(flocking.SIZE, flocking.SIZE + 4)
 
 
@@ -67,7 +65,7 @@ def centre_estimate(own_pos, nb_pos, out):
 
 
 @kernel
-def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out):
+def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]
     centre = np.empty(dim)
@@ -84,31 +82,5 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, prm, arena, mission, out)
     cap_speed(out, prm[flocking.V_MAX])
 
 
-@kernel(nogil=True)
-def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj, acc,
-            used, sensed, wind, faults, estimating, power, links):  # fmt: skip
-    """``step.advance`` compiled for this controller only (IDENT is a literal here)."""
-    return step.advance(IDENT, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise,
-                        gps, ii, jj, acc, used, sensed, wind, faults, estimating, power,
-                        links)  # fmt: skip
-
-
-@kernel(nogil=True)
-def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission, cmd,
-            links):  # fmt: skip
-    """``step.refresh_agents`` compiled for this controller only."""
-    return step.refresh_agents(IDENT, m, st, sent_pos, sent_vel, grid, first, last, index,
-                               params, arena, mission, cmd, links)  # fmt: skip
-
-
-SPEC = register(
-    ControllerSpec(
-        name="viragh_ctt",
-        ident=IDENT,
-        output="velocity",
-        pack=pack,
-        kernel=desired_velocity,
-        advance=advance,
-        refresh=refresh,
-    )
-)
+Params = ViraghCTT
+kernel = desired_velocity

@@ -1,0 +1,34 @@
+"""Everything an outside controller imports (docs/controllers.md).
+
+    from skyflock.extend import ControllerConfig, Field, compiled, smooth_cutoff
+
+A controller module defines ``Params`` (a subclass of ``ControllerConfig`` with a ``name``
+literal and its parameters, each with its unit in the description) and ``kernel``, a
+function decorated with ``@compiled`` (skyflock's numba options) with the signature of
+``skyflock.sim.controllers.base``; optionally ``pack(params) -> ndarray`` and
+``pack_agents(scenario) -> (N, P) ndarray``. Importing this module loads numba.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+from pydantic import Field
+
+from skyflock.config.schema import ControllerConfig, Scenario
+from skyflock.sim.controllers.base import (
+    CIRCLE,
+    CTX_AGENT,
+    CTX_KEY,
+    CTX_REFRESH,
+    PERIODIC,
+    SQUARE,
+    TARGET,
+)
+from skyflock.sim.controllers.shapes import braking_curve, cap_speed, self_propulsion, smooth_cutoff
+from skyflock.sim.jit import kernel as compiled
+from skyflock.sim.rngkernel import hash_uniform
+
+__all__ = ["CIRCLE", "CTX_AGENT", "CTX_KEY", "CTX_REFRESH", "PERIODIC", "SQUARE", "TARGET",
+           "ClassVar", "ControllerConfig", "Field", "Literal", "Scenario", "braking_curve",
+           "cap_speed", "compiled", "hash_uniform", "self_propulsion", "smooth_cutoff"]  # fmt: skip

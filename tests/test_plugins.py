@@ -1,0 +1,171 @@
+"""Outside controllers: loading (file, module, entry point), permission, bad plugins, caching,
+and the example of docs/controllers.md."""
+
+from __future__ import annotations
+
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from skyflock import plugins, simulate
+from skyflock.config import load_scenario
+from skyflock.errors import ConfigError
+from skyflock.metrics import summary
+from skyflock.sim.controllers import registry
+from skyflock.testing import check_equivariance, check_reference
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "cucker_smale.py"
+GOOD = """
+from typing import Literal
+from skyflock.extend import ControllerConfig, Field, compiled
+
+
+class Params(ControllerConfig):
+    name: Literal["{name}"] = "{name}"
+    speed: float = Field(2.0, ge=0, description="Cruise speed, in m/s.")
+
+
+@compiled
+def kernel(own_pos, own_vel, nb_pos, nb_vel, nb_age, params, arena, mission, ctx, out):
+    for a in range(own_pos.shape[0]):
+        out[a] = {body}
+"""
+
+
+@pytest.fixture(autouse=True)
+def no_permissions(monkeypatch):
+    """Every test starts with nothing allowed (the environment carries the permission)."""
+    monkeypatch.delenv(plugins.ENV, raising=False)
+
+
+def write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / f"{name}.py"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def scenario_with(path: Path, *extra: str):
+    return load_scenario("tiny", [f'controller={{module = "{path}"}}', "run.duration=4", *extra])
+
+
+def test_a_scenario_never_imports_code_by_itself(tmp_path):
+    path = write(tmp_path, "quiet", GOOD.format(name="quiet", body="params[0]"))
+    with pytest.raises(ConfigError) as err:
+        scenario_with(path)
+    assert err.value.field == "controller.module"
+    assert f"--plugin {path}" in err.value.allowed
+    plugins.allow(str(path))
+    assert scenario_with(path).controller.name == "quiet"
+
+
+def test_the_example_runs_in_the_time_loop_and_is_cached(tmp_path):
+    plugins.allow(str(EXAMPLE))
+    sc = load_scenario("free", [f'controller={{module = "{EXAMPLE}"}}', "run.duration=60"])
+    assert sc.controller.name == "cucker_smale" and sc.controller.coupling == 1.0
+    s = summary(simulate(sc))
+    assert s["collision_events_total"] == 0 and s["n_clusters"] == pytest.approx(1.0)
+    assert list(EXAMPLE.parent.glob("__pycache__/cucker_smale.kernel-*.nbi"))  # numba's cache
+    entry = registry.get("cucker_smale", str(EXAMPLE))
+    assert entry.advance.py_func.__module__ == "skyflock.sim.controllers.registry"
+
+
+def cucker_smale_reference(params):
+    k_, r0, beta, r_rep, p_rep, v_seek, c_seek, v_max = params
+
+    def ref(q, p, nq, nv, mission):
+        out = p.copy()
+        for x, v in zip(nq, nv, strict=True):
+            r = np.linalg.norm(x - q)
+            out += k_ / (1 + (r / r0) ** 2) ** beta * (v - p) / (len(nq) + 1)
+            if 0 < r < r_rep:
+                out += p_rep * (r_rep - r) * (q - x) / r
+        if mission[0] == 1.0:
+            gap = mission[3 : 3 + len(q)] - q
+            dist = np.linalg.norm(gap)
+            lo, width = mission[1], mission[2]
+            s = 0.0 if dist <= lo else 1.0 if dist >= lo + width else 0.5 * (
+                1 - np.cos(np.pi * (dist - lo) / width))  # fmt: skip
+            out += c_seek * (v_seek * s * gap / dist - p)
+        speed = np.linalg.norm(out)
+        return out * v_max / speed if speed > v_max else out
+
+    return ref
+
+
+def test_the_example_passes_the_equivariance_and_reference_helpers():
+    plugins.allow(str(EXAMPLE))
+    module = plugins.load(str(EXAMPLE))
+    params = registry.default_pack(module.Params())
+    check_equivariance(module.kernel, params)
+    check_reference(module.kernel, cucker_smale_reference(params), params)
+    with pytest.raises(AssertionError):  # the helper can fail: another law is not this one
+        check_reference(module.kernel, cucker_smale_reference(params * 1.1), params)
+
+
+@pytest.mark.parametrize(
+    "text,field,allowed",
+    [
+        ("x = 1\n", "controller.module", "Params"),
+        (GOOD.split("@compiled")[0], "controller.module", "a module defining kernel"),
+        (GOOD.format(name="n", body="1.0").replace("ctx, out", "out"), "kernel kernel",
+         "the 10 arguments"),
+        (GOOD.format(name="n", body="1.0").replace('"Cruise speed, in m/s."', '"Cruise speed."'),
+         "Params.speed", "states the unit"),
+        ("raise RuntimeError('boom')\n", "controller.module", "RuntimeError: boom"),
+        (GOOD.format(name="n", body="params.undefined_thing"), "kernel kernel",
+         "does not compile"),
+        (GOOD.format(name="n", body="1.0") + "        return 1.0\n", "kernel kernel",
+         "returns nothing"),
+        (GOOD.format(name="n", body="1.0").replace("range(own_pos.shape[0])", "range(1)"),
+         "kernel kernel", "all D components"),
+    ],
+)  # fmt: skip
+def test_bad_plugins_get_one_clear_error(tmp_path, text, field, allowed):
+    path = write(tmp_path, f"bad_{abs(hash(text)) % 10**8}", text)
+    plugins.allow(str(path))
+    with pytest.raises(ConfigError) as err:
+        simulate(scenario_with(path), metrics=False)
+    assert field in err.value.field, err.value
+    assert allowed in str(err.value), err.value
+    if "compile" in allowed:  # names the file and the function, no numba traceback
+        assert str(path) in err.value.field and "--debug" in err.value.allowed
+
+
+def test_an_edited_plugin_gets_a_new_compiled_loop(tmp_path):
+    path = write(tmp_path, "edited", GOOD.format(name="edited", body="params[0]"))
+    first = registry.ident_of("edited", _exec(path))
+    path.write_text(path.read_text().replace("params[0]", "2.0 * params[0]"))
+    assert registry.ident_of("edited", _exec(path)) != first
+
+
+def _exec(path: Path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(f"probe_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_an_installed_entry_point_loads_without_a_flag(tmp_path, monkeypatch):
+    write(tmp_path, "installed_flock", GOOD.format(name="installed_flock", body="params[0]"))
+    info = tmp_path / "installed_flock-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: installed-flock\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(
+        f"[{plugins.ENTRY_GROUP}]\ninstalled_flock = installed_flock\n")  # fmt: skip
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sc = load_scenario("tiny", ['controller={name = "installed_flock"}', "run.duration=2"])
+    traj = simulate(sc, metrics=False)
+    assert (traj.vel.values[-1].mean(axis=0) > 1.5).all()  # heading for the command (2, 2) m/s
+    assert "installed_flock" in sys.modules
+
+
+def test_an_unknown_controller_lists_what_there_is():
+    with pytest.raises(ConfigError) as err:
+        load_scenario("tiny", ['controller={name = "nope"}'])
+    assert err.value.field == "controller.name"
+    assert "viragh_ctt" in err.value.allowed and "controller.module" in err.value.allowed
