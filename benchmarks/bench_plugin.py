@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_core import DURATIONS, overrides  # noqa: E402
+from bench_core import DURATIONS, overrides
 
 REPEATS = {100: 7, 10_000: 3}
 
@@ -30,13 +30,16 @@ REPEATS = {100: 7, 10_000: 3}
 def write_copy(folder: Path) -> Path:
     from skyflock.sim.controllers import vasarhelyi
 
-    text = inspect.getsource(vasarhelyi) + '''
+    text = (
+        inspect.getsource(vasarhelyi)
+        + """
 
 class Params(Vasarhelyi):
     name: Literal["vasarhelyi_copy"] = "vasarhelyi_copy"
-'''
-    text = text.replace("from __future__ import annotations\n",
-                        "from __future__ import annotations\n\nfrom typing import Literal\n")  # fmt: skip
+"""
+    )
+    header = "from __future__ import annotations\n"
+    text = text.replace(header, header + "\nfrom typing import Literal\n")
     path = folder / "vasarhelyi_copy.py"
     path.write_text(text)
     return path

@@ -101,8 +101,9 @@ def _import(spec: str, k: str) -> ModuleType:
             module = importlib.import_module(name)
     except Exception as exc:  # any failure of user code becomes one line
         sys.modules.pop(name, None)
-        raise ConfigError("controller.module", spec,
-                          f"a module that imports ({type(exc).__name__}: {exc})") from None
+        raise ConfigError(
+            "controller.module", spec, f"a module that imports ({type(exc).__name__}: {exc})"
+        ) from None
     check_module(module, spec)
     return module
 

@@ -44,8 +44,12 @@ def random_view(rng: np.random.Generator, dim: int, k: int, reach: float = 60.0,
                 speed: float = 4.0):  # fmt: skip
     """Own state and k neighbours, uniform within ``reach`` (m) and ``speed`` (m/s)."""
     own_pos = rng.uniform(-reach, reach, dim)
-    return (own_pos, rng.uniform(-speed, speed, dim),
-            own_pos + rng.uniform(-reach, reach, (k, dim)), rng.uniform(-speed, speed, (k, dim)))
+    return (
+        own_pos,
+        rng.uniform(-speed, speed, dim),
+        own_pos + rng.uniform(-reach, reach, (k, dim)),
+        rng.uniform(-speed, speed, (k, dim)),
+    )
 
 
 def random_rotation(rng: np.random.Generator, dim: int) -> np.ndarray:

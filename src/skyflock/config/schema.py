@@ -590,8 +590,10 @@ class Viragh2014(ControllerConfig):
         1.0, ge=0, le=1, description="Weight alpha of the friction (alignment) term, in [0, 1]."
     )
     wall_gain: float = Field(
-        1.0, ge=0, description="C_w of the shill wall C_w s(delta, R_w - d_w, d_w)(v n_in - v_i) "
-        "(dimensionless)."
+        1.0,
+        ge=0,
+        description="C_w of the shill wall C_w s(delta, R_w - d_w, d_w)(v n_in - v_i) "
+        "(dimensionless).",
     )
     wall_width: float = Field(
         60.0, gt=0, description="d_w: width of the band inside the wall where it acts, in m."

@@ -54,7 +54,7 @@ class Controller:
 
     @property
     def output(self) -> str:
-        """"velocity" (m/s) or "acceleration" (m/s^2), from the parameter model."""
+        """ "velocity" (m/s) or "acceleration" (m/s^2), from the parameter model."""
         return self.params.output
 
 
@@ -123,11 +123,15 @@ def probe(module: ModuleType, pack: Callable) -> None:
                               f"one numba compiles ({first.strip()[:200]}; run with --debug "
                               "for numba's message)") from None  # fmt: skip
         if ret is not None:
-            raise ConfigError(where, f"a kernel that returns {type(ret).__name__}",
-                              "one that writes the command into out and returns nothing")
+            raise ConfigError(
+                where,
+                f"a kernel that returns {type(ret).__name__}",
+                "one that writes the command into out and returns nothing",
+            )
         if not np.isfinite(out).all():
-            raise ConfigError(where, f"out = {out.tolist()} in {dim}-D",
-                              "all D components of out written, finite")
+            raise ConfigError(
+                where, f"out = {out.tolist()} in {dim}-D", "all D components of out written, finite"
+            )
 
 
 def register(module: ModuleType) -> Controller:
