@@ -169,3 +169,39 @@ def test_an_unknown_controller_lists_what_there_is():
         load_scenario("tiny", ['controller={name = "nope"}'])
     assert err.value.field == "controller.name"
     assert "viragh_ctt" in err.value.allowed and "controller.module" in err.value.allowed
+
+
+def test_the_command_line_allows_a_plugin_with_a_flag(tmp_path):
+    from typer.testing import CliRunner
+
+    from skyflock.cli import app
+
+    runner = CliRunner()
+    args = ["run", "tiny", "--set", f'controller={{module = "{EXAMPLE}"}}', "--set",
+            "run.duration=2", "--quiet", "--out", str(tmp_path / "r")]  # fmt: skip
+    refused = runner.invoke(app, args)
+    assert refused.exit_code == 2 and "--plugin" in refused.output
+    assert "Traceback" not in refused.output
+    ran = runner.invoke(app, ["--plugin", str(EXAMPLE), *args])
+    assert ran.exit_code == 0, ran.output
+    assert (tmp_path / "r" / "trajectory.nc").exists()
+
+
+def test_a_sweep_runs_a_plugin_on_local_workers(tmp_path):
+    from skyflock.sweep import Sweep, run_sweep, store
+    from skyflock.sweep.spec import Axis
+
+    plugins.allow(str(EXAMPLE))
+    sweep = Sweep("tiny", (f'controller={{module = "{EXAMPLE}"}}', "run.duration=3"),
+                  (Axis("controller.coupling", "grid", (0.0, 1.0)),), 1, 0)  # fmt: skip
+    counts = run_sweep(sweep, tmp_path / "s", workers=2)
+    assert counts["failed"] == 0 and counts["done"] == 2, counts
+    assert set(store.table(tmp_path / "s")["controller.coupling"]) == {0.0, 1.0}
+
+
+def test_a_worker_that_cannot_import_the_plugin_is_named_before_any_task():
+    from skyflock.sweep.execute import missing_plugins
+
+    assert missing_plugins((str(EXAMPLE), "json")) == []
+    assert missing_plugins(("/nowhere/flock.py", "no_such_package_xyz")) == [
+        "/nowhere/flock.py", "no_such_package_xyz"]  # fmt: skip

@@ -19,6 +19,34 @@ app = typer.Typer(
     help="skyflock: decentralized multi-UAV flocking simulator.", no_args_is_help=True
 )
 
+
+@app.callback()
+def options(
+    plugin: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--plugin",
+            help="Allow importing this outside controller: a Python file "
+            "or a module name (repeatable; docs/controllers.md).",
+        ),
+    ] = None,
+    debug: Annotated[bool, typer.Option(help="Show numba's own errors from plugins.")] = False,
+) -> None:
+    """Options for every command: which outside controllers may be imported."""
+    import os
+
+    if debug:
+        os.environ["SKYFLOCK_DEBUG"] = "1"
+    if plugin:
+        from skyflock import plugins
+
+        try:
+            plugins.allow(*plugin)
+        except ConfigError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(code=2) from None
+
+
 SetOption = Annotated[
     list[str] | None,
     typer.Option("--set", "-s", help="Override a value: section.key=value (repeatable)."),
