@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from conftest import random_rotation, views
-from skyflock.config.schema import Vasarhelyi
+from skyflock.config.controllers import Vasarhelyi
+from skyflock.geometry.shapes import braking_curve, smooth_cutoff
 from skyflock.sim.controllers import REGISTRY
-from skyflock.sim.controllers.shapes import braking_curve, smooth_cutoff
 from skyflock.sim.controllers.vasarhelyi import desired_velocity, pack
 from skyflock.testing import call
 
@@ -161,7 +161,7 @@ def test_braking_curve_continuous_and_c1_at_a_over_p2(a, p):
 
 
 def test_every_registered_controller_is_dispatched_and_in_the_schema():
-    from skyflock.config.schema import CONTROLLERS
+    from skyflock.config.controllers import CONTROLLERS
     from skyflock.plugins import BUILTIN
     from skyflock.sim.controllers.dispatch import BY_IDENT
 

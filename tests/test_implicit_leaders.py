@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from conftest import random_rotation, views
 from skyflock.api import simulate
 from skyflock.config import load_scenario
-from skyflock.config.schema import ImplicitLeaders
+from skyflock.config.controllers import ImplicitLeaders
 from skyflock.errors import ConfigError
 from skyflock.metrics.olfati import relative_connectivity, velocity_mismatch
 from skyflock.sim.controllers import agent_params

@@ -80,6 +80,7 @@ SAME_CONCEPT = {
     "centroid": "analysis/centroid.py: the median; experiments/centroid.py: the comparison",
     "mission": "sim/mission.py: the target's path; metrics/mission.py: how the flock followed",
     "sweep": "sweep/: the sweeps; cli/sweep.py: the skyflock sweep command",
+    "controllers": "config/controllers.py: their parameter models; sim/controllers/: kernels",
 }
 
 

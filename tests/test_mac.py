@@ -16,6 +16,8 @@ from hypothesis import strategies as st
 from skyflock.api import simulate
 from skyflock.config import load_scenario
 from skyflock.errors import ConfigError
+from skyflock.geometry.neighbors import build_grid, candidates
+from skyflock.geometry.rngkernel import hash_uniform
 from skyflock.metrics import summary
 from skyflock.sim import comms, run
 from skyflock.sim.comms import (
@@ -30,8 +32,6 @@ from skyflock.sim.comms import (
     scratch,
 )
 from skyflock.sim.init import build_model, initial_state
-from skyflock.sim.neighbors import build_grid, candidates
-from skyflock.sim.rngkernel import hash_uniform
 
 SINR = ['comms.link="sinr"']
 

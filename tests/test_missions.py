@@ -7,7 +7,7 @@ import pytest
 
 from skyflock.api import simulate
 from skyflock.config import load_scenario
-from skyflock.config.schema import OlfatiSaber
+from skyflock.config.controllers import OlfatiSaber
 from skyflock.errors import ConfigError
 from skyflock.metrics import centroid_distance
 from skyflock.sim.mission import route

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from skyflock.geometry.neighbors import build_grid, candidates, pairs_within, pairs_within_brute
 from skyflock.metrics.graph import components
-from skyflock.sim.neighbors import build_grid, candidates, pairs_within, pairs_within_brute
 
 
 def _swarms(dim: int):

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from conftest import random_rotation
 from skyflock.api import simulate
 from skyflock.config import load_scenario
-from skyflock.config.schema import OlfatiSaber
+from skyflock.config.controllers import OlfatiSaber
 from skyflock.errors import ConfigError
 from skyflock.metrics.order import obstacle_clearance, phi_wall
 from skyflock.sim.controllers.olfati_saber import obstacles, pack

@@ -11,7 +11,7 @@ from hypothesis.extra.numpy import arrays
 from conftest import random_rotation, views
 from skyflock.api import simulate
 from skyflock.config import load_scenario
-from skyflock.config.schema import OlfatiSaber
+from skyflock.config.controllers import OlfatiSaber
 from skyflock.errors import ConfigError
 from skyflock.metrics import summary as metric_summary
 from skyflock.metrics.olfati import (

@@ -10,7 +10,7 @@ from hypothesis.extra.numpy import arrays
 
 from conftest import random_rotation, views
 from skyflock.api import simulate
-from skyflock.config.schema import Reynolds
+from skyflock.config.controllers import Reynolds
 from skyflock.metrics import summary
 from skyflock.sim.controllers.reynolds import desired_velocity, pack
 from skyflock.testing import call

@@ -7,9 +7,9 @@ import pytest
 
 from skyflock.api import simulate
 from skyflock.config import load_scenario
+from skyflock.geometry.rngkernel import hash_uniform
 from skyflock.sim import controllers, run
 from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
-from skyflock.sim.rngkernel import hash_uniform
 from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
 from skyflock.sim.step import collision_candidates, stage_flags
 from skyflock.testing import call

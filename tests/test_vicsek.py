@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from conftest import random_rotation, views
 from skyflock.api import simulate
 from skyflock.config import load_scenario
-from skyflock.config.schema import Vicsek
+from skyflock.config.controllers import Vicsek
 from skyflock.errors import ConfigError
 from skyflock.sim.controllers.vicsek import desired_velocity, pack
 from skyflock.testing import call

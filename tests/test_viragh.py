@@ -11,7 +11,7 @@ from hypothesis.extra.numpy import arrays
 
 from conftest import random_rotation, views
 from skyflock.api import simulate
-from skyflock.config.schema import Viragh2014, ViraghCTT
+from skyflock.config.controllers import Viragh2014, ViraghCTT
 from skyflock.metrics import summary
 from skyflock.sim.controllers import viragh2014, viragh_ctt
 from skyflock.testing import call

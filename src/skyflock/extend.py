@@ -15,7 +15,11 @@ from typing import ClassVar, Literal
 
 from pydantic import Field
 
-from skyflock.config.schema import ControllerConfig, Scenario
+from skyflock.config.controllers import ControllerConfig
+from skyflock.config.schema import Scenario
+from skyflock.geometry.jit import kernel as compiled
+from skyflock.geometry.rngkernel import hash_uniform
+from skyflock.geometry.shapes import braking_curve, cap_speed, self_propulsion, smooth_cutoff
 from skyflock.sim.controllers.base import (
     CIRCLE,
     CTX_AGENT,
@@ -25,9 +29,6 @@ from skyflock.sim.controllers.base import (
     SQUARE,
     TARGET,
 )
-from skyflock.sim.controllers.shapes import braking_curve, cap_speed, self_propulsion, smooth_cutoff
-from skyflock.sim.jit import kernel as compiled
-from skyflock.sim.rngkernel import hash_uniform
 
 __all__ = ["CIRCLE", "CTX_AGENT", "CTX_KEY", "CTX_REFRESH", "PERIODIC", "SQUARE", "TARGET",
            "ClassVar", "ControllerConfig", "Field", "Literal", "Scenario", "braking_curve",

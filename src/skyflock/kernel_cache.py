@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
-KERNEL_DIRS = ("sim", "sim/controllers", "metrics", "record")  # record: the counter layout
+KERNEL_DIRS = ("geometry", "sim", "sim/controllers", "metrics", "record")  # record: counters
 
 
 def _source_hash() -> str:
@@ -64,3 +64,24 @@ def _module_names() -> set[str]:
 def is_warm() -> bool:
     """True when the main time-loop kernel is already in numba's on-disk cache."""
     return any(any(d.glob("step.advance-*.nbi")) for d in _cache_dirs() if d.is_dir())
+
+
+def ensure_fresh_plugin(source: str | Path) -> None:
+    """Drop an outside controller's numba cache when skyflock's kernels changed since it was
+    made: numba checks only the plugin's own file, but its cached kernels inline skyflock's
+    helpers (and record their module paths). A stamp beside the cache keeps skyflock's hash."""
+    source = Path(source)
+    custom = os.environ.get("NUMBA_CACHE_DIR")
+    folder = (Path(custom) / source.parent.relative_to(source.anchor) if custom
+              else source.parent / "__pycache__")  # fmt: skip
+    stamp = folder / f"{source.stem}.skyflock-kernels.sha256"
+    digest = _source_hash()
+    try:
+        if stamp.exists() and stamp.read_text() == digest:
+            return
+        for f in folder.glob(f"{source.stem}.*.nb[ic]"):
+            f.unlink(missing_ok=True)
+        folder.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:  # a read-only folder: numba then caches elsewhere or not at all
+        pass

@@ -91,6 +91,14 @@ def _import(spec: str, k: str) -> ModuleType:
             raise ConfigError("controller.module", spec, f"a file whose name differs from "
                               f"{loaded.__file__}, already loaded (rename one)")  # fmt: skip
         return loaded
+    from skyflock import kernel_cache
+
+    try:
+        origin = k if is_file(spec) else getattr(importlib.util.find_spec(name), "origin", None)
+    except (ImportError, ValueError):  # the import below says what is wrong
+        origin = None
+    if origin and origin.endswith(".py"):
+        kernel_cache.ensure_fresh_plugin(origin)
     try:
         if is_file(spec):
             finder = importlib.util.spec_from_file_location(name, k)
@@ -146,7 +154,7 @@ def module_for(name: str, module: str | None) -> ModuleType:
 
 def check_module(module: ModuleType, spec: str) -> None:
     """A controller module defines Params (a ControllerConfig with units) and kernel."""
-    from skyflock.config.schema import ControllerConfig
+    from skyflock.config.controllers import ControllerConfig
 
     params = getattr(module, "Params", None)
     if not (inspect.isclass(params) and issubclass(params, ControllerConfig)):

@@ -34,9 +34,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.config.schema import OlfatiSaber
+from skyflock.config.controllers import OlfatiSaber
+from skyflock.geometry.neighbors import pairs_within
 from skyflock.sim.controllers.olfati_saber import pack
-from skyflock.sim.neighbors import pairs_within
 
 TOL = 1e-6  # |Re eig| <= TOL max|eig|: on the imaginary axis (a Jordan block at 0 splits ~1e-8)
 

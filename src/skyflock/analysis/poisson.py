@@ -17,8 +17,8 @@ import math
 import numpy as np
 
 from skyflock import rng
+from skyflock.geometry.neighbors import pairs_within
 from skyflock.sim.mission import random_waypoint
-from skyflock.sim.neighbors import pairs_within
 
 SIDE, RANGE = 1000.0, 100.0  # m
 

@@ -1,5 +1,6 @@
 """Typed, versioned scenario configuration: schema, TOML loading, presets."""
 
+from skyflock.config.controllers import CONTROLLERS
 from skyflock.config.loader import (
     apply_overrides,
     dump_toml,
@@ -7,7 +8,7 @@ from skyflock.config.loader import (
     load_scenario,
     validate,
 )
-from skyflock.config.schema import CONTROLLERS, SCHEMA_VERSION, Scenario
+from skyflock.config.schema import SCHEMA_VERSION, Scenario
 
 __all__ = [
     "CONTROLLERS",

@@ -14,7 +14,9 @@ from typing import Any
 import tomli_w
 from pydantic import BaseModel, ValidationError
 
-from skyflock.config.schema import CONTROLLERS, Scenario, bounds
+from skyflock.config.controllers import CONTROLLERS
+from skyflock.config.rules import bounds
+from skyflock.config.schema import Scenario
 from skyflock.config.sections import expand_section_presets
 from skyflock.errors import ConfigError
 

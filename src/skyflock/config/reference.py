@@ -11,7 +11,9 @@ from typing import Any, Literal, get_args, get_origin
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
-from skyflock.config.schema import CONTROLLERS, Scenario, bounds
+from skyflock.config.controllers import CONTROLLERS
+from skyflock.config.rules import bounds
+from skyflock.config.schema import Scenario
 
 HEADER = (
     "# Configuration reference\n\n"

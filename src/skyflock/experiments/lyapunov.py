@@ -26,10 +26,10 @@ from skyflock.analysis.lyapunov import (
 )
 from skyflock.api import simulate
 from skyflock.config import load_scenario
-from skyflock.config.schema import OlfatiSaber
+from skyflock.config.controllers import OlfatiSaber
 from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
+from skyflock.geometry.neighbors import pairs_within
 from skyflock.metrics import summary
-from skyflock.sim.neighbors import pairs_within
 
 PRESET = "olfati2006"
 # The preset's c1 = 0.2 s^-2 presses 100 agents so hard towards the target that about 20

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from skyflock.geometry.jit import kernel
+from skyflock.geometry.neighbors import build_grid, candidates, separation2
 from skyflock.record import Trajectory, scenario_of
-from skyflock.sim.jit import kernel
-from skyflock.sim.neighbors import build_grid, candidates, separation2
 
 
 @kernel

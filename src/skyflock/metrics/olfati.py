@@ -8,13 +8,13 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from skyflock.config.schema import ImplicitLeaders, OlfatiSaber
+from skyflock.config.controllers import ImplicitLeaders, OlfatiSaber
+from skyflock.geometry.neighbors import pairs_within
 from skyflock.metrics.graph import graph_metrics
 from skyflock.record import Trajectory, scenario_of
 from skyflock.sim.controllers.implicit_leaders import informed_agents
 from skyflock.sim.controllers.olfati_saber import action, pack
 from skyflock.sim.init import informed_flags
-from skyflock.sim.neighbors import pairs_within
 
 
 def _params(traj: Trajectory):

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.config.schema import OlfatiSaber
+from skyflock.config.controllers import OlfatiSaber
+from skyflock.geometry.shapes import smooth_cutoff
 from skyflock.metrics.graph import graph_metrics
 from skyflock.metrics.mission import (
     centroid_arrival,
@@ -26,7 +27,6 @@ from skyflock.metrics.order import (
     vicsek_order,
 )
 from skyflock.record import Trajectory, scenario_of
-from skyflock.sim.controllers.shapes import smooth_cutoff
 from skyflock.sim.energy import BATTERY, CRASH
 
 STEADY_FRACTION = 1.0 / 3.0

@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from skyflock.geometry.neighbors import pairs_within
 from skyflock.metrics.graph import graph_metrics
 from skyflock.metrics.order import phi_coll, phi_corr
 from skyflock.record import Trajectory, scenario_of
-from skyflock.sim.neighbors import pairs_within
 
 CONNECTIVITY_MAX_AGENTS = 3000  # dense Laplacian eigenvalues beyond this: NaN
 

@@ -41,10 +41,11 @@ from typing import NamedTuple
 import numpy as np
 
 from skyflock import rng
-from skyflock.config.schema import Scenario, to_ratio, to_watts
-from skyflock.sim.jit import kernel
-from skyflock.sim.neighbors import build_grid, candidates, wrap_delta
-from skyflock.sim.rngkernel import hash_uniform
+from skyflock.config.schema import Scenario
+from skyflock.config.units import to_ratio, to_watts
+from skyflock.geometry.jit import kernel
+from skyflock.geometry.neighbors import build_grid, candidates, wrap_delta
+from skyflock.geometry.rngkernel import hash_uniform
 
 LINKS = {"disk": 0, "lossy": 1, "sinr": 2}
 DISK, LOSSY, SINR = LINKS["disk"], LINKS["lossy"], LINKS["sinr"]

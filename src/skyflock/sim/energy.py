@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.sim.jit import kernel
+from skyflock.geometry.jit import kernel
 
 BATTERY, CRASH = 1, 2  # causes of leaving the flock (State.off_cause); 0: still flying
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.sim.jit import kernel
+from skyflock.geometry.jit import kernel
 
 NO_ESTIMATOR, BATCH, RLS = 0, 1, 2
 ESTIMATORS = {"none": NO_ESTIMATOR, "batch": BATCH, "rls": RLS}

@@ -7,6 +7,7 @@ import numpy as np
 from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
+from skyflock.geometry.jit import kernel
 from skyflock.sim import controllers
 from skyflock.sim.comms import FADINGS, LINKS, link_budget, medium_params
 from skyflock.sim.controllers.base import (
@@ -16,7 +17,6 @@ from skyflock.sim.controllers.base import (
     OBSTACLE_KINDS,
 )
 from skyflock.sim.faults import ESTIMATORS, P_START
-from skyflock.sim.jit import kernel
 from skyflock.sim.sensing import initial_errors
 from skyflock.sim.state import Model, State, history_slots
 from skyflock.sim.wind import gust_field, mean_wind_speed

@@ -17,7 +17,7 @@ import numpy as np
 
 from skyflock import rng as streams
 from skyflock.config.schema import Scenario
-from skyflock.sim.jit import kernel
+from skyflock.geometry.jit import kernel
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.config.schema import gps_transition
-from skyflock.sim.jit import kernel
+from skyflock.config.rules import gps_transition
+from skyflock.geometry.jit import kernel
 
 
 def transition(h: float, damping: float, spring: float, noise: float):

@@ -16,15 +16,21 @@ from __future__ import annotations
 import numpy as np
 from numba import literally
 
+from skyflock.geometry.jit import kernel
+from skyflock.geometry.neighbors import (
+    build_grid,
+    candidates,
+    pairs_within,
+    separation2,
+    wrap_delta,
+)
 from skyflock.sim import state
 from skyflock.sim.comms import DISK, SINR, new_link_state, receive, schedule_frame, scratch
 from skyflock.sim.controllers.base import CTX_AGENT, CTX_KEY, CTX_REFRESH, CTX_SIZE
 from skyflock.sim.controllers.dispatch import command
 from skyflock.sim.energy import CRASH, deactivate, drain
 from skyflock.sim.faults import actuate, estimate
-from skyflock.sim.jit import kernel
 from skyflock.sim.mission import track_target
-from skyflock.sim.neighbors import build_grid, candidates, pairs_within, separation2, wrap_delta
 from skyflock.sim.sensing import gps_step
 from skyflock.sim.vehicle import vehicle_step
 from skyflock.sim.wind import apply_wind

@@ -32,7 +32,7 @@ import numpy as np
 from skyflock import rng as streams
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
-from skyflock.sim.jit import kernel
+from skyflock.geometry.jit import kernel
 
 FOOT = 0.3048  # m
 W20_HEIGHT = 6.1  # m (20 ft)

@@ -15,8 +15,8 @@ from matplotlib import animation
 from matplotlib.collections import LineCollection
 
 from skyflock.errors import ConfigError
+from skyflock.geometry.neighbors import pairs_within
 from skyflock.record import Trajectory, scenario_of
-from skyflock.sim.neighbors import pairs_within
 from skyflock.viz.overview import draw_environment
 from skyflock.viz.style import styled
 

@@ -14,11 +14,12 @@ from __future__ import annotations
 import numpy as np
 
 from skyflock import rng
-from skyflock.config.schema import ImplicitLeaders, Scenario
+from skyflock.config.controllers import ImplicitLeaders
+from skyflock.config.schema import Scenario
+from skyflock.geometry.jit import kernel
 from skyflock.sim.controllers.base import TARGET
 from skyflock.sim.controllers.olfati_saber import SIZE, W_TRACK, lattice, navigation, obstacles
 from skyflock.sim.controllers.olfati_saber import pack as pack_lattice
-from skyflock.sim.jit import kernel
 
 INFORMED = SIZE  # index of the role flag; a static target follows it (position, velocity)
 USE_MISSION = 2.0  # role flag value: informed, tracking the mission's (possibly moving) target

@@ -33,7 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.config.schema import OlfatiSaber
+from skyflock.config.controllers import OlfatiSaber
+from skyflock.geometry.jit import kernel
 from skyflock.sim.controllers.base import (
     CIRCLE,
     CYLINDER,
@@ -42,7 +43,6 @@ from skyflock.sim.controllers.base import (
     SQUARE,
     TARGET,
 )
-from skyflock.sim.jit import kernel
 
 (A, B, EPS, H, D_ALPHA, R_ALPHA, C_SHIFT, C1, C2, BOUNDED, W_ALIGN, W_TRACK, C1_BETA, C2_BETA,
  D_BETA, R_BETA) = range(16)  # fmt: skip

@@ -31,11 +31,12 @@ from types import ModuleType
 import numpy as np
 
 from skyflock import plugins
-from skyflock.config.schema import ControllerConfig, Scenario
+from skyflock.config.controllers import ControllerConfig
+from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
+from skyflock.geometry.jit import kernel as compiled
 from skyflock.sim import step
 from skyflock.sim.controllers.dispatch import BY_IDENT
-from skyflock.sim.jit import kernel as compiled
 
 
 @dataclass(frozen=True)

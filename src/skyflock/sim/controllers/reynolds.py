@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.config.schema import Reynolds
+from skyflock.config.controllers import Reynolds
+from skyflock.geometry.jit import kernel
+from skyflock.geometry.shapes import smooth_cutoff
 from skyflock.sim.controllers.base import TARGET
-from skyflock.sim.controllers.shapes import smooth_cutoff
-from skyflock.sim.jit import kernel
 
 R_SEP, R_ALIGN, R_COH, K_SEP, W_ALIGN, W_COH, K_TARGET, V_MIN, V_MAX = range(9)
 

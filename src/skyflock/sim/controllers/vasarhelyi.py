@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.config.schema import Vasarhelyi
+from skyflock.config.controllers import Vasarhelyi
+from skyflock.geometry.jit import kernel
+from skyflock.geometry.shapes import braking_curve, self_propulsion
 from skyflock.sim.controllers.base import CIRCLE, SQUARE
-from skyflock.sim.controllers.shapes import braking_curve, self_propulsion
-from skyflock.sim.jit import kernel
 
 (V_FLOCK, R0_REP, P_REP, V_REP_MAX, R0_FRICT, C_FRICT, V_FRICT, P_FRICT, A_FRICT,
  R0_SHILL, V_SHILL, P_SHILL, A_SHILL, V_MAX, MODE) = range(15)  # fmt: skip

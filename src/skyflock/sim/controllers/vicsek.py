@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.config.schema import Vicsek
-from skyflock.sim.jit import kernel
-from skyflock.sim.rngkernel import hash_uniform
+from skyflock.config.controllers import Vicsek
+from skyflock.geometry.jit import kernel
+from skyflock.geometry.rngkernel import hash_uniform
 
 V0, ETA = range(2)
 REFRESH, AGENT, KEY = range(3)  # the kernel context ``ctx`` (controllers.base)

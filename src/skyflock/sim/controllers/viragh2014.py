@@ -24,10 +24,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.config.schema import Viragh2014
+from skyflock.config.controllers import Viragh2014
+from skyflock.geometry.jit import kernel
+from skyflock.geometry.shapes import cap_speed, self_propulsion, smooth_cutoff
 from skyflock.sim.controllers.base import CIRCLE, SQUARE
-from skyflock.sim.controllers.shapes import cap_speed, self_propulsion, smooth_cutoff
-from skyflock.sim.jit import kernel
 
 (V_FLOCK, R0_REP, P_REP, R_REP_MAX, C_FRICT, R_FRICT_MIN, R_FRICT_OFFSET, W_ALIGN, WALL_GAIN,
  WALL_WIDTH, V_MAX) = range(11)  # fmt: skip

@@ -24,11 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.config.schema import ViraghCTT
+from skyflock.config.controllers import ViraghCTT
+from skyflock.geometry.jit import kernel
+from skyflock.geometry.shapes import cap_speed, smooth_cutoff
 from skyflock.sim.controllers import viragh2014 as flocking
 from skyflock.sim.controllers.base import TARGET
-from skyflock.sim.controllers.shapes import cap_speed, smooth_cutoff
-from skyflock.sim.jit import kernel
 
 W_TRACK, V_SHAPE, R_SHAPE, SHAPE_WIDTH = range(flocking.SIZE, flocking.SIZE + 4)
 

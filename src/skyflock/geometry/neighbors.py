@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.sim.jit import kernel
+from skyflock.geometry.jit import kernel
 
 
 @kernel

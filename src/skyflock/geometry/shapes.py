@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from skyflock.sim.controllers.base import TARGET
-from skyflock.sim.jit import kernel
+from skyflock.geometry.jit import kernel
+from skyflock.geometry.layout import TARGET
 
 
 @kernel(inline="always")
