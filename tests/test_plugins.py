@@ -205,3 +205,18 @@ def test_a_worker_that_cannot_import_the_plugin_is_named_before_any_task():
     assert missing_plugins((str(EXAMPLE), "json")) == []
     assert missing_plugins(("/nowhere/flock.py", "no_such_package_xyz")) == [
         "/nowhere/flock.py", "no_such_package_xyz"]  # fmt: skip
+
+
+def test_a_remote_cluster_that_lacks_the_plugin_is_refused_before_any_task(tmp_path):
+    from dask.distributed import LocalCluster
+
+    from skyflock.sweep import Sweep, run_sweep
+
+    plugins.allow("no_such_flock_package")  # allowed here, importable nowhere
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None)  # fmt: skip
+    with cluster, pytest.raises(ConfigError) as err:
+        run_sweep(Sweep("tiny", ("run.duration=2",)), tmp_path / "s",
+                  scheduler=cluster.scheduler_address)  # fmt: skip
+    assert err.value.field == "--plugin" and err.value.value == "no_such_flock_package"
+    assert not list((tmp_path / "s").glob("results/*"))  # nothing ran
