@@ -8,7 +8,8 @@ import pytest
 from skyflock.config import load_scenario
 from skyflock.errors import ConfigError
 from skyflock.geometry.neighbors import pairs_within_brute
-from skyflock.sim.init import build_model, initial_state, placement
+from skyflock.sim.init import initial_state, placement
+from skyflock.sim.step import build_model
 
 
 @pytest.mark.parametrize("shape", ["square", "disc", "grid"])

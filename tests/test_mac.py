@@ -31,7 +31,8 @@ from skyflock.sim.comms import (
     schedule_frame,
     scratch,
 )
-from skyflock.sim.init import build_model, initial_state
+from skyflock.sim.init import initial_state
+from skyflock.sim.step import build_model
 
 SINR = ['comms.link="sinr"']
 
@@ -40,8 +41,9 @@ def transmits_reference(m, q, i):
     return m.tx_probability >= 1.0 or hash_uniform(m.tx_key, q, i, 0) < m.tx_probability
 
 
-def schedule_reference(m, pos, active, q):
+def schedule_reference(model, pos, active, q):
     """Plain-Python medium access of frame q (docs/model.md section 4): slot per drone or -1."""
+    m, period = model.links, model.core.period
     md = m.medium
     n = len(pos)
     sched = np.full(n, SILENT)
@@ -61,7 +63,7 @@ def schedule_reference(m, pos, active, q):
         senders: list[int] = []
         waiting = []
         for i in queue:
-            if any(mean_power(m, distance(pos, i, j, m.period)) >= md.carrier_sense_w
+            if any(mean_power(m, distance(pos, i, j, period)) >= md.carrier_sense_w
                    for j in senders):  # fmt: skip
                 waiting.append(i)  # an earlier transmitter of this slot is heard: defer
             else:
@@ -77,24 +79,28 @@ def distance(pos, i, j, period=0.0):
     return float(np.sqrt(np.sum(d * d)))
 
 
-def heard_reference(m, pos, sched, q, i, j):
+def heard_reference(model, pos, sched, q, i, j):
     """Plain-Python SINR reception: j's message reaches i at refresh q (no weather loss)."""
-    r = distance(pos, i, j, m.period)
-    if r > m.comm_range:
+    m, period = model.links, model.core.period
+    r = distance(pos, i, j, period)
+    if r > model.core.comm_range:
         return False
     s = sched[j]
     if s == SILENT or (m.medium.mac != ALOHA and sched[i] == s):
         return False
-    slot = sum(mean_power(m, distance(pos, i, k, m.period)) for k in range(len(pos))
+    slot = sum(mean_power(m, distance(pos, i, k, period)) for k in range(len(pos))
                if k != i and sched[k] == s
-               and distance(pos, i, k, m.period) <= m.interference_range)  # fmt: skip
+               and distance(pos, i, k, period) <= m.interference_range)  # fmt: skip
     own = mean_power(m, r)
     rest = m.noise_w + (slot - own)
     return own * fading_gain(m, q, i, j) >= m.threshold * rest
 
 
 class Radio:
-    """N drones at fixed positions (m); the link layer's kernels, one refresh at a time."""
+    """N drones at fixed positions (m); the link layer's kernels, one refresh at a time.
+
+    ``m``: the link parameters (``comms.Links``), ``core``: ``step.Core``.
+    """
 
     def __init__(self, positions, overrides=(), capacity=None):
         positions = np.asarray(positions, float)
@@ -102,32 +108,33 @@ class Radio:
         self.sc = load_scenario("default", [f"swarm.count={n}", 'arena.shape="none"',
                                             "swarm.extent=1", "swarm.min_separation=0",
                                             *overrides])  # fmt: skip
-        self.m = build_model(self.sc)
-        self.st = initial_state(self.sc, self.m)
+        self.model = build_model(self.sc)
+        self.m, self.core = self.model.links, self.model.core
+        self.st = initial_state(self.sc, self.model)
         self.st.pos[:] = positions
-        self.links = new_link_state(self.m, n, capacity)
+        self.link_state = new_link_state(self.m, n, capacity)
 
     def schedule(self, q):
-        schedule_frame(self.m, self.st.pos, self.st.active, q, self.links)
-        return self.links.schedule.copy()
+        schedule_frame(self.core, self.m, self.link_state, self.st, q)
+        return self.link_state.schedule.copy()
 
     def receive(self, q, i):
         """Receiver i at refresh q: (counts, senders heard now, view positions, view velocities).
 
         counts: (in range, heard, view size, summed age in steps, capacity needed).
         """
-        m, st = self.m, self.st
+        m, core, st = self.m, self.core, self.st
         n, dim = st.pos.shape
-        grid = build_grid(st.pos, st.active, m.search_range, 4 * n + 64, m.period)
+        grid = build_grid(st.pos, st.active, core.search_range, 4 * n + 64, core.period)
         cand = np.empty(n, np.int64)
         c = candidates(st.pos[i], i, grid, cand)
         work = scratch(m, n)
         ring = st.hist_pos.shape[0]
         nb_pos, nb_vel, nb_age = np.empty((n, dim)), np.empty((n, dim)), np.empty(n)
-        got = receive(m, self.links, st, st.hist_pos[q % ring], st.hist_vel[q % ring], i, cand,
-                      c, q, st.pos[i].copy(), nb_pos, nb_vel, nb_age, work)  # fmt: skip
+        got = receive(core, m, self.link_state, st, st.hist_pos[q % ring], st.hist_vel[q % ring],
+                      i, cand, c, q, st.pos[i].copy(), nb_pos, nb_vel, nb_age, work)  # fmt: skip
         # each entry's age (s), as the kernel gets it, sums to the counted age (steps)
-        assert nb_age[: got[2]].sum() == pytest.approx(got[3] * m.dt, abs=1e-9)
+        assert nb_age[: got[2]].sum() == pytest.approx(got[3] * core.dt, abs=1e-9)
         return got, set(work[4][: got[1]].tolist()), nb_pos[: got[2]], nb_vel[: got[2]]
 
 
@@ -263,7 +270,7 @@ def test_csma_schedule_matches_the_python_reference(n, side, slots, seed, p_tx):
                                            f"comms.tx_probability={p_tx}"])  # fmt: skip
     radio.st.active[seed % n] = seed % 3 != 0  # now and then an inactive drone
     for q in (0, 7, seed % 1000):
-        want = schedule_reference(radio.m, radio.st.pos, radio.st.active, q)
+        want = schedule_reference(radio.model, radio.st.pos, radio.st.active, q)
         np.testing.assert_array_equal(radio.schedule(q), want)
 
 
@@ -274,12 +281,12 @@ def test_sinr_receptions_match_the_python_reference(n, side, seed, mac):
     radio = Radio(scatter(n, side, seed), [*SINR, f'comms.mac="{mac}"', "comms.slots=3",
                                            "comms.tx_probability=0.7",
                                            "comms.range=300"])  # fmt: skip
-    m, pos = radio.m, radio.st.pos
+    model, pos = radio.model, radio.st.pos
     for q in (seed % 50, 3):
         sched = radio.schedule(q)
         for i in range(n):
             _, heard, _, _ = radio.receive(q, i)
-            want = {j for j in range(n) if j != i and heard_reference(m, pos, sched, q, i, j)}
+            want = {j for j in range(n) if j != i and heard_reference(model, pos, sched, q, i, j)}
             assert heard == want
 
 
@@ -301,22 +308,22 @@ def _table_radio(extra=()):
 
 def test_a_held_message_ages_by_t_s_per_lost_refresh_and_leaves_after_max_age():
     radio = _table_radio()
-    m, st = radio.m, radio.st
+    core, st = radio.core, radio.st
     ring = st.hist_pos.shape[0]
     for q in range(3):
         got, heard, nb_pos, nb_vel = radio.receive(q, 0)
-        assert heard == {1} and got[2] == 1 and got[3] == m.delay_steps  # fresh: age t_del
+        assert heard == {1} and got[2] == 1 and got[3] == core.delay_steps  # fresh: age t_del
         np.testing.assert_allclose(nb_pos[0], st.hist_pos[q % ring, 1], atol=1e-12)
     st.pos[1] = [500.0, 0.0]  # out of range: no more messages
     for lost in (1, 2, 3):
         got, heard, nb_pos, nb_vel = radio.receive(2 + lost, 0)
         assert heard == set() and got[2] == 1
-        age_s = got[3] * m.dt
+        age_s = got[3] * core.dt
         assert age_s == pytest.approx(1.0 + lost * 0.2)  # t_del + m t_s
         np.testing.assert_allclose(nb_pos[0], st.hist_pos[2 % ring, 1], atol=1e-12)
         np.testing.assert_array_equal(nb_vel[0], st.hist_vel[2 % ring, 1])
     got, heard, _, _ = radio.receive(6, 0)  # 0.8 s since heard > max_age
-    assert got[2] == 0 and radio.links.held_count[0] == 0
+    assert got[2] == 0 and radio.link_state.held_count[0] == 0
 
 
 def test_a_sender_heard_again_is_fresh_and_an_inactive_one_leaves_at_once():
@@ -324,9 +331,9 @@ def test_a_sender_heard_again_is_fresh_and_an_inactive_one_leaves_at_once():
     st = radio.st
     radio.receive(0, 0)
     st.pos[1] = [500.0, 0.0]
-    assert radio.receive(1, 0)[0][3] == radio.m.delay_steps + radio.m.refresh_steps
+    assert radio.receive(1, 0)[0][3] == radio.core.delay_steps + radio.core.refresh_steps
     st.pos[1] = [50.0, 0.0]
-    assert radio.receive(2, 0)[0][3] == radio.m.delay_steps
+    assert radio.receive(2, 0)[0][3] == radio.core.delay_steps
     st.pos[1] = [500.0, 0.0]
     st.active[1] = False  # landed or crashed: no longer anyone's neighbour
     got, _, _, _ = radio.receive(3, 0)
@@ -350,12 +357,12 @@ def test_held_neighbours_in_a_periodic_box_are_placed_at_their_nearest_image():
 def test_a_full_table_reports_what_it_needs_and_keeps_its_row():
     pos = [[0.0, 0.0], [20.0, 0.0], [0.0, 20.0], [-20.0, 0.0]]
     radio = Radio(pos, ['comms.link="lossy"', "comms.loss_probability=0"], capacity=2)
-    assert radio.links.held_id.shape == (4, 2)
+    assert radio.link_state.held_id.shape == (4, 2)
     got, heard, _, _ = radio.receive(0, 0)
-    assert heard == {1, 2, 3} and got[4] == 3 and radio.links.held_count[0] == 0
-    radio.links = comms.with_capacity(radio.links, got[4])
+    assert heard == {1, 2, 3} and got[4] == 3 and radio.link_state.held_count[0] == 0
+    radio.link_state = comms.with_capacity(radio.link_state, got[4])
     got, _, _, _ = radio.receive(0, 0)
-    assert got[4] == 0 and got[2] == 3 and radio.links.held_count[0] == 3
+    assert got[4] == 0 and got[2] == 3 and radio.link_state.held_count[0] == 3
 
 
 # --- whole runs ------------------------------------------------------------------------------

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -10,8 +12,10 @@ from hypothesis import strategies as st
 from conftest import quiet_single
 from skyflock.api import simulate
 from skyflock.config import load_scenario
+from skyflock.sim.init import initial_state
 from skyflock.sim.sensing import gps_step, initial_errors, stationary_covariance
-from skyflock.sim.vehicle import vehicle_step
+from skyflock.sim.step import build_model
+from skyflock.sim.vehicle import Vehicle, vehicle_step
 
 
 def test_relaxation_to_desired_velocity_has_time_constant_tau():
@@ -39,6 +43,13 @@ def test_acceleration_clamp_in_a_run():
     assert acc.max() >= 2.0 * (1 - 1e-9)  # the clamp is actually reached
 
 
+@cache
+def one_drone_3d():
+    """The state of one drone in 3-D, to be filled in by a test."""
+    sc = quiet_single(["run.dims=3"])
+    return initial_state(sc, build_model(sc))
+
+
 @settings(max_examples=200, deadline=None)
 @given(
     vel=st.lists(st.floats(-20, 20), min_size=3, max_size=3),
@@ -54,9 +65,10 @@ def test_vehicle_step_respects_limits(vel, cmd, rate, tau, a_max):
     v_max (DESIGN section 2, step 6)."""
     dt, v_max = 0.01, 12.0
     v = np.array([vel]) * min(1.0, v_max / max(np.linalg.norm(vel), 1e-12))
-    out = np.empty_like(v)
-    vehicle_step(v, np.array([rate]), np.array([cmd]), np.ones(1, np.bool_), dt, tau, a_max,
-                 v_max, np.zeros_like(v), 0.0, out)  # fmt: skip
+    state = one_drone_3d()
+    state.vel[:], state.own_rate[:], state.command[:], state.integ[:] = v, [rate], [cmd], 0.0
+    vehicle_step(Vehicle(dt=dt, tau=tau, a_max=a_max, v_max=v_max, k_i=0.0), state)
+    out = state.new_vel
     assert np.linalg.norm(out - v) <= a_max * dt * (1 + 1e-9) + 1e-12
     assert np.linalg.norm(out) <= v_max * (1 + 1e-12)
     acc = (np.array(cmd) - v[0] - np.array(rate)) / tau
@@ -154,8 +166,8 @@ def test_head_on_pass_is_one_collision_event():
     """Two drones fly through each other (no interactions): one event, exact pair-steps."""
     from skyflock.record.recording import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
     from skyflock.sim import controllers
-    from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
-    from skyflock.sim.step import collision_candidates, stage_flags
+    from skyflock.sim.collisions import collision_candidates
+    from skyflock.sim.init import arena_array, mission_array
 
     sc = quiet_single(["swarm.count=2", "comms.range=0.001", 'swarm.placement="grid"',
                        "swarm.extent=40", "run.duration=10"])  # fmt: skip
@@ -166,13 +178,12 @@ def test_head_on_pass_is_one_collision_event():
     st.command[:] = st.vel
     st.hist_vel[:] = st.vel
     acc = np.zeros(ACC_SIZE, np.int64)
-    ii, jj = collision_candidates(m, st)
+    ii, jj = collision_candidates(m.collisions, st)
     params = controllers.agent_params(sc)
     n_steps = 1000
     entry = controllers.get(sc.controller.name).advance
-    entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), np.zeros(0),
-          np.zeros((0, 2)), np.empty((0, 2, 2)), np.zeros((50, 2, 2, 2)), ii, jj, acc, 0,
-          False, *stage_flags(m))  # fmt: skip
+    entry(m, st, None, 0, n_steps, params, arena_array(sc), mission_array(sc),
+          np.empty((0, 2, 2)), np.zeros((50, 2, 2, 2)), ii, jj, acc, 0, False)  # fmt: skip
     # relative x after k steps: 40 - 8 * 0.01 * k; in contact while sqrt(dx^2 + 0.3^2) < 3
     k = np.arange(1, n_steps + 1)
     dx = 40.0 - 8.0 * sc.run.dt * k

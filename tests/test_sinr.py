@@ -8,8 +8,8 @@ import pytest
 from skyflock.api import simulate
 from skyflock.config import load_scenario
 from skyflock.errors import ConfigError
+from skyflock.sim import comms, step
 from skyflock.sim.comms import fading_gain, link_budget, link_ok, mean_power
-from skyflock.sim.init import build_model
 
 SINR = ['comms.link="sinr"']
 
@@ -18,7 +18,7 @@ SINR = ['comms.link="sinr"']
 def test_an_isolated_pair_links_up_to_the_budget_distance_and_not_beyond(path_loss):
     sc = load_scenario("default", [*SINR, f'comms.path_loss="{path_loss}"', 'comms.fading="none"',
                                    "comms.range=5000"])  # fmt: skip
-    m = build_model(sc)
+    m = comms.params(sc)
     d = link_budget(sc)["budget_range"]
     # by hand: 20 dBm = 0.1 W, -95 dBm = 3.162e-13 W, 10 dB = 10, (c / 4 pi f)^2 = 9.87e-5
     want = 1768.0 if path_loss == "free_space" else 255.0
@@ -31,7 +31,7 @@ def test_an_isolated_pair_links_up_to_the_budget_distance_and_not_beyond(path_lo
 def test_rayleigh_fading_gives_the_closed_form_success_probability():
     """P(success) = P(|h|^2 >= theta N0 / Pbar) = exp(-theta N0 / Pbar(r))."""
     sc = load_scenario("default", [*SINR, "comms.range=5000"])
-    m = build_model(sc)
+    m = comms.params(sc)
     r = 200.0
     alone = mean_power(m, r)
     ok = np.array([link_ok(m, r, k, 0, 1, alone) for k in range(20000)])
@@ -41,8 +41,8 @@ def test_rayleigh_fading_gives_the_closed_form_success_probability():
 
 @pytest.mark.parametrize("k_factor", [0.0, 5.0, 200.0])
 def test_rician_gain_has_unit_mean_and_shrinking_spread(k_factor):
-    m = build_model(load_scenario("default", [*SINR, 'comms.fading="rician"',
-                                              f"comms.rician_k={k_factor}"]))  # fmt: skip
+    m = comms.params(load_scenario("default", [*SINR, 'comms.fading="rician"',
+                                               f"comms.rician_k={k_factor}"]))  # fmt: skip
     g = np.array([fading_gain(m, k, 2, 7) for k in range(40000)])
     assert g.mean() == pytest.approx(1.0, abs=0.02)
     # Var |h|^2 = (2K + 1) / (K + 1)^2 for a unit-mean Rician gain
@@ -75,8 +75,8 @@ def test_the_interference_cutoff_changes_the_success_ratio_very_little():
     loose, _ = _success(2000, extra)
     assert tight != loose  # the cut-off does leave interferers out
     assert abs(tight - loose) < 0.05 * tight
-    m = build_model(load_scenario("default", SINR))
-    assert m.search_range == pytest.approx(link_budget(load_scenario("default", SINR))
+    core = step.params(load_scenario("default", SINR))
+    assert core.search_range == pytest.approx(link_budget(load_scenario("default", SINR))
                                            ["interference_range"])  # fmt: skip
 
 

@@ -5,13 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from skyflock import rng
 from skyflock.api import simulate
 from skyflock.config import load_scenario
 from skyflock.geometry.rngkernel import hash_uniform
 from skyflock.sim import controllers, run
-from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
+from skyflock.sim.collisions import collision_candidates
+from skyflock.sim.comms import new_link_state
+from skyflock.sim.energy import BATTERY, CRASH
+from skyflock.sim.faults import P_MAX, P_START
+from skyflock.sim.init import arena_array, initial_state, mission_array
 from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
-from skyflock.sim.step import collision_candidates, stage_flags
+from skyflock.sim.step import build_model
 from skyflock.testing import call
 from test_mac import heard_reference, schedule_reference
 
@@ -57,25 +62,147 @@ def image(d, period):
     return d
 
 
+def wind_reference(sc, model, x, t):
+    """Wind (D,) in m/s at x (D,) m and t s, from the equations of docs/model.md section 8:
+    W(h) = W_ref (h / h_ref)^alpha along e_w, plus the frozen gust field G(x . e_w - U t)
+    interpolated linearly (its grid from the model: the field itself has its own tests)."""
+    w, dim = sc.weather, len(x)
+    e_w = np.array([np.cos(w.wind_direction), np.sin(w.wind_direction)])
+    across = np.array([-e_w[1], e_w[0]])
+    height = w.altitude + (x[2] if dim == 3 else 0.0)
+    out = np.zeros(dim)
+    out[:2] = w.wind_speed * (max(height, 0.1) / w.reference_height) ** w.shear_exponent * e_w
+    g = model.wind.gusts
+    if len(g):
+        advection = w.wind_speed * (max(w.altitude, 0.1) / w.reference_height) ** w.shear_exponent
+        grid = model.wind.gust_s0 + model.wind.gust_ds * np.arange(len(g))
+        s = x[:2] @ e_w - advection * t
+        u, v, up = (np.interp(s, grid, g[:, c]) for c in range(3))
+        out[:2] += u * e_w + v * across
+        if dim == 3:
+            out[2] += up
+    return out
+
+
+def rotor_power_reference(v, speed):
+    """Zeng, Xu and Zhang 2019, Eq. 12: P(V) in W at airspeed V (m/s)."""
+    parasite = 0.5 * v.fuselage_drag_ratio * v.air_density * v.rotor_solidity * v.rotor_area
+    return (v.profile_power * (1 + 3 * speed**2 / v.tip_speed**2)
+            + v.induced_power * np.sqrt(np.sqrt(1 + speed**4 / (4 * v.hover_induced_velocity**4))
+                                        - speed**2 / (2 * v.hover_induced_velocity**2))
+            + parasite * speed**3)  # fmt: skip
+
+
+def clamp(vec, limit):
+    norm = np.linalg.norm(vec)
+    return vec * (limit / norm) if norm > limit else vec
+
+
+class EstimatorReference:
+    """Each drone's fault estimate (docs/model.md section 7), written from the formulas:
+    batch least squares over the last W samples, solved from the window itself, or
+    recursive least squares with forgetting, one scalar update per axis."""
+
+    def __init__(self, f, n, dim, dt):
+        self.f, self.dim = f, dim
+        self.window = round(f.window / dt)
+        self.samples = [[] for _ in range(n)]  # batch: (u, y) of each step
+        self.theta = np.tile(np.r_[np.zeros(dim), 1.0], (n, 1))
+        self.cov = np.tile(P_START * np.eye(dim + 1), (n, 1, 1))
+        self.moments = np.zeros((n, 3))  # rls: weighted count, sum u, sum u^2
+        self.est = np.full((n, dim + 1), np.nan)
+        self.ok = np.zeros(n, bool)
+
+    def update(self, i, u, y):
+        if self.f.estimator == "batch":
+            self._batch(i, u, y)
+        else:
+            self._rls(i, u, y)
+
+    def _batch(self, i, u, y):
+        self.samples[i] = (self.samples[i] + [(u, y)])[-self.window :]
+        if len(self.samples[i]) < 2:
+            self.ok[i] = False
+            return
+        us = np.array([a for a, _ in self.samples[i]])
+        ys = np.array([b for _, b in self.samples[i]])
+        du, dy = us - us.mean(axis=0), ys - ys.mean(axis=0)
+        spread = (du * du).sum()
+        self.ok[i] = spread / us.size >= self.f.min_excitation  # pooled variance of u
+        if not self.ok[i]:
+            self.est[i] = np.nan
+            return
+        beta = (du * dy).sum() / spread
+        self.est[i] = np.r_[ys.mean(axis=0) - beta * us.mean(axis=0), beta]
+
+    def _rls(self, i, u, y):
+        dim, lam = self.dim, self.f.forgetting ** (1 / self.dim)
+        theta, cov, mom = self.theta[i], self.cov[i], self.moments[i]
+        for a in range(dim):
+            phi = np.zeros(dim + 1)
+            phi[a], phi[dim] = 1.0, u[a]
+            gain = cov @ phi / (lam + phi @ cov @ phi)
+            theta += gain * (y[a] - phi @ theta)
+            cov[:] = (cov - np.outer(gain, phi @ cov)) / lam
+            if np.trace(cov) > P_MAX:
+                cov *= P_MAX / np.trace(cov)
+            mom[:] = lam * mom + [1.0, u[a], u[a] ** 2]
+        excitation = mom[2] / mom[0] - (mom[1] / mom[0]) ** 2
+        self.ok[i] = excitation >= self.f.min_excitation and mom[0] > 2 * dim
+        self.est[i] = theta if self.ok[i] else np.nan
+
+
 def reference_run(sc, n_steps, noise, gps):
-    """Plain-Python run of the agent model (DESIGN section 2), full history kept."""
+    """Plain-Python run of the agent model (DESIGN section 2), full history kept.
+
+    Every stage of the step: GPS errors, delayed broadcasts, links (disk, lossy, sinr under
+    each MAC) and the neighbour table, the controller, the vehicle with integral action,
+    actuator faults and their estimation and compensation, wind with shear and gusts, outer
+    noise, positions in a box, battery drain with landing, and collisions (crash mode).
+    Numbers of the model are read from the scenario, not from the compiled parameters.
+    """
     L = sc.arena.period
-    m = build_model(sc)
-    st = initial_state(sc, m)
+    model = build_model(sc)
+    st = initial_state(sc, model)
+    dt, veh, f = sc.run.dt, sc.vehicle, sc.faults
+    r_steps = round(sc.sensing.refresh_period / dt)
+    d_steps = round(sc.comms.delay / dt)
+    classic = sc.run.mode == "classic"
+    tau = dt if classic else veh.tau
+    a_max, v_max = (np.inf, np.inf) if classic else (veh.a_max, veh.v_max)
+    k_i = 0.0 if classic else veh.integral_gain
+    h, lam, k_s = sc.sensing.refresh_period, sc.sensing.gps_damping, sc.sensing.gps_spring
+    gain = np.sqrt(2 * lam * sc.gps_noise * h)
+    outer = np.sqrt(2 * sc.outer_noise * dt)
     pos, vel, cmd = st.pos.copy(), st.vel.copy(), st.command.copy()
+    n, dim = pos.shape
     own_e, own_r, sent_e, sent_r = (a.copy() for a in (st.own_err, st.own_rate, st.sent_err,
                                                          st.sent_rate))  # fmt: skip
     first_message = (pos + sent_e, vel + sent_r)
     spec = controllers.for_scenario(sc)
     params = controllers.agent_params(sc)
+    key = rng.stream_key(sc.run.seed, spec.name) % 2**52  # the controller's stream
+    links = model.links
     sent = {}
     held = [{} for _ in pos]  # per receiver: sender -> refresh at which it was last heard
-    table = sc.comms.link != "disk" and m.medium.hold > 0
-    h, lam, k_s, gain = m.gps_h, m.gps_damping, m.gps_spring, m.gps_gain
-    coll_steps = coll_events = 0
+    table = sc.comms.link != "disk" and links.medium.hold > 0
+    active = np.ones(n, bool)
+    integ, wind, fault_u = np.zeros((n, dim)), np.zeros((n, dim)), np.zeros((n, dim))
+    battery = np.full(n, veh.battery_energy if veh.power_model != "none" else np.inf)
+    off_time, off_cause = np.full(n, np.nan), np.zeros(n, np.int64)
+    faulty = np.isin(np.arange(n), f.agents)
+    alpha = np.array(f.additive) if f.additive else np.zeros(dim)
+    estimator = EstimatorReference(f, n, dim, dt) if f.estimator != "none" else None
+    coll_steps = coll_events = compensated = 0
     used = 0
+
+    def leave(i, t, cause):
+        active[i] = False
+        off_time[i], off_cause[i] = t, cause
+
     for k in range(n_steps):
-        refresh = k % m.refresh_steps == 0
+        t = k * dt
+        refresh = k % r_steps == 0
         if refresh:
             for e, r, xi in ((own_e, own_r, gps[used, 0]), (sent_e, sent_r, gps[used, 1])):
                 r += -lam * h * r - k_s * h * e + gain * xi
@@ -83,35 +210,38 @@ def reference_run(sc, n_steps, noise, gps):
             used += 1
         sent[k] = (pos + sent_e, vel + sent_r)
         if refresh:
-            q = k // m.refresh_steps
-            src_x, src_v = sent.get(k - m.delay_steps, first_message)
-            active = np.ones(len(pos), bool)
-            slots = schedule_reference(m, pos, active, q) if sc.comms.link == "sinr" else None
-            for i in range(len(pos)):
+            q = k // r_steps
+            src_x, src_v = sent.get(k - d_steps, first_message)
+            slots = schedule_reference(model, pos, active, q) if sc.comms.link == "sinr" else None
+            for i in np.flatnonzero(active):
                 heard = []
-                for j in range(len(pos)):
+                for j in np.flatnonzero(active):
                     r = np.linalg.norm(image(pos[i] - pos[j], L))
-                    if j == i or r > m.comm_range:
+                    if j == i or r > sc.comms.range:
+                        continue
+                    weather = sc.weather.link_loss
+                    if weather > 0 and hash_uniform(links.extra_key, q, i, j) < weather:
                         continue
                     if sc.comms.link == "lossy":
-                        drop = min(m.loss_p * (r / m.loss_range) ** 2, 1.0)
-                        if hash_uniform(m.link_key, q, i, j) < drop:
+                        drop = min(sc.comms.loss_probability * (r / sc.comms.loss_range) ** 2, 1)
+                        if hash_uniform(links.link_key, q, i, j) < drop:
                             continue
-                    if sc.comms.link == "sinr" and not heard_reference(m, pos, slots, q, i, j):
+                    if sc.comms.link == "sinr" and not heard_reference(model, pos, slots, q, i, j):
                         continue
                     heard.append(j)
                 own = pos[i] + own_e[i]
                 if table:  # the last message of each sender, until held longer than max_age
-                    for j in [j for j, at in held[i].items() if q - at > m.medium.hold]:
+                    for j in [j for j, at in held[i].items()
+                              if q - at > links.medium.hold or not active[j]]:  # fmt: skip
                         del held[i][j]
                     held[i].update(dict.fromkeys(heard, q))
-                    msgs = [sent.get(at * m.refresh_steps - m.delay_steps, first_message)
+                    msgs = [sent.get(at * r_steps - d_steps, first_message)
                             for at in held[i].values()]  # fmt: skip
                     ids = list(held[i])
                     nb_x = np.array([x[j] for (x, _), j in zip(msgs, ids, strict=True)])
                     nb_v = np.array([v[j] for (_, v), j in zip(msgs, ids, strict=True)])
-                    nb_x = nb_x.reshape(-1, pos.shape[1])
-                    nb_v = nb_v.reshape(-1, pos.shape[1])
+                    nb_x = nb_x.reshape(-1, dim)
+                    nb_v = nb_v.reshape(-1, dim)
                 else:
                     nb_x, nb_v = src_x[heard], src_v[heard]
                 nb_x = own + image(nb_x - own, L)  # the images nearest the agent
@@ -120,48 +250,90 @@ def reference_run(sc, n_steps, noise, gps):
                     cmd[i] = vasarhelyi_reference(own, own_v, nb_x, nb_v, sc.controller,
                                                   sc.arena.shape, sc.arena.size)  # fmt: skip
                     continue
-                ages = (np.array([m.delay_steps + (q - at) * m.refresh_steps
-                                  for at in held[i].values()]) if table
-                        else np.full(len(nb_x), m.delay_steps)) * m.dt  # fmt: skip
+                ages = (np.array([d_steps + (q - at) * r_steps for at in held[i].values()])
+                        if table else np.full(len(nb_x), d_steps)) * dt  # fmt: skip
                 mission = mission_array(sc) if st.informed[i] else np.zeros(9)
                 out = call(spec.kernel, own, own_v, nb_x, nb_v, params[i], arena_array(sc),
-                           mission, ages, [q, i, m.controller_key])  # fmt: skip
-                cmd[i] = own_v + m.tau * out if spec.output == "acceleration" else out
+                           mission, ages, [q, i, key])  # fmt: skip
+                cmd[i] = own_v + tau * out if spec.output == "acceleration" else out
         new_v = vel.copy()
-        for i in range(len(pos)):
-            dv = (m.dt / m.tau) * (cmd[i] - vel[i] - own_r[i])
-            if np.linalg.norm(dv) > m.a_max * m.dt:
-                dv *= m.a_max * m.dt / np.linalg.norm(dv)
-            new_v[i] = vel[i] + dv
-            if np.linalg.norm(new_v[i]) > m.v_max:
-                new_v[i] *= m.v_max / np.linalg.norm(new_v[i])
-        new_v += m.outer_gain * noise[k]
+        for i in np.flatnonzero(active):
+            err = cmd[i] - vel[i] - own_r[i]
+            acc = clamp(err / tau + integ[i], a_max)  # the integral of the previous steps
+            integ[i] = clamp(integ[i] + k_i * err * dt, a_max)
+            new_v[i] = clamp(vel[i] + acc * dt, v_max)
+            if f.active:  # compensation with the last estimate, then the actuator fault
+                acc = (new_v[i] - vel[i]) / dt
+                if f.compensate and estimator.ok[i] and estimator.est[i, dim] > 0.1:
+                    acc = (acc - estimator.est[i, :dim]) / estimator.est[i, dim]
+                    compensated += 1
+                fault_u[i] = acc
+                if t >= f.start and faulty[i]:
+                    acc = alpha + f.multiplicative * acc
+                new_v[i] = vel[i] + acc * dt
+            if sc.weather.wind_speed > 0 or sc.weather.turbulence != "none":
+                wind[i] = wind_reference(sc, model, pos[i], t)
+                new_v[i] += veh.drag * wind[i] * dt
+            new_v[i] += outer * noise[k, i]
+            if estimator is not None:
+                estimator.update(i, fault_u[i].copy(), (new_v[i] - vel[i]) / dt)
         prev = pos.copy()
-        pos = pos + vel * m.dt
+        pos[active] += vel[active] * dt
         if L > 0:
             pos[:, :2] = image(pos[:, :2], L)
+        for i in np.flatnonzero(active):
+            if veh.power_model != "none":  # the airspeed flown during the step
+                power = rotor_power_reference(veh, np.linalg.norm(vel[i] - wind[i]))
+                battery[i] -= power * dt / veh.efficiency
+                if battery[i] <= veh.battery_reserve:
+                    leave(i, (k + 1) * dt, BATTERY)
+                    new_v[i] = 0.0
         vel = new_v
-        for i in range(len(pos)):
-            for j in range(i + 1, len(pos)):
-                if np.linalg.norm(image(pos[i] - pos[j], L)) < m.collision_distance:
+        for i in range(n):
+            for j in range(i + 1, n):
+                if not (active[i] and active[j]):
+                    continue
+                if np.linalg.norm(image(pos[i] - pos[j], L)) < veh.collision_distance:
                     coll_steps += 1
                     coll_events += (np.linalg.norm(image(prev[i] - prev[j], L))
-                                    >= m.collision_distance)  # fmt: skip
-    return pos, vel, cmd, coll_steps, coll_events
+                                    >= veh.collision_distance)  # fmt: skip
+                    if veh.collisions == "crash":
+                        for c in (i, j):
+                            leave(c, (k + 1) * dt, CRASH)
+                            vel[c] = 0.0
+    est = estimator.est if estimator is not None else np.full((n, dim + 1), np.nan)
+    return {"pos": pos, "vel": vel, "command": cmd, "collision_steps": coll_steps,
+            "collision_events": coll_events, "active": active, "battery": battery,
+            "off_time": off_time, "off_cause": off_cause, "integ": integ, "est": est,
+            "compensated": compensated}  # fmt: skip
 
 
 def compiled_run(sc, n_steps, noise, gps):
-    m = build_model(sc)
-    st = initial_state(sc, m)
+    model = build_model(sc)
+    st = initial_state(sc, model)
     params = controllers.agent_params(sc)
     acc = np.zeros(ACC_SIZE, np.int64)
-    ii, jj = collision_candidates(m, st)
+    ii, jj = collision_candidates(model.collisions, st)
     entry = controllers.for_scenario(sc).advance
-    stages = stage_flags(m, len(st.pos))  # lossy links: a table of N - 1 entries, never full
-    entry(m, st, 0, n_steps, params, arena_array(sc), mission_array(sc), np.zeros(0),
-          np.zeros((0, 2)), noise, gps, ii, jj, acc, 0, False, *stages)  # fmt: skip
-    return st.pos, st.vel, st.command, acc[ACC_COLL_STEPS], acc[ACC_COLL_EVENTS]
+    # lossy links: a table of N - 1 entries, never full
+    link_state = new_link_state(model.links, len(st.pos))
+    entry(model, st, link_state, 0, n_steps, params, arena_array(sc), mission_array(sc), noise,
+          gps, ii, jj, acc, 0, False)  # fmt: skip
+    names = ("pos", "vel", "command", "active", "battery", "off_time", "off_cause", "integ", "est")
+    out = {name: getattr(st, name) for name in names}
+    return out | {"collision_steps": acc[ACC_COLL_STEPS],
+                  "collision_events": acc[ACC_COLL_EVENTS]}  # fmt: skip
 
+
+FAULTS = ["faults.agents=[1, 4]", "faults.additive=[0.8, -0.5]", "faults.multiplicative=0.6",
+          "faults.start=0.2", "faults.min_excitation=0.001", "noise.outer=0.001"]  # fmt: skip
+CRASH_CASE = ["swarm.min_separation=1", "swarm.extent=12", "comms.delay=0.02",
+              "controller.p_rep=0", 'vehicle.collisions="crash"']  # fmt: skip
+BATTERY_CASE = ['vehicle.power_model="rotary_wing"', "vehicle.battery_energy=100",
+                "vehicle.battery_reserve=30", "vehicle.efficiency=0.9"]  # fmt: skip
+WIND = ["weather.wind_speed=7", "weather.wind_direction=0.6", "weather.shear_exponent=0.2",
+        'weather.turbulence="dryden"', "weather.turbulence_scale=2", "weather.altitude=15",
+        "vehicle.drag=0.5"]  # fmt: skip
 
 CASES = {
     "delay_longer_than_refresh": ["comms.delay=0.12", "sensing.refresh_period=0.05"],
@@ -172,6 +344,7 @@ CASES = {
                          "comms.max_age=0"],
     "lossy_held": ['comms.link="lossy"', "comms.loss_range=30", "comms.delay=0.07",
                    "sensing.refresh_period=0.03", "comms.max_age=0.1"],
+    "weather_link_loss": ["weather.link_loss=0.3", "comms.delay=0.05", "comms.max_age=0.1"],
     "sinr_tdma": ['comms.link="sinr"', "comms.slots=3", "comms.delay=0.05",
                   "sensing.refresh_period=0.03", "comms.max_age=0.1"],
     "sinr_csma": ['comms.link="sinr"', 'comms.mac="csma"', "comms.slots=3", "comms.delay=0.05",
@@ -183,6 +356,18 @@ CASES = {
     "periodic_box": ['arena.shape="periodic"', "arena.size=60", "comms.range=25",
                      "swarm.speed=6", "controller.r0_frict=20", "comms.delay=0.05",
                      "vehicle.collision_distance=4"],
+    "wind_gusts_integral": [*WIND, "vehicle.integral_gain=0.8", "comms.delay=0.05"],
+    "wind_3d": [*WIND, "run.dims=3", 'arena.shape="none"', "comms.delay=0.05"],
+    "faults_injected": FAULTS,
+    "faults_rls_compensated": [*FAULTS, 'faults.estimator="rls"', "faults.compensate=true",
+                               "faults.forgetting=0.99"],
+    "faults_batch_compensated": [*FAULTS, 'faults.estimator="batch"', "faults.window=0.2",
+                                 "faults.compensate=true"],
+    "battery_landing": [*BATTERY_CASE, "vehicle.battery_reserve=10", "weather.wind_speed=8",
+                        "swarm.speed=4"],
+    "crash": CRASH_CASE,
+    "crash_battery_sinr": [*CRASH_CASE, *BATTERY_CASE, 'comms.link="sinr"', "comms.max_age=0.1",
+                           "sensing.refresh_period=0.03"],
 }  # fmt: skip
 
 
@@ -201,22 +386,32 @@ CASES |= {f"controller_{name}": controller_case(name) for name in sorted(control
 def test_compiled_steps_match_python_reference(case):
     sc = load_scenario("tiny", ["swarm.count=7", "arena.size=100", "swarm.extent=60",
                                 "sensing.gps_noise=0.05", *CASES[case]])  # fmt: skip
-    n_steps = 61
-    m = build_model(sc)
-    rng = np.random.default_rng(11)
-    noise = rng.standard_normal((n_steps, 7, 2))
-    gps = rng.standard_normal((run.refreshes_in(0, n_steps, m.refresh_steps), 2, 7, 2))
+    n_steps, dim = 61, sc.run.dims
+    r_steps = round(sc.sensing.refresh_period / sc.run.dt)
+    rng_ = np.random.default_rng(11)
+    noise = rng_.standard_normal((n_steps, 7, dim))
+    gps = rng_.standard_normal((run.refreshes_in(0, n_steps, r_steps), 2, 7, dim))
     ref = reference_run(sc, n_steps, noise, gps)
     got = compiled_run(sc, n_steps, noise, gps)
-    for a, b in zip(got[:3], ref[:3], strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-10)
-    assert (got[3], got[4]) == (ref[3], ref[4])
-    if case == "close_quarters":
-        assert ref[3] > 0  # the collision counter is exercised
+    for name in ("pos", "vel", "command", "battery", "off_time", "integ", "est"):
+        np.testing.assert_allclose(got[name], ref[name], rtol=1e-10, atol=1e-10, err_msg=name)
+    for name in ("collision_steps", "collision_events", "active", "off_cause"):
+        np.testing.assert_array_equal(got[name], ref[name], err_msg=name)
+    # each case exercises what it is named after
+    coverage = {
+        "close_quarters": ref["collision_steps"] > 0,
+        "crash": (ref["off_cause"] == CRASH).sum() >= 2,
+        "battery_landing": 0 < (ref["off_cause"] == BATTERY).sum() < 7,
+        "crash_battery_sinr": {CRASH, BATTERY} <= set(ref["off_cause"]),
+        "faults_rls_compensated": ref["compensated"] > 0 and np.isfinite(ref["est"]).any(),
+        "faults_batch_compensated": ref["compensated"] > 0 and np.isfinite(ref["est"]).any(),
+        "wind_gusts_integral": np.abs(ref["integ"]).max() > 0.1,
+    }
+    assert coverage.get(case, True), case
     if case == "periodic_box":  # someone crossed the seam (a jump of about L = 60 m)
-        start = initial_state(sc, m).pos
-        assert np.abs(ref[0]).max() < 30.0
-        assert np.abs(ref[0] - start).max() > 50.0
+        start = initial_state(sc, build_model(sc)).pos
+        assert np.abs(ref["pos"]).max() < 30.0
+        assert np.abs(ref["pos"] - start).max() > 50.0
 
 
 def test_same_seed_is_bit_identical_and_seed_matters():

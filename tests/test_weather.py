@@ -9,7 +9,7 @@ from skyflock.api import simulate
 from skyflock.config import load_scenario
 from skyflock.config.sections import WEATHER_PRESETS
 from skyflock.errors import ConfigError
-from skyflock.sim.init import build_model
+from skyflock.sim import sensing, step, wind
 
 
 @pytest.mark.parametrize("name", sorted(WEATHER_PRESETS))
@@ -25,9 +25,9 @@ def test_weather_adds_sensor_and_outer_noise():
     sc = load_scenario("default", ["weather.gps_noise_extra=0.01", "weather.outer_noise_extra=0.3"])
     base = load_scenario("default")
     assert sc.gps_noise == pytest.approx(base.sensing.gps_noise + 0.01)
-    m, m0 = build_model(sc), build_model(base)
-    assert m.outer_gain == pytest.approx(np.sqrt(2 * (base.noise.outer + 0.3) * sc.run.dt))
-    assert m.gps_gain > m0.gps_gain
+    assert step.params(sc).outer_gain == pytest.approx(np.sqrt(2 * (base.noise.outer + 0.3)
+                                                               * sc.run.dt))  # fmt: skip
+    assert sensing.params(sc).gain > sensing.params(base).gain
 
 
 @pytest.mark.parametrize("loss", [0.0, 0.3])
@@ -68,15 +68,13 @@ def test_integral_action_rejects_steady_wind():
 
 
 def test_wind_shear_follows_the_power_law():
-    from skyflock.sim.wind import wind_at
-
     shear = ["weather.wind_speed=5", "weather.shear_exponent=0.14", "weather.altitude=20",
              "weather.reference_height=10"]  # fmt: skip
     sc = load_scenario("default", ["run.dims=3", "mission.target=[0.0, 0.0, 0.0]", *shear])
-    m = build_model(sc)
+    p = wind.params(sc)
     out = np.empty(3)
     for z in (-10.0, 0.0, 30.0):
-        wind_at(m, np.array([3.0, 4.0, z]), 0.0, out)
+        wind.wind_at(p, np.array([3.0, 4.0, z]), 0.0, out)
         assert out[0] == pytest.approx(5.0 * ((20.0 + z) / 10.0) ** 0.14)
         assert out[1] == 0.0 and out[2] == 0.0
 
@@ -127,16 +125,14 @@ def test_gust_field_has_the_dryden_variance_and_correlation(component):
 
 def test_a_hovering_drone_feels_gusts_with_the_right_spread_and_time_scale():
     """At a fixed point the frozen field passes by at U: the u-gust decorrelates in L_u / U."""
-    from skyflock.sim.wind import dryden_scales, wind_at
-
     sc = load_scenario("default", ["weather.wind_speed=8", 'weather.turbulence="dryden"',
                                    "run.duration=3000", "weather.altitude=30"])  # fmt: skip
-    m = build_model(sc)
-    s_u, s_v, _, l_u, _, _ = dryden_scales(30.0, 8.0)
+    p = wind.params(sc)
+    s_u, s_v, _, l_u, _, _ = wind.dryden_scales(30.0, 8.0)
     t = np.arange(0.0, 3000.0, 0.5)
     samples = np.empty((t.size, 2))
     for k, tk in enumerate(t):
-        wind_at(m, np.array([10.0, -20.0]), tk, samples[k])
+        wind.wind_at(p, np.array([10.0, -20.0]), tk, samples[k])
     u = samples[:, 0] - 8.0
     assert u.std() == pytest.approx(s_u, rel=0.1)  # 3000 s hold ~ 200 correlation times
     assert samples[:, 1].std() == pytest.approx(s_v, rel=0.12)
@@ -145,16 +141,14 @@ def test_a_hovering_drone_feels_gusts_with_the_right_spread_and_time_scale():
 
 
 def test_nearby_drones_feel_correlated_gusts():
-    from skyflock.sim.wind import wind_at
-
     sc = load_scenario("default", ["weather.wind_speed=8", 'weather.turbulence="dryden"'])
-    m = build_model(sc)
+    p = wind.params(sc)
     t = np.arange(0.0, 600.0, 0.5)
 
-    def series(p):
+    def series(pos):
         out = np.empty((t.size, 2))
         for k, tk in enumerate(t):
-            wind_at(m, np.asarray(p), tk, out[k])
+            wind.wind_at(p, np.asarray(pos), tk, out[k])
         return out[:, 0]
 
     here = series([0.0, 0.0])

@@ -110,6 +110,62 @@ def lossy_links(sc: Scenario) -> bool:
     return sc.comms.link != "disk" or sc.weather.link_loss > 0.0
 
 
+class Links(NamedTuple):
+    """Parameters of the link layer (lossy or sinr links, or weather loss), SI units.
+
+    The range, delay and refresh timing that every link model shares are in ``step.Core``.
+    """
+
+    link: int  # LINKS code
+    loss_p: float  # lossy: drop probability at r = loss_range
+    loss_range: float  # m
+    link_key: int  # stream key of the lossy draws
+    tx_w: float  # W, sinr transmit power
+    noise_w: float  # W, noise floor
+    threshold: float  # linear SINR threshold
+    gain_1m: float  # free-space power gain at 1 m
+    exponent: float  # path-loss exponent
+    interference_range: float  # m, r_I
+    fading: int  # FADINGS code
+    rician_k: float  # Rician factor K
+    tx_probability: float  # a drone takes part in a frame with this probability
+    tx_key: int  # stream key of those draws
+    fade_key: int  # stream keys of the fading draws
+    fade_key2: int
+    extra_loss: float  # weather: extra drop probability per link and refresh
+    extra_key: int  # stream key of those draws
+    medium: Medium  # medium access and neighbour table
+
+
+def params(sc: Scenario) -> Links | None:
+    """The :class:`Links` of a scenario; None (the link stages are left out: every link
+    within range works) for disk links without weather loss."""
+    if not lossy_links(sc):
+        return None
+    c, budget = sc.comms, link_budget(sc)
+    return Links(
+        link=LINKS[c.link],
+        loss_p=c.loss_probability,
+        loss_range=c.loss_range,
+        link_key=rng.stream_key(sc.run.seed, "links"),
+        tx_w=budget["tx_w"],
+        noise_w=budget["noise_w"],
+        threshold=budget["threshold"],
+        gain_1m=budget["gain_1m"],
+        exponent=budget["exponent"],
+        interference_range=budget["interference_range"],
+        fading=FADINGS[c.fading],
+        rician_k=c.rician_k,
+        tx_probability=c.tx_probability,
+        tx_key=rng.stream_key(sc.run.seed, "transmit"),
+        fade_key=rng.stream_key(sc.run.seed, "fading"),
+        fade_key2=rng.stream_key(sc.run.seed, "fading2"),
+        extra_loss=sc.weather.link_loss,
+        extra_key=rng.stream_key(sc.run.seed, "weather_links"),
+        medium=medium_params(sc),
+    )
+
+
 class LinkState(NamedTuple):
     """The link layer's state in a run with lossy links. N agents, K table entries each.
 
@@ -124,9 +180,12 @@ class LinkState(NamedTuple):
     report: np.ndarray  # (3,) int64: capacity needed (0: it fits), chunk step, GPS draws used
 
 
-def new_link_state(m, n: int, capacity: int | None = None) -> LinkState:
-    """An empty link state for N agents (K = 0 without a neighbour table)."""
-    k = 0 if m.medium.hold == 0 else min(max(n - 1, 1), capacity or INITIAL_CAPACITY)
+def new_link_state(links: Links | None, n: int, capacity: int | None = None) -> LinkState | None:
+    """An empty link state for N agents (K = 0 without a neighbour table); None without
+    link stages (``links`` None)."""
+    if links is None:
+        return None
+    k = 0 if links.medium.hold == 0 else min(max(n - 1, 1), capacity or INITIAL_CAPACITY)
     return LinkState(
         schedule=np.full(n, SILENT, np.int64),
         held_id=np.zeros((n, k), np.int32),
@@ -136,48 +195,48 @@ def new_link_state(m, n: int, capacity: int | None = None) -> LinkState:
     )
 
 
-def with_capacity(links: LinkState, need: int) -> LinkState:
+def with_capacity(link_state: LinkState, need: int) -> LinkState:
     """The same table with room for at least ``need`` entries per receiver (doubling)."""
-    n, k = links.held_id.shape
+    n, k = link_state.held_id.shape
     k_new = min(max(n - 1, 1), max(need, 2 * k))
     held_id = np.zeros((n, k_new), np.int32)
     held_at = np.zeros((n, k_new), np.int32)
-    held_id[:, :k] = links.held_id
-    held_at[:, :k] = links.held_at
-    links.report[0] = 0
-    return links._replace(held_id=held_id, held_at=held_at)
+    held_id[:, :k] = link_state.held_id
+    held_at[:, :k] = link_state.held_at
+    link_state.report[0] = 0
+    return link_state._replace(held_id=held_id, held_at=held_at)
 
 
 @kernel(inline="always")
-def mean_power(m, r):
-    """Mean received power (W) at distance r (m)."""
-    return m.tx_w * m.gain_1m * max(r, 1.0) ** (-m.exponent)
+def mean_power(p, r):
+    """Mean received power (W) at distance r (m). ``p``: :class:`Links`."""
+    return p.tx_w * p.gain_1m * max(r, 1.0) ** (-p.exponent)
 
 
 @kernel(inline="always")
-def transmits(m, refresh, sender):
+def transmits(p, refresh, sender):
     """The sender takes part in this frame (probability ``tx_probability``)."""
-    return m.tx_probability >= 1.0 or hash_uniform(m.tx_key, refresh, sender, 0) < m.tx_probability
+    return p.tx_probability >= 1.0 or hash_uniform(p.tx_key, refresh, sender, 0) < p.tx_probability
 
 
 @kernel(inline="always")
-def fading_gain(m, refresh, receiver, sender):
+def fading_gain(p, refresh, receiver, sender):
     """|h|^2 of one link at one refresh: 1, exponential (Rayleigh) or Rician."""
-    if m.fading == RAYLEIGH:
-        return -np.log(1.0 - hash_uniform(m.fade_key, refresh, receiver, sender))
-    if m.fading == RICIAN:
-        u1 = 1.0 - hash_uniform(m.fade_key, refresh, receiver, sender)
-        u2 = hash_uniform(m.fade_key2, refresh, receiver, sender)
+    if p.fading == RAYLEIGH:
+        return -np.log(1.0 - hash_uniform(p.fade_key, refresh, receiver, sender))
+    if p.fading == RICIAN:
+        u1 = 1.0 - hash_uniform(p.fade_key, refresh, receiver, sender)
+        u2 = hash_uniform(p.fade_key2, refresh, receiver, sender)
         radius = np.sqrt(-2.0 * np.log(u1))  # Box-Muller: two standard normals
         x, y = radius * np.cos(2 * np.pi * u2), radius * np.sin(2 * np.pi * u2)
-        los = np.sqrt(m.rician_k / (m.rician_k + 1.0))
-        spread = np.sqrt(0.5 / (m.rician_k + 1.0))
+        los = np.sqrt(p.rician_k / (p.rician_k + 1.0))
+        spread = np.sqrt(0.5 / (p.rician_k + 1.0))
         return (los + spread * x) ** 2 + (spread * y) ** 2
     return 1.0
 
 
 @kernel(inline="always")
-def link_ok(m, r, refresh, receiver, sender, slot_power):
+def link_ok(p, r, refresh, receiver, sender, slot_power):
     """True when a message from ``sender`` reaches ``receiver`` (r: true distance, m).
 
     The caller has already found r <= comm_range and, for ``sinr``, that the sender
@@ -187,38 +246,39 @@ def link_ok(m, r, refresh, receiver, sender, slot_power):
     slot's transmitters within r_I, the sender included (``sinr`` only). Its own power is
     taken out before the noise is added, so a sender alone in its slot meets N0 exactly.
     """
-    if m.extra_loss > 0.0 and hash_uniform(m.extra_key, refresh, receiver, sender) < m.extra_loss:
+    if p.extra_loss > 0.0 and hash_uniform(p.extra_key, refresh, receiver, sender) < p.extra_loss:
         return False
-    if m.link == LOSSY and m.loss_p > 0.0:  # (p = 0 with r/r_loss = inf gives 0*inf = nan)
-        drop = min(m.loss_p * (r / m.loss_range) ** 2, 1.0)
-        return hash_uniform(m.link_key, refresh, receiver, sender) >= drop
-    if m.link == SINR:
-        own = mean_power(m, r)
-        rest = m.noise_w + (slot_power - own if r <= m.interference_range else slot_power)
-        return own * fading_gain(m, refresh, receiver, sender) >= m.threshold * rest
+    if p.link == LOSSY and p.loss_p > 0.0:  # (loss_p = 0, r/r_loss = inf: 0*inf = nan)
+        drop = min(p.loss_p * (r / p.loss_range) ** 2, 1.0)
+        return hash_uniform(p.link_key, refresh, receiver, sender) >= drop
+    if p.link == SINR:
+        own = mean_power(p, r)
+        rest = p.noise_w + (slot_power - own if r <= p.interference_range else slot_power)
+        return own * fading_gain(p, refresh, receiver, sender) >= p.threshold * rest
     return True
 
 
 @kernel
-def schedule_frame(m, pos, active, refresh, links):
-    """The medium access of one frame: ``links.schedule[i]`` = slot drone i sends in, or SILENT.
+def schedule_frame(core, links, link_state, st, refresh):
+    """Stage (sinr, at every refresh): the medium access of one frame,
+    ``link_state.schedule[i]`` = the slot drone i sends in, or SILENT.
 
-    A serial pre-pass before the receptions, a pure function of the positions and the
-    refresh (so independent of threads, and the same when a refresh is redone).
-    pos: (N, D) m, true positions; active: (N,) bool.
+    A serial pre-pass before the receptions, a pure function of the true positions st.pos
+    (N, D) in m, st.active (N,) and the refresh (so independent of threads, and the same when
+    a refresh is redone). ``core``: ``step.Core`` (the box); ``links``: :class:`Links`.
     """
-    md = m.medium
-    schedule = links.schedule
+    md = links.medium
+    pos, schedule = st.pos, link_state.schedule
     for i in range(pos.shape[0]):
         schedule[i] = SILENT
-        if active[i] and transmits(m, refresh, i):
+        if st.active[i] and transmits(links, refresh, i):
             schedule[i] = 0 if md.mac == ALOHA else i % md.slots
     if md.mac == CSMA:
-        csma_frame(m, pos, refresh, schedule)
+        csma_frame(links, pos, refresh, schedule, core.period)
 
 
 @kernel
-def csma_frame(m, pos, refresh, schedule):
+def csma_frame(p, pos, refresh, schedule, period):
     """Carrier sense over one frame of S slots (``schedule``: >= 0 for the contenders).
 
     Each contender i draws a start slot s_i ~ U{0..S-1} and a backoff b_i ~ U[0, 1) (stream
@@ -227,7 +287,7 @@ def csma_frame(m, pos, refresh, schedule):
     slot with the same backoff; else it sends, and every drone it reaches that strongly
     finds the slot busy. Contenders still deferring after the last slot skip the frame.
     """
-    md = m.medium
+    md = p.medium
     n, slots, key = pos.shape[0], md.slots, md.mac_key
     contenders = np.empty(n, np.int64)
     order_key = np.empty(n)
@@ -246,7 +306,7 @@ def csma_frame(m, pos, refresh, schedule):
     awake = np.zeros(n, np.bool_)
     for t in range(count):
         awake[order[t]] = True
-    grid = build_grid(pos, awake, md.carrier_sense_range, 4 * n + 64, m.period)
+    grid = build_grid(pos, awake, md.carrier_sense_range, 4 * n + 64, period)
     busy = np.full(n, -1, np.int64)  # the last slot in which each drone sensed a carrier
     cand = np.empty(n, np.int64)
     waiting = np.empty(count, np.int64)
@@ -276,15 +336,15 @@ def csma_frame(m, pos, refresh, schedule):
                 j = cand[u]
                 r2 = 0.0
                 for ax in range(pos.shape[1]):
-                    r2 += wrap_delta(pos[i, ax] - pos[j, ax], ax, m.period) ** 2
-                if mean_power(m, np.sqrt(r2)) >= md.carrier_sense_w:
+                    r2 += wrap_delta(pos[i, ax] - pos[j, ax], ax, period) ** 2
+                if mean_power(p, np.sqrt(r2)) >= md.carrier_sense_w:
                     busy[j] = s
         waiting, deferred = deferred, waiting
         n_wait = n_def
 
 
 @kernel(inline="always")
-def slot_interference(m, schedule, i, cand, count, dist2, level, stamp, wanted):
+def slot_interference(p, schedule, i, cand, count, dist2, level, stamp, wanted):
     """Per slot s, I_i(s) = sum of mean powers (W) at i of its transmitters within r_I.
 
     Only the slots with ``wanted[s] == i`` (an in-range sender that i can hear uses them)
@@ -292,7 +352,7 @@ def slot_interference(m, schedule, i, cand, count, dist2, level, stamp, wanted):
     candidates. ``level[s]`` is valid for receiver i only where ``stamp[s] == i`` (no O(S)
     reset per receiver).
     """
-    reach2 = m.interference_range * m.interference_range
+    reach2 = p.interference_range * p.interference_range
     for t in range(count):
         s = schedule[cand[t]]
         if s == SILENT or wanted[s] != i or dist2[t] > reach2:
@@ -300,22 +360,22 @@ def slot_interference(m, schedule, i, cand, count, dist2, level, stamp, wanted):
         if stamp[s] != i:
             stamp[s] = i
             level[s] = 0.0
-        level[s] += mean_power(m, np.sqrt(dist2[t]))
+        level[s] += mean_power(p, np.sqrt(dist2[t]))
 
 
 @kernel(inline="always")
-def heard(m, schedule, r, refresh, i, j, level, stamp):
+def heard(p, schedule, r, refresh, i, j, level, stamp):
     """The message of in-range sender j reaches receiver i at this refresh (r in m)."""
-    if m.link != SINR:
-        return link_ok(m, r, refresh, i, j, 0.0)
+    if p.link != SINR:
+        return link_ok(p, r, refresh, i, j, 0.0)
     s = schedule[j]
-    if s == SILENT or (m.medium.mac != ALOHA and schedule[i] == s):  # half-duplex
+    if s == SILENT or (p.medium.mac != ALOHA and schedule[i] == s):  # half-duplex
         return False
-    return link_ok(m, r, refresh, i, j, level[s] if stamp[s] == i else 0.0)
+    return link_ok(p, r, refresh, i, j, level[s] if stamp[s] == i else 0.0)
 
 
 @kernel(inline="always")
-def update_table(links, i, fresh, k, refresh, hold, active, mark, new_id, new_at):
+def update_table(link_state, i, fresh, k, refresh, hold, active, mark, new_id, new_at):
     """Receiver i's table after this refresh, into new_id/new_at; returns its length.
 
     fresh[:k]: the senders heard now. Entries heard more than ``hold`` refreshes ago and
@@ -326,9 +386,9 @@ def update_table(links, i, fresh, k, refresh, hold, active, mark, new_id, new_at
     for t in range(k):
         mark[fresh[t]] = refresh
     n_new = 0
-    for e in range(links.held_count[i]):
-        j = links.held_id[i, e]
-        q = links.held_at[i, e]
+    for e in range(link_state.held_count[i]):
+        j = link_state.held_id[i, e]
+        q = link_state.held_at[i, e]
         if mark[j] == refresh:
             q = refresh
             mark[j] = -2  # already in the table
@@ -344,26 +404,26 @@ def update_table(links, i, fresh, k, refresh, hold, active, mark, new_id, new_at
             new_at[n_new] = refresh
             n_new += 1
         mark[j] = -1
-    if n_new <= links.held_id.shape[1]:
+    if n_new <= link_state.held_id.shape[1]:
         for e in range(n_new):
-            links.held_id[i, e] = new_id[e]
-            links.held_at[i, e] = new_at[e]
-        links.held_count[i] = n_new
+            link_state.held_id[i, e] = new_id[e]
+            link_state.held_at[i, e] = new_at[e]
+        link_state.held_count[i] = n_new
     return n_new
 
 
 @kernel(inline="always")
-def scratch(m, n):
+def scratch(links, n):
     """Work arrays of one block of receivers for :func:`receive` (N agents)."""
-    slots = m.medium.slots
+    slots = links.medium.slots
     return (np.empty(slots), np.full(slots, -1, np.int64), np.full(slots, -1, np.int64),
             np.empty(n), np.empty(n, np.int64), np.full(n, -1, np.int64), np.empty(n, np.int64),
             np.empty(n, np.int64))  # fmt: skip
 
 
 @kernel(inline="always")
-def receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos, nb_pos, nb_vel,
-            nb_age, work):  # fmt: skip
+def receive(core, links, link_state, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos,
+            nb_pos, nb_vel, nb_age, work):  # fmt: skip
     """Receiver i's view at this refresh through lossy links, into nb_pos/nb_vel (and the
     age of each entry's data, in s, into nb_age).
 
@@ -374,10 +434,10 @@ def receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos, nb_p
     In a periodic box each neighbour is placed at its image nearest the agent.
     """
     level, stamp, wanted, dist2, fresh, mark, new_id, new_at = work
-    pos, dim, period, schedule = st.pos, st.pos.shape[1], m.period, links.schedule
-    range2 = m.comm_range * m.comm_range
-    sinr = m.link == SINR
-    own_slot = schedule[i] if m.medium.mac != ALOHA else SILENT
+    pos, dim, period, schedule = st.pos, st.pos.shape[1], core.period, link_state.schedule
+    range2 = core.comm_range * core.comm_range
+    sinr = links.link == SINR
+    own_slot = schedule[i] if links.medium.mac != ALOHA else SILENT
     for t in range(c):
         j = cand[t]
         r2 = 0.0
@@ -387,27 +447,27 @@ def receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos, nb_p
         if sinr and r2 <= range2 and schedule[j] != SILENT and schedule[j] != own_slot:
             wanted[schedule[j]] = i
     if sinr:
-        slot_interference(m, schedule, i, cand, c, dist2, level, stamp, wanted)
+        slot_interference(links, schedule, i, cand, c, dist2, level, stamp, wanted)
     in_range = 0
     k = 0
     for t in range(c):
         if dist2[t] <= range2:
             in_range += 1
             j = cand[t]
-            if heard(m, schedule, np.sqrt(dist2[t]), refresh, i, j, level, stamp):
+            if heard(links, schedule, np.sqrt(dist2[t]), refresh, i, j, level, stamp):
                 fresh[k] = j
                 k += 1
-    hold = m.medium.hold
+    hold = links.medium.hold
     if hold == 0:
         for t in range(k):
             j = fresh[t]
             for a in range(dim):
                 nb_pos[t, a] = own_pos[a] + wrap_delta(sent_pos[j, a] - own_pos[a], a, period)
                 nb_vel[t, a] = sent_vel[j, a]
-            nb_age[t] = m.delay_steps * m.dt
-        return in_range, k, k, k * m.delay_steps, 0
-    size = update_table(links, i, fresh, k, refresh, hold, st.active, mark, new_id, new_at)
-    if size > links.held_id.shape[1]:
+            nb_age[t] = core.delay_steps * core.dt
+        return in_range, k, k, k * core.delay_steps, 0
+    size = update_table(link_state, i, fresh, k, refresh, hold, st.active, mark, new_id, new_at)
+    if size > link_state.held_id.shape[1]:
         return in_range, k, 0, 0, size
     ring = st.hist_pos.shape[0]
     age = 0
@@ -419,7 +479,7 @@ def receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos, nb_p
             nb_pos[e, a] = own_pos[a] + wrap_delta(st.hist_pos[slot, j, a] - own_pos[a], a,
                                                    period)  # fmt: skip
             nb_vel[e, a] = st.hist_vel[slot, j, a]
-        steps = m.delay_steps + (refresh - q) * m.refresh_steps
-        nb_age[e] = steps * m.dt
+        steps = core.delay_steps + (refresh - q) * core.refresh_steps
+        nb_age[e] = steps * core.dt
         age += steps
     return in_range, k, size, age, 0

@@ -10,11 +10,44 @@ whose energy reaches its reserve lands: it becomes inactive with zero velocity.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
 
 BATTERY, CRASH = 1, 2  # causes of leaving the flock (State.off_cause); 0: still flying
+
+
+class Power(NamedTuple):
+    """Parameters of the battery stage: the rotary-wing power model, SI units."""
+
+    dt: float  # s, integration step
+    profile: float  # W, P0: blade profile power in hover
+    induced: float  # W, P_i: induced power in hover
+    tip_speed: float  # m/s, U_tip
+    v_hover: float  # m/s, v0: mean rotor induced velocity in hover
+    parasite: float  # kg/m, d0 rho s A / 2
+    efficiency: float  # battery-to-propulsion
+    reserve: float  # J, battery level at which a drone lands
+
+
+def params(sc: Scenario) -> Power | None:
+    """The :class:`Power` of a scenario; None (no drain) without a power model."""
+    v = sc.vehicle
+    if v.power_model != "rotary_wing":
+        return None
+    return Power(
+        dt=sc.run.dt,
+        profile=v.profile_power,
+        induced=v.induced_power,
+        tip_speed=v.tip_speed,
+        v_hover=v.hover_induced_velocity,
+        parasite=0.5 * v.fuselage_drag_ratio * v.air_density * v.rotor_solidity * v.rotor_area,
+        efficiency=v.efficiency,
+        reserve=v.battery_reserve,
+    )
 
 
 @kernel(inline="always")
@@ -39,21 +72,23 @@ def deactivate(st, i, t, cause):
 
 
 @kernel
-def drain(m, st, t):
-    """One step of battery drain for every active agent; land those at their reserve.
+def drain(p, st, k):
+    """Stage of step k: battery drain of every active agent; those at their reserve land
+    at the end of the step, t = (k + 1) dt. ``p``: :class:`Power`.
 
     The airspeed is |v - w| with v the velocity flown during the step (st.vel, before the
-    update) and w the wind there (st.wind, zero without wind).
+    update) and w the wind there (st.wind, zero without wind); st.battery (N,) is in J.
     """
     n, dim = st.vel.shape
+    t_end = (k + 1) * p.dt
     for i in range(n):
         if not st.active[i]:
             continue
         v2 = 0.0
         for a in range(dim):
             v2 += (st.vel[i, a] - st.wind[i, a]) ** 2
-        power = rotor_power(np.sqrt(v2), m.p_profile, m.p_induced, m.tip_speed, m.v_hover,
-                            m.parasite)  # fmt: skip
-        st.battery[i] -= power * m.dt / m.efficiency
-        if st.battery[i] <= m.reserve:
-            deactivate(st, i, t, BATTERY)
+        power = rotor_power(np.sqrt(v2), p.profile, p.induced, p.tip_speed, p.v_hover,
+                            p.parasite)  # fmt: skip
+        st.battery[i] -= power * p.dt / p.efficiency
+        if st.battery[i] <= p.reserve:
+            deactivate(st, i, t_end, BATTERY)

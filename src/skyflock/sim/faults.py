@@ -22,8 +22,11 @@ actuators is (a - alpha_hat) / beta_hat, so the realised acceleration is close t
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
 
 NO_ESTIMATOR, BATCH, RLS = 0, 1, 2
@@ -32,37 +35,78 @@ P_START = 1e3  # RLS: initial covariance (weak prior around alpha = 0, beta = 1)
 P_MAX = 1e6  # RLS: cap on the covariance trace while unexcited
 
 
+class Faults(NamedTuple):
+    """Parameters of the fault stage (injection and compensation), SI units.
+
+    Which drones are faulty and their (alpha_f, beta_f) are per-agent state
+    (``State.faulty``, ``fault_alpha``, ``fault_beta``).
+    """
+
+    dt: float  # s, integration step
+    start: float  # s, time the faults switch on
+    compensate: bool  # send (a - alpha_hat) / beta_hat when the estimate is valid
+
+
+class Estimator(NamedTuple):
+    """Parameters of the fault-estimation stage. The batch window is the length of
+    ``State.ring_u``."""
+
+    dt: float  # s, integration step
+    method: int  # BATCH or RLS
+    forgetting: float  # RLS forgetting factor per step
+    min_excitation: float  # (m/s^2)^2, pooled variance of u below which beta is not identifiable
+
+
+def params(sc: Scenario) -> Faults | None:
+    """The :class:`Faults` of a scenario; None (the stage is left out) when faults are
+    neither injected nor estimated."""
+    f = sc.faults
+    return Faults(dt=sc.run.dt, start=f.start, compensate=f.compensate) if f.active else None
+
+
+def estimator_params(sc: Scenario) -> Estimator | None:
+    """The :class:`Estimator` of a scenario; None (the stage is left out) without one."""
+    f = sc.faults
+    if f.estimator == "none":
+        return None
+    return Estimator(dt=sc.run.dt, method=ESTIMATORS[f.estimator], forgetting=f.forgetting,
+                     min_excitation=f.min_excitation)  # fmt: skip
+
+
 @kernel
-def actuate(m, st, t):
-    """Compensation and faults on the commanded velocities in st.new_vel (after the vehicle
-    step): stores the actuator command a_c of each drone in st.fault_u."""
+def actuate(p, st, k):
+    """Stage of step k: compensation and faults on the commanded velocities in st.new_vel
+    (N, D) in m/s, after the vehicle step; stores the actuator command a_c (m/s^2) of each
+    drone in st.fault_u (N, D). ``p``: :class:`Faults`."""
     n, dim = st.vel.shape
-    on = t >= m.fault_start
+    on = k * p.dt >= p.start
     for i in range(n):
         if not st.active[i]:
             continue
-        usable = m.compensate and st.est_ok[i] and st.est[i, dim] > 0.1
+        usable = p.compensate and st.est_ok[i] and st.est[i, dim] > 0.1
         for a in range(dim):
-            acc = (st.new_vel[i, a] - st.vel[i, a]) / m.dt
+            acc = (st.new_vel[i, a] - st.vel[i, a]) / p.dt
             if usable:
                 acc = (acc - st.est[i, a]) / st.est[i, dim]
             st.fault_u[i, a] = acc
             if on and st.faulty[i]:
                 acc = st.fault_alpha[i, a] + st.fault_beta[i] * acc
-            st.new_vel[i, a] = st.vel[i, a] + acc * m.dt
+            st.new_vel[i, a] = st.vel[i, a] + acc * p.dt
 
 
 @kernel
-def estimate(m, st, k):
-    """One sample (u = st.fault_u, y = measured acceleration) into every drone's estimator."""
-    if m.estimator == BATCH:
-        batch_update(m, st, k)
-    elif m.estimator == RLS:
-        rls_update(m, st)
+def estimate(p, st, k):
+    """Stage of step k: one sample (u = st.fault_u, y = measured acceleration, (N, D) in
+    m/s^2) into every drone's estimator; writes st.est (N, D + 1) and st.est_ok (N,).
+    ``p``: :class:`Estimator`."""
+    if p.method == BATCH:
+        batch_update(p, st, k)
+    elif p.method == RLS:
+        rls_update(p, st)
 
 
 @kernel
-def batch_update(m, st, k):
+def batch_update(p, st, k):
     """Sliding-window sums of the regression, then the closed-form LS solution.
 
     sums per drone: [n, S_u (D), S_y (D), S_uu, S_uy]; the ring holds the last W samples.
@@ -79,14 +123,14 @@ def batch_update(m, st, k):
             _add(s, st.ring_u[slot, i], st.ring_y[slot, i], -1.0)
         for a in range(dim):
             st.ring_u[slot, i, a] = st.fault_u[i, a]
-            st.ring_y[slot, i, a] = (st.new_vel[i, a] - st.vel[i, a]) / m.dt
+            st.ring_y[slot, i, a] = (st.new_vel[i, a] - st.vel[i, a]) / p.dt
         _add(s, st.ring_u[slot, i], st.ring_y[slot, i], 1.0)
         if slot == w - 1:  # rebuild exactly from the ring
             for c in range(s.shape[0]):
                 s[c] = 0.0
             for r in range(w):
                 _add(s, st.ring_u[r, i], st.ring_y[r, i], 1.0)
-        _solve_batch(m, st, i, s)
+        _solve_batch(p, st, i, s)
 
 
 @kernel(inline="always")
@@ -101,7 +145,7 @@ def _add(s, u, y, sign):
 
 
 @kernel(inline="always")
-def _solve_batch(m, st, i, s):
+def _solve_batch(p, st, i, s):
     dim = st.vel.shape[1]
     count = s[0]
     if count < 2:
@@ -113,7 +157,7 @@ def _solve_batch(m, st, i, s):
         spread -= s[1 + a] * s[1 + a] / count
         cross -= s[1 + a] * s[1 + dim + a] / count
     excitation = spread / (count * dim)  # pooled variance of u, (m/s^2)^2
-    st.est_ok[i] = excitation >= m.min_excitation
+    st.est_ok[i] = excitation >= p.min_excitation
     if not st.est_ok[i]:
         for c in range(dim + 1):
             st.est[i, c] = np.nan
@@ -125,7 +169,7 @@ def _solve_batch(m, st, i, s):
 
 
 @kernel
-def rls_update(m, st):
+def rls_update(p, st):
     """Recursive least squares with forgetting: one scalar update per axis per step.
 
     Each axis update uses lambda^(1/D), so the forgetting is lambda per step. An
@@ -133,7 +177,7 @@ def rls_update(m, st):
     """
     n_agents, dim = st.vel.shape
     p_dim = dim + 1
-    lam = m.forgetting ** (1.0 / dim)
+    lam = p.forgetting ** (1.0 / dim)
     phi = np.zeros(p_dim)
     gain = np.zeros(p_dim)
     row = np.zeros(p_dim)
@@ -143,7 +187,7 @@ def rls_update(m, st):
         theta, cov = st.theta[i], st.cov[i]
         for a in range(dim):
             u = st.fault_u[i, a]
-            y = (st.new_vel[i, a] - st.vel[i, a]) / m.dt
+            y = (st.new_vel[i, a] - st.vel[i, a]) / p.dt
             for c in range(p_dim):
                 phi[c] = 0.0
             phi[a] = 1.0
@@ -180,6 +224,6 @@ def rls_update(m, st):
         weight = st.ew[i, 0]
         mean = st.ew[i, 1] / weight
         excitation = st.ew[i, 2] / weight - mean * mean
-        st.est_ok[i] = excitation >= m.min_excitation and weight > 2.0 * dim
+        st.est_ok[i] = excitation >= p.min_excitation and weight > 2.0 * dim
         for c in range(p_dim):
             st.est[i, c] = theta[c] if st.est_ok[i] else np.nan

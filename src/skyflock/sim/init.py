@@ -1,4 +1,7 @@
-"""Config -> model parameters + initial state (placement, velocities, GPS errors)."""
+"""Config -> initial state (placement, velocities, GPS errors) and the controller's arrays.
+
+The parameters of the stages are built by ``step.build_model``.
+"""
 
 from __future__ import annotations
 
@@ -8,101 +11,16 @@ from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.geometry.jit import kernel
-from skyflock.sim import controllers
-from skyflock.sim.comms import FADINGS, LINKS, link_budget, medium_params
 from skyflock.sim.controllers.base import (
     ARENA_SHAPES,
     MISSION_KINDS,
     MISSION_SIZE,
     OBSTACLE_KINDS,
 )
-from skyflock.sim.faults import ESTIMATORS, P_START
+from skyflock.sim.faults import P_START
 from skyflock.sim.sensing import initial_errors
-from skyflock.sim.state import Model, State, history_slots
-from skyflock.sim.wind import gust_field, mean_wind_speed
-
-
-def build_model(sc: Scenario) -> Model:
-    """The frozen :class:`Model` of a scenario."""
-    dt = sc.run.dt
-    spec = controllers.for_scenario(sc)
-    classic = sc.run.mode == "classic"  # tau = dt: v' = v_d in one step; no limits
-    v = sc.vehicle
-    gusts, s0, ds = gust_field(sc)
-    budget = link_budget(sc)
-    return Model(
-        dt=dt,
-        tau=dt if classic else sc.vehicle.tau,
-        a_max=np.inf if classic else sc.vehicle.a_max,
-        v_max=np.inf if classic else sc.vehicle.v_max,
-        refresh_steps=round(sc.sensing.refresh_period / dt),
-        delay_steps=round(sc.comms.delay / dt),
-        comm_range=sc.comms.range,
-        link=LINKS[sc.comms.link],
-        loss_p=sc.comms.loss_probability,
-        loss_range=sc.comms.loss_range,
-        link_key=rng.stream_key(sc.run.seed, "links"),
-        search_range=(
-            max(sc.comms.range, budget["interference_range"])
-            if sc.comms.link == "sinr"
-            else sc.comms.range
-        ),
-        tx_w=budget["tx_w"],
-        noise_w=budget["noise_w"],
-        threshold=budget["threshold"],
-        gain_1m=budget["gain_1m"],
-        exponent=budget["exponent"],
-        interference_range=budget["interference_range"],
-        fading=FADINGS[sc.comms.fading],
-        rician_k=sc.comms.rician_k,
-        tx_probability=sc.comms.tx_probability,
-        tx_key=rng.stream_key(sc.run.seed, "transmit"),
-        fade_key=rng.stream_key(sc.run.seed, "fading"),
-        fade_key2=rng.stream_key(sc.run.seed, "fading2"),
-        medium=medium_params(sc),
-        extra_loss=sc.weather.link_loss,
-        extra_key=rng.stream_key(sc.run.seed, "weather_links"),
-        gps_h=sc.sensing.refresh_period,
-        gps_damping=sc.sensing.gps_damping,
-        gps_spring=sc.sensing.gps_spring,
-        gps_gain=float(
-            np.sqrt(2 * sc.sensing.gps_damping * sc.gps_noise * sc.sensing.refresh_period)
-        ),
-        outer_gain=float(np.sqrt(2 * sc.outer_noise * dt)),
-        collision_distance=sc.vehicle.collision_distance,
-        skin=2.0 * sc.vehicle.collision_distance,
-        accel_output=spec.output == "acceleration",
-        controller_key=rng.stream_key(sc.run.seed, spec.name) % 2**52,
-        period=sc.arena.period,
-        crash=sc.vehicle.collisions == "crash",
-        power_on=v.power_model == "rotary_wing",
-        p_profile=v.profile_power,
-        p_induced=v.induced_power,
-        tip_speed=v.tip_speed,
-        v_hover=v.hover_induced_velocity,
-        parasite=0.5 * v.fuselage_drag_ratio * v.air_density * v.rotor_solidity * v.rotor_area,
-        efficiency=v.efficiency,
-        reserve=v.battery_reserve,
-        k_i=0.0 if classic else v.integral_gain,
-        drag=v.drag,
-        wind_on=sc.weather.wind_speed > 0 or gusts.shape[0] > 0,
-        wind_speed=sc.weather.wind_speed,
-        wind_ux=float(np.cos(sc.weather.wind_direction)),
-        wind_uy=float(np.sin(sc.weather.wind_direction)),
-        wind_ref_height=sc.weather.reference_height,
-        shear=sc.weather.shear_exponent,
-        altitude=sc.weather.altitude,
-        advection=mean_wind_speed(sc, sc.weather.altitude),
-        gusts=gusts,
-        gust_s0=s0,
-        gust_ds=ds,
-        faults_on=sc.faults.active,
-        fault_start=sc.faults.start,
-        estimator=ESTIMATORS[sc.faults.estimator],
-        compensate=sc.faults.compensate,
-        forgetting=sc.faults.forgetting,
-        min_excitation=sc.faults.min_excitation,
-    )
+from skyflock.sim.state import State, history_slots
+from skyflock.sim.step import Model
 
 
 def arena_array(sc: Scenario) -> np.ndarray:
@@ -283,7 +201,7 @@ def initial_velocities(sc: Scenario) -> np.ndarray:
     return sc.swarm.speed * u / np.linalg.norm(u, axis=1, keepdims=True)
 
 
-def initial_state(sc: Scenario, m: Model) -> State:
+def initial_state(sc: Scenario, model: Model) -> State:
     """The state at t = 0. Messages 'sent' before t = 0 carry the initial state."""
     pos = placement(sc)
     inside = obstacle_clearance(sc, pos) <= 0
@@ -301,8 +219,10 @@ def initial_state(sc: Scenario, m: Model) -> State:
     args = (s.refresh_period, s.gps_damping, s.gps_spring, sc.gps_noise)
     own_err, own_rate = initial_errors(gen, (n, dim), *args)
     sent_err, sent_rate = initial_errors(gen, (n, dim), *args)
-    slots = history_slots(m.delay_steps, m.refresh_steps, m.medium.hold)
-    full_battery = sc.vehicle.battery_energy if m.power_on else np.inf
+    core, links = model.core, model.links
+    hold = 0 if links is None else links.medium.hold
+    slots = history_slots(core.delay_steps, core.refresh_steps, hold)
+    full_battery = np.inf if model.power is None else sc.vehicle.battery_energy
     return State(
         pos=pos,
         vel=vel,

@@ -12,6 +12,7 @@ targets the flock tracks).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -111,9 +112,29 @@ def target_path(sc: Scenario) -> Path | None:
     return None
 
 
+class Target(NamedTuple):
+    """Parameters of the target stage: the mission's target path, drawn up front."""
+
+    dt: float  # s, integration step
+    times: np.ndarray  # (K,) s, knots of the piecewise-linear path; K = 0 without a target
+    points: np.ndarray  # (K, D) m, the target's position at each knot
+
+
+def params(sc: Scenario) -> Target:
+    """The :class:`Target` of a scenario: its path's knots (none without a target)."""
+    path = target_path(sc)
+    if path is None:
+        return Target(sc.run.dt, np.zeros(0), np.zeros((0, sc.run.dims)))
+    return Target(sc.run.dt, np.ascontiguousarray(path.times, dtype=np.float64),
+                  np.ascontiguousarray(path.points, dtype=np.float64))  # fmt: skip
+
+
 @kernel
-def track_target(mission, times, points, t):
-    """Write the path's position (m) and velocity (m/s) at time t (s) into mission[3:9]."""
+def track_target(p, mission, k):
+    """Stage of step k (at a refresh, for a path of more than one knot): write the target's
+    position (m) and velocity (m/s) at t = k dt into mission[3:9]. ``p``: :class:`Target`
+    with at least one knot."""
+    times, points, t = p.times, p.points, k * p.dt
     dim = points.shape[1]
     last = times.shape[0] - 1
     seg = min(max(np.searchsorted(times, t, side="right") - 1, 0), last)

@@ -19,17 +19,19 @@ from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.record.recording import ACC_SIZE, Recording
 from skyflock.sim import controllers
-from skyflock.sim.comms import SINR, LinkState, medium_params, schedule_frame, with_capacity
-from skyflock.sim.init import arena_array, build_model, initial_state, mission_array
-from skyflock.sim.mission import target_path, track_target
-from skyflock.sim.state import Model, State, history_slots
-from skyflock.sim.step import (
-    collision_candidates,
-    count_links,
-    refresh_view,
-    sense,
-    stage_flags,
+from skyflock.sim.collisions import collision_candidates
+from skyflock.sim.comms import (
+    SINR,
+    LinkState,
+    medium_params,
+    new_link_state,
+    schedule_frame,
+    with_capacity,
 )
+from skyflock.sim.init import arena_array, initial_state, mission_array
+from skyflock.sim.mission import Path, track_target
+from skyflock.sim.state import State, history_slots
+from skyflock.sim.step import Model, build_model, count_links, refresh_view, sense
 
 NOISE_BUDGET = 2_000_000  # float64 numbers of pre-drawn outer noise per chunk
 
@@ -94,17 +96,16 @@ def run(
     identical whatever the thread count.
     """
     check_memory(sc)
-    m = build_model(sc)
-    st = initial_state(sc, m)
+    model = build_model(sc)
+    core, target = model.core, model.target
+    st = initial_state(sc, model)
     spec = controllers.for_scenario(sc)
     params = controllers.agent_params(sc)
     arena, mission = arena_array(sc), mission_array(sc)
     n, dim = st.pos.shape
-    path = target_path(sc)
-    path_t = np.zeros(0) if path is None else np.ascontiguousarray(path.times)
-    path_x = np.zeros((0, dim)) if path is None else np.ascontiguousarray(path.points)
+    path = Path(target.times, target.points) if target.times.shape[0] > 0 else None
     if path is not None:
-        track_target(mission, path_t, path_x, 0.0)
+        track_target(target, mission, 0)
     total = sc.steps
     every = round(sc.run.record_interval / sc.run.dt)
     n_rec = total // every + 1
@@ -115,46 +116,47 @@ def run(
         vel=np.empty((n_rec, n, dim)),
         active=np.empty((n_rec, n), dtype=np.bool_),
         counters=np.zeros((n_rec, ACC_SIZE), dtype=np.int64),
-        model=m,
+        model=model,
         final=st,
         target=None if path is None else path.position(np.arange(n_rec) * every * sc.run.dt),
-        battery=np.empty((n_rec, n)) if m.power_on else None,
-        estimate=np.empty((n_rec, n, dim + 1)) if m.estimator else None,
+        battery=None if model.power is None else np.empty((n_rec, n)),
+        estimate=None if model.estimator is None else np.empty((n_rec, n, dim + 1)),
     )
     _snapshot(rec, 0, st)
     threads = threads or default_threads()
     threaded = threads > 1 and n >= PARALLEL_MIN_AGENTS
     cap = max(1, NOISE_BUDGET // (n * dim))
-    chunks = chunk_plan(total, every, cap, m.refresh_steps if threaded else total)
-    draws = _prefetch(_noise_chunks(sc, m, chunks, n, dim))
-    ii, jj = collision_candidates(m, st)
+    chunks = chunk_plan(total, every, cap, core.refresh_steps if threaded else total)
+    draws = _prefetch(_noise_chunks(sc, core, chunks, n, dim))
+    ii, jj = collision_candidates(model.collisions, st)
     acc = np.zeros(ACC_SIZE, dtype=np.int64)
-    *stages, links = stage_flags(m, n)
+    link_state = new_link_state(model.links, n)
     try:
         with ThreadPoolExecutor(max_workers=threads) as pool:
             for (k, n_steps), (noise, gps) in zip(chunks, draws, strict=True):
                 used, sensed = 0, False
-                if threaded and k % m.refresh_steps == 0:
-                    used = sense(m, st, k, gps, 0)
-                    if path_t.shape[0] > 1:
-                        track_target(mission, path_t, path_x, k * m.dt)
-                    links = _threaded_refresh(pool, threads, spec, m, st, k // m.refresh_steps,
-                                              params, arena, mission, acc, links)  # fmt: skip
+                if threaded and k % core.refresh_steps == 0:
+                    used = sense(core, model.gps, st, k, gps, 0)
+                    if target.times.shape[0] > 1:
+                        track_target(target, mission, k)
+                    link_state = _threaded_refresh(pool, threads, spec, model, st, link_state,
+                                                   k // core.refresh_steps, params, arena,
+                                                   mission, acc)  # fmt: skip
                     sensed = True
                 done = 0
                 while True:
-                    ii, jj = spec.advance(m, st, k + done, n_steps - done, params, arena, mission,
-                                          path_t, path_x, noise[done:], gps, ii, jj, acc, used,
-                                          sensed, *stages, links)  # fmt: skip
-                    if links is None or links.report[0] == 0:
+                    ii, jj = spec.advance(model, st, link_state, k + done, n_steps - done, params,
+                                          arena, mission, noise[done:], gps, ii, jj, acc, used,
+                                          sensed)  # fmt: skip
+                    if link_state is None or link_state.report[0] == 0:
                         break
                     # a neighbour table was full at the refresh of step k + done + s: grow it,
                     # redo that refresh here and go on from its motion stage
-                    done += int(links.report[1])
-                    used = int(links.report[2])
-                    links = _threaded_refresh(pool, threads, spec, m, st,
-                                              (k + done) // m.refresh_steps, params, arena,
-                                              mission, acc, links)  # fmt: skip
+                    done += int(link_state.report[1])
+                    used = int(link_state.report[2])
+                    link_state = _threaded_refresh(pool, threads, spec, model, st, link_state,
+                                                   (k + done) // core.refresh_steps, params,
+                                                   arena, mission, acc)  # fmt: skip
                     sensed = True
                 k += n_steps
                 if k % every == 0:
@@ -170,35 +172,37 @@ def run(
     return rec
 
 
-def _threaded_refresh(pool, threads, spec, m, st, refresh, params, arena, mission, acc,
-                      links: LinkState | None) -> LinkState | None:  # fmt: skip
-    """The refresh stage with blocks of agents on threads (the kernels release the GIL).
+def _threaded_refresh(pool, threads, spec, model: Model, st: State,
+                      link_state: LinkState | None, refresh: int, params, arena, mission,
+                      acc) -> LinkState | None:  # fmt: skip
+    """The refresh stages (4-5 of ``step``) with blocks of agents on threads (the kernels
+    release the GIL).
 
     The medium access is decided first, serially. A full neighbour table grows and the
     refresh is redone (receivers that fitted get the same result again). Returns the link
     state (a new one if the table grew).
     """
-    sent_pos, sent_vel, grid = refresh_view(m, st, refresh)
-    if links is not None and m.link == SINR:
-        schedule_frame(m, st.pos, st.active, refresh, links)
+    core, links = model.core, model.links
+    sent_pos, sent_vel, grid = refresh_view(core, st, refresh)
+    if links is not None and links.link == SINR:
+        schedule_frame(core, links, link_state, st, refresh)
     bounds = np.linspace(0, st.pos.shape[0], 4 * threads + 1).astype(np.int64)
-    args = (sent_pos, sent_vel, grid)
     while True:
-        if links is not None and links.report[0] > 0:
-            links = with_capacity(links, int(links.report[0]))
-        tail = (refresh, params, arena, mission, st.command, links)
+        if link_state is not None and link_state.report[0] > 0:
+            link_state = with_capacity(link_state, int(link_state.report[0]))
+        head = (core, links, link_state, st, sent_pos, sent_vel, grid)
+        tail = (refresh, params, arena, mission, st.command)
         jobs = [
-            pool.submit(spec.refresh, m, st, *args, lo, hi, *tail)
-            for lo, hi in itertools.pairwise(bounds)
+            pool.submit(spec.refresh, *head, lo, hi, *tail) for lo, hi in itertools.pairwise(bounds)
         ]
         counts = np.array([job.result() for job in jobs])
         need = int(counts[:, 4].max())
         if need == 0:
             break
-        links.report[0] = need
+        link_state.report[0] = need
     total = counts.sum(axis=0)
     count_links(acc, total[0], total[1], total[2], total[3])
-    return links
+    return link_state
 
 
 def chunk_plan(total: int, every: int, cap: int, boundary: int) -> list[tuple[int, int]]:
@@ -216,14 +220,15 @@ def chunk_plan(total: int, every: int, cap: int, boundary: int) -> list[tuple[in
     return plan
 
 
-def _noise_chunks(sc: Scenario, m: Model, chunks, n: int, dim: int):
-    """Standard normals for each chunk, drawn in step order from the named streams."""
+def _noise_chunks(sc: Scenario, core, chunks, n: int, dim: int):
+    """Standard normals for each chunk, drawn in step order from the named streams
+    (``core``: ``step.Core``)."""
     noise_gen = rng.stream(sc.run.seed, "outer_noise")
     gps_gen = rng.stream(sc.run.seed, "gps", 1)
     for k, n_steps in chunks:
-        shape = (n_steps, n, dim) if m.outer_gain > 0 else (0, n, dim)
+        shape = (n_steps, n, dim) if core.outer_gain > 0 else (0, n, dim)
         noise = noise_gen.standard_normal(shape)
-        gps = gps_gen.standard_normal((refreshes_in(k, n_steps, m.refresh_steps), 2, n, dim))
+        gps = gps_gen.standard_normal((refreshes_in(k, n_steps, core.refresh_steps), 2, n, dim))
         yield noise, gps
 
 

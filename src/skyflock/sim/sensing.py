@@ -13,10 +13,35 @@ discrete process, which is what the simulator starts from and what the tests che
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from skyflock.config.rules import gps_transition
+from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
+
+
+class Gps(NamedTuple):
+    """Parameters of the GPS stage: the error process, stepped at every refresh."""
+
+    refresh_steps: int  # steps per refresh period t_s (the process steps at k % this == 0)
+    h: float  # s, process step (= t_s)
+    damping: float  # 1/s, lambda
+    spring: float  # 1/s^2, k
+    gain: float  # m/s per sqrt-step: sqrt(2*lambda*sigma_gps*h)
+
+
+def params(sc: Scenario) -> Gps:
+    """The :class:`Gps` of a scenario (sigma_gps includes the weather's extra noise)."""
+    s = sc.sensing
+    return Gps(
+        refresh_steps=round(s.refresh_period / sc.run.dt),
+        h=s.refresh_period,
+        damping=s.gps_damping,
+        spring=s.gps_spring,
+        gain=float(np.sqrt(2 * s.gps_damping * sc.gps_noise * s.refresh_period)),
+    )
 
 
 def transition(h: float, damping: float, spring: float, noise: float):
@@ -46,9 +71,22 @@ def initial_errors(rng: np.random.Generator, shape, h, damping, spring, noise):
     return chol[0, 0] * z[0], chol[1, 0] * z[0] + chol[1, 1] * z[1]
 
 
+@kernel(inline="always")
+def gps_update(p, st, xi):
+    """Stage (at every refresh): one step of each agent's two GPS error processes.
+
+    The own process (st.own_err, st.own_rate: what the agent adds to its own measurement)
+    and the broadcast one (st.sent_err, st.sent_rate: what its message carries), (N, D)
+    each in m and m/s, are driven by xi (2, N, D) standard normals. ``p``: :class:`Gps`.
+    """
+    gps_step(st.own_err, st.own_rate, xi[0], p.h, p.damping, p.spring, p.gain)
+    gps_step(st.sent_err, st.sent_rate, xi[1], p.h, p.damping, p.spring, p.gain)
+
+
 @kernel
 def gps_step(err, rate, xi, h, damping, spring, gain):
-    """Advance one GPS error process in place; ``gain`` = sqrt(2*lambda*sigma_gps*h)."""
+    """Advance one GPS error process in place: err, rate, xi (N, D) in m, m/s and standard
+    normals; h in s, damping in 1/s, spring in 1/s^2; ``gain`` = sqrt(2*lambda*sigma_gps*h)."""
     n, dim = err.shape
     for i in range(n):
         for a in range(dim):

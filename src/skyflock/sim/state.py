@@ -1,7 +1,8 @@
-"""Parameters apart from state; state as arrays per field (STYLE 1).
+"""State as arrays per field, apart from the parameters (STYLE 1).
 
-``Model`` holds the frozen numbers of the agent model (compiled code reads its fields by
-name). ``State`` holds the per-agent arrays that the step pipeline updates in place.
+``State`` holds the per-agent arrays that the step pipeline updates in place. The frozen
+parameters are one tuple per stage, built next to each stage's kernels and composed into
+``step.Model``.
 """
 
 from __future__ import annotations
@@ -21,76 +22,6 @@ from skyflock.record.recording import (  # noqa: F401
     ACC_VIEW_AGE_STEPS,
     ACC_VIEW_SIZE,
 )
-
-
-class Model(NamedTuple):
-    """Scalar parameters of the agent model, SI units (DESIGN section 2)."""
-
-    dt: float  # s
-    tau: float  # s
-    a_max: float  # m/s^2
-    v_max: float  # m/s, airframe limit
-    refresh_steps: int  # t_s / dt
-    delay_steps: int  # t_del / dt
-    comm_range: float  # m
-    link: int  # comms.LINKS code
-    loss_p: float
-    loss_range: float  # m
-    link_key: int  # stream key of the link draws
-    search_range: float  # m, radius of the neighbour search (sinr: also interferers)
-    tx_w: float  # W, sinr transmit power
-    noise_w: float  # W, noise floor
-    threshold: float  # linear SINR threshold
-    gain_1m: float  # free-space power gain at 1 m
-    exponent: float  # path-loss exponent
-    interference_range: float  # m
-    fading: int  # comms.FADINGS code
-    rician_k: float
-    tx_probability: float
-    tx_key: int
-    fade_key: int
-    fade_key2: int
-    medium: tuple  # comms.Medium: medium access and neighbour table
-    extra_loss: float  # weather: extra drop probability per link and refresh
-    extra_key: int  # stream key of those draws
-    gps_h: float  # s, GPS process step (= t_s)
-    gps_damping: float  # 1/s
-    gps_spring: float  # 1/s^2
-    gps_gain: float  # m/s per sqrt-step: sqrt(2*lambda*sigma_gps*t_s)
-    outer_gain: float  # m/s: sqrt(2*sigma_out*dt)
-    collision_distance: float  # m
-    skin: float  # m, Verlet skin of the collision candidate list
-    accel_output: bool  # the controller returns an acceleration
-    controller_key: int  # the controller's random stream key (the kernel context's ctx[2])
-    period: float  # m, side of the periodic box (arena shape "periodic"), 0 otherwise
-    crash: bool  # colliding drones leave the flock
-    power_on: bool  # batteries drain (rotary-wing power model)
-    p_profile: float  # W, P0
-    p_induced: float  # W, P_i
-    tip_speed: float  # m/s, U_tip
-    v_hover: float  # m/s, v0
-    parasite: float  # kg/m, d0 rho s A / 2
-    efficiency: float  # battery-to-propulsion
-    reserve: float  # J, battery level at which a drone lands
-    k_i: float  # 1/s^2, integral gain of the vehicle's velocity loop
-    drag: float  # 1/s, k_drag
-    wind_on: bool  # any wind or gusts
-    wind_speed: float  # m/s, mean wind at the reference height
-    wind_ux: float  # direction the wind blows towards (unit vector, x)
-    wind_uy: float
-    wind_ref_height: float  # m
-    shear: float  # power-law exponent
-    altitude: float  # m, height of z = 0 above ground
-    advection: float  # m/s, speed the frozen gust field moves with
-    gusts: np.ndarray  # (S, 3) m/s, frozen gust field (u, v, w) on a grid in s
-    gust_s0: float  # m, s of the first grid point
-    gust_ds: float  # m, grid spacing
-    faults_on: bool  # faults injected or estimated
-    fault_start: float  # s
-    estimator: int  # faults.ESTIMATORS code
-    compensate: bool
-    forgetting: float  # RLS forgetting factor per step
-    min_excitation: float  # (m/s^2)^2
 
 
 class State(NamedTuple):

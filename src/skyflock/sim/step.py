@@ -1,39 +1,143 @@
-"""The step pipeline (DESIGN section 2) and the compiled loop over a chunk of steps.
+"""The step pipeline (DESIGN section 2), its parameters and the compiled loop over a chunk.
 
-One step, all agents from one snapshot (synchronous update):
+One step k, all agents from one snapshot (synchronous update). Each stage is a kernel
+``stage(params, st, k, ...)``: its own parameter tuple (built next to it by its module's
+``params(sc)``), the ``state.State`` it updates in place, the step index (t = k dt), then
+its other inputs. A stage whose tuple is None is left out of the compiled loop.
 
-1. refresh (every t_s): step the GPS error processes;
-2. broadcast: store each agent's measured state for the refresh t_del later;
-3. refresh (every t_s): medium access, links, neighbour table, view and controller ->
-   held command (zero-order hold);
-4. vehicle: inertia tau and a_max clamp towards the command, then outer noise;
-5. position: x <- x + v_old dt;
-6. collisions: pairs closer than r_coll, from a Verlet candidate list.
+====  =========================  ==============================  =============================
+step  stage                      kernel                          parameters (``Model`` field)
+====  =========================  ==============================  =============================
+1     GPS errors (at a refresh)  ``sensing.gps_update``          ``sensing.Gps`` (gps)
+2     broadcast for t + t_del    ``step.broadcast``              ``step.Core`` (core)
+3     moving target (refresh)    ``mission.track_target``        ``mission.Target`` (target)
+4     medium access (refresh)    ``comms.schedule_frame``        ``comms.Links`` (links), sinr
+5     views and commands         ``step.refresh_commands``       core, links (None: disk links)
+      (refresh; zero-order hold  (``comms.receive``,
+      between refreshes)         ``controllers.dispatch``)
+6     vehicle: inertia, limits   ``vehicle.vehicle_step``        ``vehicle.Vehicle`` (vehicle)
+7     actuator faults            ``faults.actuate``              ``faults.Faults`` (faults)
+8     wind                       ``wind.apply_wind``             ``wind.Wind`` (wind)
+9     outer noise                ``step.outer_noise``            core
+10    fault estimation           ``faults.estimate``             ``faults.Estimator``
+                                                                 (estimator)
+11    position: x += v_old dt    ``step.move_positions``         core
+12    battery drain, landing     ``energy.drain``                ``energy.Power`` (power)
+13    collisions (crash mode)    ``collisions.collide``          ``collisions.Collisions``
+                                                                 (collisions)
+====  =========================  ==============================  =============================
+
+Steps 1-2 are ``sense``, 3-5 run at every refresh (every t_s) in ``advance``, 6-13 are
+``motion``. ``Model`` holds one tuple per stage and ``build_model`` builds it; ``advance``
+runs a chunk of steps. Adding a stage means: its tuple, ``params`` and kernel in its own
+module, a ``Model`` field, a line in ``build_model``, a call in ``motion`` (or ``advance``)
+and a row above.
+
+The off stages are pruned at compile time: ``advance`` hands each optional tuple to
+``motion`` or ``refresh_commands`` as an argument, and numba removes an
+``if p is not None:`` block when ``p`` is typed None. So a run compiles (and caches) only the
+stages it uses.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import literally
 
+from skyflock import rng
+from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
-from skyflock.geometry.neighbors import (
-    build_grid,
-    candidates,
-    pairs_within,
-    separation2,
-    wrap_delta,
-)
+from skyflock.geometry.neighbors import build_grid, candidates, wrap_delta
 from skyflock.sim import state
-from skyflock.sim.comms import DISK, SINR, new_link_state, receive, schedule_frame, scratch
+from skyflock.sim.collisions import Collisions, collide
+from skyflock.sim.collisions import params as collision_params
+from skyflock.sim.comms import SINR, Links, link_budget, receive, schedule_frame, scratch
+from skyflock.sim.comms import params as link_params
 from skyflock.sim.controllers.base import CTX_AGENT, CTX_KEY, CTX_REFRESH, CTX_SIZE
 from skyflock.sim.controllers.dispatch import command
-from skyflock.sim.energy import CRASH, deactivate, drain
-from skyflock.sim.faults import actuate, estimate
-from skyflock.sim.mission import track_target
-from skyflock.sim.sensing import gps_step
-from skyflock.sim.vehicle import vehicle_step
-from skyflock.sim.wind import apply_wind
+from skyflock.sim.energy import Power, drain
+from skyflock.sim.energy import params as power_params
+from skyflock.sim.faults import Estimator, Faults, actuate, estimate, estimator_params
+from skyflock.sim.faults import params as fault_params
+from skyflock.sim.mission import Target, track_target
+from skyflock.sim.mission import params as target_params
+from skyflock.sim.sensing import Gps, gps_update
+from skyflock.sim.sensing import params as gps_params
+from skyflock.sim.vehicle import Vehicle, vehicle_step
+from skyflock.sim.vehicle import params as vehicle_params
+from skyflock.sim.wind import Wind, apply_wind
+from skyflock.sim.wind import params as wind_params
+
+
+class Core(NamedTuple):
+    """Parameters every refresh reads (timing, ranges, the box, the controller's output) and
+    those of the small stages of this module, SI units."""
+
+    dt: float  # s, integration step
+    refresh_steps: int  # steps per refresh period t_s
+    delay_steps: int  # steps of the communication delay t_del
+    comm_range: float  # m, a link needs the true distance <= this
+    search_range: float  # m, radius of the neighbour search (sinr: also the interferers)
+    period: float  # m, side of the periodic box (arena shape "periodic"), 0 otherwise
+    outer_gain: float  # m/s, sqrt(2 sigma_out dt): outer noise per step and axis
+    accel_output: bool  # the controller returns an acceleration u: v_d = v_meas + tau u
+    tau: float  # s, the vehicle's time constant in that conversion (Vehicle.tau)
+    controller_key: int  # the controller's random stream key (the kernel context's ctx[2])
+
+
+def params(sc: Scenario) -> Core:
+    """The :class:`Core` of a scenario."""
+    dt, c = sc.run.dt, sc.comms
+    interferers = link_budget(sc)["interference_range"] if c.link == "sinr" else 0.0
+    return Core(
+        dt=dt,
+        refresh_steps=round(sc.sensing.refresh_period / dt),
+        delay_steps=round(c.delay / dt),
+        comm_range=c.range,
+        search_range=max(c.range, interferers) if c.link == "sinr" else c.range,
+        period=sc.arena.period,
+        outer_gain=float(np.sqrt(2 * sc.outer_noise * dt)),
+        accel_output=sc.controller.output == "acceleration",
+        tau=vehicle_params(sc).tau,
+        controller_key=rng.stream_key(sc.run.seed, sc.controller.name) % 2**52,
+    )
+
+
+class Model(NamedTuple):
+    """The parameters of every stage, one tuple each, in the order of the step.
+
+    An optional stage's field is None when the scenario does not use it: the compiled loop
+    then leaves the stage out (module docstring).
+    """
+
+    core: Core
+    gps: Gps
+    target: Target
+    links: Links | None  # None: disk links without weather loss
+    vehicle: Vehicle
+    faults: Faults | None  # None: no faults injected or estimated
+    wind: Wind | None  # None: no wind and no gusts
+    estimator: Estimator | None  # None: faults.estimator = "none"
+    power: Power | None  # None: no power model (batteries never drain)
+    collisions: Collisions
+
+
+def build_model(sc: Scenario) -> Model:
+    """The frozen :class:`Model` of a scenario: every stage's ``params(sc)``."""
+    return Model(
+        core=params(sc),
+        gps=gps_params(sc),
+        target=target_params(sc),
+        links=link_params(sc),
+        vehicle=vehicle_params(sc),
+        faults=fault_params(sc),
+        wind=wind_params(sc),
+        estimator=estimator_params(sc),
+        power=power_params(sc),
+        collisions=collision_params(sc),
+    )
 
 
 @kernel
@@ -46,8 +150,14 @@ def copy_into(dst, src):
 
 
 @kernel(inline="always")
-def broadcast(m, st, slot):
-    """Store true state + broadcast GPS error of every agent into history ``slot``."""
+def broadcast(core, st, k):
+    """Stage 2 of step k: if a refresh reads this step's messages t_del later, store every
+    agent's true state plus its broadcast GPS error (m, m/s) in the delay ring
+    st.hist_pos, st.hist_vel (H, N, D), slot (that refresh's index) mod H."""
+    r_steps, d_steps = core.refresh_steps, core.delay_steps
+    if (k + d_steps) % r_steps != 0:
+        return
+    slot = ((k + d_steps) // r_steps) % st.hist_pos.shape[0]
     n, dim = st.pos.shape
     for i in range(n):
         for a in range(dim):
@@ -55,10 +165,23 @@ def broadcast(m, st, slot):
             st.hist_vel[slot, i, a] = st.vel[i, a] + st.sent_rate[i, a]
 
 
+@kernel(nogil=True, inline="always")
+def sense(core, gps, st, k, gps_noise, used):
+    """Stages 1-2 of step k: GPS errors (at a refresh) and the broadcast for t + t_del.
+
+    ``gps_noise[used]`` (2, N, D) feeds the GPS processes; returns the updated ``used``.
+    """
+    if k % core.refresh_steps == 0:
+        gps_update(gps, st, gps_noise[used])
+        used += 1
+    broadcast(core, st, k)
+    return used
+
+
 @kernel(nogil=True)
-def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh, params, arena,
-                   mission, cmd, links):  # fmt: skip
-    """Views and commands of agents first..last-1.
+def refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid, first, last,
+                   refresh, params, arena, mission, cmd):  # fmt: skip
+    """Stage 5 for agents first..last-1: their views and commands (m/s) into cmd (N, D).
 
     Returns (pairs in range, links heard, neighbours in the views, summed age of their data
     in steps, table capacity needed). A capacity > 0 means some receiver's neighbour table
@@ -66,15 +189,16 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
     the table and redo the refresh (which is idempotent for the others).
 
     ``params`` is (N, P): one parameter row per agent (identical rows unless the controller
-    gives agents roles, as implicit leaders do).
+    gives agents roles, as implicit leaders do). sent_pos, sent_vel (N, D): the delayed
+    broadcasts this refresh reads; grid: a cell list of the true positions (``refresh_view``).
 
     Links are tested on the current true distance; the data used are the neighbours'
     broadcasts from t - t_del (or older ones held in the table), the agent's own state is
     current plus its own GPS error. Each agent's command depends only on its own view, so
     blocks can run in any order. ``ident`` (the controller id) is a compile-time literal:
-    see ``controllers.dispatch``. ``links`` is None for disk links without weather loss:
-    the link models are then pruned at compile time; else the ``comms.LinkState`` whose
-    schedule this refresh's ``schedule_frame`` has filled.
+    see ``controllers.dispatch``. ``links`` (``comms.Links``) is None for disk links without
+    weather loss: the link models are then pruned at compile time; else ``link_state`` is
+    the ``comms.LinkState`` whose schedule this refresh's ``schedule_frame`` has filled.
     """
     ident = literally(ident)
     n, dim = st.pos.shape
@@ -85,12 +209,12 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
     nb_age = np.empty(n)
     ctx = np.empty(CTX_SIZE, np.int64)
     ctx[CTX_REFRESH] = refresh
-    ctx[CTX_KEY] = m.controller_key
-    fresh_age = m.delay_steps * m.dt
+    ctx[CTX_KEY] = core.controller_key
+    fresh_age = core.delay_steps * core.dt
     own_pos = np.empty(dim)
     own_vel = np.empty(dim)
     out = np.empty(dim)
-    range2 = m.comm_range * m.comm_range
+    range2 = core.comm_range * core.comm_range
     blind = mission.copy()  # what an agent that does not know the target is given
     blind[0] = 0.0
     in_range = 0
@@ -98,9 +222,9 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
     views = 0
     age = 0
     need = 0
-    period = m.period
+    period = core.period
     if links is not None:
-        work = scratch(m, n)
+        work = scratch(links, n)
     for i in range(first, last):
         if not active[i]:
             continue
@@ -125,10 +249,10 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
                     k += 1
             heard += k
             views += k
-            age += k * m.delay_steps
+            age += k * core.delay_steps
         else:
-            got = receive(m, links, st, sent_pos, sent_vel, i, cand, c, refresh, own_pos,
-                          nb_pos, nb_vel, nb_age, work)  # fmt: skip
+            got = receive(core, links, link_state, st, sent_pos, sent_vel, i, cand, c, refresh,
+                          own_pos, nb_pos, nb_vel, nb_age, work)  # fmt: skip
             in_range += got[0]
             heard += got[1]
             if got[4] > 0:  # table full: no command now, the refresh is redone
@@ -141,15 +265,17 @@ def refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, refresh,
         command(ident, own_pos, own_vel, nb_pos[:k], nb_vel[:k], nb_age[:k], params[i], arena,
                 mission if st.informed[i] else blind, ctx, out)  # fmt: skip
         for a in range(dim):
-            cmd[i, a] = own_vel[a] + m.tau * out[a] if m.accel_output else out[a]
+            cmd[i, a] = own_vel[a] + core.tau * out[a] if core.accel_output else out[a]
     return in_range, heard, views, age, need
 
 
 @kernel(nogil=True, inline="always")
-def refresh_view(m, st, refresh):
-    """What refresh ``refresh`` reads: the delayed broadcasts and a cell list of true positions."""
+def refresh_view(core, st, refresh):
+    """What refresh ``refresh`` reads: the delayed broadcasts (N, D) in m and m/s, and a cell
+    list of the true positions over the search range."""
     slot = refresh % st.hist_pos.shape[0]
-    grid = build_grid(st.pos, st.active, m.search_range, 4 * st.pos.shape[0] + 64, m.period)
+    grid = build_grid(st.pos, st.active, core.search_range, 4 * st.pos.shape[0] + 64,
+                      core.period)  # fmt: skip
     return st.hist_pos[slot], st.hist_vel[slot], grid
 
 
@@ -163,66 +289,53 @@ def count_links(acc, in_range, heard, views, age_steps):
 
 
 @kernel
-def refresh_commands(ident, m, st, refresh, params, arena, mission, acc, links):
-    """Recompute every active agent's held command (DESIGN section 2, steps 2-5), serially.
+def refresh_commands(ident, core, links, link_state, st, refresh, params, arena, mission, acc):
+    """Stages 4-5 at refresh ``refresh``: every active agent's held command, serially.
 
     With sinr links the medium access of the frame is decided first (a serial pre-pass).
     Returns False, counting nothing, when the neighbour table must grow first
-    (``links.report[0]``: the capacity needed). ``run`` splits the same work over threads
-    for large swarms (bit-identical result).
+    (``link_state.report[0]``: the capacity needed). ``run`` splits the same work over
+    threads for large swarms (bit-identical result).
     """
     ident = literally(ident)
-    sent_pos, sent_vel, grid = refresh_view(m, st, refresh)
-    if links is not None and m.link == SINR:
-        schedule_frame(m, st.pos, st.active, refresh, links)
-    got = refresh_agents(ident, m, st, sent_pos, sent_vel, grid, 0, st.pos.shape[0], refresh,
-                         params, arena, mission, st.command, links)  # fmt: skip
+    sent_pos, sent_vel, grid = refresh_view(core, st, refresh)
+    if links is not None and links.link == SINR:
+        schedule_frame(core, links, link_state, st, refresh)
+    got = refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid, 0,
+                         st.pos.shape[0], refresh, params, arena, mission,
+                         st.command)  # fmt: skip
     if links is not None and got[4] > 0:
-        links.report[0] = got[4]
+        link_state.report[0] = got[4]
         return False
     count_links(acc, got[0], got[1], got[2], got[3])
     return True
 
 
-@kernel(nogil=True, inline="always")
-def sense(m, st, k, gps_noise, used):
-    """Stages 1-2 of step k: GPS errors (at a refresh) and the broadcast for t + t_del.
-
-    ``gps_noise[used]`` feeds the GPS processes; returns the updated ``used``.
-    """
-    r_steps, d_steps = m.refresh_steps, m.delay_steps
-    if k % r_steps == 0:
-        gps_step(st.own_err, st.own_rate, gps_noise[used, 0], m.gps_h, m.gps_damping,
-                 m.gps_spring, m.gps_gain)  # fmt: skip
-        gps_step(st.sent_err, st.sent_rate, gps_noise[used, 1], m.gps_h, m.gps_damping,
-                 m.gps_spring, m.gps_gain)  # fmt: skip
-        used += 1
-    if (k + d_steps) % r_steps == 0:
-        broadcast(m, st, ((k + d_steps) // r_steps) % st.hist_pos.shape[0])
-    return used
-
-
 @kernel
-def outer_noise(vel, active, xi, gain):
-    """v += sqrt(2 sigma_out dt) xi for every active agent (xi: (N, D) standard normals)."""
+def outer_noise(core, st, xi):
+    """Stage 9: st.new_vel += sqrt(2 sigma_out dt) xi (m/s) for every active agent; xi:
+    (N, D) standard normals."""
+    vel, gain = st.new_vel, core.outer_gain
     n, dim = vel.shape
     for i in range(n):
-        if active[i]:
+        if st.active[i]:
             for a in range(dim):
                 vel[i, a] += gain * xi[i, a]
 
 
 @kernel
-def move_positions(pos, prev, vel, active, dt, period):
-    """x <- x + v_old dt for active agents; keeps the old positions in ``prev``.
+def move_positions(core, st):
+    """Stage 11: x <- x + v_old dt (m) for active agents; keeps the old positions in
+    st.prev_pos.
 
-    In a periodic box of side ``period`` (> 0) x and y are wrapped into [-L/2, L/2).
+    In a periodic box of side L = ``core.period`` (> 0) x and y are wrapped into [-L/2, L/2).
     """
+    pos, prev, vel, dt, period = st.pos, st.prev_pos, st.vel, core.dt, core.period
     n, dim = pos.shape
     for i in range(n):
         for a in range(dim):
             prev[i, a] = pos[i, a]
-        if active[i]:
+        if st.active[i]:
             for a in range(dim):
                 pos[i, a] += vel[i, a] * dt
             if period > 0.0:
@@ -230,121 +343,68 @@ def move_positions(pos, prev, vel, active, dt, period):
                     pos[i, a] -= period * np.floor(pos[i, a] / period + 0.5)
 
 
-@kernel(inline="always")
-def collision_candidates(m, st):
-    """Verlet list: pairs within r_coll + skin now (rebuilt when anyone moved skin/2)."""
-    ii, jj, _ = pairs_within(st.pos, st.active, m.collision_distance + m.skin, m.period)
-    copy_into(st.built_pos, st.pos)
-    return ii, jj
+@kernel
+def motion(core, vehicle, faults, wind, estimator, power, collisions, st, noise, s, k, ii, jj,
+           acc):  # fmt: skip
+    """Stages 6-13 of step k (chunk step s): vehicle, faults, wind, outer noise, fault
+    estimation, positions, battery, collisions. Returns the Verlet list (ii, jj).
 
-
-@kernel(inline="always")
-def needs_rebuild(m, st):
-    half2 = (0.5 * m.skin) ** 2
-    n, dim = st.pos.shape
-    for i in range(n):
-        d2 = 0.0
-        for a in range(dim):
-            d2 += (st.pos[i, a] - st.built_pos[i, a]) ** 2
-        if d2 > half2:
-            return True
-    return False
-
-
-@kernel(inline="always")
-def count_collisions(m, st, ii, jj, acc, t_end):
-    """Add colliding pairs (pair-steps) and new contacts (events) to ``acc``.
-
-    In crash mode both drones of a colliding pair leave the flock at ``t_end`` (s).
+    noise: (n_steps, N, D) standard normals of the chunk, or (0, N, D) without outer noise.
+    A stage whose tuple is None is pruned at compile time (a separate, cached compilation
+    for each combination of stages).
     """
-    rc2 = m.collision_distance**2
-    for t in range(ii.shape[0]):
-        i, j = ii[t], jj[t]
-        if st.active[i] and st.active[j] and separation2(st.pos[i], st.pos[j], m.period) < rc2:
-            acc[state.ACC_COLL_STEPS] += 1
-            if separation2(st.prev_pos[i], st.prev_pos[j], m.period) >= rc2:
-                acc[state.ACC_COLL_EVENTS] += 1
-            if m.crash:
-                deactivate(st, i, t_end, CRASH)
-                deactivate(st, j, t_end, CRASH)
-
-
-@kernel(inline="always")
-def motion(m, st, noise, s, ii, jj, acc, k, wind, faults, estimating, power):
-    """Stages 4-6 of step k: vehicle, faults, wind, outer noise, fault estimation,
-    positions, battery, collisions. Returns the Verlet list.
-    """
-    t_end = (k + 1) * m.dt
-    vehicle_step(st.vel, st.own_rate, st.command, st.active, m.dt, m.tau, m.a_max, m.v_max,
-                 st.integ, m.k_i, st.new_vel)  # fmt: skip
-    if faults is not None:  # None: pruned at compile time
-        actuate(m, st, k * m.dt)
+    vehicle_step(vehicle, st)
+    if faults is not None:
+        actuate(faults, st, k)
     if wind is not None:
-        apply_wind(m, st, k * m.dt)
+        apply_wind(wind, st, k)
     if noise.shape[0] > 0:
-        outer_noise(st.new_vel, st.active, noise[s], m.outer_gain)
-    if estimating is not None:
-        estimate(m, st, k)
-    move_positions(st.pos, st.prev_pos, st.vel, st.active, m.dt, m.period)
+        outer_noise(core, st, noise[s])
+    if estimator is not None:
+        estimate(estimator, st, k)
+    move_positions(core, st)
     if power is not None:
-        drain(m, st, t_end)
+        drain(power, st, k)
     copy_into(st.vel, st.new_vel)
-    if needs_rebuild(m, st):
-        ii, jj = collision_candidates(m, st)
-    count_collisions(m, st, ii, jj, acc, t_end)
-    return ii, jj
+    return collide(collisions, st, k, ii, jj, acc)
 
 
 @kernel(nogil=True)
-def advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps_noise,
-            ii, jj, acc, used, first_sensed, wind, faults, estimating, power,
-            links):  # fmt: skip
+def advance(ident, model, st, link_state, k0, n_steps, params, arena, mission, noise, gps_noise,
+            ii, jj, acc, used, first_sensed):  # fmt: skip
     """Run steps k0 .. k0 + n_steps - 1 in compiled code.
 
-    wind, faults, estimating, power, links: None to leave that optional stage out (links:
-    disk links without loss), anything else to run it (see ``stage_flags``; links is then
-    the ``comms.LinkState``). A None argument prunes the stage at compile time, so a run
-    compiles only the stages it uses.
-
-    noise: (n_steps, N, D) standard normals (or (0, N, D) when sigma_out = 0);
-    gps_noise: (R, 2, N, D) standard normals, one slice per refresh in the chunk (own and
-    broadcast processes), of which ``used`` are already consumed. path_t (K,) s and path_x
-    (K, D) m: the target's path (K = 0 without a target). ii, jj: the collision
-    candidate list. With ``first_sensed``, stages 1-3 of step k0 were done by the caller
-    (the threaded refresh of large swarms). Returns the (possibly rebuilt) candidate list.
+    model: the :class:`Model`; link_state: a ``comms.LinkState`` when ``model.links`` is set,
+    else None. params (N, P): the controller's parameter rows; arena, mission: the
+    controller protocol's arrays (``controllers.base``; the mission is updated in place).
+    noise: (n_steps, N, D) standard normals (or (0, N, D) when sigma_out = 0); gps_noise:
+    (R, 2, N, D) standard normals, one slice per refresh in the chunk (own and broadcast
+    processes), of which ``used`` are already consumed. ii, jj: the collision candidate
+    list. With ``first_sensed``, stages 1-5 of step k0 were done by the caller (the threaded
+    refresh of large swarms). Returns the (possibly rebuilt) candidate list.
 
     If a refresh finds the neighbour table full, the loop stops before that refresh's
-    motion stage with ``links.report`` = (capacity needed, chunk step s, GPS draws used):
-    the caller grows the table, redoes the refresh and resumes at step k0 + s with
+    motion stage with ``link_state.report`` = (capacity needed, chunk step s, GPS draws
+    used): the caller grows the table, redoes the refresh and resumes at step k0 + s with
     ``first_sensed``.
     """
     ident = literally(ident)  # one compiled loop per controller (controllers.dispatch)
+    core, target = model.core, model.target
     for s in range(n_steps):
         k = k0 + s
         if s > 0 or not first_sensed:
-            used = sense(m, st, k, gps_noise, used)
-            if k % m.refresh_steps == 0:
-                if path_t.shape[0] > 1:
-                    track_target(mission, path_t, path_x, k * m.dt)
-                done = refresh_commands(ident, m, st, k // m.refresh_steps, params, arena,
-                                        mission, acc, links)  # fmt: skip
-                if links is not None and not done:  # stop: the table grows (see run)
-                    links.report[1] = s
-                    links.report[2] = used
+            used = sense(core, model.gps, st, k, gps_noise, used)
+            if k % core.refresh_steps == 0:
+                if target.times.shape[0] > 1:
+                    track_target(target, mission, k)
+                done = refresh_commands(ident, core, model.links, link_state, st,
+                                        k // core.refresh_steps, params, arena, mission,
+                                        acc)  # fmt: skip
+                if link_state is not None and not done:  # stop: the table grows (see run)
+                    link_state.report[1] = s
+                    link_state.report[2] = used
                     return ii, jj
-        ii, jj = motion(m, st, noise, s, ii, jj, acc, k, wind, faults, estimating, power)
+        ii, jj = motion(core, model.vehicle, model.faults, model.wind, model.estimator,
+                        model.power, model.collisions, st, noise, s, k, ii, jj,
+                        acc)  # fmt: skip
     return ii, jj
-
-
-def stage_flags(m, n: int = 0) -> tuple:
-    """(wind, faults, estimating, power, links) for ``advance`` with N = ``n`` agents.
-
-    The first four are True to run the stage, else None; links is None for disk links
-    without loss, else a fresh ``comms.LinkState`` (which needs ``n``).
-    """
-    lossy = m.link != DISK or m.extra_loss > 0.0
-    if lossy and n < 1:
-        raise ValueError("lossy links keep a link state: give the number of agents")
-    flags = tuple(True if on else None for on in (m.wind_on, m.faults_on, m.estimator != 0,
-                                                  m.power_on))  # fmt: skip
-    return (*flags, new_link_state(m, n) if lossy else None)

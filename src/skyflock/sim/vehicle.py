@@ -4,13 +4,42 @@ a = (v_d - v_meas)/tau + I, clamped to |a| <= a_max; v' = v + a dt, then |v'| <=
 The integral I <- I + k_i (v_d - v_meas) dt is clamped to |I| <= a_max (anti-windup); with
 k_i = 0 it stays 0 and this is Virágh et al. 2014's first-order velocity tracking
 (Bioinspir. Biomim. 9:025012).
+
+In the classic mode (``run.mode = "classic"``, Vicsek et al. 1995) tau = dt and there are no
+limits and no integral: the agent flies its desired velocity from the next step on.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
+
+
+class Vehicle(NamedTuple):
+    """Parameters of the vehicle stage, SI units."""
+
+    dt: float  # s, integration step
+    tau: float  # s, velocity time constant (dt in the classic mode)
+    a_max: float  # m/s^2, acceleration limit (inf in the classic mode)
+    v_max: float  # m/s, airframe speed limit (inf in the classic mode)
+    k_i: float  # 1/s^2, integral gain of the velocity loop (0 in the classic mode)
+
+
+def params(sc: Scenario) -> Vehicle:
+    """The :class:`Vehicle` of a scenario."""
+    dt, v = sc.run.dt, sc.vehicle
+    classic = sc.run.mode == "classic"  # tau = dt: v' = v_d in one step; no limits
+    return Vehicle(
+        dt=dt,
+        tau=dt if classic else v.tau,
+        a_max=np.inf if classic else v.a_max,
+        v_max=np.inf if classic else v.v_max,
+        k_i=0.0 if classic else v.integral_gain,
+    )
 
 
 @kernel(inline="always")
@@ -26,25 +55,27 @@ def clamp_norm(vec, i, limit):
 
 
 @kernel
-def vehicle_step(vel, rate, command, active, dt, tau, a_max, v_max, integ, k_i, out):
-    """Write into ``out`` (N, D) every active agent's velocity after one step, before wind
-    and noise; update the integral ``integ`` (N, D) in m/s^2.
+def vehicle_step(p, st):
+    """Stage: every active agent's velocity after one step, before wind and noise.
 
-    vel: (N, D) true velocity; rate: (N, D) GPS velocity error, so the measured velocity
-    is vel + rate; command: (N, D) held desired velocity. All in m/s; k_i in 1/s^2.
+    Reads st.vel (N, D) true velocity, st.own_rate (N, D) its GPS velocity error (the
+    measured velocity is their sum) and st.command (N, D) the held desired velocity, all in
+    m/s; writes st.new_vel (N, D) in m/s and updates the integral st.integ (N, D) in m/s^2.
+    ``p``: :class:`Vehicle`.
     """
+    vel, rate, command, integ, out = st.vel, st.own_rate, st.command, st.integ, st.new_vel
     n, dim = vel.shape
     for i in range(n):
-        if not active[i]:
+        if not st.active[i]:
             continue
         for a in range(dim):
             err = command[i, a] - vel[i, a] - rate[i, a]
-            out[i, a] = err / tau + integ[i, a]  # acceleration, m/s^2
-            if k_i > 0.0:
-                integ[i, a] += k_i * err * dt
-        clamp_norm(out, i, a_max)
-        if k_i > 0.0:
-            clamp_norm(integ, i, a_max)
+            out[i, a] = err / p.tau + integ[i, a]  # acceleration, m/s^2
+            if p.k_i > 0.0:
+                integ[i, a] += p.k_i * err * p.dt
+        clamp_norm(out, i, p.a_max)
+        if p.k_i > 0.0:
+            clamp_norm(integ, i, p.a_max)
         for a in range(dim):
-            out[i, a] = vel[i, a] + out[i, a] * dt
-        clamp_norm(out, i, v_max)
+            out[i, a] = vel[i, a] + out[i, a] * p.dt
+        clamp_norm(out, i, p.v_max)

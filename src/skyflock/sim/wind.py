@@ -26,6 +26,7 @@ L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,6 +38,45 @@ from skyflock.geometry.jit import kernel
 FOOT = 0.3048  # m
 W20_HEIGHT = 6.1  # m (20 ft)
 MAX_GRID = 20_000_000  # gust grid points
+
+
+class Wind(NamedTuple):
+    """Parameters of the wind stage, SI units."""
+
+    dt: float  # s, integration step
+    drag: float  # 1/s, k_drag: the push of the wind on the airframe
+    speed: float  # m/s, mean wind at the reference height
+    ux: float  # direction the wind blows towards (unit vector, x)
+    uy: float  # (unit vector, y)
+    ref_height: float  # m
+    shear: float  # power-law exponent
+    altitude: float  # m, height of z = 0 above ground
+    advection: float  # m/s, speed the frozen gust field moves with
+    gusts: np.ndarray  # (S, 3) m/s, frozen gust field (u, v, w) on a grid in s; S = 0: none
+    gust_s0: float  # m, s of the first grid point
+    gust_ds: float  # m, grid spacing
+
+
+def params(sc: Scenario) -> Wind | None:
+    """The :class:`Wind` of a scenario; None (the stage is left out) without wind or gusts."""
+    w = sc.weather
+    gusts, s0, ds = gust_field(sc)
+    if w.wind_speed <= 0 and gusts.shape[0] == 0:
+        return None
+    return Wind(
+        dt=sc.run.dt,
+        drag=sc.vehicle.drag,
+        speed=w.wind_speed,
+        ux=float(np.cos(w.wind_direction)),
+        uy=float(np.sin(w.wind_direction)),
+        ref_height=w.reference_height,
+        shear=w.shear_exponent,
+        altitude=w.altitude,
+        advection=mean_wind_speed(sc, w.altitude),
+        gusts=gusts,
+        gust_s0=s0,
+        gust_ds=ds,
+    )
 
 
 def mean_wind_speed(sc: Scenario, height: float) -> float:
@@ -138,42 +178,45 @@ def gust_field(sc: Scenario) -> tuple[np.ndarray, float, float]:
 
 
 @kernel(inline="always")
-def wind_at(m, p, t, out):
-    """Wind (D,) in m/s at position p (D,) and time t (s): mean wind with shear, plus gusts."""
-    dim = p.shape[0]
-    height = m.altitude + (p[2] if dim == 3 else 0.0)
+def wind_at(p, pos, t, out):
+    """Wind (D,) in m/s at position pos (D,) in m and time t (s): mean wind with shear, plus
+    gusts. ``p``: :class:`Wind`."""
+    dim = pos.shape[0]
+    height = p.altitude + (pos[2] if dim == 3 else 0.0)
     scale = 1.0
-    if m.shear > 0.0:
-        scale = (max(height, 0.1) / m.wind_ref_height) ** m.shear
-    out[0] = m.wind_speed * m.wind_ux * scale
-    out[1] = m.wind_speed * m.wind_uy * scale
+    if p.shear > 0.0:
+        scale = (max(height, 0.1) / p.ref_height) ** p.shear
+    out[0] = p.speed * p.ux * scale
+    out[1] = p.speed * p.uy * scale
     if dim == 3:
         out[2] = 0.0
-    n = m.gusts.shape[0]
+    n = p.gusts.shape[0]
     if n == 0:
         return
-    s = p[0] * m.wind_ux + p[1] * m.wind_uy - m.advection * t
-    f = (s - m.gust_s0) / m.gust_ds
+    s = pos[0] * p.ux + pos[1] * p.uy - p.advection * t
+    f = (s - p.gust_s0) / p.gust_ds
     k = min(max(int(np.floor(f)), 0), n - 2)
     frac = min(max(f - k, 0.0), 1.0)
-    g_u = (1.0 - frac) * m.gusts[k, 0] + frac * m.gusts[k + 1, 0]
-    g_v = (1.0 - frac) * m.gusts[k, 1] + frac * m.gusts[k + 1, 1]
-    out[0] += g_u * m.wind_ux - g_v * m.wind_uy
-    out[1] += g_u * m.wind_uy + g_v * m.wind_ux
+    g_u = (1.0 - frac) * p.gusts[k, 0] + frac * p.gusts[k + 1, 0]
+    g_v = (1.0 - frac) * p.gusts[k, 1] + frac * p.gusts[k + 1, 1]
+    out[0] += g_u * p.ux - g_v * p.uy
+    out[1] += g_u * p.uy + g_v * p.ux
     if dim == 3:
-        out[2] += (1.0 - frac) * m.gusts[k, 2] + frac * m.gusts[k + 1, 2]
+        out[2] += (1.0 - frac) * p.gusts[k, 2] + frac * p.gusts[k + 1, 2]
 
 
 @kernel
-def apply_wind(m, st, t):
-    """Wind at every active drone into st.wind, and its push k_drag w dt into st.new_vel.
+def apply_wind(p, st, k):
+    """Stage of step k: the wind at every active drone into st.wind (N, D), and its push
+    k_drag w dt into st.new_vel (N, D), both in m/s. ``p``: :class:`Wind`.
 
     The drag on the air-relative velocity is -k_drag (v - w); the autopilot's still-air
     feed-forward cancels -k_drag v (it cannot know w), which leaves +k_drag w.
     """
     n, dim = st.pos.shape
+    t = k * p.dt
     for i in range(n):
         if st.active[i]:
-            wind_at(m, st.pos[i], t, st.wind[i])
+            wind_at(p, st.pos[i], t, st.wind[i])
             for a in range(dim):
-                st.new_vel[i, a] += m.drag * st.wind[i, a] * m.dt
+                st.new_vel[i, a] += p.drag * st.wind[i, a] * p.dt

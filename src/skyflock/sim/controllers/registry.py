@@ -80,17 +80,16 @@ def _entry_points(ident: int):
     """``step.advance`` and ``step.refresh_agents`` with ``ident`` frozen as a literal."""
 
     @compiled(nogil=True)
-    def advance(m, st, k0, n_steps, params, arena, mission, path_t, path_x, noise, gps, ii, jj,
-                acc, used, sensed, wind, faults, estimating, power, links):  # fmt: skip
-        return step.advance(ident, m, st, k0, n_steps, params, arena, mission, path_t, path_x,
-                            noise, gps, ii, jj, acc, used, sensed, wind, faults, estimating,
-                            power, links)  # fmt: skip
+    def advance(model, st, link_state, k0, n_steps, params, arena, mission, noise, gps, ii, jj,
+                acc, used, sensed):  # fmt: skip
+        return step.advance(ident, model, st, link_state, k0, n_steps, params, arena, mission,
+                            noise, gps, ii, jj, acc, used, sensed)  # fmt: skip
 
     @compiled(nogil=True)
-    def refresh(m, st, sent_pos, sent_vel, grid, first, last, index, params, arena, mission,
-                cmd, links):  # fmt: skip
-        return step.refresh_agents(ident, m, st, sent_pos, sent_vel, grid, first, last, index,
-                                   params, arena, mission, cmd, links)  # fmt: skip
+    def refresh(core, links, link_state, st, sent_pos, sent_vel, grid, first, last, index, params,
+                arena, mission, cmd):  # fmt: skip
+        return step.refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid,
+                                   first, last, index, params, arena, mission, cmd)  # fmt: skip
 
     return advance, refresh
 

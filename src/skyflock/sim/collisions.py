@@ -1,0 +1,97 @@
+"""Collisions: pairs of drones closer than r_coll (DESIGN section 2, step 11).
+
+A pair of active drones is in contact while their distance (the nearest image in a periodic
+box) is below ``vehicle.collision_distance``. Every step counts the pairs in contact
+(pair-steps) and the contacts that began in this step (events). In crash mode both drones of
+a pair in contact leave the flock at the end of the step.
+
+The pairs are tested from a Verlet candidate list: the pairs within r_coll + skin when the
+list was built, rebuilt as soon as any drone has moved more than skin / 2 since then, so no
+pair within r_coll is ever missed.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from skyflock.config.schema import Scenario
+from skyflock.geometry.jit import kernel
+from skyflock.geometry.neighbors import pairs_within, separation2
+from skyflock.sim import state
+from skyflock.sim.energy import CRASH, deactivate
+
+
+class Collisions(NamedTuple):
+    """Parameters of the collision stage, SI units."""
+
+    dt: float  # s, integration step
+    distance: float  # m, r_coll
+    skin: float  # m, Verlet skin of the candidate list
+    crash: bool  # colliding drones leave the flock
+    period: float  # m, side of the periodic box (arena shape "periodic"), 0 otherwise
+
+
+def params(sc: Scenario) -> Collisions:
+    """The :class:`Collisions` of a scenario."""
+    v = sc.vehicle
+    return Collisions(
+        dt=sc.run.dt,
+        distance=v.collision_distance,
+        skin=2.0 * v.collision_distance,
+        crash=v.collisions == "crash",
+        period=sc.arena.period,
+    )
+
+
+@kernel(inline="always")
+def collision_candidates(p, st):
+    """The Verlet list (ii, jj) of active pairs within r_coll + skin now; st.built_pos (N, D)
+    keeps the positions it was built at."""
+    ii, jj, _ = pairs_within(st.pos, st.active, p.distance + p.skin, p.period)
+    n, dim = st.pos.shape
+    for i in range(n):
+        for a in range(dim):
+            st.built_pos[i, a] = st.pos[i, a]
+    return ii, jj
+
+
+@kernel(inline="always")
+def needs_rebuild(p, st):
+    """True when some drone has moved more than skin / 2 since the list was built."""
+    half2 = (0.5 * p.skin) ** 2
+    n, dim = st.pos.shape
+    for i in range(n):
+        d2 = 0.0
+        for a in range(dim):
+            d2 += (st.pos[i, a] - st.built_pos[i, a]) ** 2
+        if d2 > half2:
+            return True
+    return False
+
+
+@kernel(inline="always")
+def count_collisions(p, st, ii, jj, acc, t_end):
+    """Add colliding pairs (pair-steps) and new contacts (events) to ``acc``.
+
+    In crash mode both drones of a colliding pair leave the flock at ``t_end`` (s).
+    """
+    rc2 = p.distance**2
+    for t in range(ii.shape[0]):
+        i, j = ii[t], jj[t]
+        if st.active[i] and st.active[j] and separation2(st.pos[i], st.pos[j], p.period) < rc2:
+            acc[state.ACC_COLL_STEPS] += 1
+            if separation2(st.prev_pos[i], st.prev_pos[j], p.period) >= rc2:
+                acc[state.ACC_COLL_EVENTS] += 1
+            if p.crash:
+                deactivate(st, i, t_end, CRASH)
+                deactivate(st, j, t_end, CRASH)
+
+
+@kernel(inline="always")
+def collide(p, st, k, ii, jj, acc):
+    """Stage of step k, after the positions moved: count the contacts (and crash the drones
+    in crash mode) into ``acc``; returns the candidate list (ii, jj), rebuilt if needed."""
+    if needs_rebuild(p, st):
+        ii, jj = collision_candidates(p, st)
+    count_collisions(p, st, ii, jj, acc, (k + 1) * p.dt)
+    return ii, jj
