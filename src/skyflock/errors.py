@@ -1,7 +1,20 @@
-"""Errors that reach the user as one clear line."""
+"""Errors that reach the user as one clear line.
+
+A :class:`UserError` is a failure that is the user's to fix (a scenario value, a path that
+cannot be used): the CLI prints it as one line and exits with code 2 (``--debug`` adds the
+traceback). Every other exception is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
 
 
-class ConfigError(ValueError):
+class UserError(Exception):
+    """Base of the errors the user can fix; the message is one line."""
+
+
+class ConfigError(UserError, ValueError):
     """A scenario value is invalid.
 
     The message names the field (dotted path), the value given and what is allowed,
@@ -13,3 +26,16 @@ class ConfigError(ValueError):
         self.value = value
         self.allowed = allowed
         super().__init__(f"{field}: got {value!r}; allowed: {allowed}")
+
+
+class FileError(UserError, OSError):
+    """A path the user gave cannot be used: it is missing, unreadable, unwritable, full, or
+    not the kind of file that was asked for. The message names the path and the cause."""
+
+    def __init__(self, path: str | Path, cause: str):
+        self.path = str(path)
+        self.cause = cause
+        super().__init__(f"{self.path}: {cause}")
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.cause}"

@@ -1,19 +1,25 @@
 """The ``skyflock`` command line: a thin layer over library functions.
 
 Heavy modules (numba kernels, xarray, matplotlib) are imported inside the commands, so
-``skyflock --help`` is instant. Config errors print one line and exit with code 2.
+``skyflock --help`` is instant. Errors that are the user's to fix (a scenario value, a path
+that cannot be used: :class:`skyflock.errors.UserError`, or an OSError on a path the command
+was given, or a full disk) print one line and exit with code 2; ``--debug`` adds the
+traceback. Any other exception is a bug and keeps its traceback (exit code 1).
 """
 
 from __future__ import annotations
 
 import functools
+import os
 import sys
+import traceback
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from skyflock.errors import ConfigError
+from skyflock.cli import files
+from skyflock.errors import ConfigError, UserError
 
 app = typer.Typer(
     help="skyflock: decentralized multi-UAV flocking simulator.", no_args_is_help=True
@@ -30,11 +36,12 @@ def options(
             "or a module name (repeatable; docs/controllers.md).",
         ),
     ] = None,
-    debug: Annotated[bool, typer.Option(help="Show numba's own errors from plugins.")] = False,
+    debug: Annotated[
+        bool,
+        typer.Option(help="Show the traceback of user errors and numba's own errors from plugins."),
+    ] = False,
 ) -> None:
     """Options for every command: which outside controllers may be imported."""
-    import os
-
     if debug:
         os.environ["SKYFLOCK_DEBUG"] = "1"
     if plugin:
@@ -43,8 +50,7 @@ def options(
         try:
             plugins.allow(*plugin)
         except ConfigError as exc:
-            typer.echo(f"error: {exc}", err=True)
-            raise typer.Exit(code=2) from None
+            _fail(exc)
 
 
 SetOption = Annotated[
@@ -53,20 +59,40 @@ SetOption = Annotated[
 ]
 
 
-def _config_errors(func):
+def _user_errors(func):
+    """Every command's wrapper: a user error becomes one line on stderr and exit code 2.
+
+    User errors are :class:`UserError` (ConfigError, FileError) and the OSErrors that
+    :func:`files.os_error_of_user` attributes to the command's paths or a full disk. Other
+    exceptions (bugs) pass with their traceback.
+    """
+
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         try:
             return func(*args, **kwargs)
-        except ConfigError as exc:
-            typer.echo(f"error: {exc}", err=True)
-            raise typer.Exit(code=2) from None
+        except UserError as exc:
+            _fail(exc)
+        except OSError as exc:
+            error = files.os_error_of_user(exc, files.user_paths(kwargs))
+            if error is None:
+                raise
+            _fail(error, exc)
 
+    wrapper.user_errors = True
     return wrapper
 
 
+def _fail(error: Exception, cause: BaseException | None = None) -> None:
+    """Print ``error: <one line>`` (after the traceback with --debug) and exit with code 2."""
+    if os.environ.get("SKYFLOCK_DEBUG"):
+        traceback.print_exception(cause or error, file=sys.stderr)
+    typer.echo(f"error: {error}", err=True)
+    raise typer.Exit(code=2) from None
+
+
 @app.command()
-@_config_errors
+@_user_errors
 def run(
     scenario: Annotated[str, typer.Argument(help="Preset name or TOML file.")] = "default",
     set_: SetOption = None,
@@ -78,7 +104,7 @@ def run(
     from skyflock.runner import run_and_save
 
     sc = load_scenario(scenario, set_ or [])
-    out = out or default_out_dir(scenario, sc.run.seed)
+    out = files.output_dir(out or default_out_dir(scenario, sc.run.seed))
     paths, summary = run_and_save(sc, out, progress=not quiet)
     _print_summary(summary)
     for label, path in paths.items():
@@ -86,6 +112,7 @@ def run(
 
 
 @app.command()
+@_user_errors
 def presets() -> None:
     """List the shipped scenario presets, and the vehicle and weather presets."""
     from skyflock.config import list_presets
@@ -101,7 +128,7 @@ def presets() -> None:
 
 
 @app.command()
-@_config_errors
+@_user_errors
 def sweep(
     what: Annotated[
         str | None,
@@ -156,7 +183,7 @@ def sweep(
 
 
 @app.command()
-@_config_errors
+@_user_errors
 def optimize(
     scenario: Annotated[str | None, typer.Argument(help="Base scenario (preset or TOML).")] = None,
     set_: SetOption = None,
@@ -192,6 +219,7 @@ def optimize(
         typer.echo(f"evaluations {done}/{total}  best fitness {best:.6g}")
 
     if resume is not None:
+        files.read_manifest(resume, "optimize.json", "an optimisation", opt.Problem.from_dict)
         best = opt.resume(resume, budget, workers, scheduler, show)
         directory = resume
     else:
@@ -212,6 +240,7 @@ app.add_typer(experiment_app, name="experiment")
 
 
 @experiment_app.command("list")
+@_user_errors
 def experiment_list() -> None:
     """List the experiments."""
     from skyflock.experiments import REGISTRY
@@ -222,7 +251,7 @@ def experiment_list() -> None:
 
 
 @experiment_app.command("run")
-@_config_errors
+@_user_errors
 def experiment_run(
     name: Annotated[str, typer.Argument(help="Experiment name, or all.")],
     quick: Annotated[bool, typer.Option(help="Reduced size (about a minute).")] = False,
@@ -239,15 +268,15 @@ def experiment_run(
     from skyflock.experiments import REGISTRY
     from skyflock.experiments.report import run_all
 
-    out.mkdir(parents=True, exist_ok=True)
     if name == "all":
         if out == Path("runs/experiments"):
             out = Path("docs/results")
         page = out.parent / "results.md" if out == Path("docs/results") else out / "results.md"
-        out.mkdir(parents=True, exist_ok=True)
+        files.output_dir(out)
         results = run_all(out, quick, workers, scheduler, page)
         typer.echo(f"results: {page}")
     elif name in REGISTRY:
+        files.output_dir(out)
         results = [REGISTRY[name].run(out, quick=quick, workers=workers, scheduler=scheduler)]
     else:
         raise ConfigError("experiment", name, f"all, or one of: {', '.join(REGISTRY)}")
@@ -258,7 +287,7 @@ def experiment_run(
 
 
 @app.command()
-@_config_errors
+@_user_errors
 def validate(
     scenario: Annotated[str, typer.Argument(help="Preset name or TOML file.")],
     set_: SetOption = None,
@@ -270,18 +299,18 @@ def validate(
 
 
 @app.command()
+@_user_errors
 def plot(run_dir: Annotated[Path, typer.Argument(help="A folder written by `run`.")]) -> None:
     """Redraw overview.png of a run folder from its trajectory.nc."""
-    from skyflock.record import load_trajectory
     from skyflock.viz.overview import overview
 
     path = run_dir / "overview.png"
-    overview(load_trajectory(run_dir / "trajectory.nc"), path)
+    overview(files.read_run(run_dir), path)
     typer.echo(f"overview: {path}")
 
 
 @app.command()
-@_config_errors
+@_user_errors
 def animate(
     run_dir: Annotated[Path, typer.Argument(help="A folder written by `run`.")],
     links: Annotated[bool, typer.Option(help="Draw the links within comms range.")] = False,
@@ -292,10 +321,9 @@ def animate(
     max_frames: Annotated[int, typer.Option(help="At most this many records drawn.")] = 200,
 ) -> None:
     """Animate a run: drones with headings, links, target, arena, obstacles and a clock."""
-    from skyflock.record import load_trajectory
     from skyflock.viz.animate import animate as make
 
-    path = make(load_trajectory(run_dir / "trajectory.nc"), run_dir / f"animation.{fmt}",
+    path = make(files.read_run(run_dir), run_dir / f"animation.{fmt}",
                 links, fps, max_frames)  # fmt: skip
     typer.echo(f"animation: {path}")
 

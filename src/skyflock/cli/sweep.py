@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from skyflock.cli.files import read_manifest
 from skyflock.errors import ConfigError
 
 ACTIONS = ("status", "table", "plot")
@@ -38,6 +39,13 @@ def _declares_sweep(path: str) -> bool:
         return False
 
 
+def sweep_folder(directory: Path) -> None:
+    """Raise a FileError unless ``directory`` holds a readable sweep manifest."""
+    from skyflock.sweep import store
+
+    read_manifest(directory, store.MANIFEST, "a sweep", lambda _: store.load(directory))
+
+
 def progress_bar():
     """A rich progress bar; returns (context manager, callback for status counts)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -64,6 +72,7 @@ def main(what: str | None, directory: Path | None, **options) -> None:
     if what in ACTIONS:
         if directory is None:
             raise ConfigError(f"sweep {what}", None, "a sweep directory")
+        sweep_folder(directory)
         if what == "status":
             counts = store.status(directory)
             typer.echo("  ".join(f"{k} {v}" for k, v in counts.items()))
@@ -82,6 +91,7 @@ def main(what: str | None, directory: Path | None, **options) -> None:
     bar, update = progress_bar()
     with bar:
         if options["resume"] is not None:
+            sweep_folder(options["resume"])
             counts = resume(options["resume"], progress=update, **run_opts)
         else:
             if what is None or options["out"] is None:

@@ -6,6 +6,7 @@ names the field, the value and what is allowed.
 
 from __future__ import annotations
 
+import os
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -18,7 +19,7 @@ from skyflock.config.controllers import CONTROLLERS
 from skyflock.config.rules import bounds
 from skyflock.config.schema import Scenario
 from skyflock.config.sections import expand_section_presets
-from skyflock.errors import ConfigError
+from skyflock.errors import ConfigError, FileError
 
 PRESET_PACKAGE = "skyflock.config.presets"
 
@@ -45,6 +46,8 @@ def read_source(source: str | Path) -> dict[str, Any]:
             text = path.read_text(encoding="utf-8")
         except UnicodeDecodeError:
             raise ConfigError("scenario", str(source), "a UTF-8 TOML file") from None
+        except OSError as exc:
+            raise FileError(path, f"cannot read the scenario ({os.strerror(exc.errno)})") from exc
     else:
         name = str(source)
         if name not in presets:
