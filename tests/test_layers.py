@@ -8,7 +8,7 @@ Floors, low to high (README, "Development"; issue 12):
     3  sim, extend                                the simulator and the kernel API of controllers
     4  metrics, analysis                          functions of trajectories; closed forms
     5  viz, api, runner, testing                  figures; simulate(); a run's folder
-    6  sweep, optimize                            many runs on Dask
+    6  sweep, optimize, viewer                    many runs on Dask; the browser viewer
     7  experiments                                the paper's figures and the theory checks
     8  cli                                        the command line
 
@@ -48,7 +48,7 @@ FLOORS = {
     "sim": 3, "extend": 3,  # extend: what an outside controller imports (config, sim kernels)
     "metrics": 4, "analysis": 4,
     "viz": 5, "api": 5, "runner": 5, "testing": 5,
-    "sweep": 6, "optimize": 6,
+    "sweep": 6, "optimize": 6, "viewer": 6,  # viewer: pages of runs and of a sweep's tasks
     "experiments": 7,
     "cli": 8,
 }  # fmt: skip
@@ -246,7 +246,7 @@ def test_reading_trajectories_loads_neither_numba_nor_the_simulator(code):
 def test_help_of_every_command_loads_nothing_heavy():
     """The CLI is thin: ``skyflock [COMMAND] --help`` loads no numba, xarray or matplotlib."""
     commands = ["", "run", "presets", "sweep", "optimize", "experiment", "experiment list",
-                "experiment run", "validate", "plot", "animate"]  # fmt: skip
+                "experiment run", "validate", "plot", "animate", "view"]  # fmt: skip
     code = (
         "from skyflock.cli import app\n"
         f"for command in {commands!r}:\n"

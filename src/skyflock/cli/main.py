@@ -134,12 +134,13 @@ def sweep(
         str | None,
         typer.Argument(
             help="Base scenario (preset or TOML), a sweep TOML with a [sweep] table, or "
-            "status | table | plot."
+            "status | table | plot | view."
         ),
     ] = None,
     directory: Annotated[
-        Path | None, typer.Argument(help="Sweep directory (status, table, plot).")
+        Path | None, typer.Argument(help="Sweep directory (status, table, plot, view).")
     ] = None,
+    task: Annotated[str | None, typer.Argument(help="view: the task id.")] = None,
     set_: SetOption = None,
     grid: Annotated[
         list[str] | None,
@@ -179,7 +180,7 @@ def sweep(
     main(what, directory, sets=set_ or [], grids=grid or [], lists=values or [],
          randoms=random or [], lhs=lhs or [], samples=samples, replicates=replicates, seed=seed,
          out=out, resume=resume, workers=workers, scheduler=scheduler, batch=batch,
-         trajectories=trajectories, x=x, y=y)  # fmt: skip
+         trajectories=trajectories, x=x, y=y, task=task)  # fmt: skip
 
 
 @app.command()
@@ -326,6 +327,11 @@ def animate(
     path = make(files.read_run(run_dir), run_dir / f"animation.{fmt}",
                 links, fps, max_frames)  # fmt: skip
     typer.echo(f"animation: {path}")
+
+
+from skyflock.cli.view import view  # noqa: E402 (skyflock view, in its own module)
+
+app.command()(_user_errors(view))
 
 
 def default_out_dir(scenario: str, seed: int) -> Path:

@@ -10,7 +10,7 @@ import typer
 from skyflock.cli.files import read_manifest
 from skyflock.errors import ConfigError
 
-ACTIONS = ("status", "table", "plot")
+ACTIONS = ("status", "table", "plot", "view")
 
 
 def build(base: str, sets: list[str], grids: list[str], lists: list[str], randoms: list[str],
@@ -65,7 +65,8 @@ def progress_bar():
 
 
 def main(what: str | None, directory: Path | None, **options) -> None:
-    """Dispatch ``skyflock sweep BASE ...``, ``--resume DIR``, ``status|table|plot DIR``."""
+    """Dispatch ``skyflock sweep BASE ...``, ``--resume DIR``, ``status|table|plot DIR``,
+    ``view DIR TASK_ID``."""
     from skyflock.sweep import aggregate, store
     from skyflock.sweep.launch import resume, run_sweep
 
@@ -81,6 +82,8 @@ def main(what: str | None, directory: Path | None, **options) -> None:
         elif what == "table":
             wanted = options["y"].split(",") if options["y"] else None
             _print_table(directory, wanted)
+        elif what == "view":
+            view_task(directory, options.get("task"))
         else:
             x, y = options["x"], options["y"]
             if not x or not y:
@@ -112,6 +115,20 @@ def main(what: str | None, directory: Path | None, **options) -> None:
     typer.echo("  ".join(f"{k} {v}" for k, v in counts.items()))
     if counts["failed"]:
         raise typer.Exit(code=1)
+
+
+def view_task(directory: Path, task_id: str | None) -> None:
+    """``skyflock sweep view DIR TASK_ID``: the viewer of one task (re-simulated from its seed
+    when the sweep kept no trajectories)."""
+    from skyflock.cli.view import show
+    from skyflock.viewer.sweep_task import write_task_viewer
+
+    if not task_id:
+        raise ConfigError("sweep view", None, "a task id (see DIR/sweep.json or `sweep table`)")
+    page, rerun = write_task_viewer(directory, task_id)
+    if rerun:
+        typer.echo(f"{task_id}: no kept trajectory (sweep without --trajectories): simulated again")
+    show(page)
 
 
 TABLE_METRICS = ("phi_corr", "phi_vel", "min_distance_run", "collision_events_total",
