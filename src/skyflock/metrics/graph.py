@@ -2,16 +2,21 @@
 
 Clusters are the connected components of the graph whose edges are the pairs of active
 agents closer than a radius (default: the communication range), found by union-find over
-the cell-list pairs in one pass that stores nothing: O(N k) per snapshot, never O(N^2).
+the cell-list pairs in one pass that stores no pair: O(N k) per snapshot, never O(N^2). The
+pass reads the agents in cell order (a copy of the positions, O(N)), so that at N = 10^6 a
+snapshot costs under a second instead of several (docs/performance.md, issue 13).
 """
 
 from __future__ import annotations
+
+import itertools
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import xarray as xr
 
 from skyflock.geometry.jit import kernel
-from skyflock.geometry.neighbors import build_grid, candidates, separation2
+from skyflock.geometry.neighbors import build_grid, scan_range, wrap_delta
 from skyflock.record import Trajectory, scenario_of
 
 
@@ -58,34 +63,90 @@ def components(n, ii, jj):
     return _labels(parent)
 
 
-@kernel
-def _snapshot_stats(pos, vel, active, radius, period, out_i, out_f):
-    """Graph metrics of one snapshot into out_i (4,) and out_f (4,); see graph_metrics."""
+@kernel(nogil=True)
+def _scan_pairs(pos, active, radius, period):
+    """Every pair of active agents within ``radius`` (m), each seen once, in cell order.
+
+    Returns (rank, parent, nn, closest): the position (N,) of each agent in the cell order
+    (-1 if inactive); the union-find forest (M,) over the M active agents in that order;
+    each one's nearest-neighbour distance (M,) in m (inf: nobody within ``radius``); the
+    smallest pair distance (inf: no pair).
+
+    The agents are copied in cell order and each pair of neighbouring cells is visited
+    once, from the lower flat cell index, so the scan reads memory in sequence (at
+    N = 10^6 a scan in agent order waits on cache misses most of its time). Distances are
+    ``separation2``'s arithmetic written on scalars (a row slice per pair costs more than
+    the distance); a - b and b - a give the same square, so each distance is the number
+    ``pairs_within`` gives, except at an exact half-box tie of a periodic axis, which is
+    farther than ``radius`` (< period / 2) either way.
+    """
     n, dim = pos.shape
-    # one pass over the cell-list pairs: union-find and nearest neighbours, nothing stored
-    grid = build_grid(pos, active, radius, 4 * n + 64, period)
-    cand = np.empty(n, np.int64)
-    parent = np.arange(n)
-    nn = np.empty(n)
-    for i in range(n):
-        nn[i] = np.inf
+    _, _, dims, start, order, reach, _ = build_grid(pos, active, radius, 4 * n + 64, period)
+    m = order.shape[0]
+    rank = np.full(n, -1, np.int64)
+    cell_pos = np.empty((m, dim))
+    for s in range(m):
+        rank[order[s]] = s
+        for a in range(dim):
+            cell_pos[s, a] = pos[order[s], a]
+    parent = np.arange(m)
+    nn = np.full(m, np.inf)
     closest = np.inf
-    for i in range(n):
-        if not active[i]:
+    wrap = period > 0.0
+    nz = dims[2] if dim == 3 else 1
+    for c in range(start.shape[0] - 1):
+        if start[c] == start[c + 1]:
             continue
-        for t in range(candidates(pos[i], i, grid, cand)):
-            j = cand[t]
-            if j > i:
-                r = np.sqrt(separation2(pos[i], pos[j], period))
-                if r <= radius:
-                    _union(parent, i, j)
-                    nn[i] = min(nn[i], r)
-                    nn[j] = min(nn[j], r)
-                    closest = min(closest, r)
-    labels = _labels(parent)
+        cz, cy, cx = c % nz, (c // nz) % dims[1], c // (nz * dims[1])
+        x_lo, x_hi = scan_range(cx, reach, dims[0], wrap)
+        y_lo, y_hi = scan_range(cy, reach, dims[1], wrap)
+        for gx in range(x_lo, x_hi + 1):
+            for gy in range(y_lo, y_hi + 1):
+                for z in range(max(cz - reach, 0), min(cz + reach, nz - 1) + 1):
+                    c2 = ((gx % dims[0]) * dims[1] + gy % dims[1]) * nz + z
+                    if c2 < c:
+                        continue
+                    for s in range(start[c], start[c + 1]):
+                        root_s = _find(parent, s)
+                        for u in range(start[c2] if c2 > c else s + 1, start[c2 + 1]):
+                            r2 = 0.0
+                            for a in range(dim):
+                                d = wrap_delta(cell_pos[s, a] - cell_pos[u, a], a, period)
+                                r2 += d * d
+                            r = np.sqrt(r2)
+                            if r <= radius:
+                                nn[s] = min(nn[s], r)
+                                nn[u] = min(nn[u], r)
+                                closest = min(closest, r)
+                                root_u = _find(parent, u)
+                                if root_u != root_s:  # link the larger root under the smaller
+                                    parent[max(root_s, root_u)] = min(root_s, root_u)
+                                    root_s = min(root_s, root_u)
+    return rank, parent, nn, closest
+
+
+@kernel(nogil=True)
+def _snapshot_stats(pos, vel, active, radius, period, out_i, out_f):
+    """Graph metrics of one snapshot into out_i (4,) and out_f (4,); see graph_metrics.
+
+    Clusters are numbered by their first member in agent order and every sum runs in
+    agent order, so the numbers do not depend on how the pairs were scanned.
+    """
+    n, dim = pos.shape
+    rank, parent, nn_cell, closest = _scan_pairs(pos, active, radius, period)
+    labels = np.empty(n, np.int64)
+    root_label = np.full(parent.shape[0], -1, np.int64)
     n_lab = 0
     for i in range(n):
-        n_lab = max(n_lab, labels[i] + 1)
+        if rank[i] < 0:  # inactive: a label of its own that nothing counts
+            labels[i] = n_lab
+            n_lab += 1
+            continue
+        r = _find(parent, rank[i])
+        if root_label[r] < 0:
+            root_label[r] = n_lab
+            n_lab += 1
+        labels[i] = root_label[r]
     sizes = np.zeros(n_lab, np.int64)
     moving = np.zeros(n_lab, np.int64)  # members with a heading (|v| > 0)
     sums = np.zeros((n_lab, dim))
@@ -115,12 +176,13 @@ def _snapshot_stats(pos, vel, active, radius, period, out_i, out_f):
     n_disc, nn_sum, nn_max, n_nn = 0, 0.0, 0.0, 0
     for i in range(n):
         if active[i]:
-            if np.isinf(nn[i]):
+            nn = nn_cell[rank[i]]
+            if np.isinf(nn):
                 n_disc += 1
             else:
                 n_nn += 1
-                nn_sum += nn[i]
-                nn_max = max(nn_max, nn[i])
+                nn_sum += nn
+                nn_max = max(nn_max, nn)
     out_i[0], out_i[1], out_i[2], out_i[3] = (
         n_clusters,
         smallest if n_clusters else 0,
@@ -134,18 +196,21 @@ def _snapshot_stats(pos, vel, active, radius, period, out_i, out_f):
     return n_active
 
 
-@kernel
-def _all_snapshots(pos, vel, active, radius, period):
-    n_t = pos.shape[0]
-    out_i = np.zeros((n_t, 4), np.int64)
-    out_f = np.full((n_t, 4), np.nan)
-    for t in range(n_t):
+@kernel(nogil=True)
+def _snapshots(pos, vel, active, radius, period, out_i, out_f):
+    """Graph metrics of the records (T, N, D) into out_i (T, 4) and out_f (T, 4)."""
+    for t in range(pos.shape[0]):
         _snapshot_stats(pos[t], vel[t], active[t], radius, period, out_i[t], out_f[t])
-    return out_i, out_f
+
+
+THREADED_MIN_AGENTS = 2000  # records go to threads from this many agents (one per thread)
 
 
 def graph_metrics(
-    traj: Trajectory, radius: float | None = None, period: float | None = None
+    traj: Trajectory,
+    radius: float | None = None,
+    period: float | None = None,
+    threads: int | None = None,
 ) -> xr.Dataset:
     """Per-time cluster and neighbour-distance metrics of the active agents.
 
@@ -155,19 +220,35 @@ def graph_metrics(
     cluster), ``min_distance``, ``nn_mean``, ``nn_max`` (nearest-neighbour distances in
     m, over agents with a neighbour within ``radius``; NaN when none has one). Distances
     are minimum-image in a periodic box of side ``period`` (m). ``radius`` and ``period``
-    default to the run's comms.range and arena.
+    default to the run's comms.range and arena. From THREADED_MIN_AGENTS agents the
+    records are split over ``threads`` threads (default: $SKYFLOCK_THREADS or the usable
+    cores); each record is computed alone, so the numbers do not depend on it.
     """
     if radius is None:
         radius = scenario_of(traj).comms.range
     if period is None:
         period = scenario_of(traj).arena.period
-    out_i, out_f = _all_snapshots(
-        np.ascontiguousarray(traj.pos.values),
-        np.ascontiguousarray(traj.vel.values),
-        np.ascontiguousarray(traj.active.values),
-        float(radius),
-        float(period),
-    )
+    pos = np.ascontiguousarray(traj.pos.values)
+    vel = np.ascontiguousarray(traj.vel.values)
+    active = np.ascontiguousarray(traj.active.values)
+    n_t = pos.shape[0]
+    out_i = np.zeros((n_t, 4), np.int64)
+    out_f = np.full((n_t, 4), np.nan)
+    if threads is None and pos.shape[1] >= THREADED_MIN_AGENTS and n_t > 1:
+        from skyflock.sim.run import default_threads
+
+        threads = default_threads()
+    blocks = np.linspace(0, n_t, min(threads or 1, n_t) + 1).astype(np.int64)
+    args = (float(radius), float(period))
+    if len(blocks) == 2:
+        _snapshots(pos, vel, active, *args, out_i, out_f)
+    else:
+        with ThreadPoolExecutor(max_workers=len(blocks) - 1) as pool:
+            jobs = [pool.submit(_snapshots, pos[a:b], vel[a:b], active[a:b], *args,
+                                out_i[a:b], out_f[a:b])
+                    for a, b in itertools.pairwise(blocks)]  # fmt: skip
+            for job in jobs:
+                job.result()
     ints = ("n_clusters", "min_cluster_size", "largest_cluster", "n_disconnected")
     floats = ("phi_corr_cluster", "min_distance", "nn_mean", "nn_max")
     data = {k: ("time", out_i[:, c]) for c, k in enumerate(ints)}
@@ -176,9 +257,3 @@ def graph_metrics(
     for k in ("min_distance", "nn_mean", "nn_max"):
         ds[k].attrs["units"] = "m"
     return ds
-
-
-def unit_vectors(v: np.ndarray) -> np.ndarray:
-    """Rows of ``v`` (..., D) scaled to unit length; zero rows stay zero."""
-    norm = np.linalg.norm(v, axis=-1, keepdims=True)
-    return np.divide(v, norm, out=np.zeros_like(v), where=norm > 0)

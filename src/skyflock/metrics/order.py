@@ -10,8 +10,45 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from skyflock.metrics.graph import unit_vectors
+from skyflock.geometry.jit import kernel
 from skyflock.record import Trajectory, scenario_of
+
+
+@kernel(nogil=True)
+def heading_sums(vel, active):
+    """One pass over the velocities (T, N, D) in m/s and active flags (T, N).
+
+    Returns, per record: active agents (T,), active agents that move (T,, |v| > 0), the sum
+    of their speeds (T,) in m/s and the sum of their unit velocities (T, D). Sums run in
+    agent order, which is numpy's order for the unit vectors (a strided axis), so
+    ``phi_corr`` and ``vicsek_order`` are the numbers of a numpy version to the last bit;
+    the speed sum differs from numpy's pairwise sum by rounding only (~1e-16 relative).
+    """
+    n_t, n, dim = vel.shape
+    count = np.zeros(n_t, np.int64)
+    moving = np.zeros(n_t, np.int64)
+    speed = np.zeros(n_t)
+    unit = np.zeros((n_t, dim))
+    for t in range(n_t):
+        for i in range(n):
+            if not active[t, i]:
+                continue
+            count[t] += 1
+            norm = 0.0
+            for a in range(dim):
+                norm += vel[t, i, a] * vel[t, i, a]
+            norm = np.sqrt(norm)
+            speed[t] += norm
+            if norm > 0.0:
+                moving[t] += 1
+                for a in range(dim):
+                    unit[t, a] += vel[t, i, a] / norm
+    return count, moving, speed, unit
+
+
+def _headings(traj: Trajectory):
+    return heading_sums(np.ascontiguousarray(traj.vel.values),
+                        np.ascontiguousarray(traj.active.values))  # fmt: skip
 
 
 def _active_count(traj: Trajectory) -> np.ndarray:
@@ -20,10 +57,9 @@ def _active_count(traj: Trajectory) -> np.ndarray:
 
 def phi_vel(traj: Trajectory) -> xr.DataArray:
     """Mean speed of the active agents, in m/s."""
-    speed = np.linalg.norm(traj.vel.values, axis=-1)
-    act = traj.active.values
+    count, _, speed, _ = _headings(traj)
     with np.errstate(invalid="ignore"):
-        val = (speed * act).sum(axis=1) / _active_count(traj)
+        val = speed / count
     return xr.DataArray(val, coords={"time": traj.time}, attrs={"units": "m/s"})
 
 
@@ -33,9 +69,9 @@ def vicsek_order(traj: Trajectory) -> xr.DataArray:
     1 for a perfectly aligned flock, about sqrt(pi / (4 N)) for independent uniform
     headings in 2-D (dimensionless). Agents without a heading count in N.
     """
-    u = unit_vectors(traj.vel.values) * traj.active.values[..., None]
+    count, _, _, unit = _headings(traj)
     with np.errstate(invalid="ignore"):
-        val = np.linalg.norm(u.sum(axis=1), axis=-1) / _active_count(traj)
+        val = np.sqrt((unit**2).sum(axis=-1)) / count
     return xr.DataArray(val, coords={"time": traj.time})
 
 
@@ -45,31 +81,47 @@ def phi_corr(traj: Trajectory) -> xr.DataArray:
     Computed in O(N) as (|sum_i u_i|^2 - N) / (N (N - 1)) with u_i the unit velocities;
     N counts the active agents that move (a zero velocity has no direction).
     """
-    u = unit_vectors(traj.vel.values) * traj.active.values[..., None]
-    n = (np.abs(u).sum(axis=-1) > 0).sum(axis=1)  # agents with a heading (|v| > 0)
-    s2 = (u.sum(axis=1) ** 2).sum(axis=-1)
+    _, n, _, unit = _headings(traj)
+    s2 = (unit**2).sum(axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         val = np.where(n > 1, (s2 - n) / (n * (n - 1)), np.nan)
     return xr.DataArray(val, coords={"time": traj.time})
 
 
-def outside_distance(pos: np.ndarray, shape: str, size: float) -> np.ndarray:
-    """Horizontal distance (m) of each position (..., D) outside the arena (0 inside)."""
-    half = 0.5 * size
-    if shape == "square":
-        excess = np.clip(np.abs(pos[..., :2]) - half, 0.0, None)
-        return np.linalg.norm(excess, axis=-1)
-    if shape == "circle":
-        return np.clip(np.linalg.norm(pos[..., :2], axis=-1) - half, 0.0, None)
-    return np.zeros(pos.shape[:-1])
+SHAPES = {"square": 1, "circle": 2}  # arena shapes with an outside (0: none, periodic)
+
+
+@kernel(nogil=True)
+def outside_sums(pos, active, shape, half):
+    """Sum (T,) in m over the active agents of the horizontal distance outside the arena:
+    shape 1 (square of half side ``half``): |(max(|x| - half, 0), max(|y| - half, 0))|,
+    the distance to the square, corners included; shape 2 (circle of radius ``half``):
+    max(rho - half, 0); any other shape: 0."""
+    n_t, n, _ = pos.shape
+    out = np.zeros(n_t)
+    if shape != 1 and shape != 2:
+        return out
+    for t in range(n_t):
+        for i in range(n):
+            if not active[t, i]:
+                continue
+            x, y = pos[t, i, 0], pos[t, i, 1]
+            if shape == 1:
+                ex, ey = max(abs(x) - half, 0.0), max(abs(y) - half, 0.0)
+                out[t] += np.sqrt(ex * ex + ey * ey)
+            else:
+                out[t] += max(np.sqrt(x * x + y * y) - half, 0.0)
+    return out
 
 
 def phi_wall(traj: Trajectory) -> xr.DataArray:
     """Mean distance of the active agents outside the arena, in m (0 without an arena)."""
     arena = scenario_of(traj).arena
-    out = outside_distance(traj.pos.values, arena.shape, arena.size) * traj.active.values
+    total = outside_sums(np.ascontiguousarray(traj.pos.values),
+                         np.ascontiguousarray(traj.active.values),
+                         SHAPES.get(arena.shape, 0), 0.5 * arena.size)  # fmt: skip
     with np.errstate(invalid="ignore"):
-        val = out.sum(axis=1) / _active_count(traj)
+        val = total / _active_count(traj)
     return xr.DataArray(val, coords={"time": traj.time}, attrs={"units": "m"})
 
 
