@@ -4,7 +4,12 @@ tests/test_viewer_browser.py drives the page in Chromium)."""
 from __future__ import annotations
 
 import json
+import os
+import queue
 import re
+import signal
+import subprocess
+import sys
 import threading
 import urllib.error
 import urllib.request
@@ -280,3 +285,29 @@ def test_sweep_view_of_an_unknown_task(sweep_dir):
 
 def test_json_of_the_page_has_no_nan(doc):
     json.dumps(doc, allow_nan=False)  # null for NaN: the browser's JSON.parse accepts it
+
+
+def test_run_view_writes_the_page_and_serves_it(tmp_path):
+    """``skyflock run --view``: after the run, view.html is written and served on 127.0.0.1
+    until Ctrl-C (no display here, so no browser is opened)."""
+    out = tmp_path / "run"
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    cmd = [sys.executable, "-m", "skyflock.cli", "run", "tiny", "--set", "run.duration=2",
+           "--out", str(out), "--quiet", "--view"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env | {"PYTHONUNBUFFERED": "1"})  # fmt: skip
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout], daemon=True).start()
+    try:
+        seen = []
+        while not seen or not seen[-1].startswith("serving:"):
+            seen.append(lines.get(timeout=300))  # a guard against a hang, not a speed limit
+        assert f"view: {out / 'view.html'}" in "".join(seen)
+        url = seen[-1].split()[1]
+        assert url.startswith("http://127.0.0.1:")
+        with urllib.request.urlopen(url, timeout=10) as reply:
+            assert reply.read() == (out / "view.html").read_bytes()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=60)
+    assert proc.returncode == 0

@@ -315,3 +315,29 @@ def test_two_runs_play_on_one_clock(pages, open_page):
                 view.doc["runs"]]  # fmt: skip
     assert frame["records"] == expected
     assert view.errors == []
+
+
+def test_a_page_written_by_another_tool(tmp_path, open_page):
+    """The documented format with float32 positions, no series and no skyflock run."""
+    from skyflock.viewer.page import render
+
+    pos = np.array([[[0.0, 0.0], [10.0, 0.0]], [[0.0, 5.0], [10.0, 5.0]]])
+    vel = np.array([[[0.0, 1.0], [0.0, 1.0]]] * 2)
+    run = {"name": "hand-made", "dims": 2, "agents": 2, "records": 2, "time": [0.0, 5.0],
+           "complete": True, "seed": 0, "controller": "none", "speed_max": 1.0,
+           "scenario": "", "arena": {"shape": "none", "size": 1.0}, "period": 0.0,
+           "obstacles": [], "mission": {"kind": "none", "target": [0, 0], "radius": 0,
+                                        "waypoints": []},
+           "target": None, "comms_range": 3.0, "faults": {"agents": [], "start": 0.0},
+           "series": []}  # fmt: skip
+    run["arrays"] = {"pos": payload.blob(pos, "float32"), "vel": payload.blob(vel, "float32"),
+                     "status": payload.blob(np.zeros((2, 2)), "uint8"),
+                     "cluster": payload.blob(np.zeros((2, 2)), "uint16")}  # fmt: skip
+    path = tmp_path / "hand.html"
+    path.write_text(render(payload.document([run]), "hand-made"))
+    view = open_page(path)
+    view.set_range("#slider", 5.0)
+    points, pixels = drone_pixels(view, 0, "top", 1)
+    assert all(p != WHITE for p in pixels)
+    assert view.pixel(0, "top", list(points.mean(axis=0))) == WHITE  # between the two
+    assert view.errors == []

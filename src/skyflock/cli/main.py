@@ -98,6 +98,9 @@ def run(
     set_: SetOption = None,
     out: Annotated[Path | None, typer.Option(help="Output folder (default: under runs/).")] = None,
     quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
+    view: Annotated[
+        bool, typer.Option(help="Then write view.html and serve it on 127.0.0.1 (docs/viewer.md).")
+    ] = False,
 ) -> None:
     """Run one scenario; write trajectory.nc, metrics.json and overview.png."""
     from skyflock.config import load_scenario
@@ -109,6 +112,10 @@ def run(
     _print_summary(summary)
     for label, path in paths.items():
         typer.echo(f"{label:>10}: {path}")
+    if view:
+        from skyflock.cli.view import view as view_run
+
+        view_run([paths["trajectory"].parent], serve=True)
 
 
 @app.command()

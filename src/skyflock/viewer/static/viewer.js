@@ -80,8 +80,14 @@
   function extentOf(run) {
     const b = run.arrays.pos, lo = [], hi = [];
     for (let a = 0; a < run.D; a++) {
-      lo.push(b.offset[a] - b.scale[a] * 32767);
-      hi.push(b.offset[a] + b.scale[a] * 32767);
+      if (b.offset) {
+        lo.push(b.offset[a] - b.scale[a] * 32767);
+        hi.push(b.offset[a] + b.scale[a] * 32767);
+        continue;
+      }
+      let l = Infinity, h = -Infinity; // float32 positions: their range
+      for (let j = a; j < run.pos.length; j += run.D) { l = Math.min(l, run.pos[j]); h = Math.max(h, run.pos[j]); }
+      lo.push(isFinite(l) ? l : -1); hi.push(isFinite(h) ? h : 1);
     }
     if (run.target) {
       for (const p of run.target) {
@@ -595,6 +601,8 @@
 
   function drawSeriesBackground() {
     const keys = seriesKeys(), w = seriesCanvas.cssW, h = seriesCanvas.cssH;
+    seriesCanvas.parentElement.hidden = !keys.length;
+    if (!keys.length) return;
     const img = document.createElement("canvas");
     img.width = seriesCanvas.width; img.height = seriesCanvas.height;
     const ctx = img.getContext("2d");
@@ -650,7 +658,7 @@
   }
 
   function drawSeries() {
-    if (!seriesImage) return;
+    if (!seriesImage || !seriesCanvas.width || !seriesCanvas.height) return;
     const ctx = seriesCanvas.getContext("2d"), w = seriesCanvas.cssW, h = seriesCanvas.cssH;
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.drawImage(seriesImage, 0, 0);
