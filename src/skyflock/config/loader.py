@@ -10,7 +10,7 @@ import os
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args, get_origin
 
 import tomli_w
 from pydantic import BaseModel, ValidationError
@@ -150,13 +150,21 @@ def _model_at(loc: list[str], data: dict[str, Any]) -> type[BaseModel] | None:
             node = node.get("controller", {})
             continue
         info = model.model_fields.get(part)
-        if info is None or not isinstance(info.annotation, type):
+        inner = _section_type(info.annotation) if info is not None else None
+        if inner is None:
             return None
-        if not issubclass(info.annotation, BaseModel):
-            return None
-        model = info.annotation
+        model = inner
         node = node.get(part, {}) if isinstance(node, dict) else {}
     return model
+
+
+def _section_type(annotation: Any) -> type[BaseModel] | None:
+    """The model of a section field, or of the items of a tuple of sections (obstacles)."""
+    if get_origin(annotation) is tuple and get_args(annotation):
+        annotation = get_args(annotation)[0]
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    return None
 
 
 def _known_keys(loc: list[str], data: dict[str, Any]) -> list[str]:

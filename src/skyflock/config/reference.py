@@ -70,6 +70,55 @@ CROSS_RULES = (
     "of the machine's memory.",
 )
 
+EXIT_CODES = (
+    "| exit code | what happened | what is printed |",
+    "|---|---|---|",
+    "| 0 | success | the command's output |",
+    "| 2 | a user error: something in the command line, the scenario or the files given that "
+    "you can fix | one line on stderr, `error: <field or path>: <cause>`; `skyflock --debug "
+    "COMMAND ...` prints the traceback before it |",
+    "| 1 | a bug in skyflock or in an outside controller; also `skyflock sweep` when some of "
+    "its tasks failed (listed by `skyflock sweep status`) | Python's traceback |",
+)
+
+ERRORS = (
+    "\n## Errors and exit codes\n\n"
+    + "\n".join(EXIT_CODES)
+    + """
+
+User errors (exit code 2, one line):
+
+- a scenario value: an unknown key, a wrong type, a value out of range, a cross-field rule
+  above (the message names the dotted key, the value and what is allowed), and the rules
+  checked when the run starts; a scenario file that does not exist, cannot be read, is not
+  UTF-8 or not TOML; an unknown preset; a `--set`, `--grid` or other option of the wrong
+  form;
+- an output folder (`run --out`, the default under `runs/`, `experiment run --out`,
+  `sweep --out`, `optimize --out`) that cannot be created or written: no permission, a
+  read-only file system, a file in its way, a virtual file system such as `/proc`.
+  `skyflock run` checks its folder before it simulates;
+- a full disk or quota (ENOSPC, EDQUOT) while results are written; the message names the
+  file, or the output folder when the library that failed does not say which file;
+- any other operating-system error on a path the command was given, on a file inside it or
+  on a folder above it;
+- a run folder (`plot`, `animate`) that does not exist, is a file or holds no trajectory,
+  and a `trajectory.nc` that is not a skyflock trajectory: not NetCDF, truncated, another
+  program's NetCDF (no `pos`, `vel`, `active` or scenario), or a scenario this version
+  does not accept;
+- a sweep or optimisation folder (`sweep status|table|plot DIR`, `sweep --resume DIR`,
+  `optimize --resume DIR`) without a readable manifest (`sweep.json`, `optimize.json`);
+- a `--plugin` file or module that does not exist or does not define a controller.
+
+Everything else is a bug and keeps its traceback (exit code 1): an exception inside the
+simulator, the metrics or the figures, and an operating-system error on a file that skyflock
+chose itself (not a path given, nor a full disk). Hiding those would hide bugs. Two
+approximations: which operating-system error is the user's is decided by the path it names;
+and any error that the NetCDF readers raise on a `trajectory.nc` (OSError, ValueError,
+KeyError, AttributeError, TypeError) is reported as "not a skyflock trajectory", with the
+reader's own message in parentheses (`--debug` shows where it came from).
+"""
+)
+
 # keys whose schema field has no description
 FALLBACK = {"controller.name": "Selects the controller (see the cross-field rules)."}
 
@@ -139,7 +188,8 @@ def markdown() -> str:
             out.append(table(f"{section}.", model))
     out.append("\n## Cross-field rules\n")
     out.extend(f"- {rule}" for rule in CROSS_RULES)
-    return "\n".join(out) + "\n"
+    out.append(ERRORS)
+    return "\n".join(out)
 
 
 if __name__ == "__main__":

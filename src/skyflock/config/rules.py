@@ -171,6 +171,9 @@ def check_whole_steps(
 ) -> None:
     """Raise unless ``value`` is a whole number (>= ``minimum``) of steps of length ``dt``."""
     steps = value / dt
+    if not math.isfinite(steps):  # value / dt overflows: no whole number of steps exists
+        raise _CrossError(field, value, f"a whole multiple of {unit} = {dt} s (the ratio "
+                          "overflows)")  # fmt: skip
     if abs(steps - round(steps)) > 1e-6 or round(steps) < minimum:
         least = ", at least one" if minimum else ""
         raise _CrossError(field, value, f"a whole multiple of {unit} = {dt} s{least}")

@@ -444,7 +444,9 @@ class Mission(Section):
 class Run(Section):
     """Time stepping, recording and randomness."""
 
-    dt: float = Field(0.01, gt=0, le=1.0, description="Integration step, in s.")
+    dt: float = Field(
+        0.01, ge=1e-6, le=1.0, description="Integration step, in s (1 us to 1 s)."
+    )
     duration: float = Field(600.0, gt=0, description="Simulated time, in s.")
     seed: StrictInt = Field(0, ge=0, description="Root seed: it determines the whole run.")
     record_interval: float = Field(1.0, gt=0, description="Time between recorded snapshots, in s.")
