@@ -269,29 +269,31 @@ def test_colour_by_changes_the_drone_pixels(pages, open_page):
     assert all(p != q for p, q in zip(by_speed, by_status, strict=True))
 
 
-def test_links_appear_when_switched_on(pages, open_page):
-    view = open_page(pages["2d"])
-    view.set_range("#trail", 0)
-    view.set_range("#slider", 5.0)
-    run = view.doc["runs"][0]
-    pos = view.positions(0, 5)
-    points, _ = drone_pixels(view, 0, "top", 5)
-    # a pair within range whose midpoint is clear of every drone on screen
-    mid = None
+def link_midpoint(view: Page, k: int) -> list[float]:
+    """The screen midpoint of a pair within range at record k, clear of every drone."""
+    pos = view.positions(0, k)
+    points, _ = drone_pixels(view, 0, "top", k)
     for i in range(len(pos)):
         for j in range(i + 1, len(pos)):
-            if np.linalg.norm(pos[i] - pos[j]) < run["comms_range"]:
+            if np.linalg.norm(pos[i] - pos[j]) < view.doc["runs"][0]["comms_range"]:
                 m = (points[i] + points[j]) / 2
                 if np.min(np.hypot(*(points - m).T)) > 15:
-                    mid = m.tolist()
-                    break
-        if mid:
-            break
-    assert mid is not None
+                    return m.tolist()
+    raise AssertionError("no pair with a clear midpoint")
+
+
+@pytest.mark.parametrize("raster", ["off", "on"])
+def test_links_appear_when_switched_on(pages, open_page, raster):
+    view = open_page(pages["2d"])
+    view.js(f"window.skyflock.state.raster = '{raster}'")  # on: the many-drone drawing
+    view.set_range("#trail", 0)
+    view.set_range("#slider", 5.0)
+    mid = link_midpoint(view, 5)
     assert view.pixel(0, "top", mid) == WHITE
     view.page.check("#links")
     view.settle()
     assert view.pixel(0, "top", mid) != WHITE
+    assert view.errors == []
 
 
 def test_two_runs_play_on_one_clock(pages, open_page):

@@ -377,8 +377,8 @@
 
   // pairs (i < j) of flying drones within comms range at the frame on screen, by a cell list
   // over x-y (distances in all axes; minimum image in the periodic box)
-  function eachPair(run, visit) {
-    const N = run.N, D = run.D, cur = run.cur, r = run.comms_range, r2 = r * r, P = run.period;
+  function eachPair(run, cur, visit) {
+    const N = run.N, D = run.D, r = run.comms_range, r2 = r * r, P = run.period;
     const live = [];
     for (let i = 0; i < N; i++) if (run.curStatus[i] === 0) live.push(i);
     let lox = Infinity, loy = Infinity, hix = -Infinity, hiy = -Infinity;
@@ -427,21 +427,67 @@
     }
   }
 
+  // positions (N * D) at the record nearest to the time shown
+  function nearestRecord(run) {
+    const ND = run.N * run.D;
+    return run.pos.subarray(run.kNear * ND, (run.kNear + 1) * ND);
+  }
+
+  // the pairs (i, j) of flying drones within range at the nearest record, kept until it changes
+  function pairsNow(run) {
+    if (run.pairsK !== run.kNear) {
+      const list = [];
+      eachPair(run, nearestRecord(run), (i, j) => { list.push(i, j); });
+      run.pairs = Int32Array.from(list);
+      run.pairsK = run.kNear;
+    }
+    return run.pairs;
+  }
+
+  const LINK_RGB = [31, 119, 180], LINK_ALPHA = 0.35;
+
   function drawLinks(run, p, ctx, X, Y) {
-    const D = run.D, cur = run.cur, [ax, ay] = p.ax, P = run.period;
-    let n = 0;
-    ctx.strokeStyle = "rgba(31,119,180,0.35)";
+    const D = run.D, cur = run.cur, [ax, ay] = p.ax, P = run.period, pairs = pairsNow(run);
+    const seg = new Float32Array(pairs.length * 2);
+    for (let q = 0; q < pairs.length; q += 2) {
+      const i = pairs[q], j = pairs[q + 1], x = cur[i * D + ax], y = cur[i * D + ay];
+      let dx = cur[j * D + ax] - x, dy = cur[j * D + ay] - y;
+      if (P > 0) { dx -= P * Math.round(dx / P); if (ay < 2) dy -= P * Math.round(dy / P); }
+      seg[2 * q] = X(x); seg[2 * q + 1] = Y(y); seg[2 * q + 2] = X(x + dx); seg[2 * q + 3] = Y(y + dy);
+    }
+    if (usesRaster(run)) { rasterLines(p, ctx, seg); return; }
+    ctx.strokeStyle = "rgba(" + LINK_RGB.join(",") + "," + LINK_ALPHA + ")";
     ctx.lineWidth = 1;
     ctx.beginPath();
-    eachPair(run, (i, j) => {
-      let dx = cur[j * D + ax] - cur[i * D + ax], dy = cur[j * D + ay] - cur[i * D + ay];
-      if (P > 0) { dx -= P * Math.round(dx / P); if (ay < 2) dy -= P * Math.round(dy / P); }
-      const x = cur[i * D + ax], y = cur[i * D + ay];
-      ctx.moveTo(X(x), Y(y));
-      ctx.lineTo(X(x + dx), Y(y + dy));
-      if (++n % (4 * CHUNK) === 0) { ctx.stroke(); ctx.beginPath(); }
-    });
+    for (let t = 0; t < seg.length; t += 4) {
+      ctx.moveTo(seg[t], seg[t + 1]);
+      ctx.lineTo(seg[t + 2], seg[t + 3]);
+      if ((t / 4) % (4 * CHUNK) === 4 * CHUNK - 1) { ctx.stroke(); ctx.beginPath(); }
+    }
     ctx.stroke();
+  }
+
+  // segments (x0, y0, x1, y1 in CSS px) blended straight into the canvas pixels, one pixel wide
+  function rasterLines(p, ctx, seg) {
+    const W = p.canvas.width, H = p.canvas.height, img = ctx.getImageData(0, 0, W, H), d = img.data;
+    const k = 1 - LINK_ALPHA, r = LINK_RGB[0] * LINK_ALPHA, g = LINK_RGB[1] * LINK_ALPHA, b = LINK_RGB[2] * LINK_ALPHA;
+    for (let s = 0; s < seg.length; s += 4) {
+      const x0 = seg[s] * dpr, y0 = seg[s + 1] * dpr, x1 = seg[s + 2] * dpr, y1 = seg[s + 3] * dpr;
+      if (Math.max(x0, x1) < 0 || Math.min(x0, x1) >= W || Math.max(y0, y1) < 0 || Math.min(y0, y1) >= H) continue;
+      const n = Math.max(1, Math.ceil(Math.max(Math.abs(x1 - x0), Math.abs(y1 - y0))));
+      const sx = (x1 - x0) / n, sy = (y1 - y0) / n;
+      let x = x0, y = y0;
+      for (let t = 0; t <= n; t++, x += sx, y += sy) {
+        if (x < 0 || y < 0 || x >= W || y >= H) continue;
+        const o = ((y | 0) * W + (x | 0)) * 4;
+        d[o] = d[o] * k + r; d[o + 1] = d[o + 1] * k + g; d[o + 2] = d[o + 2] * k + b;
+      }
+    }
+    ctx.putImageData(img, 0, 0);
+  }
+
+  function usesRaster(run) {
+    return state.raster === "auto" ? run.N > RASTER_FROM : state.raster === "on";
   }
 
   // arrow of a drone at screen (x, y) heading (ux, uy) (unit), size s px: tip, then the base
@@ -501,7 +547,7 @@
   function drawDrones(run, p, ctx, X, Y) {
     const N = run.N, D = run.D, [ax, ay] = p.ax, cols = palette();
     const size = N > 3000 ? 5 : N > 500 ? 7 : 9;
-    const raster = state.raster === "auto" ? N > RASTER_FROM : state.raster === "on";
+    const raster = usesRaster(run);
     colourIndices(run);
     // drones sorted into their colour buckets: one colour at a time
     const counts = new Int32Array(cols.length + 1);
@@ -774,7 +820,7 @@
   }
 
   function neighbours(run, i) {
-    const N = run.N, D = run.D, cur = run.cur, r2 = run.comms_range ** 2, P = run.period;
+    const N = run.N, D = run.D, cur = nearestRecord(run), r2 = run.comms_range ** 2, P = run.period;
     let n = 0;
     for (let j = 0; j < N; j++) {
       if (j === i || run.curStatus[j] !== 0) continue;
