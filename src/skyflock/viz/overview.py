@@ -1,4 +1,8 @@
-"""The run overview figure: trajectories coloured by time, order parameters, distances."""
+"""The run overview figure: trajectories coloured by time, order parameters, distances.
+
+Above viz.sample.MAX_TRAJECTORIES drones the trajectories are a sample over a density image
+of all drones (the rule is in ``skyflock.viz.sample``), and a caption says so.
+"""
 
 from __future__ import annotations
 
@@ -14,6 +18,14 @@ from matplotlib.collections import LineCollection
 
 from skyflock.metrics import add_time_series
 from skyflock.record import Trajectory, scenario_of
+from skyflock.viz.sample import (
+    DENSITY_BINS,
+    DENSITY_RECORDS,
+    count_text,
+    density,
+    evenly_spaced,
+    sample_note,
+)
 from skyflock.viz.style import styled
 
 
@@ -53,7 +65,7 @@ def overview(traj: Trajectory, path: str | Path | None = None):
     ax_dist.grid(alpha=0.3)
     _fleet(fig.add_subplot(grid[2, 1], sharex=ax_order), traj)
     fig.suptitle(
-        f"skyflock: {sc.swarm.count} drones, {sc.controller.name}, "
+        f"skyflock: {count_text(sc.swarm.count)} drones, {sc.controller.name}, "
         f"delay {sc.comms.delay:g} s, range {sc.comms.range:g} m, seed {sc.run.seed}"
     )
     if path is not None:
@@ -100,15 +112,22 @@ def draw_environment(ax, sc) -> None:
 
 
 def _trajectories(ax, traj: Trajectory, sc) -> None:
-    pos = traj.pos.values[..., :2]
+    """Trajectories coloured by time and final velocities of every drone, or above
+    viz.sample.MAX_TRAJECTORIES of its evenly spaced sample over the density of all drones,
+    with a caption that says so."""
+    n = traj.sizes["agent"]
+    shown = evenly_spaced(n)
+    pos = traj.pos.values[:, shown, :2]
     t = traj.time.values
     norm = plt.Normalize(t[0], t[-1])
+    if shown.size < n:
+        _density(ax, traj)
     for i in range(pos.shape[1]):
         seg = np.stack([pos[:-1, i], pos[1:, i]], axis=1)
         lc = LineCollection(seg, cmap="viridis", norm=norm, linewidths=0.5, alpha=0.5)
         lc.set_array(t[1:])
         ax.add_collection(lc)
-    vel = traj.vel.values[-1, :, :2]
+    vel = traj.vel.values[-1, shown, :2]
     ax.quiver(pos[-1, :, 0], pos[-1, :, 1], vel[:, 0], vel[:, 1], color="black", zorder=3,
               angles="xy", scale_units="inches", scale=25, width=0.003,
               label="final position and velocity")  # fmt: skip
@@ -126,3 +145,34 @@ def _trajectories(ax, traj: Trajectory, sc) -> None:
     ax.set_title("Trajectories (colour: time)")
     ax.legend(loc="upper right", fontsize=9)
     plt.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, label="time (s)")
+    note = sample_note(n, shown.size, "trajectories and final velocities")
+    if note:
+        caption(ax, note)
+
+
+def caption(ax, text: str) -> None:
+    """A note at the foot of an axes (what a sampled figure leaves out)."""
+    ax.text(0.01, 0.01, text, transform=ax.transAxes, fontsize=9, va="bottom", zorder=5,
+            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})  # fmt: skip
+
+
+def density_image(ax, counts: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """Draw drones per bin (bins_y, bins_x) over the box [lo, hi] (m) in half-transparent
+    grey (0 to the largest count), empty bins left blank; returns the image."""
+    return ax.imshow(np.ma.masked_equal(counts, 0), origin="lower", cmap="Greys", alpha=0.6,
+                     extent=(lo[0], hi[0], lo[1], hi[1]), interpolation="nearest", zorder=0,
+                     vmin=0, vmax=max(int(counts.max()), 1))  # fmt: skip
+
+
+def _density(ax, traj: Trajectory) -> None:
+    """The density of every drone over (at most DENSITY_RECORDS of) the records, with its
+    colour bar; a record at a time, so no copy of the whole trajectory is made."""
+    pos = traj.pos.values
+    records = evenly_spaced(pos.shape[0], DENSITY_RECORDS)
+    lo = np.min([pos[k, :, :2].min(axis=0) for k in records], axis=0)
+    hi = np.max([pos[k, :, :2].max(axis=0) for k in records], axis=0)
+    counts = sum(density(pos[k, :, :2], lo, hi) for k in records)
+    image = density_image(ax, counts, lo, hi)
+    side = (hi - lo) / DENSITY_BINS
+    plt.colorbar(image, ax=ax, label=f"drones per {side[0]:.3g} m x {side[1]:.3g} m bin, "
+                 f"summed over {records.size} records")  # fmt: skip
