@@ -1,48 +1,182 @@
-"""Run a scenario and write its results folder (used by the CLI and the tests)."""
+"""Run a scenario and write its results folder as it goes; resume a killed run (used by the
+CLI and the tests).
+
+A run folder while the run goes (``record.parts``)::
+
+    scenario.toml                 the scenario
+    trajectory.parts/             run.json, the parts NNNNNN.npz and checkpoint.npz
+
+and when it ends: ``trajectory.nc`` (the parts assembled, ``complete = 1``), ``metrics.json``
+and ``overview.png``; the parts folder is removed. Every file is replaced atomically.
+"""
 
 from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 
 from skyflock.config import Scenario, dump_toml
+from skyflock.errors import FileError
+
+CHECKPOINT_EVERY = 10.0  # s of wall-clock time between two parts (and checkpoints)
+PART_BYTES = 256 * 2**20  # at most this many bytes of records are held before a part is written
+OUTPUTS = ("trajectory.nc", "metrics.json", "overview.png")
 
 
-def run_and_save(sc: Scenario, out: Path, progress: bool = True):
+def run_and_save(
+    sc: Scenario,
+    out: Path,
+    progress: bool = True,
+    threads: int | None = None,
+    checkpoint_every: float = CHECKPOINT_EVERY,
+):
     """Simulate ``sc``; write trajectory.nc, metrics.json, scenario.toml and overview.png.
 
-    Ctrl-C stops the simulation early; what was recorded until then is still written, and
-    ``metrics.json`` says ``"complete": false``. Returns ({label: path}, steady-state summary).
+    The records are written as they are made: a part (with a checkpoint to resume from)
+    at least every ``checkpoint_every`` seconds of wall-clock time (0: at every record), so
+    a run killed at any moment keeps all but the records since its last part
+    (``load_trajectory(out)`` reads them, marked incomplete) and ``resume_run`` continues it.
+    Ctrl-C stops the simulation early; what was recorded until then is written as a part
+    too, ``metrics.json`` says ``"complete": false`` and the run can be resumed.
+    Returns ({label: path}, steady-state summary).
     """
-    from skyflock import kernel_cache
-    from skyflock.api import simulate
-    from skyflock.metrics import summary
-    from skyflock.record import save_trajectory
-    from skyflock.viz.overview import overview
+    from skyflock.record import parts
+    from skyflock.record.atomic import write_atomic
+    from skyflock.sim.run import check_memory, records
 
+    check_memory(sc)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "scenario.toml").write_text(dump_toml(sc))
+    for name in OUTPUTS:  # an earlier run's results would be taken for this run's
+        (out / name).unlink(missing_ok=True)
+    write_atomic(out / "scenario.toml", dump_toml(sc))
+    parts.start(out / parts.PARTS, sc, records(sc))
+    return _go(sc, out, None, progress, threads, checkpoint_every)
+
+
+def resume_run(
+    out: Path,
+    progress: bool = True,
+    threads: int | None = None,
+    checkpoint_every: float = CHECKPOINT_EVERY,
+):
+    """Continue the run of folder ``out`` (killed or stopped) from its last checkpoint, and
+    write its results as :func:`run_and_save` does; the result is bit-identical to the run
+    never stopped. FileError if ``out`` is not an unfinished run of this skyflock version
+    with its scenario unchanged. Returns ({label: path}, steady-state summary).
+    """
+    from skyflock import __version__
+    from skyflock.record import parts
+    from skyflock.sim.run import check_memory, checkpoint_from
+
+    out = Path(out)
+    folder = out / parts.PARTS
+    if not folder.is_dir():
+        if (out / "trajectory.nc").is_file():
+            raise FileError(out, "the run is complete: nothing to resume")
+        raise FileError(out, "not the folder of an unfinished skyflock run (no trajectory.parts)")
+    body = parts.manifest(folder)
+    if body.get("skyflock_version") != __version__:
+        raise FileError(out, f"the run was made by skyflock {body.get('skyflock_version')}, "
+                        f"this is {__version__}: rerun it")  # fmt: skip
+    try:
+        sc = parts.scenario(folder)
+    except ValueError as exc:
+        raise FileError(folder / parts.MANIFEST, f"its scenario is no longer valid: {exc}") from exc
+    toml = out / "scenario.toml"
+    saved = toml.read_text() if toml.is_file() else None
+    if saved != body["scenario"] or dump_toml(sc) != body["scenario"]:
+        raise FileError(toml, "the scenario changed since the run started: rerun it")
+    check_memory(sc)
+    arrays = parts.read_checkpoint(folder)
+    start = None if arrays is None else checkpoint_from(sc, arrays)
+    parts.drop_from(folder, 0 if start is None else int(arrays["records"]))
+    return _go(sc, out, start, progress, threads, checkpoint_every)
+
+
+def _go(sc: Scenario, out: Path, start, progress: bool, threads, checkpoint_every: float):
+    """Simulate from ``start`` (a ``sim.run.Checkpoint``, None: t = 0), writing parts and
+    checkpoints, then the results."""
+    from skyflock import kernel_cache
+    from skyflock.record import parts, to_trajectory
+
+    folder = out / parts.PARTS
     if progress and not kernel_cache.is_warm():
         print("compiling the simulation kernels (first run only, about 20 s)...", file=sys.stderr)
-    traj = _with_progress(sc, simulate) if progress else simulate(sc, keep_partial=True)
-    complete = bool(traj.attrs["complete"])
-    if not complete:
-        print(f"interrupted at t = {float(traj.time[-1]):g} s: writing what was recorded",
+    if progress:
+        _with_progress(sc, start, lambda bar: _write_parts(sc, folder, start, bar, threads,
+                                                           checkpoint_every))  # fmt: skip
+    else:
+        _write_parts(sc, folder, start, None, threads, checkpoint_every)
+    rec = parts.read_recording(folder)
+    if not rec.complete:
+        print(f"interrupted at t = {rec.times[rec.recorded - 1]:g} s: the records so far are "
+              f"in {folder}; go on with: skyflock run --resume {out}",
               file=sys.stderr)  # fmt: skip
+    return _results(to_trajectory(rec), out, folder)
+
+
+def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoint_every):
+    """Run the time loop, writing a part and a checkpoint every ``checkpoint_every`` s
+    of wall-clock time (and when PART_BYTES of records are held, and at the end). Ctrl-C
+    writes the records made so far as a part, without a checkpoint."""
+    from skyflock.record import parts
+    from skyflock.sim.run import (
+        build_model,
+        checkpoint_arrays,
+        new_recording,
+        record_into,
+        records,
+        snapshots,
+    )
+
+    model = build_model(sc)
+    n_rec = records(sc)
+    first = 0 if start is None else start.step // round(sc.run.record_interval / sc.run.dt) + 1
+    record_bytes = sc.swarm.count * (2 * sc.run.dims * 8 + 1 + 8 * (sc.run.dims + 2))
+    size = max(1, PART_BYTES // record_bytes)  # records held at most
+    buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
+    rows, last = 0, time.perf_counter()
+    try:
+        for snap in snapshots(sc, model, progress, threads, start):
+            record_into(buf, rows, snap)
+            buf.final, rows = snap.checkpoint.state, rows + 1
+            now = time.perf_counter()
+            if rows == buf.times.shape[0] or now - last >= checkpoint_every:
+                parts.write_part(folder, first, buf, rows)
+                cp = checkpoint_arrays(snap.checkpoint) | {"records": snap.record + 1}
+                parts.write_checkpoint(folder, cp)
+                first, rows, last = snap.record + 1, 0, time.perf_counter()
+                buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
+    except KeyboardInterrupt:
+        if rows:
+            parts.write_part(folder, first, buf, rows)
+
+
+def _results(traj, out: Path, folder: Path):
+    """Metrics, trajectory.nc (when complete), metrics.json and overview.png of a run."""
+    from skyflock.metrics import add_time_series, summary
+    from skyflock.record import parts, save_trajectory
+    from skyflock.record.atomic import atomic_path, write_atomic
+    from skyflock.viz.overview import overview
+
+    complete = bool(traj.attrs["complete"])
+    traj = add_time_series(traj)
     summ = summary(traj)
-    paths = {
-        "trajectory": save_trajectory(traj, out / "trajectory.nc"),
-        "metrics": out / "metrics.json",
-        "plot": out / "overview.png",
-    }
-    record = {"summary": summ, "seed": sc.run.seed, "complete": complete}
-    paths["metrics"].write_text(json.dumps(record, indent=2))
-    overview(traj, paths["plot"])
+    paths = {"trajectory": folder}
+    if complete:
+        paths["trajectory"] = save_trajectory(traj, out / "trajectory.nc")
+        parts.remove(folder)
+    record = {"summary": summ, "seed": int(traj.attrs["seed"]), "complete": complete}
+    paths["metrics"] = write_atomic(out / "metrics.json", json.dumps(record, indent=2))
+    paths["plot"] = out / "overview.png"
+    with atomic_path(paths["plot"], keep_suffix=True) as tmp:
+        overview(traj, tmp)
     return paths, summ
 
 
-def _with_progress(sc: Scenario, simulate):
+def _with_progress(sc: Scenario, start, work):
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     columns = (
@@ -52,9 +186,6 @@ def _with_progress(sc: Scenario, simulate):
         TimeElapsedColumn(),
     )
     with Progress(*columns, transient=True) as bar:
-        task = bar.add_task("run", total=sc.run.duration)
-        return simulate(
-            sc,
-            progress=lambda k, n: bar.update(task, completed=k * sc.run.dt),
-            keep_partial=True,
-        )
+        done = 0.0 if start is None else start.step * sc.run.dt
+        task = bar.add_task("run", total=sc.run.duration, completed=done)
+        return work(lambda k, n: bar.update(task, completed=k * sc.run.dt))

@@ -101,14 +101,32 @@ def run(
     view: Annotated[
         bool, typer.Option(help="Then write view.html and serve it on 127.0.0.1 (docs/viewer.md).")
     ] = False,
+    resume: Annotated[
+        Path | None,
+        typer.Option(help="Continue the killed or stopped run of this folder (its own scenario)."),
+    ] = None,
+    checkpoint_every: Annotated[
+        float | None,
+        typer.Option(
+            min=0.0, help="Wall-clock s between checkpoints (default 10; 0: every record)."
+        ),
+    ] = None,
 ) -> None:
-    """Run one scenario; write trajectory.nc, metrics.json and overview.png."""
+    """Run one scenario; write trajectory.nc, metrics.json and overview.png (as it goes:
+    a killed run keeps its records so far and continues with --resume)."""
     from skyflock.config import load_scenario
-    from skyflock.runner import run_and_save
+    from skyflock.runner import CHECKPOINT_EVERY, resume_run, run_and_save
 
-    sc = load_scenario(scenario, set_ or [])
-    out = files.output_dir(out or default_out_dir(scenario, sc.run.seed))
-    paths, summary = run_and_save(sc, out, progress=not quiet)
+    every = CHECKPOINT_EVERY if checkpoint_every is None else checkpoint_every
+    if resume is not None:
+        if set_ or out is not None:
+            raise ConfigError("--resume", str(resume), "no --set or --out with it: the run "
+                              "goes on with its own scenario in its own folder")  # fmt: skip
+        paths, summary = resume_run(resume, not quiet, checkpoint_every=every)
+    else:
+        sc = load_scenario(scenario, set_ or [])
+        out = files.output_dir(out or default_out_dir(scenario, sc.run.seed))
+        paths, summary = run_and_save(sc, out, not quiet, checkpoint_every=every)
     _print_summary(summary)
     for label, path in paths.items():
         typer.echo(f"{label:>10}: {path}")

@@ -1,5 +1,7 @@
-"""Recorded runs: ``recording`` (what the time loop fills, and the layout of its counters) and
-``trajectory`` (xarray Datasets, saved to and loaded from NetCDF).
+"""Recorded runs: ``recording`` (what the time loop fills, and the layout of its counters),
+``trajectory`` (xarray Datasets, saved to and loaded from NetCDF), ``parts`` (a run written
+as it goes: parts and checkpoint of a run in progress or killed) and ``atomic`` (files
+replaced atomically).
 
 The trajectory functions are imported on first use, so that the simulator can take the
 counter layout from ``recording`` without loading xarray. Nothing here imports the simulator.

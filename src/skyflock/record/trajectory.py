@@ -16,6 +16,8 @@ import xarray as xr
 
 from skyflock import __version__
 from skyflock.config import Scenario, dump_toml, validate
+from skyflock.record import parts
+from skyflock.record.atomic import atomic_path
 from skyflock.record.recording import (
     ACC_COLL_EVENTS,
     ACC_COLL_STEPS,
@@ -137,19 +139,39 @@ def scenario_of(traj: Trajectory) -> Scenario:
 
 
 def save_trajectory(traj: Trajectory, path: str | Path) -> Path:
-    """Write to NetCDF (h5netcdf engine); booleans are stored as int8."""
+    """Write to NetCDF (h5netcdf engine), atomically (a temporary name, then renamed);
+    booleans are stored as int8."""
     path = Path(path)
     out = traj.copy()
     for name, var in out.data_vars.items():
         if var.dtype == bool:
             out[name] = var.astype(np.int8)
             out[name].attrs["skyflock_bool"] = 1
-    out.to_netcdf(path, engine="h5netcdf")
+    with atomic_path(path) as tmp:
+        out.to_netcdf(tmp, engine="h5netcdf")
     return path
 
 
+TRAJECTORY = "trajectory.nc"  # its name in a run folder
+
+
 def load_trajectory(path: str | Path) -> Trajectory:
-    """Read a trajectory written by :func:`save_trajectory`."""
+    """Read a trajectory written by :func:`save_trajectory`, or a run folder.
+
+    A run folder gives its ``trajectory.nc``; that of a run still going or killed (no
+    trajectory.nc, a ``trajectory.parts`` folder: ``record.parts``) gives the records
+    written so far with ``attrs["complete"] = 0``. So does ``RUN/trajectory.nc`` of such a
+    run, and the parts folder itself.
+    """
+    path = Path(path)
+    if path.is_dir() and (path / TRAJECTORY).is_file():
+        path = path / TRAJECTORY
+    elif path.is_dir() and (path / parts.PARTS).is_dir():
+        return to_trajectory(parts.read_recording(path / parts.PARTS))
+    elif path.is_dir() and (path / parts.MANIFEST).is_file():
+        return to_trajectory(parts.read_recording(path))
+    elif not path.exists() and path.name == TRAJECTORY and (path.parent / parts.PARTS).is_dir():
+        return to_trajectory(parts.read_recording(path.parent / parts.PARTS))
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         traj = ds.load()
     for name, var in traj.data_vars.items():

@@ -3,14 +3,20 @@
 Python is entered once per chunk (at most one record interval, small enough that the
 pre-drawn noise stays below ~16 MB, and one refresh period when the refresh of a large
 swarm runs on threads), never once per step.
+
+``snapshots`` is the loop itself: it yields at every record point, with the
+:class:`Checkpoint` a run can be resumed from (``skyflock.runner`` writes both as it goes);
+``run`` collects its records into one :class:`Recording`.
 """
 
 from __future__ import annotations
 
 import itertools
+import json
 import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
 
 import numpy as np
 
@@ -80,6 +86,29 @@ def default_threads() -> int:
     return max(1, int(env)) if env else max(1, len(os.sched_getaffinity(0)))
 
 
+class Checkpoint(NamedTuple):
+    """All the time loop carries from one record point to the next: a run resumed from it
+    goes on exactly as the uninterrupted run (the kernel counters are zero at a record point,
+    and every other random number is counter-based, keyed by the seed and the step)."""
+
+    step: int  # k, steps done (a multiple of the steps per record)
+    state: State  # every per-agent array, with the delay ring and the estimators' windows
+    link_state: LinkState | None  # the neighbour table and schedule (None: disk links)
+    candidates: tuple[np.ndarray, np.ndarray]  # (ii, jj): the collision pairs' Verlet list
+    mission: np.ndarray  # the controller protocol's mission array (moving target in place)
+    streams: tuple[dict, dict] | None  # bit_generator.state of the outer-noise and GPS
+    # streams after the draws of steps < step (None: fresh streams, at step 0)
+
+
+class Snapshot(NamedTuple):
+    """The loop at a record point. Its arrays are the live ones: copy what you keep before
+    asking for the next snapshot."""
+
+    record: int  # t: the record's index (time t * run.record_interval)
+    counters: np.ndarray  # (ACC_SIZE,) int64, kernel counters summed over the interval
+    checkpoint: Checkpoint
+
+
 def run(
     sc: Scenario,
     progress: Callable[[int, int], None] | None = None,
@@ -97,79 +126,168 @@ def run(
     """
     check_memory(sc)
     model = build_model(sc)
+    rec = new_recording(sc, model, 0, records(sc))
+    try:
+        for snap in snapshots(sc, model, progress, threads):
+            record_into(rec, snap.record, snap)
+            rec.final = snap.checkpoint.state
+            rec.recorded = snap.record + 1
+    except KeyboardInterrupt:
+        if not keep_partial or rec.recorded == 0:
+            raise
+    return rec
+
+
+def records(sc: Scenario) -> int:
+    """Records of the whole run (t = 0 included)."""
+    return sc.steps // round(sc.run.record_interval / sc.run.dt) + 1
+
+
+def new_recording(sc: Scenario, model: Model, first: int, count: int) -> Recording:
+    """An empty Recording of records first .. first + count - 1 (a whole run, or a buffer
+    of part of it); ``final`` and ``recorded`` are set as records are made."""
+    every = round(sc.run.record_interval / sc.run.dt)
+    times = np.arange(first, first + count) * every * sc.run.dt
+    n, dim = sc.swarm.count, sc.run.dims
+    target = model.target
+    path = Path(target.times, target.points) if target.times.shape[0] > 0 else None
+    return Recording(
+        scenario=sc,
+        times=times,
+        pos=np.empty((count, n, dim)),
+        vel=np.empty((count, n, dim)),
+        active=np.empty((count, n), dtype=np.bool_),
+        counters=np.zeros((count, ACC_SIZE), dtype=np.int64),
+        model=model,
+        final=None,
+        target=None if path is None else path.position(times),
+        battery=None if model.power is None else np.empty((count, n)),
+        estimate=None if model.estimator is None else np.empty((count, n, dim + 1)),
+        recorded=0,
+    )
+
+
+def snapshots(
+    sc: Scenario,
+    model: Model | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    threads: int | None = None,
+    start: Checkpoint | None = None,
+) -> Iterator[Snapshot]:
+    """The time loop: a :class:`Snapshot` at every record point, from t = 0 or after the
+    ``start`` checkpoint (its own record is not repeated).
+
+    ``model``: ``build_model(sc)`` (built when None). ``progress(k, total)`` is called after
+    each compiled chunk (steps done, steps of the run).
+    """
+    model = model or build_model(sc)
     core, target = model.core, model.target
-    st = initial_state(sc, model)
     spec = controllers.for_scenario(sc)
     params = controllers.agent_params(sc)
-    arena, mission = arena_array(sc), mission_array(sc)
-    n, dim = st.pos.shape
-    path = Path(target.times, target.points) if target.times.shape[0] > 0 else None
-    if path is not None:
-        track_target(target, mission, 0)
+    arena = arena_array(sc)
     total = sc.steps
     every = round(sc.run.record_interval / sc.run.dt)
-    n_rec = total // every + 1
-    rec = Recording(
-        scenario=sc,
-        times=np.arange(n_rec) * every * sc.run.dt,
-        pos=np.empty((n_rec, n, dim)),
-        vel=np.empty((n_rec, n, dim)),
-        active=np.empty((n_rec, n), dtype=np.bool_),
-        counters=np.zeros((n_rec, ACC_SIZE), dtype=np.int64),
-        model=model,
-        final=st,
-        target=None if path is None else path.position(np.arange(n_rec) * every * sc.run.dt),
-        battery=None if model.power is None else np.empty((n_rec, n)),
-        estimate=None if model.estimator is None else np.empty((n_rec, n, dim + 1)),
-    )
-    _snapshot(rec, 0, st)
+    acc = np.zeros(ACC_SIZE, dtype=np.int64)
+    if start is None:
+        st = initial_state(sc, model)
+        mission = mission_array(sc)
+        if target.times.shape[0] > 0:
+            track_target(target, mission, 0)
+        ii, jj = collision_candidates(model.collisions, st)
+        link_state = new_link_state(model.links, st.pos.shape[0])
+        k0, streams = 0, None
+        yield Snapshot(0, acc, Checkpoint(0, st, link_state, (ii, jj), mission, None))
+    else:
+        k0, st, link_state, (ii, jj), mission, streams = start
+    n, dim = st.pos.shape
     threads = threads or default_threads()
     threaded = threads > 1 and n >= PARALLEL_MIN_AGENTS
     cap = max(1, NOISE_BUDGET // (n * dim))
-    chunks = chunk_plan(total, every, cap, core.refresh_steps if threaded else total)
-    draws = _prefetch(_noise_chunks(sc, core, chunks, n, dim))
-    ii, jj = collision_candidates(model.collisions, st)
-    acc = np.zeros(ACC_SIZE, dtype=np.int64)
-    link_state = new_link_state(model.links, n)
-    try:
-        with ThreadPoolExecutor(max_workers=threads) as pool:
-            for (k, n_steps), (noise, gps) in zip(chunks, draws, strict=True):
-                used, sensed = 0, False
-                if threaded and k % core.refresh_steps == 0:
-                    used = sense(core, model.gps, st, k, gps, 0)
-                    if target.times.shape[0] > 1:
-                        track_target(target, mission, k)
-                    link_state = _threaded_refresh(pool, threads, spec, model, st, link_state,
-                                                   k // core.refresh_steps, params, arena,
-                                                   mission, acc)  # fmt: skip
-                    sensed = True
-                done = 0
-                while True:
-                    ii, jj = spec.advance(model, st, link_state, k + done, n_steps - done, params,
-                                          arena, mission, noise[done:], gps, ii, jj, acc, used,
-                                          sensed)  # fmt: skip
-                    if link_state is None or link_state.report[0] == 0:
-                        break
-                    # a neighbour table was full at the refresh of step k + done + s: grow it,
-                    # redo that refresh here and go on from its motion stage
-                    done += int(link_state.report[1])
-                    used = int(link_state.report[2])
-                    link_state = _threaded_refresh(pool, threads, spec, model, st, link_state,
-                                                   (k + done) // core.refresh_steps, params,
-                                                   arena, mission, acc)  # fmt: skip
-                    sensed = True
-                k += n_steps
-                if k % every == 0:
-                    _snapshot(rec, k // every, st)
-                    rec.counters[k // every] = acc
-                    acc[:] = 0
-                    rec.recorded = k // every + 1
-                if progress is not None:
-                    progress(k, total)
-    except KeyboardInterrupt:
-        if not keep_partial:
-            raise
-    return rec
+    chunks = chunk_plan(total, every, cap, core.refresh_steps if threaded else total, k0)
+    draws = _prefetch(_noise_chunks(sc, core, chunks, n, dim, streams))
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        for (k, n_steps), (noise, gps, streams) in zip(chunks, draws, strict=True):
+            used, sensed = 0, False
+            if threaded and k % core.refresh_steps == 0:
+                used = sense(core, model.gps, st, k, gps, 0)
+                if target.times.shape[0] > 1:
+                    track_target(target, mission, k)
+                link_state = _threaded_refresh(pool, threads, spec, model, st, link_state,
+                                               k // core.refresh_steps, params, arena,
+                                               mission, acc)  # fmt: skip
+                sensed = True
+            done = 0
+            while True:
+                ii, jj = spec.advance(model, st, link_state, k + done, n_steps - done, params,
+                                      arena, mission, noise[done:], gps, ii, jj, acc, used,
+                                      sensed)  # fmt: skip
+                if link_state is None or link_state.report[0] == 0:
+                    break
+                # a neighbour table was full at the refresh of step k + done + s: grow it,
+                # redo that refresh here and go on from its motion stage
+                done += int(link_state.report[1])
+                used = int(link_state.report[2])
+                link_state = _threaded_refresh(pool, threads, spec, model, st, link_state,
+                                               (k + done) // core.refresh_steps, params,
+                                               arena, mission, acc)  # fmt: skip
+                sensed = True
+            k += n_steps
+            if k % every == 0:
+                cp = Checkpoint(k, st, link_state, (ii, jj), mission, streams)
+                yield Snapshot(k // every, acc, cp)
+                acc[:] = 0
+            if progress is not None:
+                progress(k, total)
+
+
+def record_into(rec: Recording, row: int, snap: Snapshot) -> None:
+    """Copy a snapshot's records into row ``row`` of ``rec``."""
+    st = snap.checkpoint.state
+    rec.pos[row] = st.pos
+    rec.vel[row] = st.vel
+    rec.active[row] = st.active
+    rec.counters[row] = snap.counters
+    if rec.battery is not None:
+        rec.battery[row] = st.battery
+    if rec.estimate is not None:
+        rec.estimate[row] = st.est
+
+
+def checkpoint_arrays(cp: Checkpoint) -> dict[str, np.ndarray]:
+    """A checkpoint as a flat dict of arrays (``record.parts`` writes it as .npz)."""
+    out = {"step": np.int64(cp.step), "mission": cp.mission,
+           "candidates.ii": cp.candidates[0], "candidates.jj": cp.candidates[1],
+           "streams": np.array(json.dumps(cp.streams))}  # fmt: skip
+    out |= {f"state.{name}": value for name, value in zip(State._fields, cp.state, strict=True)}
+    if cp.link_state is not None:
+        out |= {f"links.{name}": value
+                for name, value in zip(LinkState._fields, cp.link_state, strict=True)}  # fmt: skip
+    return out
+
+
+def checkpoint_from(sc: Scenario, arrays: dict[str, np.ndarray]) -> Checkpoint:
+    """The :class:`Checkpoint` that :func:`checkpoint_arrays` wrote, for the same scenario
+    (ConfigError naming what does not fit if the arrays are not that scenario's)."""
+    n, dim = sc.swarm.count, sc.run.dims
+    pos = arrays.get("state.pos")
+    missing = [f"state.{f}" for f in State._fields if f"state.{f}" not in arrays]
+    if missing or pos is None or pos.shape != (n, dim):
+        raise ConfigError("checkpoint", "its arrays", f"the state of {n} drones in {dim} "
+                          f"axes (missing: {missing[:3]})")  # fmt: skip
+    state = State(*(np.ascontiguousarray(arrays[f"state.{f}"]) for f in State._fields))
+    link_state = None
+    if "links.schedule" in arrays:
+        link_state = LinkState(*(np.ascontiguousarray(arrays[f"links.{f}"])
+                                 for f in LinkState._fields))  # fmt: skip
+    streams = json.loads(str(arrays["streams"]))
+    return Checkpoint(
+        step=int(arrays["step"]),
+        state=state,
+        link_state=link_state,
+        candidates=(arrays["candidates.ii"], arrays["candidates.jj"]),
+        mission=np.ascontiguousarray(arrays["mission"]),
+        streams=None if streams is None else tuple(streams),
+    )
 
 
 def _threaded_refresh(pool, threads, spec, model: Model, st: State,
@@ -205,14 +323,16 @@ def _threaded_refresh(pool, threads, spec, model: Model, st: State,
     return link_state
 
 
-def chunk_plan(total: int, every: int, cap: int, boundary: int) -> list[tuple[int, int]]:
-    """(first step, length) of each compiled chunk.
+def chunk_plan(total: int, every: int, cap: int, boundary: int,
+               start: int = 0) -> list[tuple[int, int]]:  # fmt: skip
+    """(first step, length) of each compiled chunk from step ``start``.
 
     A chunk never crosses a record point (multiple of ``every``) or a multiple of
     ``boundary`` (the refresh period when refreshes are threaded, so that every refresh
-    starts a chunk), and is at most ``cap`` steps long.
+    starts a chunk), and is at most ``cap`` steps long. A chunk's length depends only on
+    its first step, so the plan from a record point is the tail of the whole run's plan.
     """
-    plan, k = [], 0
+    plan, k = [], start
     while k < total:
         n_steps = min(every - k % every, boundary - k % boundary, cap, total - k)
         plan.append((k, n_steps))
@@ -220,16 +340,23 @@ def chunk_plan(total: int, every: int, cap: int, boundary: int) -> list[tuple[in
     return plan
 
 
-def _noise_chunks(sc: Scenario, core, chunks, n: int, dim: int):
+def _noise_chunks(sc: Scenario, core, chunks, n: int, dim: int, streams=None):
     """Standard normals for each chunk, drawn in step order from the named streams
-    (``core``: ``step.Core``)."""
+    (``core``: ``step.Core``), and the streams' states after them.
+
+    ``streams``: the states to start from (a checkpoint's), else the streams are fresh.
+    The states are taken here, right after each chunk's draws, because ``_prefetch`` draws
+    the next chunk before the loop has simulated this one.
+    """
     noise_gen = rng.stream(sc.run.seed, "outer_noise")
     gps_gen = rng.stream(sc.run.seed, "gps", 1)
+    if streams is not None:
+        noise_gen.bit_generator.state, gps_gen.bit_generator.state = streams
     for k, n_steps in chunks:
         shape = (n_steps, n, dim) if core.outer_gain > 0 else (0, n, dim)
         noise = noise_gen.standard_normal(shape)
         gps = gps_gen.standard_normal((refreshes_in(k, n_steps, core.refresh_steps), 2, n, dim))
-        yield noise, gps
+        yield noise, gps, (noise_gen.bit_generator.state, gps_gen.bit_generator.state)
 
 
 def _prefetch(items: Iterator):
@@ -244,13 +371,3 @@ def _prefetch(items: Iterator):
         while (item := future.result()) is not None:
             future = pool.submit(next, items, None)
             yield item
-
-
-def _snapshot(rec: Recording, t: int, st: State) -> None:
-    rec.pos[t] = st.pos
-    rec.vel[t] = st.vel
-    rec.active[t] = st.active
-    if rec.battery is not None:
-        rec.battery[t] = st.battery
-    if rec.estimate is not None:
-        rec.estimate[t] = st.est

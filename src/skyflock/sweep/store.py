@@ -12,7 +12,6 @@ row; a task is done exactly when its Parquet file exists, which makes resuming i
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -20,15 +19,10 @@ from typing import Any
 import pandas as pd
 
 from skyflock.errors import ConfigError
+from skyflock.record.atomic import atomic_path, write_atomic
 from skyflock.sweep.spec import Sweep, Task
 
 MANIFEST = "sweep.json"
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
 
 
 def create(directory: Path, sweep: Sweep, tasks: list[Task]) -> None:
@@ -40,7 +34,7 @@ def create(directory: Path, sweep: Sweep, tasks: list[Task]) -> None:
         raise ConfigError("--out", str(directory), "a new directory, or --resume for this one")
     for sub in ("results", "failed", "trajectories"):
         (directory / sub).mkdir(exist_ok=True)
-    _atomic_write(manifest, json.dumps(body, indent=1).encode())
+    write_atomic(manifest, json.dumps(body, indent=1).encode())
 
 
 def load(directory: Path) -> tuple[Sweep, list[Task]]:
@@ -74,17 +68,16 @@ def write_result(directory: Path, row: dict[str, Any], trajectory: bytes | None 
     directory = Path(directory)
     task_id = row["task_id"]
     if trajectory is not None:
-        _atomic_write(directory / "trajectories" / f"{task_id}.nc", trajectory)
-    tmp = directory / "results" / f".{task_id}.parquet.tmp{os.getpid()}"
-    pd.DataFrame([row]).to_parquet(tmp, index=False)
-    os.replace(tmp, directory / "results" / f"{task_id}.parquet")
+        write_atomic(directory / "trajectories" / f"{task_id}.nc", trajectory)
+    with atomic_path(directory / "results" / f"{task_id}.parquet") as tmp:
+        pd.DataFrame([row]).to_parquet(tmp, index=False)
     (directory / "failed" / f"{task_id}.json").unlink(missing_ok=True)
 
 
 def write_failure(directory: Path, task: Task, error: str) -> None:
     body = {"task_id": task.task_id, "params": task.params, "replicate": task.replicate,
             "seed": task.seed, "error": error}  # fmt: skip
-    _atomic_write(Path(directory) / "failed" / f"{task.task_id}.json", json.dumps(body).encode())
+    write_atomic(Path(directory) / "failed" / f"{task.task_id}.json", json.dumps(body).encode())
 
 
 def failures(directory: Path) -> list[dict[str, Any]]:
