@@ -311,3 +311,12 @@ def test_run_view_writes_the_page_and_serves_it(tmp_path):
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)
     assert proc.returncode == 0
+
+
+def test_write_viewer_reads_a_run_folder(run_dir, tmp_path):
+    from skyflock.viewer import write_viewer
+
+    page = write_viewer([run_dir], tmp_path / "api.html")
+    assert read_document(page)["runs"][0]["records"] == 7
+    with pytest.raises(OSError, match="no such run folder"):
+        write_viewer([tmp_path / "missing"])

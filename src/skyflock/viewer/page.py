@@ -71,8 +71,9 @@ def load(path: str | Path):
     """The trajectory of a run folder or a trajectory file (``record.load_trajectory``)."""
     from skyflock.record import load_trajectory
 
+    path = Path(path)
     try:
-        return load_trajectory(path)
+        return load_trajectory(path / TRAJECTORY if (path / TRAJECTORY).is_file() else path)
     except FileNotFoundError:
         raise FileError(path, "no such run folder or trajectory file") from None
 
