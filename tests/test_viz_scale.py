@@ -18,6 +18,7 @@ from skyflock.config import dump_toml, load_scenario
 from skyflock.viz.sample import (
     DENSITY_RECORDS,
     MAX_TRAJECTORIES,
+    TRAJECTORY_RECORDS,
     count_text,
     density,
     evenly_spaced,
@@ -57,10 +58,16 @@ def texts(fig) -> list[str]:
     return [t.get_text() for t in fig.findobj(Text)]
 
 
-def trajectory_lines(ax) -> list[LineCollection]:
-    return [
+def trajectories(ax, n_records: int) -> np.ndarray:
+    """The drawn trajectories (drones, segments, 2, 2) in m, from the one time-coloured
+    line collection of the overview's first axes (drone after drone)."""
+    (lines,) = [
         c for c in ax.collections if isinstance(c, LineCollection) and c.get_array() is not None
     ]
+    seg = np.asarray(lines.get_segments())
+    through = min(n_records, TRAJECTORY_RECORDS)
+    assert len(seg) % (through - 1) == 0
+    return seg.reshape(-1, through - 1, 2, 2)
 
 
 def test_the_sample_is_every_drone_up_to_the_threshold_then_evenly_spaced():
@@ -98,9 +105,12 @@ def test_a_small_swarm_draws_every_trajectory_without_a_note():
     from skyflock.viz.overview import overview
 
     n = 40
-    fig = overview(crowd(n))
+    traj = crowd(n)
+    fig = overview(traj)
     ax = fig.axes[0]
-    assert len(trajectory_lines(ax)) == n
+    drawn = trajectories(ax, 4)
+    assert len(drawn) == n
+    np.testing.assert_allclose(drawn[:, :, 0], traj.pos.values[:-1].transpose(1, 0, 2))
     assert not [im for im in ax.get_children() if isinstance(im, AxesImage)]
     assert not [t for t in texts(fig) if "density of all" in t]
     plt.close(fig)
@@ -111,14 +121,14 @@ def test_a_large_swarm_draws_the_sample_over_the_density_of_all(n_t):
     from skyflock.viz.overview import overview
 
     n = 3 * MAX_TRAJECTORIES + 1
-    fig = overview(crowd(n, n_t))
-    ax = fig.axes[0]
-    lines = trajectory_lines(ax)
-    assert len(lines) == MAX_TRAJECTORIES
-    drawn = evenly_spaced(n)
     traj = crowd(n, n_t)
-    first = np.asarray(lines[-1].get_segments())[0]  # the last sampled drone, first segment
-    np.testing.assert_allclose(first, traj.pos.values[:2, drawn[-1]])
+    fig = overview(traj)
+    ax = fig.axes[0]
+    drawn = trajectories(ax, n_t)
+    assert len(drawn) == MAX_TRAJECTORIES
+    through = evenly_spaced(n_t, TRAJECTORY_RECORDS)
+    np.testing.assert_allclose(drawn[:, :, 1], traj.pos.values[through[1:]][:, evenly_spaced(n)]
+                               .transpose(1, 0, 2))  # fmt: skip
     note = f"trajectories and final velocities of {MAX_TRAJECTORIES} of {count_text(n)} drones"
     assert f"{note}; density of all" in texts(fig)
     (image,) = [im for im in ax.get_children() if isinstance(im, AxesImage)]

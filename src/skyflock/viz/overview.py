@@ -21,6 +21,7 @@ from skyflock.record import Trajectory, scenario_of
 from skyflock.viz.sample import (
     DENSITY_BINS,
     DENSITY_RECORDS,
+    TRAJECTORY_RECORDS,
     count_text,
     density,
     evenly_spaced,
@@ -114,21 +115,23 @@ def draw_environment(ax, sc) -> None:
 def _trajectories(ax, traj: Trajectory, sc) -> None:
     """Trajectories coloured by time and final velocities of every drone, or above
     viz.sample.MAX_TRAJECTORIES of its evenly spaced sample over the density of all drones,
-    with a caption that says so."""
+    with a caption that says so. A trajectory runs straight between at most
+    TRAJECTORY_RECORDS evenly spaced records."""
     n = traj.sizes["agent"]
     shown = evenly_spaced(n)
-    pos = traj.pos.values[:, shown, :2]
     t = traj.time.values
     norm = plt.Normalize(t[0], t[-1])
     if shown.size < n:
         _density(ax, traj)
-    for i in range(pos.shape[1]):
-        seg = np.stack([pos[:-1, i], pos[1:, i]], axis=1)
-        lc = LineCollection(seg, cmap="viridis", norm=norm, linewidths=0.5, alpha=0.5)
-        lc.set_array(t[1:])
-        ax.add_collection(lc)
-    vel = traj.vel.values[-1, shown, :2]
-    ax.quiver(pos[-1, :, 0], pos[-1, :, 1], vel[:, 0], vel[:, 1], color="black", zorder=3,
+    through = evenly_spaced(t.size, TRAJECTORY_RECORDS)  # straight segments between these
+    pos = traj.pos.values[through][:, shown, :2]
+    # one collection, drone after drone: the same drawing as one per drone, at a third the cost
+    seg = np.stack([pos[:-1], pos[1:]], axis=2).transpose(1, 0, 2, 3).reshape(-1, 2, 2)
+    lc = LineCollection(seg, cmap="viridis", norm=norm, linewidths=0.5, alpha=0.5)
+    lc.set_array(np.tile(t[through][1:], pos.shape[1]))
+    ax.add_collection(lc)
+    last, vel = traj.pos.values[-1, shown, :2], traj.vel.values[-1, shown, :2]
+    ax.quiver(last[:, 0], last[:, 1], vel[:, 0], vel[:, 1], color="black", zorder=3,
               angles="xy", scale_units="inches", scale=25, width=0.003,
               label="final position and velocity")  # fmt: skip
     draw_environment(ax, sc)

@@ -8,6 +8,11 @@ in random order, so for random placements this is an unbiased sample, and for a 
 one), under a density image of every drone: a DENSITY_BINS x DENSITY_BINS histogram of the
 horizontal positions of all N drones (active or not) at the records drawn, so that it sums to
 N times their number. The figure says so in a caption (:func:`sample_note`).
+
+Whatever N, the overview draws a trajectory as straight segments between at most
+TRAJECTORY_RECORDS evenly spaced records (the first and the last included; all of them in
+runs with fewer): in the 600 s default run every third record, 12 m apart at 4 m/s, which is
+below what the figure resolves and a third of the drawing time.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import numpy as np
 MAX_TRAJECTORIES = 500  # drones drawn one by one; above it: this many and a density image
 DENSITY_BINS = 200  # histogram bins per axis of the density image
 DENSITY_RECORDS = 200  # records the overview's density image sums over, at most
+TRAJECTORY_RECORDS = 200  # records a drawn trajectory runs through, at most (evenly spaced)
 
 
 def evenly_spaced(count: int, most: int = MAX_TRAJECTORIES) -> np.ndarray:
