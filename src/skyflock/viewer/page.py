@@ -12,6 +12,7 @@ from importlib import resources
 from pathlib import Path
 
 from skyflock.errors import ConfigError, FileError
+from skyflock.record.atomic import write_atomic
 from skyflock.viewer.payload import document, encode_run
 
 TRAJECTORY = "trajectory.nc"
@@ -86,10 +87,7 @@ def write_page(runs: list[tuple[object, str]], out: str | Path, every: int = 1) 
     title = " vs ".join(name for _, name in runs)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(render(doc, f"skyflock: {title}"), encoding="utf-8")
-    tmp.replace(out)
-    return out
+    return write_atomic(out, render(doc, f"skyflock: {title}"))
 
 
 def write_viewer(paths: list[str | Path], out: str | Path | None = None, every: int = 1) -> Path:
