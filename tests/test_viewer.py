@@ -167,6 +167,18 @@ def test_the_page_is_self_contained(run_dir):
     assert "{{" not in html.split('<script id="skyflock-data"')[0]  # every placeholder filled
 
 
+def test_text_cannot_break_out_of_the_page(tiny_traj, tmp_path):
+    nasty = "</script><script>alert(1)</script> {{data}} <!--"
+    traj = tiny_traj.copy()
+    traj.attrs["scenario"] = tiny_traj.attrs["scenario"] + f"\n# {nasty}\n"
+    page = write_page([(traj, nasty)], tmp_path / "nasty.html")
+    html = page.read_text()
+    assert html.count("</script>") == 2
+    assert "<title>skyflock: &lt;/script&gt;" in html
+    run = read_document(page)["runs"][0]
+    assert run["name"] == nasty and run["scenario"].endswith(f"# {nasty}\n")
+
+
 # --- command --------------------------------------------------------------------------------
 
 

@@ -921,7 +921,8 @@
     seriesCanvas.addEventListener("mousemove", (e) => { if (scrub) setTime(tAt(e)); });
     window.addEventListener("mouseup", () => { scrub = false; });
     window.addEventListener("keydown", (e) => {
-      if (e.target.tagName === "SELECT" || e.target.tagName === "INPUT" && e.target.type !== "checkbox") return;
+      // a focused button or control keeps its own keys (space clicks a button once)
+      if (["SELECT", "BUTTON"].includes(e.target.tagName) || e.target.tagName === "INPUT" && e.target.type !== "checkbox") return;
       if (e.key === " ") { e.preventDefault(); setPlaying(!state.playing); } else if (e.key === "ArrowRight") stepRecord(1);
       else if (e.key === "ArrowLeft") stepRecord(-1);
     });
