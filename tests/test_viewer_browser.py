@@ -343,3 +343,24 @@ def test_a_page_written_by_another_tool(tmp_path, open_page):
     assert all(p != WHITE for p in pixels)
     assert view.pixel(0, "top", list(points.mean(axis=0))) == WHITE  # between the two
     assert view.errors == []
+
+
+def test_clicking_the_series_moves_the_clock(pages, open_page):
+    view = open_page(pages["2d"])
+    box = view.page.locator("#series").bounding_box()
+    left, right = 190, 14  # the plot area's margins in the page (SERIES_LEFT, SERIES_RIGHT)
+    x = left + (box["width"] - left - right) * 4.0 / 6.0  # t = 4 s of 0..6 s
+    view.page.mouse.click(box["x"] + x, box["y"] + 20)
+    view.settle()
+    assert abs(view.frame()["t"] - 4.0) < 0.05
+
+
+def test_follow_keeps_the_centroid_in_the_middle(pages, open_page):
+    view = open_page(pages["no_arena"])
+    view.page.check("#follow")
+    view.set_range("#slider", 6.0)
+    pos = view.positions(0, 6)
+    centre = view.screen(0, "top", pos.mean(axis=0))
+    size = view.js("(() => { const c = document.getElementById('view-0-top'); "
+                   "return [c.width, c.height]; })()")  # fmt: skip
+    np.testing.assert_allclose(centre, [size[0] / 2, size[1] / 2], atol=1.0)

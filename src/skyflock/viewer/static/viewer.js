@@ -230,16 +230,18 @@
     const viewH = Math.max(300, window.innerHeight - header - seriesH - 70);
     for (const run of runs) {
       for (const p of run.panels) {
-        const w = Math.max(100, p.canvas.parentElement.clientWidth - 2);
+        const w = Math.max(100, p.canvas.parentElement.clientWidth);
         const h = Math.max(120, Math.round(viewH * p.share));
         p.w = w; p.h = h;
+        p.canvas.style.width = w + "px";
         p.canvas.style.height = h + "px";
         p.canvas.width = Math.round(w * dpr);
         p.canvas.height = Math.round(h * dpr);
       }
     }
     side.style.maxHeight = viewH + 40 + "px";
-    const sw = Math.max(200, seriesCanvas.parentElement.clientWidth - 18);
+    const sw = Math.max(200, seriesCanvas.parentElement.clientWidth - 16); // box padding
+    seriesCanvas.style.width = sw + "px";
     seriesCanvas.style.height = seriesH + "px";
     seriesCanvas.width = Math.round(sw * dpr);
     seriesCanvas.height = Math.round(seriesH * dpr);
