@@ -155,7 +155,7 @@ def bad_run_folders(tmp_path: Path) -> list[tuple[Path, str, str]]:
     cases = [(tmp_path / "nowhere", "nowhere", "no such folder")]
     empty = tmp_path / "empty"
     empty.mkdir()
-    cases.append((empty, str(empty), "holds no trajectory.nc"))
+    cases.append((empty, str(empty), "holds no trajectory.nc nor trajectory.parts"))
     file = tmp_path / "file"
     file.write_text("")
     cases.append((file, str(file), "is a file"))
@@ -164,6 +164,9 @@ def bad_run_folders(tmp_path: Path) -> list[tuple[Path, str, str]]:
         folder.mkdir()
         (folder / "trajectory.nc").write_bytes(content)
         cases.append((folder, str(folder / "trajectory.nc"), "not a skyflock trajectory"))
+    broken = tmp_path / "broken" / "trajectory.parts"  # a killed run's parts, no manifest
+    broken.mkdir(parents=True)
+    cases.append((broken.parent, "broken/trajectory.parts", "not the parts folder"))
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     write_dataset(foreign / "trajectory.nc", {"temperature": ("x", np.arange(3.0))}, {})

@@ -9,7 +9,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from skyflock.errors import ConfigError, FileError
+from skyflock.errors import ConfigError, FileError, UserError
 
 # A full disk or quota is never a bug, whatever path it is met on.
 FULL = {errno.ENOSPC, errno.EDQUOT}
@@ -64,15 +64,21 @@ def output_dir(path: Path) -> Path:
 
 
 def run_folder(run_dir: Path) -> Path:
-    """The trajectory file of a folder written by ``skyflock run`` (FileError if none)."""
+    """What to load of a folder written by ``skyflock run``: its trajectory.nc, or the folder
+    itself for a run killed or still going (its ``trajectory.parts``); FileError if neither."""
+    from skyflock.record.parts import PARTS
+    from skyflock.record.trajectory import TRAJECTORY
+
     if not run_dir.exists():
         raise FileError(run_dir, "no such folder (give a folder written by `skyflock run`)")
     if not run_dir.is_dir():
         raise FileError(run_dir, "is a file, not a folder written by `skyflock run`")
-    path = run_dir / "trajectory.nc"
-    if not path.is_file():
-        raise FileError(run_dir, "holds no trajectory.nc (not a folder written by `skyflock run`)")
-    return path
+    if (run_dir / TRAJECTORY).is_file():
+        return run_dir / TRAJECTORY
+    if (run_dir / PARTS).is_dir():
+        return run_dir
+    raise FileError(run_dir, f"holds no {TRAJECTORY} nor {PARTS} (not a folder written by "
+                    "`skyflock run`)")  # fmt: skip
 
 
 def read_run(run_dir: Path):
@@ -83,6 +89,8 @@ def read_run(run_dir: Path):
     path = run_folder(run_dir)
     try:
         traj = load_trajectory(path)
+    except UserError:  # a parts folder that is not one says so itself
+        raise
     except UNREADABLE as exc:
         raise FileError(path, f"not a skyflock trajectory ({one_line(exc)})") from exc
     missing = [v for v in TRAJECTORY_VARIABLES if v not in traj]
