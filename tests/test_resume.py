@@ -141,14 +141,17 @@ def test_ctrl_c_writes_the_records_and_resumes(tmp_path, monkeypatch):
 
 
 def test_a_killed_run_reads_from_every_path(tmp_path):
-    """load_trajectory takes the run folder, RUN/trajectory.nc and the parts folder alike,
-    and a part missing in the middle ends the records there."""
+    """load_trajectory takes the run folder, RUN/trajectory.nc and the parts folder alike, so
+    does `skyflock plot`, and a part missing in the middle ends the records there."""
     out = tmp_path / "run"
     kill_part_way("tiny", ["run.duration=400"], out, 1)
     folder = out / parts.PARTS
     ways = [load_trajectory(p) for p in (out, out / "trajectory.nc", folder)]
     assert all(t.attrs["complete"] == 0 for t in ways)
     assert ways[0].identical(ways[1]) and ways[0].identical(ways[2])
+    result = run_cli("plot", str(out))  # the commands that read a run folder take it too
+    assert result.exit_code == 0, result.output
+    assert (out / "overview.png").is_file()
     (folder / parts.part_name(1)).unlink()
     assert load_trajectory(out).sizes["time"] == 1
 
@@ -192,3 +195,13 @@ def test_atomic_files_keep_the_old_content_on_failure(tmp_path):
         assert tmp.suffix == ".png" and tmp.parent == tmp_path
         tmp.write_bytes(b"png")
     assert (tmp_path / "overview.png").read_bytes() == b"png"
+
+
+def test_checkpoints_take_a_small_share_of_the_time():
+    """A checkpoint that took 13 s to write (a million drones' state on a slow disk) waits
+    20 times as long before the next one; a cheap one waits --checkpoint-every; 0: always."""
+    from skyflock.runner import CHECKPOINT_SHARE, checkpoint_gap
+
+    assert checkpoint_gap(10.0, 0.01) == 10.0
+    assert checkpoint_gap(10.0, 13.0) == pytest.approx(13.0 / CHECKPOINT_SHARE) == 260.0
+    assert checkpoint_gap(0.0, 13.0) == 0.0

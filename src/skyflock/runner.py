@@ -21,6 +21,7 @@ from skyflock.config import Scenario, dump_toml
 from skyflock.errors import FileError
 
 CHECKPOINT_EVERY = 10.0  # s of wall-clock time between two parts (and checkpoints)
+CHECKPOINT_SHARE = 0.05  # checkpoints take at most this share of the wall-clock time
 PART_BYTES = 256 * 2**20  # at most this many bytes of records are held before a part is written
 OUTPUTS = ("trajectory.nc", "metrics.json", "overview.png")
 
@@ -34,10 +35,11 @@ def run_and_save(
 ):
     """Simulate ``sc``; write trajectory.nc, metrics.json, scenario.toml and overview.png.
 
-    The records are written as they are made: a part (with a checkpoint to resume from)
-    at least every ``checkpoint_every`` seconds of wall-clock time (0: at every record), so
-    a run killed at any moment keeps all but the records since its last part
-    (``load_trajectory(out)`` reads them, marked incomplete) and ``resume_run`` continues it.
+    The records are written as they are made: a part every ``checkpoint_every`` seconds of
+    wall-clock time (0: at every record), with a checkpoint to resume from at most as often
+    (``checkpoint_gap``), so a run killed at any moment keeps all but the records since its
+    last part (``load_trajectory(out)`` reads them, marked incomplete) and ``resume_run``
+    continues it from its last checkpoint.
     Ctrl-C stops the simulation early; what was recorded until then is written as a part
     too, ``metrics.json`` says ``"complete": false`` and the run can be resumed.
     Returns ({label: path}, steady-state summary).
@@ -118,9 +120,10 @@ def _go(sc: Scenario, out: Path, start, progress: bool, threads, checkpoint_ever
 
 
 def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoint_every):
-    """Run the time loop, writing a part and a checkpoint every ``checkpoint_every`` s
-    of wall-clock time (and when PART_BYTES of records are held, and at the end). Ctrl-C
-    writes the records made so far as a part, without a checkpoint."""
+    """Run the time loop, writing the records held as a part every ``checkpoint_every`` s of
+    wall-clock time (and when PART_BYTES of them are held, and at the end) and, with a part,
+    a checkpoint when :func:`checkpoint_gap` has passed since the last one. Ctrl-C writes
+    the records made so far as a part."""
     from skyflock.record import parts
     from skyflock.sim.run import (
         build_model,
@@ -137,21 +140,32 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
     record_bytes = sc.swarm.count * (2 * sc.run.dims * 8 + 1 + 8 * (sc.run.dims + 2))
     size = max(1, PART_BYTES // record_bytes)  # records held at most
     buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
-    rows, last = 0, time.perf_counter()
+    rows, last_part = 0, time.perf_counter()
+    last_checkpoint, gap = last_part, checkpoint_every
     try:
         for snap in snapshots(sc, model, progress, threads, start):
             record_into(buf, rows, snap)
             buf.final, rows = snap.checkpoint.state, rows + 1
-            now = time.perf_counter()
-            if rows == buf.times.shape[0] or now - last >= checkpoint_every:
-                parts.write_part(folder, first, buf, rows)
+            if rows < buf.times.shape[0] and time.perf_counter() - last_part < checkpoint_every:
+                continue
+            parts.write_part(folder, first, buf, rows)
+            first, rows, last_part = snap.record + 1, 0, time.perf_counter()
+            if last_part - last_checkpoint >= gap and snap.record < n_rec - 1:
                 cp = checkpoint_arrays(snap.checkpoint) | {"records": snap.record + 1}
                 parts.write_checkpoint(folder, cp)
-                first, rows, last = snap.record + 1, 0, time.perf_counter()
-                buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
+                last_checkpoint = time.perf_counter()
+                gap = checkpoint_gap(checkpoint_every, last_checkpoint - last_part)
+            buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
     except KeyboardInterrupt:
         if rows:
             parts.write_part(folder, first, buf, rows)
+
+
+def checkpoint_gap(checkpoint_every: float, cost: float) -> float:
+    """Wall-clock s from one checkpoint to the next: ``checkpoint_every``, or longer when
+    writing one took ``cost`` s, so that checkpoints take at most CHECKPOINT_SHARE of the
+    time (a large swarm's state is ~580 bytes per drone); 0: a checkpoint with every part."""
+    return 0.0 if checkpoint_every == 0 else max(checkpoint_every, cost / CHECKPOINT_SHARE)
 
 
 def _results(traj, out: Path, folder: Path):

@@ -16,6 +16,7 @@ Nothing here imports the simulator: a checkpoint is a flat dict of arrays.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 from typing import NamedTuple
@@ -44,7 +45,7 @@ class Final(NamedTuple):
 
 def start(folder: Path, sc: Scenario, records: int) -> None:
     """Begin the parts folder of a new run (an earlier one there is removed)."""
-    shutil.rmtree(folder, ignore_errors=True)
+    remove(folder)
     folder.mkdir(parents=True)
     body = {"scenario": dump_toml(sc), "skyflock_version": __version__, "records": records}
     write_atomic(folder / MANIFEST, json.dumps(body, indent=1))
@@ -146,5 +147,9 @@ def read_recording(folder: Path) -> Recording:
 
 
 def remove(folder: Path) -> None:
-    """Delete a parts folder (its run's trajectory.nc is written)."""
-    shutil.rmtree(folder, ignore_errors=True)
+    """Delete a parts folder (its run's trajectory.nc is written, or a new run starts):
+    renamed first, so a kill while deleting never leaves half a parts folder."""
+    if folder.is_dir():
+        doomed = folder.with_name(f".{folder.name}.removed{os.getpid()}")
+        os.replace(folder, doomed)
+        shutil.rmtree(doomed, ignore_errors=True)
