@@ -246,8 +246,9 @@ def test_slider_and_play_change_the_frame(pages, open_page):
     view.page.click("#step-fwd")
     view.settle()
     assert view.frame()["records"] == [3] and view.frame()["t"] == 3.0
-    view.page.select_option("#speed", "5")
+    view.page.select_option("#speed", "1")  # the run's last 3 s take 3 s: it is still playing
     view.page.click("#play")
+    assert view.frame()["playing"]
     view.page.wait_for_timeout(300)
     playing = view.frame()
     assert playing["playing"] and playing["t"] > 3.0
@@ -305,10 +306,10 @@ def test_two_runs_play_on_one_clock(pages, open_page):
     for run, k in ((0, 3), (1, 6)):
         _, pixels = drone_pixels(view, run, "top", k)
         assert all(p != WHITE for p in pixels)
-    view.page.select_option("#speed", "2")
+    view.page.select_option("#speed", "1")
     view.page.click("#play")
     view.page.wait_for_timeout(400)
-    view.page.click("#play")
+    view.js("window.skyflock.pause()")  # (the button would restart a run that reached its end)
     view.settle()
     frame = view.frame()
     t = frame["t"]
