@@ -109,11 +109,13 @@ class Sensing(Section):
         "(the stationary variance of the velocity error per axis in the continuous limit).",
     )
     gps_damping: float = Field(
-        0.1, gt=0, description="lambda: damping of the GPS error rate, in 1/s."
-    )
+        0.1, ge=1e-6, description="lambda: damping of the GPS error rate, in 1/s (>= 1e-6: "
+        "below, the stationary spread that starts the process is lost to rounding).",
+    )  # fmt: skip
     gps_spring: float = Field(
-        0.005, gt=0, description="k: weak spring pulling the GPS position error to 0, in 1/s^2."
-    )
+        0.005, ge=1e-9, description="k: weak spring pulling the GPS position error to 0, in "
+        "1/s^2 (>= 1e-9, as gps_damping).",
+    )  # fmt: skip
 
 
 class Comms(Section):
@@ -200,10 +202,10 @@ class Comms(Section):
     )
     interference_cutoff: float = Field(
         0.1,
-        gt=0,
+        ge=1e-12,
         le=1,
         description="sinr: interferers whose mean received power is below this fraction of the "
-        "noise floor are left out (bounds the interference sum).",
+        "noise floor are left out (bounds the interference sum), 1e-12 to 1.",
     )
 
     @field_validator("tx_power", "noise_floor", "carrier_sense", mode="before")
@@ -444,9 +446,7 @@ class Mission(Section):
 class Run(Section):
     """Time stepping, recording and randomness."""
 
-    dt: float = Field(
-        0.01, ge=1e-6, le=1.0, description="Integration step, in s (1 us to 1 s)."
-    )
+    dt: float = Field(0.01, ge=1e-6, le=1.0, description="Integration step, in s (1 us to 1 s).")
     duration: float = Field(600.0, gt=0, description="Simulated time, in s.")
     seed: StrictInt = Field(0, ge=0, description="Root seed: it determines the whole run.")
     record_interval: float = Field(1.0, gt=0, description="Time between recorded snapshots, in s.")
@@ -543,8 +543,7 @@ class Scenario(Section):
             check_obstacles(self)
         if run.record_energy:
             check_energy(self)
-        if self.faults.active:
-            check_faults(self)
+        check_faults(self)  # also without faulty drones: the arrays are built all the same
         half_reach = placement_half_diagonal(self.swarm.placement, self.swarm.extent)
         if self.arena.shape in ("square", "periodic") and self.swarm.extent > self.arena.size:
             raise _CrossError(

@@ -20,21 +20,36 @@ def _split_unit(value: Any, example: str) -> tuple[float, str]:
     return number, parts[1]
 
 
+# Beyond +-300 dB a power or ratio over- or underflows the link budget's products
+# (a noise floor of -4000 dBm was 0 W, a division by zero); no radio comes near these ends.
+DB_RANGE = 300.0
+
+
 def to_watts(value: Any) -> float:
-    """A power string ('20 dBm', '100 mW', '0.1 W') in W."""
+    """A power string ('20 dBm', '100 mW', '0.1 W') in W, from -300 to 300 dBm."""
     number, unit = _split_unit(value, "20 dBm")
     if unit == "dBm":
+        _within_db(number, "dBm")
         return 1e-3 * 10 ** (number / 10)
     if unit not in POWER_UNITS or number <= 0:
         raise ValueError("a positive power in W, mW or uW, or any power in dBm, e.g. '20 dBm'")
+    _within_db(10 * math.log10(number * POWER_UNITS[unit] / 1e-3), "dBm")
     return number * POWER_UNITS[unit]
 
 
 def to_ratio(value: Any) -> float:
-    """A power ratio string ('10 dB' or '10 x') as a linear ratio."""
+    """A power ratio string ('10 dB' or '10 x') as a linear ratio, from -300 to 300 dB."""
     number, unit = _split_unit(value, "10 dB")
     if unit == "dB":
+        _within_db(number, "dB")
         return 10 ** (number / 10)
     if unit != "x" or number <= 0:
         raise ValueError("a ratio in dB, or a positive linear ratio marked 'x', e.g. '10 dB'")
+    _within_db(10 * math.log10(number), "dB")
     return number
+
+
+def _within_db(level: float, unit: str) -> None:
+    if abs(level) > DB_RANGE:
+        raise ValueError(f"a level from -{DB_RANGE:g} to {DB_RANGE:g} {unit} (got {level:.6g} "
+                         f"{unit})")  # fmt: skip
