@@ -342,6 +342,7 @@ def test_valid_scenarios_run_finite(compiled):
     ({"comms": {"interference_cutoff": 1e-323}}, "comms.interference_cutoff"),  # 1 / 0
     ({"comms": {"noise_floor": "-4000 dBm"}}, "comms.noise_floor"),  # 0 W, 1 / 0
     ({"comms": {"tx_power": "4000 dBm"}}, "comms.tx_power"),  # an OverflowError traceback
+    ({"sensing": {"gps_noise": 5e-324}}, "sensing.gps_noise"),  # LinAlgError (Cholesky)
 ])  # fmt: skip
 def test_found_by_fuzzing(data, field):
     """Scenarios the fuzzing found that raised something other than a ConfigError, or an

@@ -8,9 +8,10 @@ in :class:`Scenario` after the fields themselves.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import (
+    AfterValidator,
     Field,
     SerializeAsAny,
     StrictInt,
@@ -36,6 +37,17 @@ from skyflock.config.section import Section, _CrossError
 from skyflock.config.units import to_ratio, to_watts
 
 SCHEMA_VERSION = 1
+GPS_NOISE_MIN = 1e-12  # m^2/s^2; below, the stationary GPS spread underflows to 0 (singular)
+
+
+def _off_or_resolved(noise: float) -> float:
+    """A GPS noise strength: 0 (off) or at least GPS_NOISE_MIN."""
+    if 0 < noise < GPS_NOISE_MIN:
+        raise ValueError(f"0 (no GPS error) or >= {GPS_NOISE_MIN:g} m^2/s^2")
+    return noise
+
+
+GpsNoise = Annotated[float, AfterValidator(_off_or_resolved)]
 
 
 class Swarm(Section):
@@ -102,11 +114,12 @@ class Sensing(Section):
     refresh_period: float = Field(
         0.2, gt=0, description="t_s: the view and command are recomputed every t_s, in s."
     )
-    gps_noise: float = Field(
+    gps_noise: GpsNoise = Field(
         0.005,
         ge=0,
         description="sigma_gps: noise strength of the GPS error process, in m^2/s^2 "
-        "(the stationary variance of the velocity error per axis in the continuous limit).",
+        "(the stationary variance of the velocity error per axis in the continuous limit); "
+        "0 or at least 1e-12.",
     )
     gps_damping: float = Field(
         0.1, ge=1e-6, description="lambda: damping of the GPS error rate, in 1/s (>= 1e-6: "
@@ -316,7 +329,9 @@ class Weather(Section):
     turbulence_scale: float = Field(
         1.0, ge=0, le=10, description="Multiplies the Dryden intensities (dimensionless)."
     )
-    gps_noise_extra: float = Field(0.0, ge=0, description="Added to sensing.gps_noise, in m^2/s^2.")
+    gps_noise_extra: GpsNoise = Field(
+        0.0, ge=0, description="Added to sensing.gps_noise, in m^2/s^2; 0 or at least 1e-12."
+    )
     outer_noise_extra: float = Field(0.0, ge=0, description="Added to noise.outer, in m^2/s^3.")
     link_loss: float = Field(
         0.0, ge=0, le=1,
