@@ -48,6 +48,7 @@ FLOORS = {
     "sim": 3, "extend": 3,  # extend: what an outside controller imports (config, sim kernels)
     "metrics": 4, "analysis": 4,
     "viz": 5, "api": 5, "runner": 5, "testing": 5,
+    "envs": 5,  # learning environments: sim stepped by refresh, rewards (issue 15)
     "sweep": 6, "optimize": 6, "viewer": 6,  # viewer: pages of runs and of a sweep's tasks
     "experiments": 7,
     "cli": 8,

@@ -38,7 +38,7 @@ ENTRY_GROUP = "skyflock.controllers"
 ENV = "SKYFLOCK_PLUGINS"
 BUILTIN = {name: f"skyflock.sim.controllers.{name}" for name in (
     "vasarhelyi", "viragh2014", "viragh_ctt", "olfati_saber", "implicit_leaders", "reynolds",
-    "vicsek")}  # fmt: skip
+    "vicsek", "policy")}  # fmt: skip
 KERNEL_ARGS = ("own_pos", "own_vel", "nb_pos", "nb_vel", "nb_age", "params", "arena", "mission",
                "ctx", "out")  # fmt: skip
 # a float field's description must name its unit: "in m/s", "in [0, 1]", "(dimensionless)"

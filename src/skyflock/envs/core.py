@@ -1,0 +1,142 @@
+"""One swarm stepped a sensor refresh at a time, on the simulator's own stage kernels.
+
+``Swarm`` holds what ``sim.run.snapshots`` carries (state, link state, collision list,
+mission) and draws its noise from the same named streams in the same order, so a swarm
+whose actions are the commands a controller computes from its observations reproduces
+``sim.run.run`` bit for bit. Its compiled step (``_entry``) is ``step.advance`` over the
+steps between two refreshes, then stages 1-5 of the next refresh (``step.sense``,
+``mission.track_target``, ``step.refresh_commands``) with the observer controller
+(``envs.observer``), whose "command" is the observation.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+
+from skyflock import rng
+from skyflock.config.schema import Scenario
+from skyflock.envs import observer
+from skyflock.geometry.jit import kernel as compiled
+from skyflock.record.recording import ACC_SIZE
+from skyflock.sim import step
+from skyflock.sim.collisions import collision_candidates
+from skyflock.sim.comms import new_link_state, with_capacity
+from skyflock.sim.controllers import registry
+from skyflock.sim.controllers.policy import obs_size
+from skyflock.sim.init import arena_array, initial_state, mission_array
+from skyflock.sim.mission import track_target
+
+
+def _entry(ident: int):
+    """The env step compiled for the observer's id (a literal, as ``registry`` does)."""
+
+    @compiled(nogil=True)
+    def env_step(model, st, link_state, k0, n_steps, params, arena, mission, noise, gps, ii, jj,
+                 acc, redo):  # fmt: skip
+        """Motion of step k0 (its refresh done), steps k0+1 .. k0+n_steps-1, then stages 1-5
+        of step k = k0 + n_steps; ``redo``: only stage 5 again (the table grew). Returns
+        (ii, jj, done): done False when the neighbour table must grow first."""
+        core = model.core
+        k = k0 + n_steps
+        if not redo:
+            if n_steps > 0:
+                ii, jj = step.advance(ident, model, st, link_state, k0, n_steps, params, arena,
+                                      mission, noise, gps, ii, jj, acc, 0, True)  # fmt: skip
+            step.sense(core, model.gps, st, k, gps, 0)
+            if model.target.times.shape[0] > 1:
+                track_target(model.target, mission, k)
+        done = step.refresh_commands(ident, core, model.links, link_state, st,
+                                     k // core.refresh_steps, params, arena, mission,
+                                     acc)  # fmt: skip
+        return ii, jj, done
+
+    return env_step
+
+
+@cache
+def _step_function():
+    return _entry(registry.register(observer).ident)
+
+
+def with_seed(sc: Scenario, seed: int) -> Scenario:
+    """The scenario with run.seed = seed."""
+    return sc.model_copy(update={"run": sc.run.model_copy(update={"seed": int(seed)})})
+
+
+class Swarm:
+    """One swarm of ``sc``: ``reset()`` and ``step(command)`` return the observations
+    (N, obs_size(K, D)); see ``skyflock.sim.controllers.policy`` for their layout.
+
+    ``command`` (N, D): desired velocities in m/s (``accel``: accelerations in m/s^2,
+    applied as v_d = v_meas + tau u, as the simulator does), held for one refresh period;
+    rows of inactive drones are ignored.
+    """
+
+    def __init__(self, sc: Scenario, neighbours: int = 8, accel: bool = False):
+        self.sc, self.neighbours, self.accel = sc, neighbours, accel
+        self.dim = sc.run.dims
+        self.obs_size = obs_size(neighbours, self.dim)
+        self._step = _step_function()
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        """The observations at t = 0 (a new seed: ``run.seed`` = seed)."""
+        if seed is not None:
+            self.sc = with_seed(self.sc, seed)
+        sc = self.sc
+        self.model = model = step.build_model(sc)
+        self.st = st = initial_state(sc, model)
+        self.mission = mission_array(sc)
+        if model.target.times.shape[0] > 0:
+            track_target(model.target, self.mission, 0)
+        self.arena = arena_array(sc)
+        self.ii, self.jj = collision_candidates(model.collisions, st)
+        self.link_state = new_link_state(model.links, st.pos.shape[0])
+        self.params = observer.rows(self.neighbours, self.dim, st.pos.shape[0])
+        self.acc = np.zeros(ACC_SIZE, dtype=np.int64)
+        self.noise_gen = rng.stream(sc.run.seed, "outer_noise")
+        self.gps_gen = rng.stream(sc.run.seed, "gps", 1)
+        self.k = 0
+        self.refresh_steps = model.core.refresh_steps
+        self._advance(0)
+        return self.observations()
+
+    def observations(self) -> np.ndarray:
+        """(N, obs_size) of the last refresh (rows of inactive drones: zeros)."""
+        obs = self.params[:, 1:]
+        obs[~self.st.active] = 0.0
+        return obs
+
+    def step(self, command: np.ndarray) -> np.ndarray:
+        """Hold ``command`` (N, D) for one refresh period; the next observations."""
+        st, dim = self.st, self.dim
+        cmd = np.asarray(command, dtype=np.float64)
+        if self.accel:
+            cmd = self.params[:, 1 + dim : 1 + 2 * dim] + self.model.core.tau * cmd
+        act = st.active
+        st.command[act] = cmd[act]
+        self._advance(self.refresh_steps)
+        self.k += self.refresh_steps
+        return self.observations()
+
+    @property
+    def done(self) -> bool:
+        """The run's duration is over."""
+        return self.k >= self.sc.steps
+
+    def _advance(self, n_steps: int) -> None:
+        n = self.st.pos.shape[0]
+        shape = (n_steps, n, self.dim) if self.model.core.outer_gain > 0 else (0, n, self.dim)
+        noise = self.noise_gen.standard_normal(shape)
+        gps = self.gps_gen.standard_normal((1, 2, n, self.dim))
+        redo = False
+        while True:
+            self.ii, self.jj, done = self._step(self.model, self.st, self.link_state, self.k,
+                                                n_steps, self.params, self.arena, self.mission,
+                                                noise, gps, self.ii, self.jj, self.acc,
+                                                redo)  # fmt: skip
+            if done:
+                return
+            self.link_state = with_capacity(self.link_state, int(self.link_state.report[0]))
+            redo = True

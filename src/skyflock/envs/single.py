@@ -1,0 +1,47 @@
+"""``SwarmEnv``: one swarm as a Gymnasium ``Env`` with stacked arrays (a single-agent view)."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from skyflock.config.schema import Scenario
+from skyflock.envs.parallel import FlockingEnv
+from skyflock.envs.rewards import RewardWeights
+
+
+class SwarmEnv(gym.Env):
+    """The whole swarm as one agent: observation (N, obs_size) and action (N, D), the
+    Boxes of ``FlockingEnv`` stacked; reward: the mean of the drones' rewards. Inactive
+    drones' observations are zeros and their actions ignored; the episode terminates when
+    no drone flies and is truncated at run.duration."""
+
+    metadata: ClassVar[dict] = {"render_modes": []}
+
+    def __init__(self, scenario: Scenario | str = "tiny", neighbours: int = 8,
+                 reward: RewardWeights | dict | None = None, action: str = "velocity"):  # fmt: skip
+        self.flock = FlockingEnv(scenario, neighbours, reward, action)
+        n = len(self.flock.possible_agents)
+        one, act = self.flock._obs_space, self.flock._act_space
+        self.observation_space = spaces.Box(np.tile(one.low, (n, 1)), np.tile(one.high, (n, 1)),
+                                            dtype=np.float64)  # fmt: skip
+        self.action_space = spaces.Box(np.tile(act.low, (n, 1)), np.tile(act.high, (n, 1)),
+                                       dtype=np.float64)  # fmt: skip
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        if seed is None:  # a fresh episode from gymnasium's generator
+            seed = int(self.np_random.integers(2**31))
+        return self.flock.swarm.reset(seed).copy(), {}
+
+    def step(self, action):
+        sw = self.flock.swarm
+        lim = self.action_space.high
+        obs = sw.step(np.clip(np.asarray(action, dtype=np.float64), -lim, lim)).copy()
+        rewards = self.flock.rewards_now()
+        active = sw.st.active
+        reward = float(rewards[active].mean()) if active.any() else 0.0
+        return obs, reward, not bool(active.any()), sw.done, {"terms": self.flock.last_terms}

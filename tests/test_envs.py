@@ -1,0 +1,129 @@
+"""The learning environments (issue 15): the simulator's physics, stepped by refresh.
+
+Small swarms, one scenario for the module: each compiled variant costs a cold compile.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+from skyflock.config.loader import load_scenario
+from skyflock.envs import BatchedSwarms, FlockingEnv, Swarm, SwarmEnv
+from skyflock.envs.rewards import RewardWeights, combine, reward_weights, terms
+from skyflock.errors import ConfigError
+from skyflock.sim.controllers import policy, vasarhelyi
+from skyflock.sim.controllers.registry import agent_params
+from skyflock.sim.run import run
+
+N = 8  # drones; K = N - 1 slots hold every neighbour
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    # 1 s delay (the default preset's) and GPS noise: observations are delayed and noisy
+    return load_scenario("tiny", [f"swarm.count={N}", "run.duration=4", "comms.delay=1.0"])
+
+
+def vasarhelyi_commands(obs, sw, prm, dim=2):
+    """Each flying drone's vasarhelyi command, computed from its observation alone (plus
+    the scenario's arena and target, which the controller is also given)."""
+    k_slots = (obs.shape[1] - (3 * dim + 3)) // (2 * dim + 2)
+    blind = sw.mission.copy()
+    blind[0] = 0.0
+    cmd = np.zeros((obs.shape[0], dim))
+    for i in np.flatnonzero(sw.st.active):
+        own_pos, own_vel = obs[i, :dim].copy(), obs[i, dim : 2 * dim].copy()
+        slots = obs[i, 3 * dim + 3 :].reshape(k_slots, 2 * dim + 2)
+        got = slots[slots[:, 0] == 1.0]
+        vasarhelyi.kernel(own_pos, own_vel, np.ascontiguousarray(own_pos + got[:, 1 : 1 + dim]),
+                          got[:, 1 + dim : 1 + 2 * dim].copy(), got[:, -1].copy(), prm,
+                          sw.arena, sw.mission if sw.st.informed[i] else blind,
+                          np.zeros(3, np.int64), cmd[i])  # fmt: skip
+    return cmd
+
+
+def test_vasarhelyi_on_observations_reproduces_the_simulator(scenario):
+    rec = run(scenario)
+    sw = Swarm(scenario, neighbours=N - 1)
+    obs = sw.reset()
+    prm = agent_params(scenario)[0]
+    every = round(scenario.run.record_interval / scenario.run.dt)
+    checked = 0
+    while not sw.done:
+        obs = sw.step(vasarhelyi_commands(obs, sw, prm))
+        if sw.k % every == 0:
+            np.testing.assert_array_equal(sw.st.pos, rec.pos[sw.k // every])
+            np.testing.assert_array_equal(sw.st.vel, rec.vel[sw.k // every])
+            checked += 1
+    assert checked == rec.pos.shape[0] - 1
+    # the observations are what a controller sees: delayed by 1 s, so ages = 1 s
+    ages = obs[:, 3 * 2 + 3 :].reshape(N, N - 1, 6)[..., -1]
+    assert set(np.unique(ages)) <= {0.0, 1.0} and (ages == 1.0).any()
+
+
+def test_policy_controller_sees_the_environments_observation(scenario):
+    sc = scenario.model_copy(update={"controller": policy.Params(neighbours=3)})
+    rec = run(sc)
+    sw = Swarm(sc, neighbours=3)
+    obs = sw.reset()
+    prm = agent_params(sc)[0]
+    out = np.zeros((N, 2))
+    while not sw.done:
+        policy.act_all(obs, 2, prm, sw.arena[0], sw.st.active, out)
+        obs = sw.step(out)
+    np.testing.assert_array_equal(sw.st.pos, rec.pos[-1])
+    assert not np.allclose(rec.pos[-1], rec.pos[0])  # it flies
+
+
+def test_pettingzoo_api_and_seed(scenario):
+    parallel_api_test(FlockingEnv(scenario, neighbours=3), num_cycles=25)
+    parallel_seed_test(lambda: FlockingEnv(scenario, neighbours=3), num_cycles=10)
+
+
+def test_gymnasium_check_env(scenario):
+    env = SwarmEnv(scenario, neighbours=3)
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    assert obs.shape == env.observation_space.shape == (N, policy.obs_size(3, 2))
+
+
+def test_batch_swarm_b_is_the_run_of_its_seed(scenario):
+    batch = BatchedSwarms(scenario, 2, root_seed=7, neighbours=3, threads=2)
+    obs = batch.reset()
+    assert batch.seeds[0] != batch.seeds[1]
+    assert batch.seeds == BatchedSwarms(scenario, 2, root_seed=7).seeds
+    one = Swarm(scenario, neighbours=3)
+    np.testing.assert_array_equal(obs[1], one.reset(batch.seeds[1]))
+    cmd = obs[:, :, 2:4].copy()  # hold the measured velocities
+    np.testing.assert_array_equal(batch.step(cmd)[1], one.step(cmd[1]))
+    assert batch.rewards().shape == (2, N)
+    batch.close()
+
+
+def test_reward_terms_on_a_placed_state(scenario):
+    pos = np.array([[0.0, 0.0], [0.5, 0.0], [300.0, 0.0]])  # a touching pair, one outside
+    vel = np.array([[4.0, 0.0], [-4.0, 0.0], [0.0, 2.0]])
+    active = np.ones(3, bool)
+    arena = np.array([1.0, 200.0, 0.0])  # a 200 m square
+    parts = terms(scenario, pos, vel, active, np.zeros(9), arena, 4.0)
+    np.testing.assert_allclose(parts["collisions"], [-1, -1, 0])
+    np.testing.assert_allclose(parts["disconnection"], [0, 0, -1])
+    np.testing.assert_allclose(parts["walls"], [0, 0, -200.0])
+    np.testing.assert_allclose(parts["correlation"], [-1, -1, 0])
+    np.testing.assert_allclose(parts["speed"], [0, 0, -0.5])
+    team = combine(RewardWeights(shared=1.0), parts, active)
+    assert np.ptp(team) == 0.0
+
+
+def test_bad_reward_and_weights_name_the_field(tmp_path):
+    with pytest.raises(ConfigError, match=r"reward\.shared"):
+        reward_weights({"shared": 2.0})
+    with pytest.raises(ConfigError, match=r"reward\.speeed"):
+        reward_weights({"speeed": 1.0})
+    bad = tmp_path / "w.npz"
+    np.savez(bad, w1=np.zeros((2, 3)))
+    with pytest.raises(ConfigError, match=r"controller\.weights"):
+        load_scenario("tiny", [f"controller={{name = 'policy', weights = '{bad}'}}"])
