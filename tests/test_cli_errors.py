@@ -115,6 +115,23 @@ def test_full_disk_while_writing(tmp_path, monkeypatch):
                       "No space left on device")  # fmt: skip
 
 
+def test_no_room_for_the_trajectory(tmp_path, monkeypatch):
+    """Too little free space for trajectory.nc is refused before HDF5 starts the file (HDF5
+    cannot clean up after a failed write: h5py then crashes at exit), and no half file is left."""
+    import shutil
+
+    real = shutil.disk_usage
+
+    def nearly_full(path):
+        return real(path)._replace(free=2**19)  # 0.5 MiB: less than the headers' allowance
+
+    monkeypatch.setattr(shutil, "disk_usage", nearly_full)
+    out = tmp_path / "out"
+    assert_user_error(["run", "tiny", "--quiet", "--out", str(out)], str(out),
+                      "no space left for the trajectory", "MiB are free")  # fmt: skip
+    assert not (out / "trajectory.nc").exists()
+
+
 def test_a_bug_keeps_its_traceback(tmp_path, monkeypatch):
     """An exception inside the simulator, or an OSError on a path the user did not give,
     is not a user error: exit code 1 and the exception itself."""

@@ -9,6 +9,7 @@ file says how it was made.
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ import xarray as xr
 
 from skyflock import __version__
 from skyflock.config import Scenario, dump_toml, validate
+from skyflock.errors import FileError
 from skyflock.record import parts
 from skyflock.record.atomic import atomic_path
 from skyflock.record.recording import (
@@ -147,9 +149,24 @@ def save_trajectory(traj: Trajectory, path: str | Path) -> Path:
         if var.dtype == bool:
             out[name] = var.astype(np.int8)
             out[name].attrs["skyflock_bool"] = 1
+    check_space(path.parent, out.nbytes)
     with atomic_path(path) as tmp:
         out.to_netcdf(tmp, engine="h5netcdf")
     return path
+
+
+def check_space(folder: Path, nbytes: int) -> None:
+    """Raise a FileError when ``folder``'s file system has less than ``nbytes`` (plus 5 %
+    and 1 MiB for the NetCDF headers) free.
+
+    Checked before writing, because HDF5 cannot clean up a file whose write failed on a full
+    disk: h5py then crashes the interpreter at exit instead of raising.
+    """
+    need = int(1.05 * nbytes) + 2**20
+    free = shutil.disk_usage(folder).free
+    if free < need:
+        cause = f"no space left for the trajectory: it needs {need / 2**20:.1f} MiB"
+        raise FileError(folder, f"{cause}, {free / 2**20:.1f} MiB are free")
 
 
 TRAJECTORY = "trajectory.nc"  # its name in a run folder
