@@ -435,3 +435,40 @@ def test_the_default_mac_keeps_a_100_drone_flock_connected_and_collision_free():
     assert 1.0 < out["link_age_mean_s"] < 1.1
     deaf = summary(simulate("default", [*SINR, 'comms.mac="aloha"', "run.duration=300"]))
     assert deaf["link_success"] < 0.05 and deaf["collision_events_total"] > 0
+
+
+@settings(max_examples=12, deadline=None)
+@given(n=st.integers(2, 60), side=st.floats(50.0, 3000.0), seed=st.integers(0, 10**6),
+       mac=st.sampled_from(["tdma", "csma", "aloha"]), dims=st.sampled_from([2, 3]),
+       cutoff=st.sampled_from([0.1, 1.0]))  # fmt: skip
+def test_indexed_receptions_equal_the_full_scan_bit_for_bit(n, side, seed, mac, dims, cutoff):
+    """``receive_indexed`` (per-slot transmitter lists, issue 13) gives what ``receive`` gives:
+    the same counts, the same senders in the same order and the same views, refresh after
+    refresh with the neighbour table."""
+    pos = np.random.default_rng(seed).uniform(-side / 2, side / 2, (n, dims))
+    extra = [*SINR, f'comms.mac="{mac}"', "comms.slots=4", "comms.tx_probability=0.8",
+             'comms.fading="rayleigh"', "comms.max_age=0.6", "comms.range=400",
+             f"comms.interference_cutoff={cutoff}", f"run.dims={dims}"]  # fmt: skip
+    full, fast = Radio(pos, extra, capacity=n), Radio(pos, extra, capacity=n)
+    core, m = full.core, full.m
+    ring = full.st.hist_pos.shape[0]
+    out = [[np.empty((n, dims)), np.empty((n, dims)), np.empty(n)] for _ in range(2)]
+    for q in (seed % 7, seed % 7 + 1, seed % 7 + 3):
+        full.schedule(q)
+        fast.schedule(q)
+        grid = build_grid(pos, full.st.active, core.search_range, 4 * n + 64, 0.0)
+        index = comms.sinr_index(core, m, fast.link_state, fast.st, grid, True)
+        work_full, work_fast = scratch(m, n), scratch(m, n)
+        cand = np.empty(n, np.int64)
+        for i in range(n):
+            sent = full.st.hist_pos[q % ring], full.st.hist_vel[q % ring]
+            c = candidates(pos[i], i, grid, cand)
+            got = receive(core, m, full.link_state, full.st, *sent, i, cand, c, q, pos[i].copy(),
+                          *out[0], work_full)  # fmt: skip
+            again = comms.receive_indexed(core, m, fast.link_state, fast.st, *sent, i, grid,
+                                          index, cand, q, pos[i].copy(), *out[1],
+                                          work_fast)  # fmt: skip
+            assert got == again
+            assert np.array_equal(work_full[4][: got[1]], work_fast[4][: got[1]])
+            for a, b in zip(out[0], out[1], strict=True):
+                assert np.array_equal(a[: got[2]], b[: got[2]])

@@ -177,3 +177,27 @@ def test_graph_metrics_match_brute_force():
         assert float(got.nn_mean[t]) == pytest.approx(nn[linked].mean())
         assert float(got.nn_max[t]) == pytest.approx(nn[linked].max())
         assert float(got.phi_corr_cluster[t]) == pytest.approx(corr)
+
+
+@settings(max_examples=80, deadline=None)
+@given(_swarms(2), st.integers(0, 7), st.booleans())
+def test_candidate_slots_are_candidates_in_the_same_order(case, block, periodic):
+    """``candidate_slots`` lists the grid positions of exactly ``candidates``' agents, in the
+    same order, and ``slot_span`` holds every slot a block of the cell order can reach."""
+    from skyflock.geometry.neighbors import candidate_slots, slot_span
+
+    pos, active, radius = case
+    period = 1200.0 if periodic else 0.0
+    radius = min(radius, 0.45 * period) if periodic else radius
+    grid = build_grid(pos, active, radius, 4 * len(pos) + 64, period)
+    order = grid[4]
+    bounds = np.linspace(0, len(order), 9).astype(np.int64)
+    first, last = bounds[block], bounds[block + 1]
+    lo, hi = slot_span(pos, grid, first, last)
+    ids, slots = np.empty(len(pos), np.int64), np.empty(len(pos), np.int64)
+    for t in range(first, last):
+        i = order[t]
+        c = candidates(pos[i], i, grid, ids)
+        assert candidate_slots(pos[i], i, grid, slots) == c
+        assert np.array_equal(order[slots[:c]], ids[:c])
+        assert c == 0 or (lo <= slots[:c].min() and slots[:c].max() < hi)

@@ -112,6 +112,21 @@ def candidates(p, exclude, grid, out):
 
     Agent ``exclude`` is skipped. Returns the count. ``out`` must hold N entries.
     """
+    return _scan(p, exclude, grid, out, False)
+
+
+@kernel
+def candidate_slots(p, exclude, grid, out):
+    """:func:`candidates` as positions in the grid's ``order`` (agent ``order[t]``), in
+    the same sequence: a caller that keeps its agents' data sorted by cell reads them from
+    contiguous rows (see :func:`slot_span`)."""
+    return _scan(p, exclude, grid, out, True)
+
+
+@kernel(inline="always")
+def _scan(p, exclude, grid, out, slots):
+    """The block of cells around ``p``, x-major, then y, then z, each cell in agent order;
+    writes agents (or their positions in ``order`` when ``slots``) into ``out``."""
     lo, size, dims, start, order, reach, period = grid
     dim = p.shape[0]
     wrap = period > 0.0
@@ -133,9 +148,29 @@ def candidates(p, exclude, grid, out):
                 for t in range(start[c], start[c + 1]):
                     j = order[t]
                     if j != exclude:
-                        out[count] = j
+                        out[count] = t if slots else j
                         count += 1
     return count
+
+
+@kernel
+def slot_span(pos, grid, first, last):
+    """Positions [lo, hi) in ``order`` that :func:`candidate_slots` can return for the
+    agents at positions first..last-1 of ``order`` (pos: (N, D) in m, the grid's
+    positions): their x-columns of cells widened by the reach (everything in a periodic
+    box)."""
+    lo, size, dims, start, order, reach, period = grid
+    if last <= first:
+        return 0, 0
+    if period > 0.0:
+        return 0, order.shape[0]
+    x_first = cell_coord(pos[order[first], 0], lo, size, dims, 0)
+    x_last = cell_coord(pos[order[last - 1], 0], lo, size, dims, 0)
+    column = start.shape[0] - 1
+    column //= dims[0]  # cells per x-column
+    x_lo = max(x_first - reach, 0)
+    x_hi = min(x_last + reach, dims[0] - 1)
+    return start[x_lo * column], start[(x_hi + 1) * column]
 
 
 @kernel(inline="always")
@@ -190,36 +225,49 @@ def pairs_within(pos, active, radius, period):
 
     ``period``: side of the periodic box in m (minimum-image distances), or 0. Returns
     (i, j, r): int64 (P,), int64 (P,), float64 (P,) in m, ordered by i, then by
-    cell-list traversal (deterministic).
+    cell-list traversal (deterministic). The agents are visited in cell order, reading a
+    copy of their positions sorted by cell (contiguous, cache-friendly at large N); the
+    output and its order do not depend on that.
     """
-    n = pos.shape[0]
+    n, dim = pos.shape
     grid = build_grid(pos, active, radius, 4 * n + 64, period)
+    order = grid[4]
+    m = order.shape[0]
+    sorted_pos = np.empty((m, dim))  # the active positions in cell order: contiguous reads
+    for t in range(m):
+        for a in range(dim):
+            sorted_pos[t, a] = pos[order[t], a]
     cand = np.empty(n, np.int64)
     counts = np.zeros(n + 1, np.int64)
-    for i in range(n):
-        if active[i]:
-            c = candidates(pos[i], i, grid, cand)
-            for t in range(c):
-                j = cand[t]
-                if j > i and separation2(pos[i], pos[j], period) <= radius * radius:
-                    counts[i + 1] += 1
+    for s in range(m):  # agents in cell order; each agent's pairs in traversal order
+        i = order[s]
+        c = candidate_slots(pos[i], i, grid, cand)
+        for t in range(c):
+            u = cand[t]
+            if order[u] < i:
+                continue
+            if separation2(sorted_pos[s], sorted_pos[u], period) <= radius * radius:
+                counts[i + 1] += 1
     for i in range(n):
         counts[i + 1] += counts[i]
     ii = np.empty(counts[n], np.int64)
     jj = np.empty(counts[n], np.int64)
     rr = np.empty(counts[n])
-    for i in range(n):
-        if active[i]:
-            c = candidates(pos[i], i, grid, cand)
-            k = counts[i]
-            for t in range(c):
-                j = cand[t]
-                r = np.sqrt(separation2(pos[i], pos[j], period))
-                if j > i and r <= radius:
-                    ii[k] = i
-                    jj[k] = j
-                    rr[k] = r
-                    k += 1
+    for s in range(m):
+        i = order[s]
+        c = candidate_slots(pos[i], i, grid, cand)
+        k = counts[i]
+        for t in range(c):
+            u = cand[t]
+            j = order[u]
+            if j < i:
+                continue
+            r = np.sqrt(separation2(sorted_pos[s], sorted_pos[u], period))
+            if r <= radius:
+                ii[k] = i
+                jj[k] = j
+                rr[k] = r
+                k += 1
     return ii, jj, rr
 
 

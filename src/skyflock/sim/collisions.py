@@ -6,13 +6,15 @@ box) is below ``vehicle.collision_distance``. Every step counts the pairs in con
 a pair in contact leave the flock at the end of the step.
 
 The pairs are tested from a Verlet candidate list: the pairs within r_coll + skin when the
-list was built, rebuilt as soon as any drone has moved more than skin / 2 since then, so no
-pair within r_coll is ever missed.
+list was built, rebuilt as soon as some drone has moved more than skin / 2 relative to the
+mean motion of the swarm (``needs_rebuild``), so no pair within r_coll is ever missed.
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
+
+import numpy as np
 
 from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
@@ -57,15 +59,43 @@ def collision_candidates(p, st):
 
 @kernel(inline="always")
 def needs_rebuild(p, st):
-    """True when some drone has moved more than skin / 2 since the list was built."""
+    """True when two active drones may have come closer by more than the skin since the
+    list was built.
+
+    Some drone has moved more than skin / 2, and some drone's displacement d_i differs from
+    the mean displacement c of the active drones by more than skin / 2: a pair's distance
+    changes by at most |d_i - d_j| <= |d_i - c| + |d_j - c|, so no pair within r_coll is
+    missed, and a flock that moves as a whole keeps its list. (A drone wrapped around a
+    periodic box has a large d_i: the list is rebuilt.)
+    """
     half2 = (0.5 * p.skin) ** 2
     n, dim = st.pos.shape
+    moved = False
     for i in range(n):
         d2 = 0.0
         for a in range(dim):
             d2 += (st.pos[i, a] - st.built_pos[i, a]) ** 2
         if d2 > half2:
-            return True
+            moved = True
+            break
+    if not moved:
+        return False
+    mean = np.zeros(dim)
+    count = 0
+    for i in range(n):
+        if st.active[i]:
+            count += 1
+            for a in range(dim):
+                mean[a] += st.pos[i, a] - st.built_pos[i, a]
+    for a in range(dim):
+        mean[a] /= max(count, 1)
+    for i in range(n):
+        if st.active[i]:
+            d2 = 0.0
+            for a in range(dim):
+                d2 += (st.pos[i, a] - st.built_pos[i, a] - mean[a]) ** 2
+            if d2 > half2:
+                return True
     return False
 
 

@@ -49,11 +49,26 @@ from numba import literally
 from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
-from skyflock.geometry.neighbors import build_grid, candidates, wrap_delta
+from skyflock.geometry.neighbors import (
+    build_grid,
+    candidate_slots,
+    candidates,
+    slot_span,
+    wrap_delta,
+)
 from skyflock.sim import state
 from skyflock.sim.collisions import Collisions, collide
 from skyflock.sim.collisions import params as collision_params
-from skyflock.sim.comms import SINR, Links, link_budget, receive, schedule_frame, scratch
+from skyflock.sim.comms import (
+    SINR,
+    Links,
+    link_budget,
+    receive,
+    receive_indexed,
+    schedule_frame,
+    scratch,
+    sinr_index,
+)
 from skyflock.sim.comms import params as link_params
 from skyflock.sim.controllers.base import CTX_AGENT, CTX_KEY, CTX_REFRESH, CTX_SIZE
 from skyflock.sim.controllers.dispatch import command
@@ -181,7 +196,8 @@ def sense(core, gps, st, k, gps_noise, used):
 @kernel(nogil=True)
 def refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid, first, last,
                    refresh, params, arena, mission, cmd):  # fmt: skip
-    """Stage 5 for agents first..last-1: their views and commands (m/s) into cmd (N, D).
+    """Stage 5 for the agents at positions first..last-1 of the grid's cell order: their
+    views and commands (m/s) into cmd (N, D).
 
     Returns (pairs in range, links heard, neighbours in the views, summed age of their data
     in steps, table capacity needed). A capacity > 0 means some receiver's neighbour table
@@ -190,19 +206,26 @@ def refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid,
 
     ``params`` is (N, P): one parameter row per agent (identical rows unless the controller
     gives agents roles, as implicit leaders do). sent_pos, sent_vel (N, D): the delayed
-    broadcasts this refresh reads; grid: a cell list of the true positions (``refresh_view``).
+    broadcasts this refresh reads; grid: a cell list of the true positions (``refresh_view``)
+    whose ``order`` holds every active agent, sorted by cell.
 
     Links are tested on the current true distance; the data used are the neighbours'
     broadcasts from t - t_del (or older ones held in the table), the agent's own state is
     current plus its own GPS error. Each agent's command depends only on its own view, so
-    blocks can run in any order. ``ident`` (the controller id) is a compile-time literal:
-    see ``controllers.dispatch``. ``links`` (``comms.Links``) is None for disk links without
-    weather loss: the link models are then pruned at compile time; else ``link_state`` is
-    the ``comms.LinkState`` whose schedule this refresh's ``schedule_frame`` has filled.
+    blocks can run in any order. Agents are visited in cell order, and with disk links the
+    candidates' data are first copied into rows sorted by cell: neighbours are then read
+    from contiguous memory instead of from random places in (N, D) arrays larger than the
+    cache (N = 10^6). The values and the order of every view are unchanged.
+    ``ident`` (the controller id) is a compile-time literal: see ``controllers.dispatch``.
+    ``links`` (``comms.Links``) is None for disk links without weather loss: the link models
+    are then pruned at compile time; else ``link_state`` is the ``comms.LinkState`` whose
+    schedule this refresh's ``schedule_frame`` has filled.
     """
     ident = literally(ident)
     n, dim = st.pos.shape
     pos, vel, active, own_err, own_rate = st.pos, st.vel, st.active, st.own_err, st.own_rate
+    order = grid[4]
+    last = min(last, order.shape[0])
     cand = np.empty(n, np.int64)
     nb_pos = np.empty((n, dim))
     nb_vel = np.empty((n, dim))
@@ -225,34 +248,54 @@ def refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid,
     period = core.period
     if links is not None:
         work = scratch(links, n)
-    for i in range(first, last):
+        indexed = links.link == SINR and period == 0.0
+        index = sinr_index(core, links, link_state, st, grid, indexed)
+    else:  # the candidates' true positions and broadcasts, in cell order
+        s_lo, s_hi = slot_span(pos, grid, first, last)
+        c_pos = np.empty((s_hi - s_lo, dim))
+        c_sent = np.empty((s_hi - s_lo, dim))
+        c_vel = np.empty((s_hi - s_lo, dim))
+        for u in range(s_hi - s_lo):
+            j = order[s_lo + u]
+            for a in range(dim):
+                c_pos[u, a] = pos[j, a]
+                c_sent[u, a] = sent_pos[j, a]
+                c_vel[u, a] = sent_vel[j, a]
+    for slot in range(first, last):
+        i = order[slot]
         if not active[i]:
             continue
         for a in range(dim):
             own_pos[a] = pos[i, a] + own_err[i, a]
             own_vel[a] = vel[i, a] + own_rate[i, a]
-        c = candidates(pos[i], i, grid, cand)
         if links is None:
+            c = candidate_slots(pos[i], i, grid, cand)
             k = 0
             for t in range(c):
-                j = cand[t]
+                u = cand[t] - s_lo
                 r2 = 0.0
                 for a in range(dim):  # scalar loop: no row views in the hottest loop
-                    r2 += wrap_delta(pos[i, a] - pos[j, a], a, period) ** 2
+                    r2 += wrap_delta(pos[i, a] - c_pos[u, a], a, period) ** 2
                 if r2 <= range2:
                     in_range += 1
                     for a in range(dim):  # in a box: the image nearest the agent
-                        nb_pos[k, a] = own_pos[a] + wrap_delta(sent_pos[j, a] - own_pos[a], a,
+                        nb_pos[k, a] = own_pos[a] + wrap_delta(c_sent[u, a] - own_pos[a], a,
                                                                period)  # fmt: skip
-                        nb_vel[k, a] = sent_vel[j, a]
+                        nb_vel[k, a] = c_vel[u, a]
                     nb_age[k] = fresh_age
                     k += 1
             heard += k
             views += k
             age += k * core.delay_steps
         else:
-            got = receive(core, links, link_state, st, sent_pos, sent_vel, i, cand, c, refresh,
-                          own_pos, nb_pos, nb_vel, nb_age, work)  # fmt: skip
+            if indexed:
+                got = receive_indexed(core, links, link_state, st, sent_pos, sent_vel, i, grid,
+                                      index, cand, refresh, own_pos, nb_pos, nb_vel, nb_age,
+                                      work)  # fmt: skip
+            else:
+                c = candidates(pos[i], i, grid, cand)
+                got = receive(core, links, link_state, st, sent_pos, sent_vel, i, cand, c,
+                              refresh, own_pos, nb_pos, nb_vel, nb_age, work)  # fmt: skip
             in_range += got[0]
             heard += got[1]
             if got[4] > 0:  # table full: no command now, the refresh is redone

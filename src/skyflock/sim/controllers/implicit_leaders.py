@@ -58,7 +58,7 @@ def pack(cfg: ImplicitLeaders) -> np.ndarray:
     return np.concatenate([pack_lattice(cfg), np.zeros(7)])
 
 
-@kernel
+@kernel(inline="always")
 def acceleration(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
     lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out)

@@ -102,7 +102,7 @@ def action(z, prm):
     return bump(z / prm[R_ALPHA], prm[H]) * phi
 
 
-@kernel
+@kernel(inline="always")
 def lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out):
     """Write the alpha-lattice gradient and the weighted consensus term into ``out``."""
     dim = own_pos.shape[0]
@@ -123,7 +123,7 @@ def lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out):
             out[k] += grad * (nb_pos[j, k] - own_pos[k]) + adj * (nb_vel[j, k] - own_vel[k])
 
 
-@kernel
+@kernel(inline="always")
 def navigation(own_pos, own_vel, target, prm, out):
     """Add the weighted gamma term towards ``target`` = [x, y, z, vx, vy, vz] to ``out``.
 
@@ -190,7 +190,7 @@ def round_surface(q, p, centre, radius, axes, outside, prm, out, qb, pb):
     beta_agent(q, p, qb, pb, prm, out)
 
 
-@kernel
+@kernel(inline="always")
 def obstacles(q, p, prm, arena, out):
     """Add the beta-agents of the arena walls and of every obstacle to ``out``."""
     n_obs = int(arena[2])
@@ -218,7 +218,7 @@ def obstacles(q, p, prm, arena, out):
         round_surface(q, p, ob[1:4], ob[4], axes, 1.0, prm, out, qb, pb)
 
 
-@kernel
+@kernel(inline="always")
 def acceleration(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Control input u (D,) in m/s^2 of one agent; see the module docstring."""
     lattice(own_pos, own_vel, nb_pos, nb_vel, prm, out)

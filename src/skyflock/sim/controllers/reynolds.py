@@ -27,7 +27,7 @@ def pack(cfg: Reynolds) -> np.ndarray:
                      cfg.k_target, cfg.v_min, cfg.v_max], dtype=np.float64)  # fmt: skip
 
 
-@kernel
+@kernel(inline="always")
 def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]

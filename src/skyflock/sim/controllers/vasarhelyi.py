@@ -55,7 +55,7 @@ def _friction(v_own, v_other, r, r0, c, slack, p, a, out):
             out[k] += f * (v_other[k] - v_own[k])
 
 
-@kernel
+@kernel(inline="always")
 def _wall(v, ux, uy, dist, prm, out):
     """Shill agent moving at v_shill along the inward unit vector (ux, uy), ``dist`` away."""
     vs = prm[V_SHILL]
@@ -73,22 +73,22 @@ def _wall(v, ux, uy, dist, prm, out):
             out[k] -= f * v[k]
 
 
-@kernel
+@kernel(inline="always")
 def _walls(x, v, prm, arena, out):
     """Walls as shill agents; signed distance to the wall (negative outside the arena)."""
     half = 0.5 * arena[1]
-    if arena[0] == SQUARE:
-        _wall(v, -1.0, 0.0, half - x[0], prm, out)
-        _wall(v, 1.0, 0.0, half + x[0], prm, out)
-        _wall(v, 0.0, -1.0, half - x[1], prm, out)
-        _wall(v, 0.0, 1.0, half + x[1], prm, out)
+    if arena[0] == SQUARE:  # walls x = +half, x = -half, y = +half, y = -half, in this order
+        for w in range(4):
+            axis, side = w // 2, 1.0 if w % 2 else -1.0
+            _wall(v, side if axis == 0 else 0.0, side if axis == 1 else 0.0,
+                  half + side * x[axis], prm, out)  # fmt: skip
     elif arena[0] == CIRCLE:
         rho = np.sqrt(x[0] * x[0] + x[1] * x[1])
         if rho > 0.0:
             _wall(v, -x[0] / rho, -x[1] / rho, half - rho, prm, out)
 
 
-@kernel
+@kernel(inline="always")
 def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]

@@ -28,7 +28,7 @@ def pack(cfg: Vicsek) -> np.ndarray:
     return np.array([cfg.v0, cfg.eta], dtype=np.float64)
 
 
-@kernel
+@kernel(inline="always")
 def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]

@@ -84,7 +84,7 @@ def shill_wall(own_pos, own_vel, speed, gain, width, arena, out):
         out[k] -= s * own_vel[k]
 
 
-@kernel
+@kernel(inline="always")
 def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     self_propulsion(own_pos, own_vel, prm[V_FLOCK], mission, out)

@@ -53,7 +53,7 @@ def toward(start, end, speed, radius, width, out):
             out[k] += pull * (end[k] - start[k])
 
 
-@kernel
+@kernel(inline="always")
 def centre_estimate(own_pos, nb_pos, out):
     """Least-squares point (Eq. 6) of the agent and its received neighbours: their mean (D,)."""
     n = nb_pos.shape[0]
@@ -64,7 +64,7 @@ def centre_estimate(own_pos, nb_pos, out):
         out[k] = total / (n + 1)
 
 
-@kernel
+@kernel(inline="always")
 def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, mission, ctx, out):
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]
