@@ -5,6 +5,11 @@ Small swarms, one scenario for the module: each compiled variant costs a cold co
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -127,3 +132,15 @@ def test_bad_reward_and_weights_name_the_field(tmp_path):
     np.savez(bad, w1=np.zeros((2, 3)))
     with pytest.raises(ConfigError, match=r"controller\.weights"):
         load_scenario("tiny", [f"controller={{name = 'policy', weights = '{bad}'}}"])
+
+
+def test_train_flocking_example_smoke(tmp_path):
+    example = Path(__file__).resolve().parents[1] / "examples" / "train_flocking.py"
+    small = {"--preset": "tiny", "--budget": 2, "--drones": 6, "--duration": 4, "--seeds": 1,
+             "--test-seeds": 1, "--test-drones": 6, "--test-duration": 4, "--workers": 1,
+             "--hidden": 1, "--out": tmp_path}  # fmt: skip
+    args = [str(v) for item in small.items() for v in item]
+    subprocess.run([sys.executable, str(example), *args], check=True, capture_output=True)
+    result = json.loads((tmp_path / "results.json").read_text())
+    assert set(result["test_mean"]) == {"policy", "vasarhelyi"}
+    assert policy.load_weights(tmp_path / "policy.npz")["b1"].shape == (1,)

@@ -47,7 +47,7 @@ from skyflock.geometry.shapes import cap_speed
 NO_WALL = 1000.0  # m, the wall distance reported without walls (and the clip)
 N_FEATURES, N_SCALARS = 6, 7
 K_AT, VMAX_AT, RREP_AT, RWALL_AT, HIDDEN_AT, WEIGHTS_AT = range(6)
-DEFAULT_B2 = np.array([0.0, 0.6, 6.0, 1.0, 8.0, 4.0])  # a hand-set linear flocking law
+DEFAULT_B2 = np.array([1.2, 0.6, 6.0, 1.0, 8.0, 4.0])  # a hand-set linear flocking law
 
 
 def head_size(dim: int) -> int:
@@ -75,6 +75,13 @@ class Params(ControllerConfig):
     v_max: float = Field(6.0, gt=0, le=100, description="Cap on the desired speed, in m/s.")
     r_rep: float = Field(25.0, gt=0, description="Scale of the repulsion feature, in m.")
     r_wall: float = Field(30.0, gt=0, description="Scale of the wall feature, in m.")
+    v_flock: float = Field(
+        4.0,
+        gt=0,
+        le=100,
+        description="The preferred speed the fitness (metrics.summary) "
+        "scores the flock against, in m/s; the policy itself does not read it.",
+    )
 
     @field_validator("weights")
     @classmethod
