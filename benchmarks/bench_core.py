@@ -7,6 +7,7 @@ with sqrt(N / 100) so that the density stays that of the default preset.
 
 Usage:  python benchmarks/bench_core.py [--sizes 100,1000,10000,100000] [--json PATH]
         python benchmarks/bench_core.py --preset olfati2006 --sizes 100,10000 --no-cli
+        python benchmarks/bench_core.py --sizes 1000000 --duration 1 --repeat 1 --no-cli
 """
 
 from __future__ import annotations
@@ -96,15 +97,15 @@ def main() -> None:
     ap.add_argument("--sizes", default="100,1000,10000,100000")
     ap.add_argument("--json", default="benchmarks/results/core.json")
     ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
-    ap.add_argument("--duration", type=float, help=argparse.SUPPRESS)
-    ap.add_argument("--repeat", type=int, default=1, help=argparse.SUPPRESS)
+    ap.add_argument("--duration", type=float, help="simulated seconds (default: per size)")
+    ap.add_argument("--repeat", type=int, help="runs per size, median reported (default: per size)")
     ap.add_argument("--preset", default="default", help="scenario to scale (default: default)")
     ap.add_argument("--no-cli", action="store_true", help="skip the cold/warm CLI timings")
     ap.add_argument("--set", action="append", default=[], dest="extra",
                     help="extra override section.key=value (repeatable)")  # fmt: skip
     args = ap.parse_args()
     if args.child:
-        child(args.child, args.duration, args.repeat, args.preset, args.extra)
+        child(args.child, args.duration, args.repeat or 1, args.preset, args.extra)
         return
     import numba
 
@@ -114,8 +115,9 @@ def main() -> None:
     rows = []
     for n in [int(s) for s in args.sizes.split(",")]:
         dur = DURATIONS.get(n, 10.0) if args.preset == "default" else PRESET_DURATIONS.get(n, 5.0)
+        dur = args.duration or dur
         cmd = [sys.executable, __file__, "--child", str(n), "--duration", str(dur),
-               "--repeat", str(REPEATS.get(n, 1)), "--preset", args.preset,
+               "--repeat", str(args.repeat or REPEATS.get(n, 1)), "--preset", args.preset,
                *[f"--set={x}" for x in args.extra]]  # fmt: skip
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         rows.append(json.loads(out.strip().splitlines()[-1]))
