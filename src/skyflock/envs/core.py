@@ -110,15 +110,18 @@ class Swarm:
 
     def step(self, command: np.ndarray) -> np.ndarray:
         """Hold ``command`` (N, D) for one refresh period; the next observations."""
+        self.set_command(command)
+        self._advance(self.refresh_steps)
+        self.k += self.refresh_steps
+        return self.observations()
+
+    def set_command(self, command: np.ndarray) -> None:
+        """The held command of the flying drones from an action (N, D)."""
         st, dim = self.st, self.dim
         cmd = np.asarray(command, dtype=np.float64)
         if self.accel:
             cmd = self.params[:, 1 + dim : 1 + 2 * dim] + self.model.core.tau * cmd
-        act = st.active
-        st.command[act] = cmd[act]
-        self._advance(self.refresh_steps)
-        self.k += self.refresh_steps
-        return self.observations()
+        st.command[st.active] = cmd[st.active]
 
     @property
     def done(self) -> bool:
