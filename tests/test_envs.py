@@ -144,3 +144,20 @@ def test_train_flocking_example_smoke(tmp_path):
     result = json.loads((tmp_path / "results.json").read_text())
     assert set(result["test_mean"]) == {"policy", "vasarhelyi"}
     assert policy.load_weights(tmp_path / "policy.npz")["b1"].shape == (1,)
+
+
+def test_crashed_drones_terminate(scenario):
+    sc = scenario.model_copy(
+        update={"vehicle": scenario.vehicle.model_copy(update={"collisions": "crash"})}
+    )
+    env = FlockingEnv(sc, neighbours=3)
+    obs, _ = env.reset(seed=1)
+    ended = set()
+    for _ in range(100):  # everyone flies to the centre at 8 m/s
+        actions = {a: -8.0 * o[:2] / max(np.linalg.norm(o[:2]), 1e-9) for a, o in obs.items()}
+        obs, _, term, _, _ = env.step(actions)
+        ended |= {a for a, t in term.items() if t}
+        assert not ended & set(env.agents)  # a terminated drone leaves the agents
+        if not env.agents:
+            break
+    assert ended and not env.swarm.st.active[[int(a[6:]) for a in ended]].any()
