@@ -8,9 +8,11 @@ Built-in controllers are listed in ``CONTROLLERS``; outside ones are found by
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar, Literal
 
-from pydantic import Field, model_validator
+import numpy as np
+from pydantic import Field, field_validator, model_validator
 
 from skyflock.config.section import Section, _CrossError
 
@@ -290,6 +292,53 @@ class Vicsek(ControllerConfig):
     )
 
 
+N_FEATURES, N_SCALARS = 6, 7  # the policy's vector features and scalars
+
+
+class Policy(ControllerConfig):
+    """A learned policy: a tiny MLP on the observation of skyflock.envs (docs/learning.md)."""
+
+    name: Literal["policy"] = "policy"
+    weights: str | None = Field(
+        None, description="A .npz weights file (w1, b1, w2, b2); None: the default linear law."
+    )
+    neighbours: int = Field(8, ge=1, le=256, description="K, neighbour slots observed (count).")
+    v_max: float = Field(6.0, gt=0, le=100, description="Cap on the desired speed, in m/s.")
+    r_rep: float = Field(25.0, gt=0, description="Scale of the repulsion feature, in m.")
+    r_wall: float = Field(30.0, gt=0, description="Scale of the wall feature, in m.")
+    v_flock: float = Field(
+        4.0,
+        gt=0,
+        le=100,
+        description="The preferred speed the fitness (metrics.summary) "
+        "scores the flock against, in m/s; the policy itself does not read it.",
+    )
+
+    @field_validator("weights")
+    @classmethod
+    def _readable(cls, value: str | None) -> str | None:
+        if value is not None:
+            load_weights(value)
+        return value
+
+
+def load_weights(path: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of a weights file, checked (a _CrossError naming controller.weights)."""
+    try:
+        with np.load(path) as f:
+            w = {key: np.asarray(f[key], dtype=np.float64) for key in ("w1", "b1", "w2", "b2")}
+    except (OSError, KeyError, ValueError) as exc:
+        raise _CrossError("controller.weights", str(path), f"a readable .npz with w1, b1, w2, "
+                          f"b2 ({type(exc).__name__}: {exc})") from None  # fmt: skip
+    h = w["b1"].shape[0] if w["b1"].ndim == 1 else -1
+    shapes = {"w1": (h, N_SCALARS), "b1": (h,), "w2": (N_FEATURES, h), "b2": (N_FEATURES,)}
+    bad = [key for key, shape in shapes.items() if w[key].shape != shape]
+    if bad or not all(np.isfinite(v).all() for v in w.values()):
+        raise _CrossError("controller.weights", str(path), f"finite arrays of shapes {shapes} "
+                          f"with H = len(b1) (wrong: {bad or 'non-finite values'})")  # fmt: skip
+    return w
+
+
 CONTROLLERS: dict[str, type[ControllerConfig]] = {
     "vicsek": Vicsek,
     "reynolds": Reynolds,
@@ -298,6 +347,7 @@ CONTROLLERS: dict[str, type[ControllerConfig]] = {
     "viragh_ctt": ViraghCTT,
     "olfati_saber": OlfatiSaber,
     "implicit_leaders": ImplicitLeaders,
+    "policy": Policy,
 }
 
 

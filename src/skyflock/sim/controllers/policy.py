@@ -32,20 +32,15 @@ arena's wall (negative outside), clipped to +-NO_WALL; NO_WALL without walls.
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Literal
-
 import numpy as np
-from pydantic import Field, field_validator
 
-from skyflock.config.controllers import ControllerConfig
-from skyflock.config.section import _CrossError
+from skyflock.config.controllers import N_FEATURES, N_SCALARS, load_weights
+from skyflock.config.controllers import Policy as Params
 from skyflock.geometry.jit import kernel as compiled
 from skyflock.geometry.layout import CIRCLE, SQUARE, TARGET
 from skyflock.geometry.shapes import cap_speed
 
 NO_WALL = 1000.0  # m, the wall distance reported without walls (and the clip)
-N_FEATURES, N_SCALARS = 6, 7
 K_AT, VMAX_AT, RREP_AT, RWALL_AT, HIDDEN_AT, WEIGHTS_AT = range(6)
 DEFAULT_B2 = np.array([1.2, 0.6, 6.0, 1.0, 8.0, 4.0])  # a hand-set linear flocking law
 
@@ -62,50 +57,6 @@ def slot_size(dim: int) -> int:
 def obs_size(k_slots: int, dim: int) -> int:
     """Floats of one agent's observation with K neighbour slots in D axes."""
     return head_size(dim) + k_slots * slot_size(dim)
-
-
-class Params(ControllerConfig):
-    """Parameters of a learned policy (module docstring)."""
-
-    name: Literal["policy"] = "policy"
-    weights: str | None = Field(
-        None, description="A .npz weights file (w1, b1, w2, b2); None: the default linear law."
-    )
-    neighbours: int = Field(8, ge=1, le=256, description="K, neighbour slots observed (count).")
-    v_max: float = Field(6.0, gt=0, le=100, description="Cap on the desired speed, in m/s.")
-    r_rep: float = Field(25.0, gt=0, description="Scale of the repulsion feature, in m.")
-    r_wall: float = Field(30.0, gt=0, description="Scale of the wall feature, in m.")
-    v_flock: float = Field(
-        4.0,
-        gt=0,
-        le=100,
-        description="The preferred speed the fitness (metrics.summary) "
-        "scores the flock against, in m/s; the policy itself does not read it.",
-    )
-
-    @field_validator("weights")
-    @classmethod
-    def _readable(cls, value: str | None) -> str | None:
-        if value is not None:
-            load_weights(value)
-        return value
-
-
-def load_weights(path: str | Path) -> dict[str, np.ndarray]:
-    """The arrays of a weights file, checked (a _CrossError naming controller.weights)."""
-    try:
-        with np.load(path) as f:
-            w = {key: np.asarray(f[key], dtype=np.float64) for key in ("w1", "b1", "w2", "b2")}
-    except (OSError, KeyError, ValueError) as exc:
-        raise _CrossError("controller.weights", str(path), f"a readable .npz with w1, b1, w2, "
-                          f"b2 ({type(exc).__name__}: {exc})") from None  # fmt: skip
-    h = w["b1"].shape[0] if w["b1"].ndim == 1 else -1
-    shapes = {"w1": (h, N_SCALARS), "b1": (h,), "w2": (N_FEATURES, h), "b2": (N_FEATURES,)}
-    bad = [key for key, shape in shapes.items() if w[key].shape != shape]
-    if bad or not all(np.isfinite(v).all() for v in w.values()):
-        raise _CrossError("controller.weights", str(path), f"finite arrays of shapes {shapes} "
-                          f"with H = len(b1) (wrong: {bad or 'non-finite values'})")  # fmt: skip
-    return w
 
 
 def pack_weights(cfg: Params, w: dict[str, np.ndarray] | None = None) -> np.ndarray:
