@@ -125,6 +125,38 @@ def _scan_pairs(pos, active, radius, period):
     return rank, parent, nn, closest
 
 
+@kernel
+def _agent_labels(rank, parent):
+    """Cluster label (N,) of every agent from ``_scan_pairs``' rank and forest: 0..C-1
+    numbered in agent order (a cluster by its first member), -1 for inactive agents; and C."""
+    n = rank.shape[0]
+    labels = np.full(n, -1, np.int64)
+    root_label = np.full(parent.shape[0], -1, np.int64)
+    n_lab = 0
+    for i in range(n):
+        if rank[i] < 0:
+            continue
+        r = _find(parent, rank[i])
+        if root_label[r] < 0:
+            root_label[r] = n_lab
+            n_lab += 1
+        labels[i] = root_label[r]
+    return labels, n_lab
+
+
+@kernel(nogil=True)
+def cluster_labels(pos, active, radius, period):
+    """Cluster label (T, N) of every agent and record: the connected components of the
+    active agents within ``radius`` (m) of each other (as counted by graph_metrics),
+    numbered 0.. in agent order; -1 for inactive agents. pos (T, N, D) m, active (T, N)."""
+    n_t, n = active.shape
+    out = np.empty((n_t, n), np.int64)
+    for t in range(n_t):
+        rank, parent, _, _ = _scan_pairs(pos[t], active[t], radius, period)
+        out[t] = _agent_labels(rank, parent)[0]
+    return out
+
+
 @kernel(nogil=True)
 def _snapshot_stats(pos, vel, active, radius, period, out_i, out_f):
     """Graph metrics of one snapshot into out_i (4,) and out_f (4,); see graph_metrics.
@@ -134,19 +166,7 @@ def _snapshot_stats(pos, vel, active, radius, period, out_i, out_f):
     """
     n, dim = pos.shape
     rank, parent, nn_cell, closest = _scan_pairs(pos, active, radius, period)
-    labels = np.empty(n, np.int64)
-    root_label = np.full(parent.shape[0], -1, np.int64)
-    n_lab = 0
-    for i in range(n):
-        if rank[i] < 0:  # inactive: a label of its own that nothing counts
-            labels[i] = n_lab
-            n_lab += 1
-            continue
-        r = _find(parent, rank[i])
-        if root_label[r] < 0:
-            root_label[r] = n_lab
-            n_lab += 1
-        labels[i] = root_label[r]
+    labels, n_lab = _agent_labels(rank, parent)
     sizes = np.zeros(n_lab, np.int64)
     moving = np.zeros(n_lab, np.int64)  # members with a heading (|v| > 0)
     sums = np.zeros((n_lab, dim))

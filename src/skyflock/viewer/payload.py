@@ -16,9 +16,8 @@ import math
 import numpy as np
 
 from skyflock.errors import ConfigError
-from skyflock.geometry.neighbors import pairs_within
 from skyflock.metrics import add_time_series
-from skyflock.metrics.graph import components
+from skyflock.metrics.graph import cluster_labels as graph_cluster_labels
 from skyflock.record import Trajectory, scenario_of
 from skyflock.sim.energy import BATTERY, CRASH
 
@@ -81,25 +80,12 @@ def status_codes(active: np.ndarray, off_cause: np.ndarray) -> np.ndarray:
 
 
 def cluster_labels(pos: np.ndarray, active: np.ndarray, radius: float, period: float):
-    """uint16 (T, N) cluster label per drone and record: the connected components of the
-    active drones closer than ``radius`` (m), as in ``metrics.graph.graph_metrics``,
-    numbered 0.. in order of the lowest drone index (so a cluster keeps its colour while
-    its lowest member does); NO_CLUSTER for inactive drones. Labels above 65534 wrap.
-
-    ``skyflock.metrics`` has no per-drone label function (graph_metrics keeps only counts),
-    so this combines its ``components`` with the cell-list ``pairs_within``.
-    """
-    n_t, n = active.shape
-    radius, period = float(radius), float(period)
-    out = np.full((n_t, n), NO_CLUSTER, np.uint16)
-    for t in range(n_t):
-        live = np.flatnonzero(active[t])
-        if live.size == 0:
-            continue
-        ones = np.ones(live.size, np.bool_)
-        ii, jj, _ = pairs_within(np.ascontiguousarray(pos[t, live]), ones, radius, period)
-        out[t, live] = components(live.size, ii, jj) % NO_CLUSTER
-    return out
+    """uint16 (T, N) cluster label per drone and record (``metrics.graph.cluster_labels``:
+    numbered 0.. by the lowest drone index, so a cluster keeps its colour while its lowest
+    member does); NO_CLUSTER for inactive drones. Labels above 65534 wrap."""
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    labels = graph_cluster_labels(pos, np.ascontiguousarray(active), float(radius), float(period))
+    return np.where(labels < 0, NO_CLUSTER, labels % NO_CLUSTER).astype(np.uint16)
 
 
 def _finite_list(values: np.ndarray) -> list:
