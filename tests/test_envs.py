@@ -123,11 +123,21 @@ def test_reward_terms_on_a_placed_state(scenario):
     assert np.ptp(team) == 0.0
 
 
-def test_bad_reward_and_weights_name_the_field(tmp_path):
+def test_reward_weights_come_from_the_scenario(scenario):
+    sc = load_scenario("tiny", [f"swarm.count={N}", "reward.shared=1.0", "reward.walls=2.5"])
+    assert FlockingEnv(sc).weights == sc.reward
+    mixed = reward_weights({"walls": 0.0}, sc)  # a table replaces only its own fields
+    assert (mixed.shared, mixed.walls, mixed.speed) == (1.0, 0.0, 1.0)
+    assert reward_weights(None, scenario) == RewardWeights()
     with pytest.raises(ConfigError, match=r"reward\.shared"):
-        reward_weights({"shared": 2.0})
+        load_scenario("tiny", ["reward.shared=2.0"])
+
+
+def test_bad_reward_and_weights_name_the_field(scenario, tmp_path):
+    with pytest.raises(ConfigError, match=r"reward\.shared"):
+        reward_weights({"shared": 2.0}, scenario)
     with pytest.raises(ConfigError, match=r"reward\.speeed"):
-        reward_weights({"speeed": 1.0})
+        reward_weights({"speeed": 1.0}, scenario)
     bad = tmp_path / "w.npz"
     np.savez(bad, w1=np.zeros((2, 3)))
     with pytest.raises(ConfigError, match=r"controller\.weights"):

@@ -480,6 +480,48 @@ class Run(Section):
     )
 
 
+class Reward(Section):
+    """Weights of the learning environments' reward terms (skyflock.envs, docs/learning.md).
+
+    A drone's reward is (1 - shared) r_i + shared mean_j r_j, with r_i the weighted sum of
+    the terms; the simulator itself does not use this section.
+    """
+
+    speed: float = Field(
+        1.0, ge=-1e6, le=1e6, description="Weight of the speed term -| |v| - v_flock | / v_flock."
+    )
+    collisions: float = Field(
+        1.0, ge=0, le=1e6, description="Weight of the collision term, per drone closer than "
+        "vehicle.collision_distance.",
+    )  # fmt: skip
+    disconnection: float = Field(
+        1.0, ge=0, le=1e6, description="Weight of the disconnection term (no flying drone "
+        "within comms.range).",
+    )  # fmt: skip
+    walls: float = Field(
+        0.1, ge=0, le=1e6, description="Weight of the walls term, in 1/m (per m outside the wall)."
+    )
+    correlation: float = Field(
+        1.0, ge=-1e6, le=1e6, description="Weight of the velocity correlation term (mean cosine "
+        "with the drones within comms.range).",
+    )  # fmt: skip
+    target_distance: float = Field(
+        0.0, ge=-1e6, le=1e6, description="Weight of the target distance term "
+        "-|x - x_target| / arena.size.",
+    )  # fmt: skip
+    arrival: float = Field(
+        0.0, ge=-1e6, le=1e6, description="Weight of the arrival term (1 within the mission's "
+        "radius of the target).",
+    )  # fmt: skip
+    v_flock: float = Field(
+        4.0, gt=0, le=100, description="Preferred speed of the speed term, in m/s."
+    )
+    shared: float = Field(
+        0.0, ge=0, le=1, description="Team share of each drone's reward, in [0, 1] (1: one "
+        "team reward).",
+    )  # fmt: skip
+
+
 class Scenario(Section):
     """A complete run description (schema version 1)."""
 
@@ -495,6 +537,7 @@ class Scenario(Section):
     controller: SerializeAsAny[ControllerConfig] = Vasarhelyi()
     mission: Mission = Mission()
     run: Run = Run()
+    reward: Reward = Reward()
 
     @field_validator("controller", mode="before")
     @classmethod

@@ -57,7 +57,7 @@ class BatchedSwarms:
                  threads: int | None = None):  # fmt: skip
         self.seeds = batch_seeds(root_seed, batch)
         self.swarms = [Swarm(with_seed(sc, s), neighbours, accel) for s in self.seeds]
-        self.weights = reward_weights(reward)
+        self.weights = reward_weights(reward, sc)
         self.threads = max(1, min(threads or default_threads(), batch))
         bounds = np.linspace(0, batch, self.threads + 1).astype(int)
         self.blocks = list(itertools.pairwise(bounds))

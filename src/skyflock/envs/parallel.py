@@ -40,9 +40,11 @@ class FlockingEnv(ParallelEnv):
     for one sensor refresh period (sensing.refresh_period) while the whole model runs in
     compiled code (``envs.core.Swarm``); observations are what the drone's controller
     would receive (``sim.controllers.policy`` documents the layout). Drones that land or
-    crash terminate; every drone is truncated at run.duration. ``reward``: weights of the
-    named terms (``envs.rewards``). ``action``: "velocity" (m/s, clipped to +-vehicle.v_max)
-    or "acceleration" (m/s^2, clipped to +-vehicle.a_max; v_d = v_meas + tau u).
+    crash terminate; every drone is truncated at run.duration. ``reward``: the weights of
+    the named terms (``envs.rewards``): the scenario's [reward] section, with the fields of
+    a table given here in place of its own. ``action``: "velocity" (m/s, clipped to
+    +-vehicle.v_max) or "acceleration" (m/s^2, clipped to +-vehicle.a_max; v_d = v_meas +
+    tau u).
     """
 
     metadata: ClassVar[dict] = {"name": "skyflock_flocking_v0", "render_modes": []}
@@ -56,7 +58,7 @@ class FlockingEnv(ParallelEnv):
 
             raise ConfigError("action", action, "'velocity' or 'acceleration'")
         self.swarm = Swarm(sc, neighbours, accel=action == "acceleration")
-        self.weights = reward_weights(reward)
+        self.weights = reward_weights(reward, sc)
         n, dim = sc.swarm.count, sc.run.dims
         self.possible_agents = [f"drone_{i}" for i in range(n)]
         self.agents = []

@@ -11,15 +11,16 @@ Each term is computed per drone from the true state after the step (SI units):
 - ``arrival``: 1 within the mission's radius of the target.
 
 A drone's reward is (1 - shared) r_i + shared mean_j r_j, with r_i = sum of weight x term
-and the mean over the flying drones (``shared`` = 1: one team reward).
+and the mean over the flying drones (``shared`` = 1: one team reward). The weights are the
+scenario's ``[reward]`` section (``config.schema.Reward``).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ValidationError
 
-from skyflock.config.schema import Scenario
+from skyflock.config.schema import Reward, Scenario
 from skyflock.errors import ConfigError
 from skyflock.geometry.layout import CIRCLE, SQUARE, TARGET
 
@@ -27,36 +28,24 @@ TERMS = ("speed", "collisions", "disconnection", "walls", "correlation", "target
          "arrival")  # fmt: skip
 
 
-class RewardWeights(BaseModel):
-    """Weights of the reward terms (dimensionless unless stated) and the team share."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    speed: float = Field(1.0, description="Weight of the speed term (dimensionless).")
-    collisions: float = Field(1.0, ge=0, description="Weight of the collision term, per pair.")
-    disconnection: float = Field(1.0, ge=0, description="Weight of the disconnection term.")
-    walls: float = Field(0.1, ge=0, description="Weight of the walls term, in 1/m.")
-    correlation: float = Field(1.0, description="Weight of the velocity correlation term.")
-    target_distance: float = Field(0.0, description="Weight of the target distance term.")
-    arrival: float = Field(0.0, description="Weight of the arrival term.")
-    v_flock: float = Field(4.0, gt=0, le=100, description="Preferred speed, in m/s.")
-    shared: float = Field(0.0, ge=0, le=1, description="Team share of the reward, in [0, 1].")
+RewardWeights = Reward  # the scenario's [reward] section (config.schema.Reward)
 
 
-def reward_weights(value: RewardWeights | dict | None) -> RewardWeights:
-    """Validated weights (None: the defaults); a ConfigError naming reward.<field>."""
-    if isinstance(value, RewardWeights):
+def reward_weights(value: Reward | dict | None, sc: Scenario) -> Reward:
+    """The weights in use: ``sc.reward`` with the fields of ``value`` (a table) in place of
+    its own, or ``value`` itself (a Reward); a ConfigError naming reward.<field>."""
+    if isinstance(value, Reward):
         return value
     if not isinstance(value, dict | None):
-        raise ConfigError("reward", value, "a table of weights (envs.rewards.RewardWeights)")
+        raise ConfigError("reward", value, "a table of weights (the [reward] section's fields)")
     try:
-        return RewardWeights.model_validate(value or {})
+        return Reward.model_validate({**sc.reward.model_dump(), **(value or {})})
     except ValidationError as exc:  # name the first bad field
         err = exc.errors()[0]
         field = ".".join(str(p) for p in err["loc"])
         got = (value or {}).get(err["loc"][0], "?") if err["loc"] else value
-        allowed = err["msg"] if field in RewardWeights.model_fields else (
-            f"one of the fields {', '.join(RewardWeights.model_fields)}")  # fmt: skip
+        allowed = err["msg"] if field in Reward.model_fields else (
+            f"one of the fields {', '.join(Reward.model_fields)}")  # fmt: skip
         raise ConfigError(f"reward.{field}", got, allowed) from None
 
 
@@ -100,7 +89,7 @@ def terms(sc: Scenario, pos, vel, active, mission, arena, v_flock) -> dict[str, 
     return {name: np.where(active, value, 0.0) for name, value in out.items()}
 
 
-def combine(weights: RewardWeights, parts: dict[str, np.ndarray], active) -> np.ndarray:
+def combine(weights: Reward, parts: dict[str, np.ndarray], active) -> np.ndarray:
     """The drones' rewards (N,) from the terms (inactive drones: 0)."""
     own = sum(getattr(weights, name) * parts[name] for name in TERMS)
     team = own[active].mean() if active.any() else 0.0
