@@ -10,7 +10,12 @@ Best of ``--repeat`` timed windows of ``--seconds`` s each, after a warm-up step
 
     .venv/bin/python benchmarks/bench_envs.py [--repeat 3] [--seconds 2]
 
-VMAS (PyTorch) is not installed here, so it is not compared.
+Where VMAS is importable (an interpreter with torch, vmas and skyflock installed, e.g.
+``python -m venv vmasenv; vmasenv/bin/pip install torch==2.13.0 vmas -e .``), VMAS's own
+``flocking`` scenario (as shipped: 5 obstacles, 12 lidar rays, dt 0.1 s, 5 physics
+substeps per step, PyTorch on the CPU with 2 threads) runs at the same B x N, every agent
+sending a zero action. Rows "dt = 0.05 s" rerun the arrays at 64 x 100 with 4 simulation
+steps per refresh instead of 20: a coarser integration, not the preset's physics.
 """
 
 from __future__ import annotations
@@ -66,6 +71,46 @@ def dict_api(sc, batch: int, seconds: float, repeat: int) -> float:
     return timed(step, seconds, repeat)
 
 
+def vmas_api(batch: int, n: int, seconds: float, repeat: int) -> float:
+    """Env steps per second of VMAS's flocking scenario (B envs of N agents, CPU)."""
+    import torch
+    import vmas
+
+    torch.set_num_threads(2)
+    env = vmas.make_env("flocking", num_envs=batch, device="cpu", continuous_actions=True,
+                        seed=0, n_agents=n)  # fmt: skip
+    env.reset()
+    zeros = [torch.zeros(batch, 2) for _ in env.agents]
+
+    def step():
+        env.step(zeros)
+
+    step()
+    return timed(step, seconds, repeat)
+
+
+def has_vmas() -> bool:
+    try:
+        import vmas  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def row(batch: int, n: int, sub: int, api: str, rate: float) -> dict:
+    out = {
+        "batch": batch,
+        "n": n,
+        "api": api,
+        "env_steps_per_s": rate,
+        "agent_steps_per_s": rate * batch * n,
+        "sim_agent_steps_per_s": rate * batch * n * sub,
+    }
+    print(f"| {batch} x {n} | {api} | {rate:.2f} | {out['agent_steps_per_s']:.3g} | "
+          f"{out['sim_agent_steps_per_s']:.3g} |", flush=True)  # fmt: skip
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
@@ -78,19 +123,18 @@ def main() -> None:
     for batch, n in SIZES:
         sc = load_scenario("default", [f"swarm.count={n}"])
         sub = round(sc.sensing.refresh_period / sc.run.dt)
-        cases = {"arrays, 2 threads": (array_api, 2), "arrays, 1 thread": (array_api, 1),
-                 "PettingZoo dicts": (dict_api, None)}  # fmt: skip
-        for name, (fn, threads) in cases.items():
-            if threads is None:
-                rate = fn(sc, batch, a.seconds, a.repeat)
-            else:
-                rate = fn(sc, batch, threads, a.seconds, a.repeat)
-            row = {"batch": batch, "n": n, "api": name, "env_steps_per_s": rate,
-                   "agent_steps_per_s": rate * batch * n,
-                   "sim_agent_steps_per_s": rate * batch * n * sub}  # fmt: skip
-            rows.append(row)
-            print(f"| {batch} x {n} | {name} | {rate:.1f} | {row['agent_steps_per_s']:.3g} | "
-                  f"{row['sim_agent_steps_per_s']:.3g} |", flush=True)  # fmt: skip
+        for threads in (2, 1):
+            rate = array_api(sc, batch, threads, a.seconds, a.repeat)
+            rows.append(row(batch, n, sub, f"arrays, {threads} thread(s)", rate))
+        rows.append(
+            row(batch, n, sub, "PettingZoo dicts", dict_api(sc, batch, a.seconds, a.repeat))
+        )
+        if has_vmas():
+            rate = vmas_api(batch, n, a.seconds, a.repeat)
+            rows.append(row(batch, n, 5, "VMAS flocking (torch CPU)", rate))
+    coarse = load_scenario("default", ["swarm.count=100", "run.dt=0.05"])
+    rate = array_api(coarse, 64, 2, a.seconds, a.repeat)
+    rows.append(row(64, 100, 4, "arrays, 2 thread(s), dt = 0.05 s", rate))
     a.out.write_text(json.dumps(rows, indent=1))
 
 

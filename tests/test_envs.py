@@ -95,16 +95,27 @@ def test_gymnasium_check_env(scenario):
     assert obs.shape == env.observation_space.shape == (N, policy.obs_size(3, 2))
 
 
-def test_batch_swarm_b_is_the_run_of_its_seed(scenario):
-    batch = BatchedSwarms(scenario, 2, root_seed=7, neighbours=3, threads=2)
+@pytest.mark.parametrize("accel", [False, True])
+def test_batch_swarm_b_is_the_run_of_its_seed(scenario, accel):
+    batch = BatchedSwarms(scenario, 3, root_seed=7, neighbours=3, accel=accel, threads=2)
     obs = batch.reset()
-    assert batch.seeds[0] != batch.seeds[1]
-    assert batch.seeds == BatchedSwarms(scenario, 2, root_seed=7).seeds
-    one = Swarm(scenario, neighbours=3)
-    np.testing.assert_array_equal(obs[1], one.reset(batch.seeds[1]))
-    cmd = obs[:, :, 2:4].copy()  # hold the measured velocities
-    np.testing.assert_array_equal(batch.step(cmd)[1], one.step(cmd[1]))
-    assert batch.rewards().shape == (2, N)
+    assert len(set(batch.seeds)) == 3
+    assert batch.seeds == BatchedSwarms(scenario, 3, root_seed=7).seeds
+    ones = [Swarm(scenario, neighbours=3, accel=accel) for _ in range(3)]
+    for b, one in enumerate(ones):
+        np.testing.assert_array_equal(obs[b], one.reset(batch.seeds[b]))
+    rng = np.random.default_rng(1)
+    for _ in range(4):  # commands that differ by drone and swarm
+        cmd = obs[:, :, 2:4] + rng.uniform(-1, 1, obs[:, :, 2:4].shape)
+        obs = batch.step(cmd)
+        for b, one in enumerate(ones):
+            np.testing.assert_array_equal(obs[b], one.step(cmd[b]))
+            np.testing.assert_array_equal(batch.swarms[b].st.pos, one.st.pos)
+    assert batch.rewards().shape == (3, N)
+    with pytest.raises(ConfigError, match="command"):
+        batch.step(np.full_like(cmd, np.nan))
+    with pytest.raises(ConfigError, match=r"shape \(3, 8, 2\)"):
+        batch.step(cmd[:2])
     batch.close()
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from numba import typed
 
 from skyflock.config.schema import Scenario
-from skyflock.envs.core import Swarm, _step_function, with_seed
+from skyflock.envs.core import Swarm, _step_function, as_command, hold, with_seed
 from skyflock.envs.rewards import RewardWeights, combine, reward_weights, terms
 from skyflock.geometry.jit import kernel as compiled
 from skyflock.sim.run import default_threads
@@ -36,12 +36,14 @@ def _batch_step():
 
     @compiled(nogil=True)
     def batch_step(models, states, lo, hi, k0, n_steps, params, arena, missions, noise, gps,
-                   iis, jjs, accs):  # fmt: skip
-        """Swarms lo..hi-1 one refresh on (``envs.core`` step, disk links only)."""
+                   iis, jjs, accs, command, accel):  # fmt: skip
+        """Swarms lo..hi-1 hold ``command[b]`` (``envs.core.hold``) for one refresh
+        (``envs.core`` step, disk links only)."""
         for b in range(lo, hi):
-            ii, jj, _ = step(models[b], states[b], None, k0, n_steps, params[b], arena,
-                             missions[b], noise[b], gps[b], iis[b], jjs[b], accs[b],
-                             False)  # fmt: skip
+            st = states[b]
+            hold(st.command, st.active, params[b], command[b], models[b].core.tau, accel)
+            ii, jj, _ = step(models[b], st, None, k0, n_steps, params[b], arena, missions[b],
+                             noise[b], gps[b], iis[b], jjs[b], accs[b], False)  # fmt: skip
             iis[b] = ii
             jjs[b] = jj
 
@@ -78,8 +80,10 @@ class BatchedSwarms:
             self.params = np.stack([sw.params for sw in sws])
             self.missions = np.stack([sw.mission for sw in sws])
             self.accs = np.stack([sw.acc for sw in sws])
+            self.actives = np.stack([sw.st.active for sw in sws])
             for b, sw in enumerate(sws):
                 sw.params, sw.mission, sw.acc = self.params[b], self.missions[b], self.accs[b]
+                sw.st = sw.st._replace(active=self.actives[b])
             self.models = typed.List([sw.model for sw in sws])
             self.states = typed.List([sw.st for sw in sws])
             self.iis = typed.List([sw.ii for sw in sws])
@@ -99,26 +103,27 @@ class BatchedSwarms:
 
             return np.stack([obs for block in self._run(swarms) for obs in block])
         sws = self.swarms
-        for sw, cmd in zip(sws, command, strict=True):
-            sw.set_command(cmd)
-        step, k, r = _batch_step(), sws[0].k, sws[0].refresh_steps
+        cmd = as_command(command, (len(sws), *sws[0].st.command.shape), sws[0].accel)
+        step, k, r, accel = _batch_step(), sws[0].k, sws[0].refresh_steps, sws[0].accel
 
         def block(lo, hi):
             for b in range(lo, hi):  # the same streams, in the same order, as Swarm.step
                 sws[b].noise_gen.standard_normal(out=self.noise[b])
                 sws[b].gps_gen.standard_normal(out=self.gps[b])
             step(self.models, self.states, lo, hi, k, r, self.params, sws[0].arena,
-                 self.missions, self.noise, self.gps, self.iis, self.jjs, self.accs)  # fmt: skip
+                 self.missions, self.noise, self.gps, self.iis, self.jjs, self.accs, cmd,
+                 accel)  # fmt: skip
 
         self._run(block)
-        for b, sw in enumerate(sws):
-            sw.ii, sw.jj = self.iis[b], self.jjs[b]
+        for sw in sws:  # (their ii, jj live in self.iis, self.jjs)
             sw.k += r
-        return np.stack([sw.observations() for sw in sws])
+        return np.where(self.actives[:, :, None], self.params[:, :, 1:], 0.0)
 
     @property
     def active(self) -> np.ndarray:
-        return np.stack([sw.st.active for sw in self.swarms])
+        """(B, N) which drones fly."""
+        return self.actives.copy() if self.compiled else np.stack(
+            [sw.st.active for sw in self.swarms])  # fmt: skip
 
     @property
     def done(self) -> bool:

@@ -18,6 +18,7 @@ import numpy as np
 from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.envs import observer
+from skyflock.errors import ConfigError
 from skyflock.geometry.jit import kernel as compiled
 from skyflock.record.recording import ACC_SIZE
 from skyflock.sim import step
@@ -53,6 +54,28 @@ def _entry(ident: int):
         return ii, jj, done
 
     return env_step
+
+
+def as_command(command, shape: tuple, accel: bool) -> np.ndarray:
+    """``command`` as a contiguous float64 array of ``shape``, finite; else a ConfigError."""
+    cmd = np.ascontiguousarray(command, dtype=np.float64)
+    if cmd.shape != tuple(shape) or not np.isfinite(cmd).all():
+        unit = "m/s^2" if accel else "m/s"
+        got = f"shape {cmd.shape}" if cmd.shape != tuple(shape) else "non-finite values"
+        raise ConfigError("command", got, f"finite values in {unit}, shape {tuple(shape)}")
+    return cmd
+
+
+@compiled(nogil=True)
+def hold(held, active, params, cmd, tau, accel):
+    """held (N, D) := cmd (N, D) for the flying drones (``accel``: v_meas + tau cmd, v_meas
+    being the observed own velocity in the observer's rows ``params``)."""
+    dim = held.shape[1]
+    for i in range(held.shape[0]):
+        if active[i]:
+            for a in range(dim):
+                u = cmd[i, a]
+                held[i, a] = params[i, 1 + dim + a] + tau * u if accel else u
 
 
 @cache
@@ -99,6 +122,7 @@ class Swarm:
         self.gps_gen = rng.stream(sc.run.seed, "gps", 1)
         self.k = 0
         self.refresh_steps = model.core.refresh_steps
+        self._noise = self._gps = None
         self._advance(0)
         return self.observations()
 
@@ -117,11 +141,8 @@ class Swarm:
 
     def set_command(self, command: np.ndarray) -> None:
         """The held command of the flying drones from an action (N, D)."""
-        st, dim = self.st, self.dim
-        cmd = np.asarray(command, dtype=np.float64)
-        if self.accel:
-            cmd = self.params[:, 1 + dim : 1 + 2 * dim] + self.model.core.tau * cmd
-        st.command[st.active] = cmd[st.active]
+        cmd = as_command(command, self.st.command.shape, self.accel)
+        hold(self.st.command, self.st.active, self.params, cmd, self.model.core.tau, self.accel)
 
     @property
     def done(self) -> bool:
@@ -130,9 +151,12 @@ class Swarm:
 
     def _advance(self, n_steps: int) -> None:
         n = self.st.pos.shape[0]
-        shape = (n_steps, n, self.dim) if self.model.core.outer_gain > 0 else (0, n, self.dim)
-        noise = self.noise_gen.standard_normal(shape)
-        gps = self.gps_gen.standard_normal((1, 2, n, self.dim))
+        rows = n_steps if self.model.core.outer_gain > 0 else 0
+        if self._noise is None or self._noise.shape[0] != rows:  # buffers, reused
+            self._noise, self._gps = np.empty((rows, n, self.dim)), np.empty((1, 2, n, self.dim))
+        noise, gps = self._noise, self._gps
+        self.noise_gen.standard_normal(out=noise)
+        self.gps_gen.standard_normal(out=gps)
         redo = False
         while True:
             self.ii, self.jj, done = self._step(self.model, self.st, self.link_state, self.k,
