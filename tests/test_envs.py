@@ -16,7 +16,7 @@ from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from skyflock.config.loader import load_scenario
-from skyflock.envs import BatchedSwarms, FlockingEnv, Swarm, SwarmEnv
+from skyflock.envs import BatchedSwarms, FlockingEnv, Swarm, SwarmEnv, SwarmVectorEnv
 from skyflock.envs.rewards import RewardWeights, combine, reward_weights, terms
 from skyflock.errors import ConfigError
 from skyflock.sim.controllers import policy, vasarhelyi
@@ -112,11 +112,42 @@ def test_batch_swarm_b_is_the_run_of_its_seed(scenario, accel):
             np.testing.assert_array_equal(obs[b], one.step(cmd[b]))
             np.testing.assert_array_equal(batch.swarms[b].st.pos, one.st.pos)
     assert batch.rewards().shape == (3, N)
+    before, k = obs.copy(), batch.ks.copy()  # a skipped swarm is left as it is
+    obs = batch.step(cmd, skip=[True, False, True])
+    np.testing.assert_array_equal(obs[[0, 2]], before[[0, 2]])
+    np.testing.assert_array_equal(obs[1], ones[1].step(cmd[1]))
+    assert (batch.ks - k).tolist() == [0, ones[1].refresh_steps, 0]
     with pytest.raises(ConfigError, match="command"):
         batch.step(np.full_like(cmd, np.nan))
     with pytest.raises(ConfigError, match=r"shape \(3, 8, 2\)"):
         batch.step(cmd[:2])
     batch.close()
+
+
+def test_vector_env_is_gymnasiums_sync_vector_env_of_swarm_envs(scenario):
+    import gymnasium as gym
+
+    seeds = [11, 12]
+    ours = SwarmVectorEnv(scenario, 2, neighbours=3, threads=2)
+    ref = gym.vector.SyncVectorEnv([lambda: SwarmEnv(scenario, neighbours=3)] * 2)
+    assert ours.observation_space == ref.observation_space
+    assert ours.action_space == ref.action_space
+    a, _ = ours.reset(seed=seeds)
+    b, _ = ref.reset(seed=seeds)
+    np.testing.assert_array_equal(a, b)
+    ours.action_space.seed(3)
+    steps = round(scenario.run.duration / scenario.sensing.refresh_period)
+    ends = 0
+    for _ in range(steps + 3):  # through the truncation and the autoreset after it
+        act = ours.action_space.sample()
+        got, want = ours.step(act), ref.step(act)
+        for x, y in zip(got[:4], want[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        ends += int(got[3].all())
+    assert ends == 1
+    ours.close()
+    with pytest.raises(ConfigError, match="seed"):
+        ours.reset(seed=[1, 2, 3])
 
 
 def test_reward_terms_on_a_placed_state(scenario):

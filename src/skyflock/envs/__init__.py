@@ -3,9 +3,10 @@
 - ``FlockingEnv``: a PettingZoo ``ParallelEnv``, one drone per agent;
 - ``SwarmEnv``: one swarm as a Gymnasium ``Env`` (stacked arrays);
 - ``BatchedSwarms``: B independent swarms stepped together, seeded from one root seed;
+- ``SwarmVectorEnv``: those B swarms as a Gymnasium ``VectorEnv`` (next-step autoreset);
 - ``Swarm``: the array API underneath (no PettingZoo or Gymnasium needed).
 
-``FlockingEnv`` and ``SwarmEnv`` need pettingzoo and gymnasium (the test extra).
+``FlockingEnv``, ``SwarmEnv`` and ``SwarmVectorEnv`` need pettingzoo and gymnasium (the test extra).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 import importlib
 
 _NAMES = {"FlockingEnv": "parallel", "SwarmEnv": "single", "BatchedSwarms": "batch",
-          "Swarm": "core", "RewardWeights": "rewards"}  # fmt: skip
+          "Swarm": "core", "RewardWeights": "rewards", "SwarmVectorEnv": "vector"}  # fmt: skip
 __all__ = list(_NAMES)
 
 

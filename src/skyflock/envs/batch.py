@@ -20,6 +20,7 @@ from numba import typed
 from skyflock.config.schema import Scenario
 from skyflock.envs.core import Swarm, _step_function, as_command, hold, with_seed
 from skyflock.envs.rewards import RewardWeights, combine, reward_weights, terms
+from skyflock.errors import ConfigError
 from skyflock.geometry.jit import kernel as compiled
 from skyflock.sim.run import default_threads
 
@@ -35,17 +36,21 @@ def _batch_step():
     step = _step_function()
 
     @compiled(nogil=True)
-    def batch_step(models, states, lo, hi, k0, n_steps, params, arena, missions, noise, gps,
-                   iis, jjs, accs, command, accel):  # fmt: skip
-        """Swarms lo..hi-1 hold ``command[b]`` (``envs.core.hold``) for one refresh
-        (``envs.core`` step, disk links only)."""
+    def batch_step(models, states, lo, hi, ks, n_steps, params, arena, missions, noise, gps,
+                   iis, jjs, accs, command, accel, skip):  # fmt: skip
+        """Swarms lo..hi-1, at steps ks[b], hold ``command[b]`` (``envs.core.hold``) for one
+        refresh (``envs.core`` step, disk links only); ks advances by n_steps. Swarms
+        with skip[b] are left alone."""
         for b in range(lo, hi):
+            if skip[b]:
+                continue
             st = states[b]
             hold(st.command, st.active, params[b], command[b], models[b].core.tau, accel)
-            ii, jj, _ = step(models[b], st, None, k0, n_steps, params[b], arena, missions[b],
+            ii, jj, _ = step(models[b], st, None, ks[b], n_steps, params[b], arena, missions[b],
                              noise[b], gps[b], iis[b], jjs[b], accs[b], False)  # fmt: skip
             iis[b] = ii
             jjs[b] = jj
+            ks[b] += n_steps
 
     return batch_step
 
@@ -71,9 +76,12 @@ class BatchedSwarms:
             return [fn(lo, hi) for lo, hi in self.blocks]
         return list(self._pool.map(lambda block: fn(*block), self.blocks))
 
-    def reset(self) -> np.ndarray:
-        """The observations at t = 0 (B, N, obs_size)."""
-        obs = np.stack([sw.reset() for sw in self.swarms])
+    def reset(self, seeds: list[int] | None = None) -> np.ndarray:
+        """The observations at t = 0 (B, N, obs_size); ``seeds``: new run seeds, one per
+        swarm (default: the last ones)."""
+        if seeds is not None:
+            self.seeds = [int(s) for s in seeds]
+        obs = np.stack([sw.reset(s) for sw, s in zip(self.swarms, self.seeds, strict=True)])
         sws = self.swarms
         self.compiled = all(sw.model.links is None for sw in sws)
         if self.compiled:  # the swarms' arrays become views of batch arrays
@@ -81,42 +89,73 @@ class BatchedSwarms:
             self.missions = np.stack([sw.mission for sw in sws])
             self.accs = np.stack([sw.acc for sw in sws])
             self.actives = np.stack([sw.st.active for sw in sws])
-            for b, sw in enumerate(sws):
-                sw.params, sw.mission, sw.acc = self.params[b], self.missions[b], self.accs[b]
-                sw.st = sw.st._replace(active=self.actives[b])
+            self.ks = np.zeros(len(sws), dtype=np.int64)
             self.models = typed.List([sw.model for sw in sws])
             self.states = typed.List([sw.st for sw in sws])
             self.iis = typed.List([sw.ii for sw in sws])
             self.jjs = typed.List([sw.jj for sw in sws])
+            for b in range(len(sws)):
+                self._link(b)
             n, dim, r = (*sws[0].st.pos.shape, sws[0].refresh_steps)
             rows = r if sws[0].model.core.outer_gain > 0 else 0
             self.noise = np.empty((len(sws), rows, n, dim))
             self.gps = np.empty((len(sws), 1, 2, n, dim))
         return obs
 
-    def step(self, command: np.ndarray) -> np.ndarray:
-        """Hold ``command`` (B, N, D) for one refresh period; the next observations."""
+    def reset_swarms(self, indices, seeds) -> np.ndarray:
+        """Swarms ``indices`` start again at t = 0 with run seeds ``seeds`` while the others
+        go on; their observations (len(indices), N, obs_size)."""
+        out = []
+        for b, seed in zip(indices, seeds, strict=True):
+            sw = self.swarms[b]
+            out.append(sw.reset(int(seed)))
+            self.seeds[b] = int(seed)
+            if self.compiled:
+                self.params[b], self.missions[b], self.accs[b] = sw.params, sw.mission, sw.acc
+                self.actives[b] = sw.st.active
+                self.ks[b] = 0
+                self._link(b)
+        return np.stack(out) if out else np.zeros((0, *self.swarms[0].params[:, 1:].shape))
+
+    def _link(self, b: int) -> None:
+        """Swarm b's arrays become views of the batch arrays (and enter the typed lists)."""
+        sw = self.swarms[b]
+        sw.params, sw.mission, sw.acc = self.params[b], self.missions[b], self.accs[b]
+        sw.st = sw.st._replace(active=self.actives[b])
+        self.models[b], self.states[b] = sw.model, sw.st
+        self.iis[b], self.jjs[b] = sw.ii, sw.jj
+
+    def step(self, command: np.ndarray, skip=None) -> np.ndarray:
+        """Hold ``command`` (B, N, D) for one refresh period; the next observations.
+        ``skip`` (B,) bool: swarms left as they are (no step, no noise drawn; their rows of
+        the result are their current observations)."""
+        sws = self.swarms
+        skip = np.zeros(len(sws), bool) if skip is None else np.asarray(skip, dtype=bool)
+        over = [b for b in np.flatnonzero(~skip) if sws[b].done]
+        if over:
+            raise ConfigError("step", f"swarm {over[0]} at run.duration", "reset it first")
+        cmd = as_command(command, (len(sws), *sws[0].st.command.shape), sws[0].accel)
         if not self.compiled:  # swarm by swarm (a neighbour table may grow)
 
             def swarms(lo, hi):
-                return [self.swarms[b].step(command[b]) for b in range(lo, hi)]
+                return [sws[b].observations() if skip[b] else sws[b].step(cmd[b])
+                        for b in range(lo, hi)]  # fmt: skip
 
             return np.stack([obs for block in self._run(swarms) for obs in block])
-        sws = self.swarms
-        cmd = as_command(command, (len(sws), *sws[0].st.command.shape), sws[0].accel)
-        step, k, r, accel = _batch_step(), sws[0].k, sws[0].refresh_steps, sws[0].accel
+        step, r, accel = _batch_step(), sws[0].refresh_steps, sws[0].accel
 
         def block(lo, hi):
             for b in range(lo, hi):  # the same streams, in the same order, as Swarm.step
-                sws[b].noise_gen.standard_normal(out=self.noise[b])
-                sws[b].gps_gen.standard_normal(out=self.gps[b])
-            step(self.models, self.states, lo, hi, k, r, self.params, sws[0].arena,
+                if not skip[b]:
+                    sws[b].noise_gen.standard_normal(out=self.noise[b])
+                    sws[b].gps_gen.standard_normal(out=self.gps[b])
+            step(self.models, self.states, lo, hi, self.ks, r, self.params, sws[0].arena,
                  self.missions, self.noise, self.gps, self.iis, self.jjs, self.accs, cmd,
-                 accel)  # fmt: skip
+                 accel, skip)  # fmt: skip
 
         self._run(block)
-        for sw in sws:  # (their ii, jj live in self.iis, self.jjs)
-            sw.k += r
+        for sw, k in zip(sws, self.ks.tolist(), strict=True):  # (ii, jj: in self.iis, jjs)
+            sw.k = k
         return np.where(self.actives[:, :, None], self.params[:, :, 1:], 0.0)
 
     @property
@@ -127,7 +166,13 @@ class BatchedSwarms:
 
     @property
     def done(self) -> bool:
-        return self.swarms[0].done
+        """Every swarm's run duration is over."""
+        return all(sw.done for sw in self.swarms)
+
+    @property
+    def dones(self) -> np.ndarray:
+        """(B,) which swarms' run durations are over."""
+        return np.array([sw.done for sw in self.swarms])
 
     def rewards(self) -> np.ndarray:
         """(B, N) the drones' rewards now (``envs.rewards``)."""

@@ -134,6 +134,9 @@ class Swarm:
 
     def step(self, command: np.ndarray) -> np.ndarray:
         """Hold ``command`` (N, D) for one refresh period; the next observations."""
+        if self.done:
+            raise ConfigError("step", f"t = {self.sc.run.duration} s (run.duration)",
+                              "reset first")  # fmt: skip
         self.set_command(command)
         self._advance(self.refresh_steps)
         self.k += self.refresh_steps

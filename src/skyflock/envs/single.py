@@ -9,8 +9,18 @@ import numpy as np
 from gymnasium import spaces
 
 from skyflock.config.schema import Scenario
-from skyflock.envs.parallel import FlockingEnv
+from skyflock.envs.parallel import FlockingEnv, action_box, observation_box
 from skyflock.envs.rewards import RewardWeights
+
+
+def swarm_boxes(sc: Scenario, neighbours: int, action: str) -> tuple[spaces.Box, spaces.Box]:
+    """The Boxes of one swarm: observations (N, S) and actions (N, D), ``FlockingEnv``'s
+    per-drone Boxes stacked (units there)."""
+    n, dim = sc.swarm.count, sc.run.dims
+    limit = sc.vehicle.v_max if action == "velocity" else sc.vehicle.a_max
+    one, act = observation_box(neighbours, dim, n), action_box(limit, dim)
+    obs = spaces.Box(np.tile(one.low, (n, 1)), np.tile(one.high, (n, 1)), dtype=np.float64)
+    return obs, spaces.Box(np.tile(act.low, (n, 1)), np.tile(act.high, (n, 1)), dtype=np.float64)
 
 
 class SwarmEnv(gym.Env):
@@ -24,12 +34,8 @@ class SwarmEnv(gym.Env):
     def __init__(self, scenario: Scenario | str = "tiny", neighbours: int = 8,
                  reward: RewardWeights | dict | None = None, action: str = "velocity"):  # fmt: skip
         self.flock = FlockingEnv(scenario, neighbours, reward, action)
-        n = len(self.flock.possible_agents)
-        one, act = self.flock._obs_space, self.flock._act_space
-        self.observation_space = spaces.Box(np.tile(one.low, (n, 1)), np.tile(one.high, (n, 1)),
-                                            dtype=np.float64)  # fmt: skip
-        self.action_space = spaces.Box(np.tile(act.low, (n, 1)), np.tile(act.high, (n, 1)),
-                                       dtype=np.float64)  # fmt: skip
+        self.observation_space, self.action_space = swarm_boxes(
+            self.flock.swarm.sc, neighbours, action)  # fmt: skip
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
