@@ -13,12 +13,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from skyflock.config.loader import load_scenario
 from skyflock.envs import BatchedSwarms, FlockingEnv, Swarm, SwarmEnv, SwarmVectorEnv
 from skyflock.envs.rewards import RewardWeights, combine, reward_weights, terms
 from skyflock.errors import ConfigError
+from skyflock.geometry.layout import TARGET
 from skyflock.sim.controllers import policy, vasarhelyi
 from skyflock.sim.controllers.registry import agent_params
 from skyflock.sim.run import run
@@ -148,6 +151,61 @@ def test_vector_env_is_gymnasiums_sync_vector_env_of_swarm_envs(scenario):
     ours.close()
     with pytest.raises(ConfigError, match="seed"):
         ours.reset(seed=[1, 2, 3])
+
+
+def reference_terms(sc, pos, vel, active, mission, arena, v_flock):
+    """The reward terms by dense NumPy arrays over all pairs (the slow reference)."""
+    n = pos.shape[0]
+    diff = pos[:, None, :] - pos[None, :, :]
+    if sc.arena.period > 0:
+        diff[..., :2] -= sc.arena.period * np.round(diff[..., :2] / sc.arena.period)
+    dist = np.sqrt((diff**2).sum(-1))
+    pair = active[:, None] & active[None, :] & ~np.eye(n, dtype=bool)
+    near = pair & (dist <= sc.comms.range)
+    speed = np.linalg.norm(vel, axis=1)
+    unit = vel / np.maximum(speed, 1e-12)[:, None]
+    count = near.sum(1)
+    half = 0.5 * arena[1]
+    edge = {1.0: np.abs(pos[:, :2]).max(axis=1), 2.0: np.linalg.norm(pos[:, :2], axis=1)}
+    out = {
+        "speed": -np.abs(speed - v_flock) / v_flock,
+        "collisions": -(pair & (dist < sc.vehicle.collision_distance)).sum(1).astype(float),
+        "disconnection": -(count == 0).astype(float),
+        "walls": -np.maximum(0.0, edge[arena[0]] - half) if arena[0] in edge else np.zeros(n),
+        "correlation": np.where(
+            count > 0, ((unit @ unit.T) * near).sum(1) / np.maximum(count, 1), 0.0
+        ),
+        "target_distance": np.zeros(n),
+        "arrival": np.zeros(n),
+    }
+    if mission[0] == TARGET:
+        to_target = np.linalg.norm(pos - mission[3 : 3 + pos.shape[1]], axis=1)
+        out["target_distance"] = -to_target / sc.arena.size
+        out["arrival"] = (to_target <= mission[1]).astype(float)
+    return {name: np.where(active, value, 0.0) for name, value in out.items()}
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 30), dim=st.sampled_from([2, 3]), shape=st.sampled_from([0.0, 1.0, 2.0]),
+       periodic=st.booleans(), target=st.booleans(), seed=st.integers(0, 2**32 - 1))  # fmt: skip
+def test_reward_terms_match_the_dense_reference(scenario, n, dim, shape, periodic, target, seed):
+    rng = np.random.default_rng(seed)
+    over = ["arena.shape='periodic'", "arena.size=200", "comms.range=60"] if periodic else []
+    sc = load_scenario("tiny", [f"swarm.count={N}", *over])
+    pos = rng.uniform(-150, 150, (n, dim))  # some outside a 200 m arena, pairs at all ranges
+    pos[: n // 2] = rng.uniform(-3, 3, (n // 2, dim))  # and a dense clump that collides
+    vel = rng.normal(0, 3, (n, dim))
+    vel[0] = 0.0  # a drone at rest
+    active = rng.random(n) < 0.8
+    mission = np.zeros(9)
+    if target:
+        mission[[0, 1]] = TARGET, 20.0
+        mission[3 : 3 + dim] = rng.uniform(-50, 50, dim)
+    arena = np.array([0.0 if periodic else shape, 200.0, 0.0])
+    got = terms(sc, pos, vel, active, mission, arena, 4.0)
+    want = reference_terms(sc, pos, vel, active, mission, arena, 4.0)
+    for name in want:
+        np.testing.assert_allclose(got[name], want[name], rtol=1e-12, atol=1e-12, err_msg=name)
 
 
 def test_reward_terms_on_a_placed_state(scenario):

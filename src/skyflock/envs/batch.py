@@ -175,14 +175,18 @@ class BatchedSwarms:
         return np.array([sw.done for sw in self.swarms])
 
     def rewards(self) -> np.ndarray:
-        """(B, N) the drones' rewards now (``envs.rewards``)."""
-        out = []
-        for sw in self.swarms:
-            st = sw.st
-            parts = terms(sw.sc, st.pos, st.vel, st.active, sw.mission, sw.arena,
-                          self.weights.v_flock)  # fmt: skip
-            out.append(combine(self.weights, parts, st.active))
-        return np.stack(out)
+        """(B, N) the drones' rewards now (``envs.rewards``), the swarms on the threads."""
+
+        def swarms(lo, hi):
+            out = []
+            for sw in self.swarms[lo:hi]:
+                st = sw.st
+                parts = terms(sw.sc, st.pos, st.vel, st.active, sw.mission, sw.arena,
+                              self.weights.v_flock)  # fmt: skip
+                out.append(combine(self.weights, parts, st.active))
+            return out
+
+        return np.stack([r for block in self._run(swarms) for r in block])
 
     def close(self) -> None:
         if self._pool is not None:

@@ -22,7 +22,10 @@ from pydantic import ValidationError
 
 from skyflock.config.schema import Reward, Scenario
 from skyflock.errors import ConfigError
-from skyflock.geometry.layout import CIRCLE, SQUARE, TARGET
+from skyflock.geometry.jit import kernel as compiled
+from skyflock.geometry.layout import TARGET
+from skyflock.geometry.neighbors import separation2
+from skyflock.sim.controllers.policy import wall_distance
 
 TERMS = ("speed", "collisions", "disconnection", "walls", "correlation", "target_distance",
          "arrival")  # fmt: skip
@@ -49,44 +52,57 @@ def reward_weights(value: Reward | dict | None, sc: Scenario) -> Reward:
         raise ConfigError(f"reward.{field}", got, allowed) from None
 
 
-def outside(arena: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    """(N,) m, how far each position is outside the arena's wall (0 inside, or no walls)."""
-    half = 0.5 * arena[1]
-    if arena[0] == SQUARE:
-        return np.maximum(0.0, np.abs(pos[:, :2]).max(axis=1) - half)
-    if arena[0] == CIRCLE:
-        return np.maximum(0.0, np.linalg.norm(pos[:, :2], axis=1) - half)
-    return np.zeros(pos.shape[0])
-
-
 def terms(sc: Scenario, pos, vel, active, mission, arena, v_flock) -> dict[str, np.ndarray]:
     """Every term (N,) for the drones (inactive ones: 0). pos, vel (N, D): the true state;
     mission, arena: the controller protocol's arrays."""
-    n = pos.shape[0]
-    diff = pos[:, None, :] - pos[None, :, :]
-    if sc.arena.period > 0:
-        diff[..., :2] -= sc.arena.period * np.round(diff[..., :2] / sc.arena.period)
-    dist = np.sqrt((diff**2).sum(-1))
-    pair = active[:, None] & active[None, :] & ~np.eye(n, dtype=bool)
-    near = pair & (dist <= sc.comms.range)
-    speed = np.linalg.norm(vel, axis=1)
-    unit = vel / np.maximum(speed, 1e-12)[:, None]
-    cos = unit @ unit.T
-    count = near.sum(1)
-    out = {
-        "speed": -np.abs(speed - v_flock) / v_flock,
-        "collisions": -(pair & (dist < sc.vehicle.collision_distance)).sum(1).astype(float),
-        "disconnection": -(count == 0).astype(float),
-        "walls": -outside(arena, pos),
-        "correlation": np.where(count > 0, (cos * near).sum(1) / np.maximum(count, 1), 0.0),
-    }
-    if mission[0] == TARGET:
-        to_target = np.linalg.norm(pos - mission[3 : 3 + pos.shape[1]], axis=1)
-        out["target_distance"] = -to_target / sc.arena.size
-        out["arrival"] = (to_target <= mission[1]).astype(float)
-    else:
-        out["target_distance"] = out["arrival"] = np.zeros(n)
-    return {name: np.where(active, value, 0.0) for name, value in out.items()}
+    out = np.empty((len(TERMS), pos.shape[0]))
+    term_values(pos, vel, active, sc.arena.period, sc.comms.range, sc.vehicle.collision_distance,
+                v_flock, arena, mission, sc.arena.size, out)  # fmt: skip
+    return dict(zip(TERMS, out, strict=True))
+
+
+@compiled(nogil=True)
+def term_values(pos, vel, active, period, r_comm, d_coll, v_flock, arena, mission, size, out):
+    """out (7, N): the terms in ``TERMS`` order, over all pairs of flying drones (O(N^2):
+    for the swarm sizes of learning). Distances are minimum-image in a periodic arena; the
+    walls term is clipped at 1000 m outside (``policy.wall_distance``)."""
+    n, dim = pos.shape
+    out[:] = 0.0
+    speed = np.sqrt((vel * vel).sum(axis=1))
+    inv = 1.0 / np.maximum(speed, 1e-12)
+    count = np.zeros(n)
+    for i in range(n):
+        if not active[i]:
+            continue
+        for j in range(i + 1, n):
+            if not active[j]:
+                continue
+            d2 = separation2(pos[i], pos[j], period)
+            if d2 < d_coll * d_coll:
+                out[1, i] -= 1.0
+                out[1, j] -= 1.0
+            if d2 <= r_comm * r_comm:
+                cos = 0.0
+                for a in range(dim):
+                    cos += vel[i, a] * inv[i] * (vel[j, a] * inv[j])
+                count[i] += 1.0
+                count[j] += 1.0
+                out[4, i] += cos
+                out[4, j] += cos
+    for i in range(n):
+        if not active[i]:
+            out[:, i] = 0.0
+            continue
+        out[0, i] = -abs(speed[i] - v_flock) / v_flock
+        out[2, i] = -1.0 if count[i] == 0 else 0.0
+        out[3, i] = min(0.0, wall_distance(pos[i], arena))
+        out[4, i] = out[4, i] / count[i] if count[i] > 0 else 0.0
+        if mission[0] == TARGET:
+            d2 = 0.0
+            for a in range(dim):
+                d2 += (pos[i, a] - mission[3 + a]) ** 2
+            out[5, i] = -np.sqrt(d2) / size
+            out[6, i] = 1.0 if np.sqrt(d2) <= mission[1] else 0.0
 
 
 def combine(weights: Reward, parts: dict[str, np.ndarray], active) -> np.ndarray:
