@@ -2,17 +2,19 @@
 
 B x N = 1 x 100, 64 x 100, 1024 x 10 swarms of the ``default`` preset (0.2 s refresh,
 dt = 0.01 s: one env step is 20 simulation steps of the whole model). The array API
-(``envs.BatchedSwarms``: B swarms, their compiled steps on threads) against the PettingZoo
-dict API (B ``FlockingEnv``s stepped one after the other with dict actions); every drone
-holds its measured velocity (the cheapest policy: the cost measured is the environment's).
+(``envs.BatchedSwarms``: B swarms, their compiled steps on threads; no rewards), the
+Gymnasium vector env over it (``envs.SwarmVectorEnv``: rewards, terminations, autoreset)
+and the PettingZoo dict API (B ``FlockingEnv``s stepped one after the other with dict
+actions, rewards included); every drone holds its measured velocity (the cheapest policy:
+the cost measured is the environment's).
 Best of ``--repeat`` timed windows of ``--seconds`` s each, after a warm-up step; one
 "agent-step" is one drone for one env step (simulated agent-steps: 20 times more).
 
     .venv/bin/python benchmarks/bench_envs.py [--repeat 3] [--seconds 2]
 
 Where VMAS is importable (an interpreter with torch, vmas and skyflock installed, e.g.
-``python -m venv vmasenv; vmasenv/bin/pip install torch==2.13.0 vmas -e .``), VMAS's own
-``flocking`` scenario (as shipped: 5 obstacles, 12 lidar rays, dt 0.1 s, 5 physics
+``python -m venv vmasenv; vmasenv/bin/pip install torch==2.13.0 vmas -e ".[dev]"``),
+VMAS's own ``flocking`` scenario (as shipped: 5 obstacles, 12 lidar rays, dt 0.1 s, 5 physics
 substeps per step, PyTorch on the CPU with 2 threads) runs at the same B x N, every agent
 sending a zero action. Rows "dt = 0.05 s" rerun the arrays at 64 x 100 with 4 simulation
 steps per refresh instead of 20: a coarser integration, not the preset's physics.
@@ -26,7 +28,7 @@ import time
 from pathlib import Path
 
 from skyflock.config.loader import load_scenario
-from skyflock.envs import BatchedSwarms, FlockingEnv
+from skyflock.envs import BatchedSwarms, FlockingEnv, SwarmVectorEnv
 
 SIZES = [(1, 100), (64, 100), (1024, 10)]
 
@@ -51,6 +53,22 @@ def array_api(sc, batch: int, threads: int, seconds: float, repeat: int) -> floa
 
     def step():
         state["obs"] = env.step(state["obs"][:, :, dim : 2 * dim])
+
+    step()
+    rate = timed(step, seconds, repeat)
+    env.close()
+    return rate
+
+
+def vector_api(sc, batch: int, seconds: float, repeat: int) -> float:
+    """Env steps per second of ``SwarmVectorEnv`` (rewards, terminations, autoreset)."""
+    env = SwarmVectorEnv(sc, batch, threads=2)
+    obs, _ = env.reset(seed=0)
+    dim = sc.run.dims
+    state = {"obs": obs}
+
+    def step():
+        state["obs"] = env.step(state["obs"][:, :, dim : 2 * dim])[0]
 
     step()
     rate = timed(step, seconds, repeat)
@@ -126,6 +144,8 @@ def main() -> None:
         for threads in (2, 1):
             rate = array_api(sc, batch, threads, a.seconds, a.repeat)
             rows.append(row(batch, n, sub, f"arrays, {threads} thread(s)", rate))
+        rate = vector_api(sc, batch, a.seconds, a.repeat)
+        rows.append(row(batch, n, sub, "Gymnasium VectorEnv, 2 threads, with rewards", rate))
         rows.append(
             row(batch, n, sub, "PettingZoo dicts", dict_api(sc, batch, a.seconds, a.repeat))
         )
