@@ -8,7 +8,8 @@ and the PettingZoo dict API (B ``FlockingEnv``s stepped one after the other with
 actions, rewards included); every drone holds its measured velocity (the cheapest policy:
 the cost measured is the environment's).
 Best of ``--repeat`` timed windows of ``--seconds`` s each, after a warm-up step; one
-"agent-step" is one drone for one env step (simulated agent-steps: 20 times more).
+"agent-step" is one drone for one env step (simulated agent-steps: 20 times more). An
+episode is the preset's 600 s (3000 env steps); the resets at its end are timed too.
 
     .venv/bin/python benchmarks/bench_envs.py [--repeat 3] [--seconds 2]
 
@@ -52,7 +53,7 @@ def array_api(sc, batch: int, threads: int, seconds: float, repeat: int) -> floa
     state = {"obs": obs}
 
     def step():
-        state["obs"] = env.step(state["obs"][:, :, dim : 2 * dim])
+        state["obs"] = env.reset() if env.done else env.step(state["obs"][:, :, dim : 2 * dim])
 
     step()
     rate = timed(step, seconds, repeat)
@@ -83,7 +84,10 @@ def dict_api(sc, batch: int, seconds: float, repeat: int) -> float:
 
     def step():
         for b, env in enumerate(envs):
-            obs[b] = env.step({a: o[dim : 2 * dim] for a, o in obs[b].items()})[0]
+            if env.swarm.done:  # the episode is over (run.duration): a new one
+                obs[b] = env.reset(seed=b)[0]
+            else:
+                obs[b] = env.step({a: o[dim : 2 * dim] for a, o in obs[b].items()})[0]
 
     step()
     return timed(step, seconds, repeat)

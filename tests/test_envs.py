@@ -114,7 +114,11 @@ def test_batch_swarm_b_is_the_run_of_its_seed(scenario, accel):
         for b, one in enumerate(ones):
             np.testing.assert_array_equal(obs[b], one.step(cmd[b]))
             np.testing.assert_array_equal(batch.swarms[b].st.pos, one.st.pos)
-    assert batch.rewards().shape == (3, N)
+    rewards = batch.rewards()  # one compiled pass for the batch, as swarm by swarm
+    for b, one in enumerate(ones):
+        st, v_flock = one.st, batch.weights.v_flock
+        parts = terms(scenario, st.pos, st.vel, st.active, one.mission, one.arena, v_flock)
+        np.testing.assert_array_equal(rewards[b], combine(batch.weights, parts, st.active))
     before, k = obs.copy(), batch.ks.copy()  # a skipped swarm is left as it is
     obs = batch.step(cmd, skip=[True, False, True])
     np.testing.assert_array_equal(obs[[0, 2]], before[[0, 2]])

@@ -19,7 +19,15 @@ from numba import typed
 
 from skyflock.config.schema import Scenario
 from skyflock.envs.core import Swarm, _step_function, as_command, hold, with_seed
-from skyflock.envs.rewards import RewardWeights, combine, reward_weights, terms
+from skyflock.envs.rewards import (
+    TERMS,
+    RewardWeights,
+    batch_rewards,
+    combine,
+    reward_weights,
+    terms,
+    weight_vector,
+)
 from skyflock.errors import ConfigError
 from skyflock.geometry.jit import kernel as compiled
 from skyflock.sim.run import default_threads
@@ -175,18 +183,28 @@ class BatchedSwarms:
         return np.array([sw.done for sw in self.swarms])
 
     def rewards(self) -> np.ndarray:
-        """(B, N) the drones' rewards now (``envs.rewards``), the swarms on the threads."""
-
-        def swarms(lo, hi):
-            out = []
-            for sw in self.swarms[lo:hi]:
+        """(B, N) the drones' rewards now (``envs.rewards``), the swarms on the threads;
+        ``terms`` (B, 7, N): their terms in ``envs.rewards.TERMS`` order."""
+        sws, wt = self.swarms, self.weights
+        n = sws[0].st.pos.shape[0]
+        self.terms, out = np.empty((len(sws), len(TERMS), n)), np.empty((len(sws), n))
+        if not self.compiled:
+            for b, sw in enumerate(sws):
                 st = sw.st
                 parts = terms(sw.sc, st.pos, st.vel, st.active, sw.mission, sw.arena,
-                              self.weights.v_flock)  # fmt: skip
-                out.append(combine(self.weights, parts, st.active))
+                              wt.v_flock)  # fmt: skip
+                self.terms[b] = np.stack([parts[name] for name in TERMS])
+                out[b] = combine(wt, parts, st.active)
             return out
+        sc, w = sws[0].sc, weight_vector(wt)
 
-        return np.stack([r for block in self._run(swarms) for r in block])
+        def block(lo, hi):
+            batch_rewards(self.states, self.missions, lo, hi, sws[0].arena, sc.arena.period,
+                          sc.comms.range, sc.vehicle.collision_distance, wt.v_flock,
+                          sc.arena.size, w, wt.shared, self.terms, out)  # fmt: skip
+
+        self._run(block)
+        return out
 
     def close(self) -> None:
         if self._pool is not None:

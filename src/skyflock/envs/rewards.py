@@ -107,6 +107,48 @@ def term_values(pos, vel, active, period, r_comm, d_coll, v_flock, arena, missio
 
 def combine(weights: Reward, parts: dict[str, np.ndarray], active) -> np.ndarray:
     """The drones' rewards (N,) from the terms (inactive drones: 0)."""
-    own = sum(getattr(weights, name) * parts[name] for name in TERMS)
-    team = own[active].mean() if active.any() else 0.0
-    return np.where(active, (1 - weights.shared) * own + weights.shared * team, 0.0)
+    out = np.empty(active.shape[0])
+    combine_values(np.stack([parts[name] for name in TERMS]), active, weight_vector(weights),
+                   weights.shared, out)  # fmt: skip
+    return out
+
+
+def weight_vector(weights: Reward) -> np.ndarray:
+    """(7,) the weights in ``TERMS`` order."""
+    return np.array([getattr(weights, name) for name in TERMS])
+
+
+@compiled(nogil=True)
+def mean_active(x, active):
+    """The mean of x (N,) over the flying drones (0 when none flies), summed in order."""
+    total, count = 0.0, 0
+    for i in range(x.shape[0]):
+        if active[i]:
+            total += x[i]
+            count += 1
+    return total / count if count > 0 else 0.0
+
+
+@compiled(nogil=True)
+def combine_values(values, active, w, shared, out):
+    """out (N,): (1 - shared) r_i + shared mean_j r_j with r_i = w . values[:, i] (values
+    (7, N) in ``TERMS`` order); 0 for inactive drones."""
+    for i in range(out.shape[0]):
+        own = 0.0
+        for t in range(w.shape[0]):
+            own += w[t] * values[t, i]
+        out[i] = own
+    team = mean_active(out, active)
+    for i in range(out.shape[0]):
+        out[i] = (1.0 - shared) * out[i] + shared * team if active[i] else 0.0
+
+
+@compiled(nogil=True)
+def batch_rewards(states, missions, lo, hi, arena, period, r_comm, d_coll, v_flock, size, w,
+                  shared, values, out):  # fmt: skip
+    """out[b] (N,): the rewards of swarms lo..hi-1 (``values`` (B, 7, N): their terms)."""
+    for b in range(lo, hi):
+        st = states[b]
+        term_values(st.pos, st.vel, st.active, period, r_comm, d_coll, v_flock, arena,
+                    missions[b], size, values[b])  # fmt: skip
+        combine_values(values[b], st.active, w, shared, out[b])

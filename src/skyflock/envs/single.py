@@ -10,7 +10,7 @@ from gymnasium import spaces
 
 from skyflock.config.schema import Scenario
 from skyflock.envs.parallel import FlockingEnv, action_box, observation_box
-from skyflock.envs.rewards import RewardWeights
+from skyflock.envs.rewards import RewardWeights, mean_active
 
 
 def swarm_boxes(sc: Scenario, neighbours: int, action: str) -> tuple[spaces.Box, spaces.Box]:
@@ -49,5 +49,5 @@ class SwarmEnv(gym.Env):
         obs = sw.step(np.clip(np.asarray(action, dtype=np.float64), -lim, lim)).copy()
         rewards = self.flock.rewards_now()
         active = sw.st.active
-        reward = float(rewards[active].mean()) if active.any() else 0.0
+        reward = mean_active(rewards, active)
         return obs, reward, not bool(active.any()), sw.done, {"terms": self.flock.last_terms}

@@ -26,7 +26,7 @@ from gymnasium.vector.utils import batch_space
 from skyflock.config.loader import load_scenario
 from skyflock.config.schema import Scenario
 from skyflock.envs.batch import BatchedSwarms, batch_seeds
-from skyflock.envs.rewards import RewardWeights
+from skyflock.envs.rewards import RewardWeights, mean_active
 from skyflock.envs.single import swarm_boxes
 from skyflock.errors import ConfigError
 
@@ -76,8 +76,7 @@ class SwarmVectorEnv(VectorEnv):
         if ended.size:  # they start again
             obs[ended] = self.batch.reset_swarms(ended, [self._next_seed(b) for b in ended])
         rewards, active = self.batch.rewards(), self.batch.active
-        reward = np.array([r[a].mean() if a.any() else 0.0
-                           for r, a in zip(rewards, active, strict=True)])  # fmt: skip
+        reward = np.array([mean_active(r, a) for r, a in zip(rewards, active, strict=True)])
         terminated, truncated = ~active.any(axis=1), self.batch.dones
         reward[ended] = 0.0
         terminated[ended] = truncated[ended] = False
