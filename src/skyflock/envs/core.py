@@ -121,7 +121,7 @@ class Swarm:
         self.noise_gen = rng.stream(sc.run.seed, "outer_noise")
         self.gps_gen = rng.stream(sc.run.seed, "gps", 1)
         self.k = 0
-        self.refresh_steps = model.core.refresh_steps
+        self.refresh_steps, self.steps = model.core.refresh_steps, sc.steps
         self._noise = self._gps = None
         self._advance(0)
         return self.observations()
@@ -150,7 +150,7 @@ class Swarm:
     @property
     def done(self) -> bool:
         """The run's duration is over."""
-        return self.k >= self.sc.steps
+        return self.k >= self.steps
 
     def _advance(self, n_steps: int) -> None:
         n = self.st.pos.shape[0]
