@@ -116,7 +116,7 @@ def test_batch_swarm_b_is_the_run_of_its_seed(scenario, accel):
             np.testing.assert_array_equal(batch.swarms[b].st.pos, one.st.pos)
     rewards = batch.rewards()  # one compiled pass for the batch, as swarm by swarm
     for b, one in enumerate(ones):
-        st, v_flock = one.st, batch.weights.v_flock
+        st, v_flock = one.st, batch.weights.preferred_speed
         parts = terms(scenario, st.pos, st.vel, st.active, one.mission, one.arena, v_flock)
         np.testing.assert_array_equal(rewards[b], combine(batch.weights, parts, st.active))
     before, k = obs.copy(), batch.ks.copy()  # a skipped swarm is left as it is

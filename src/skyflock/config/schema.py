@@ -488,7 +488,11 @@ class Reward(Section):
     """
 
     speed: float = Field(
-        1.0, ge=-1e6, le=1e6, description="Weight of the speed term -| |v| - v_flock | / v_flock."
+        1.0,
+        ge=-1e6,
+        le=1e6,
+        description="Weight of the speed term -| |v| - v_flock | / v_flock "
+        "(v_flock: reward.preferred_speed).",
     )
     collisions: float = Field(
         1.0, ge=0, le=1e6, description="Weight of the collision term, per drone closer than "
@@ -513,8 +517,8 @@ class Reward(Section):
         0.0, ge=-1e6, le=1e6, description="Weight of the arrival term (1 within the mission's "
         "radius of the target).",
     )  # fmt: skip
-    v_flock: float = Field(
-        4.0, gt=0, le=100, description="Preferred speed of the speed term, in m/s."
+    preferred_speed: float = Field(
+        4.0, gt=0, le=100, description="v_flock of the speed term, in m/s."
     )
     shared: float = Field(
         0.0, ge=0, le=1, description="Team share of each drone's reward, in [0, 1] (1: one "

@@ -192,7 +192,7 @@ class BatchedSwarms:
             for b, sw in enumerate(sws):
                 st = sw.st
                 parts = terms(sw.sc, st.pos, st.vel, st.active, sw.mission, sw.arena,
-                              wt.v_flock)  # fmt: skip
+                              wt.preferred_speed)  # fmt: skip
                 self.terms[b] = np.stack([parts[name] for name in TERMS])
                 out[b] = combine(wt, parts, st.active)
             return out
@@ -200,7 +200,7 @@ class BatchedSwarms:
 
         def block(lo, hi):
             batch_rewards(self.states, self.missions, lo, hi, sws[0].arena, sc.arena.period,
-                          sc.comms.range, sc.vehicle.collision_distance, wt.v_flock,
+                          sc.comms.range, sc.vehicle.collision_distance, wt.preferred_speed,
                           sc.arena.size, w, wt.shared, self.terms, out)  # fmt: skip
 
         self._run(block)

@@ -103,7 +103,7 @@ class FlockingEnv(ParallelEnv):
         sw = self.swarm
         st = sw.st
         self.last_terms = terms(sw.sc, st.pos, st.vel, st.active, sw.mission, sw.arena,
-                                self.weights.v_flock)  # fmt: skip
+                                self.weights.preferred_speed)  # fmt: skip
         return combine(self.weights, self.last_terms, st.active)
 
     def state(self) -> np.ndarray:

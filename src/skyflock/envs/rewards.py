@@ -2,7 +2,8 @@
 
 Each term is computed per drone from the true state after the step (SI units):
 
-- ``speed``: -| |v_i| - v_flock | / v_flock (0 at the preferred speed);
+- ``speed``: -| |v_i| - v_flock | / v_flock (0 at the preferred speed v_flock,
+  ``reward.preferred_speed``);
 - ``collisions``: -(other drones closer than vehicle.collision_distance);
 - ``disconnection``: -1 when no other flying drone is within comms.range;
 - ``walls``: -(distance outside the arena's wall), in m (0 inside);
