@@ -24,8 +24,11 @@ $(DEVSTAMP): $(BIN)/python pyproject.toml
 run: $(STAMP)
 	$(BIN)/skyflock run default
 
+# the suite is mostly numba compilation: two pytest workers (one per core here), each test
+# file on one worker (module fixtures computed once); JOBS=1 for a single worker
+JOBS ?= 2
 test: $(DEVSTAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadfile
 
 # redraw the image-test baselines (tests/figures/baseline) after an intended figure change
 baselines: $(DEVSTAMP)
