@@ -18,6 +18,10 @@ from skyflock.analysis.poisson import (
 )
 from skyflock.experiments import REGISTRY
 
+# One sweep worker: a cold test run spends most of its time compiling, and two workers would
+# compile every variant twice (the worker count's effect is tested in test_sweep.py).
+WORKERS = 1
+
 
 def ring(n: int) -> np.ndarray:
     lap = 2.0 * np.eye(n)
@@ -122,7 +126,7 @@ def test_measured_neighbours_match_the_exact_mean_and_waypoints_crowd_the_centre
 
 @pytest.mark.slow
 def test_vicsek_transition_quick(tmp_path):
-    result = REGISTRY["vicsek_transition"].run(tmp_path, quick=True, workers=2)
+    result = REGISTRY["vicsek_transition"].run(tmp_path, quick=True, workers=WORKERS)
     table = pd.read_csv(result.data["order"])
     for _, part in table.groupby("N"):
         order = part.sort_values("eta")["v_a"].to_numpy()
@@ -255,7 +259,7 @@ def test_fig3_active_drones_fall_to_zero_at_the_battery_endurance(tmp_path):
     from skyflock.config.sections import VEHICLE_PRESETS
     from skyflock.sim.energy import rotor_power
 
-    result = REGISTRY["fig3"].run(tmp_path, quick=True, workers=2)
+    result = REGISTRY["fig3"].run(tmp_path, quick=True, workers=WORKERS)
     data = pd.read_csv(result.data["active"])
     q = VEHICLE_PRESETS["quad_1kg"]
     parasite = 0.5 * q["fuselage_drag_ratio"] * q["air_density"] * q["rotor_solidity"] * q[
@@ -278,7 +282,7 @@ def test_fig3_active_drones_fall_to_zero_at_the_battery_endurance(tmp_path):
 def test_fig2_counts_only_flocks_and_radios_that_carry_them(tmp_path):
     from skyflock.metrics.quality import STATUSES, is_flock
 
-    result = REGISTRY["fig2"].run(tmp_path, quick=True, workers=2)
+    result = REGISTRY["fig2"].run(tmp_path, quick=True, workers=WORKERS)
     data = pd.read_csv(result.data["runs"])
     assert set(data.status) <= set(STATUSES)
     flock = data[is_flock(data.status)]
@@ -295,7 +299,7 @@ def test_fig2_counts_only_flocks_and_radios_that_carry_them(tmp_path):
     assert (share.aloha < 0.1).all()  # ... one shared slot per refresh does not
     tdma = data[(data.mac == "tdma") & (data.algorithm == "viragh_ctt")]
     assert is_flock(tdma.status).all() and (tdma.n_clusters == 1).all()
-    again = REGISTRY["fig2"].run(tmp_path, quick=True, workers=2)  # resumes, runs nothing new
+    again = REGISTRY["fig2"].run(tmp_path, quick=True, workers=WORKERS)  # resumes, runs nothing new
     pd.testing.assert_frame_equal(pd.read_csv(again.data["runs"]), data)
 
 
@@ -318,7 +322,7 @@ def test_fig4_compares_the_schemes_under_the_same_conditions(tmp_path):
     from skyflock.experiments import fig4
     from skyflock.metrics.quality import STATUSES, is_flock
 
-    result = REGISTRY["fig4"].run(tmp_path, quick=True, workers=2)
+    result = REGISTRY["fig4"].run(tmp_path, quick=True, workers=WORKERS)
     data = pd.read_csv(result.data["runs"])
     assert set(data.scheme) == set(fig4.schemes(1.0))
     assert set(data.status) <= set(STATUSES)
@@ -416,7 +420,7 @@ def test_results_page_lists_command_figure_data_finding_and_small_tables(tmp_pat
 def test_weights_experiment_optimises_alpha_beta_and_resumes(tmp_path):
     from skyflock.experiments import weights
 
-    result = REGISTRY["weights"].run(tmp_path, quick=True, workers=2)
+    result = REGISTRY["weights"].run(tmp_path, quick=True, workers=WORKERS)
     table = pd.read_csv(result.data["evaluations"])
     assert len(table) == weights.QUICK["budget"]
     assert table.alpha.between(0, 1).all() and table.beta.between(0, 1).all()
@@ -426,6 +430,6 @@ def test_weights_experiment_optimises_alpha_beta_and_resumes(tmp_path):
     assert paper.fitness < 600 and f"against {paper.fitness:.0f} s" in result.finding
     files = sorted((tmp_path / "sweeps" / "weights_quick" / "evaluations").glob("*.json"))
     stamps = [p.stat().st_mtime_ns for p in files]
-    again = REGISTRY["weights"].run(tmp_path, quick=True, workers=2)  # resumes: nothing new
+    again = REGISTRY["weights"].run(tmp_path, quick=True, workers=WORKERS)  # resumes: nothing new
     assert [p.stat().st_mtime_ns for p in files] == stamps
     pd.testing.assert_frame_equal(pd.read_csv(again.data["evaluations"]), table)

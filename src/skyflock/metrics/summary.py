@@ -52,7 +52,7 @@ def add_time_series(traj: Trajectory) -> Trajectory:
 
         series["energy"] = lattice_energy(traj)
     out = traj.assign(series)
-    return out.merge(graph_metrics(traj))
+    return out.merge(graph_metrics(traj), compat="no_conflicts")  # xarray's default, explicit
 
 
 def steady_window(traj: Trajectory, fraction: float = STEADY_FRACTION) -> Trajectory:
