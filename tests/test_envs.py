@@ -155,6 +155,8 @@ def test_vector_env_is_gymnasiums_sync_vector_env_of_swarm_envs(scenario):
     ours.close()
     with pytest.raises(ConfigError, match="seed"):
         ours.reset(seed=[1, 2, 3])
+    with pytest.raises(ConfigError, match="action"):
+        SwarmVectorEnv(scenario, 2, action="accel")
 
 
 def reference_terms(sc, pos, vel, active, mission, arena, v_flock):

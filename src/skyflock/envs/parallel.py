@@ -12,6 +12,7 @@ from skyflock.config.loader import load_scenario
 from skyflock.config.schema import Scenario
 from skyflock.envs.core import Swarm
 from skyflock.envs.rewards import RewardWeights, combine, reward_weights, terms
+from skyflock.errors import ConfigError
 from skyflock.sim.controllers.policy import head_size, slot_size
 
 
@@ -27,10 +28,13 @@ def observation_box(k_slots: int, dim: int, n: int) -> spaces.Box:
     return spaces.Box(low, high, dtype=np.float64)
 
 
-def action_box(limit: float, dim: int) -> spaces.Box:
-    """The Box of one drone's action: a desired velocity in m/s (or an acceleration in
-    m/s^2) per axis, in [-limit, limit]."""
-    return spaces.Box(-limit, limit, (dim,), dtype=np.float64)
+def action_box(sc: Scenario, action: str) -> spaces.Box:
+    """The Box of one drone's action: "velocity", a desired velocity in m/s per axis within
+    +-vehicle.v_max, or "acceleration", m/s^2 within +-vehicle.a_max; else a ConfigError."""
+    if action not in ("velocity", "acceleration"):
+        raise ConfigError("action", action, "'velocity' or 'acceleration'")
+    limit = sc.vehicle.v_max if action == "velocity" else sc.vehicle.a_max
+    return spaces.Box(-limit, limit, (sc.run.dims,), dtype=np.float64)
 
 
 class FlockingEnv(ParallelEnv):
@@ -53,18 +57,13 @@ class FlockingEnv(ParallelEnv):
                  reward: RewardWeights | dict | None = None,
                  action: str = "velocity"):  # fmt: skip
         sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-        if action not in ("velocity", "acceleration"):
-            from skyflock.errors import ConfigError
-
-            raise ConfigError("action", action, "'velocity' or 'acceleration'")
+        self._act_space = action_box(sc, action)
         self.swarm = Swarm(sc, neighbours, accel=action == "acceleration")
         self.weights = reward_weights(reward, sc)
         n, dim = sc.swarm.count, sc.run.dims
         self.possible_agents = [f"drone_{i}" for i in range(n)]
         self.agents = []
-        limit = sc.vehicle.v_max if action == "velocity" else sc.vehicle.a_max
         self._obs_space = observation_box(neighbours, dim, n)
-        self._act_space = action_box(limit, dim)
         self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
         self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
         self.last_terms: dict[str, np.ndarray] = {}

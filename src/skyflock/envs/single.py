@@ -16,9 +16,8 @@ from skyflock.envs.rewards import RewardWeights, mean_active
 def swarm_boxes(sc: Scenario, neighbours: int, action: str) -> tuple[spaces.Box, spaces.Box]:
     """The Boxes of one swarm: observations (N, S) and actions (N, D), ``FlockingEnv``'s
     per-drone Boxes stacked (units there)."""
-    n, dim = sc.swarm.count, sc.run.dims
-    limit = sc.vehicle.v_max if action == "velocity" else sc.vehicle.a_max
-    one, act = observation_box(neighbours, dim, n), action_box(limit, dim)
+    n = sc.swarm.count
+    one, act = observation_box(neighbours, sc.run.dims, n), action_box(sc, action)
     obs = spaces.Box(np.tile(one.low, (n, 1)), np.tile(one.high, (n, 1)), dtype=np.float64)
     return obs, spaces.Box(np.tile(act.low, (n, 1)), np.tile(act.high, (n, 1)), dtype=np.float64)
 

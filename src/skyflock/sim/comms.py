@@ -381,6 +381,23 @@ def heard(p, schedule, r, refresh, i, j, level, stamp):
 
 
 @kernel(inline="always")
+def hear(p, schedule, ids, dist2, count, range2, refresh, i, level, stamp, fresh):
+    """Of the senders ids[:count] at squared distances dist2[:count] (m^2), those within
+    comm_range (range2, m^2) that receiver i hears, in order, into fresh; returns (senders
+    in range, senders heard)."""
+    in_range = 0
+    k = 0
+    for t in range(count):
+        if dist2[t] <= range2:
+            in_range += 1
+            j = ids[t]
+            if heard(p, schedule, np.sqrt(dist2[t]), refresh, i, j, level, stamp):
+                fresh[k] = j
+                k += 1
+    return in_range, k
+
+
+@kernel(inline="always")
 def update_table(link_state, i, fresh, k, refresh, hold, active, mark, new_id, new_at):
     """Receiver i's table after this refresh, into new_id/new_at; returns its length.
 
@@ -454,15 +471,8 @@ def receive(core, links, link_state, st, sent_pos, sent_vel, i, cand, c, refresh
             wanted[schedule[j]] = i
     if sinr:
         slot_interference(links, schedule, i, cand, c, dist2, level, stamp, wanted)
-    in_range = 0
-    k = 0
-    for t in range(c):
-        if dist2[t] <= range2:
-            in_range += 1
-            j = cand[t]
-            if heard(links, schedule, np.sqrt(dist2[t]), refresh, i, j, level, stamp):
-                fresh[k] = j
-                k += 1
+    in_range, k = hear(links, schedule, cand, dist2, c, range2, refresh, i, level, stamp,
+                       fresh)  # fmt: skip
     return fill_view(core, links, link_state, st, sent_pos, sent_vel, i, refresh, own_pos,
                      nb_pos, nb_vel, nb_age, work, in_range, k)  # fmt: skip
 
@@ -611,11 +621,7 @@ def receive_indexed(core, links, link_state, st, sent_pos, sent_vel, i, grid, in
                 r2 += (pos[i, a] - member_pos[q, a]) ** 2
             if r2 <= reach2:
                 level[s] += mean_power(links, np.sqrt(r2))
-    k = 0
-    for t in range(k_in):
-        j = near_id[t]
-        if heard(links, schedule, np.sqrt(near_d2[t]), refresh, i, j, level, stamp):
-            fresh[k] = j
-            k += 1
+    in_range, k = hear(links, schedule, near_id, near_d2, k_in, range2, refresh, i, level,
+                       stamp, fresh)  # fmt: skip
     return fill_view(core, links, link_state, st, sent_pos, sent_vel, i, refresh, own_pos,
-                     nb_pos, nb_vel, nb_age, work, k_in, k)  # fmt: skip
+                     nb_pos, nb_vel, nb_age, work, in_range, k)  # fmt: skip
