@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
 
-.PHONY: run test bench lint docs baselines clean
+.PHONY: run test check bench lint docs baselines clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,12 @@ run: $(STAMP)
 JOBS ?= 2
 test: $(DEVSTAMP)
 	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadfile
+
+# the everyday fast target: lint, then every test not marked slow (a few minutes with the
+# numba cache warm; the first run on a fresh checkout compiles the kernels)
+check: $(DEVSTAMP)
+	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/python -m pytest -q -x -n $(JOBS) --dist loadfile -m "not slow"
 
 # redraw the image-test baselines (tests/figures/baseline) after an intended figure change
 baselines: $(DEVSTAMP)
