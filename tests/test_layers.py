@@ -2,8 +2,9 @@
 
 Floors, low to high (README, "Development"; issue 12):
 
-    0  errors, rng, kernel_cache, geometry        no skyflock imports but among themselves
-    1  config, plugins                            scenario schema, presets, finding controllers
+    0  errors, rng, kernel_cache, geometry,       no skyflock imports but among themselves
+       plugins                                    (plugins: finding controllers' modules)
+    1  config                                     scenario schema, presets, parameter models
     2  record                                     what a run records; trajectory files
     3  sim, extend                                the simulator and the kernel API of controllers
     4  metrics, analysis                          functions of trajectories; closed forms
@@ -43,7 +44,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "skyflock"
 
 FLOORS = {
     "errors": 0, "rng": 0, "kernel_cache": 0, "geometry": 0,
-    "config": 1, "plugins": 1,  # plugins checks a controller's Params against config's base
+    "plugins": 0,  # finds and imports a controller's module; config and sim check what it has
+    "config": 1,
     "record": 2,
     "sim": 3, "extend": 3,  # extend: what an outside controller imports (config, sim kernels)
     "metrics": 4, "analysis": 4,
@@ -259,3 +261,17 @@ def test_help_of_every_command_loads_nothing_heavy():
     loaded = _loaded_after(code)
     heavy = sorted(m for m in ("numba", "xarray", "matplotlib", "dask", "pandas") if m in loaded)
     assert not heavy, f"skyflock --help loaded {heavy}"
+
+
+def test_the_kernel_cache_hash_covers_every_folder_with_kernels():
+    """numba checks only a cached kernel's own file, not the kernels it calls: the source
+    hash of ``kernel_cache`` must cover every folder that defines kernels (envs/ was once
+    missing, so an edit to sim/ could leave stale environment kernels cached)."""
+    import re
+
+    from skyflock.kernel_cache import KERNEL_DIRS
+
+    decorated = re.compile(r"^\s*@(kernel|compiled|njit)\b", re.MULTILINE)
+    folders = {path.parent.relative_to(PACKAGE).as_posix() for path in PACKAGE.rglob("*.py")
+               if decorated.search(path.read_text())}  # fmt: skip
+    assert folders and not folders - set(KERNEL_DIRS), sorted(folders - set(KERNEL_DIRS))

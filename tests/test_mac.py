@@ -19,7 +19,7 @@ from skyflock.errors import ConfigError
 from skyflock.geometry.neighbors import build_grid, candidates
 from skyflock.geometry.rngkernel import hash_uniform
 from skyflock.metrics import summary
-from skyflock.sim import comms, run
+from skyflock.sim import comms, loop
 from skyflock.sim.comms import (
     ALOHA,
     CSMA,
@@ -379,9 +379,9 @@ def test_table_growth_does_not_change_the_numbers(monkeypatch, link):
     """A table that starts with one entry per receiver grows (and redoes refreshes) and
     gives the same run, bit for bit, as one that never has to grow."""
     sc = load_scenario("default", [*LOSSY_RUN, *link])
-    monkeypatch.setattr(comms, "INITIAL_CAPACITY", 1)
+    monkeypatch.setattr(comms.table, "INITIAL_CAPACITY", 1)
     small = simulate(sc, metrics=False)
-    monkeypatch.setattr(comms, "INITIAL_CAPACITY", 1000)
+    monkeypatch.setattr(comms.table, "INITIAL_CAPACITY", 1000)
     large = simulate(sc, metrics=False)
     np.testing.assert_array_equal(small.pos.values, large.pos.values)
     np.testing.assert_array_equal(small.link_age.values[1:], large.link_age.values[1:])
@@ -392,8 +392,8 @@ def test_table_growth_does_not_change_the_numbers(monkeypatch, link):
 @pytest.mark.parametrize("mac", ["tdma", "csma", "aloha"])
 def test_thread_count_does_not_change_the_numbers_with_the_mac_and_the_table(monkeypatch, mac):
     sc = load_scenario("default", [*LOSSY_RUN, *SINR, f'comms.mac="{mac}"'])
-    monkeypatch.setattr(run, "PARALLEL_MIN_AGENTS", 10)
-    monkeypatch.setattr(comms, "INITIAL_CAPACITY", 2)  # growth on threads, too
+    monkeypatch.setattr(loop, "PARALLEL_MIN_AGENTS", 10)
+    monkeypatch.setattr(comms.table, "INITIAL_CAPACITY", 2)  # growth on threads, too
     a = simulate(sc, metrics=False, threads=1)
     b = simulate(sc, metrics=False, threads=3)
     for name in ("pos", "vel", "neighbors_heard", "link_age", "neighbors_used"):

@@ -201,3 +201,24 @@ def test_candidate_slots_are_candidates_in_the_same_order(case, block, periodic)
         assert candidate_slots(pos[i], i, grid, slots) == c
         assert np.array_equal(order[slots[:c]], ids[:c])
         assert c == 0 or (lo <= slots[:c].min() and slots[:c].max() < hi)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 1e308])
+@pytest.mark.parametrize("share", ["one", "all"])
+def test_non_finite_positions_never_hang_the_cell_list(bad, share):
+    """A controller's NaN once made build_grid's cell-growing loop spin forever; every agent
+    still gets a cell, and the finite ones keep their pairs."""
+    rng = np.random.default_rng(0)
+    pos = rng.uniform(-50, 50, (40, 2))
+    if share == "one":
+        pos[7] = bad
+    else:
+        pos[:] = bad
+    active = np.ones(40, bool)
+    for period in (0.0, 200.0):
+        grid = build_grid(pos, active, 10.0, 4 * 40 + 64, period)
+        assert grid[4].shape[0] == 40  # every active agent is in a cell
+        ii = pairs_within(pos, active, 10.0, period)[0]
+        if share == "one" and period == 0.0:
+            keep = np.arange(40) != 7
+            assert len(ii) == len(pairs_within_brute(pos[keep], active[keep], 10.0)[0])

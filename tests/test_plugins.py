@@ -108,10 +108,12 @@ def test_the_example_passes_the_equivariance_and_reference_helpers():
 @pytest.mark.parametrize(
     "text,field,allowed",
     [
-        ("x = 1\n", "controller.module", "Params"),
-        (GOOD.split("@compiled")[0], "controller.module", "a module defining kernel"),
+        ("x = 1\n", ": Params", "ControllerConfig"),
+        (GOOD.split("@compiled")[0], ": kernel", "a numba kernel"),
         (GOOD.format(name="n", body="1.0").replace("ctx, out", "out"), "kernel kernel",
          "the 10 arguments"),
+        (GOOD.format(name="n", body="1.0").replace("ctx, out", "out, ctx"), "kernel kernel",
+         "named and ordered"),
         (GOOD.format(name="n", body="1.0").replace('"Cruise speed, in m/s."', '"Cruise speed."'),
          "Params.speed", "states the unit"),
         ("raise RuntimeError('boom')\n", "controller.module", "RuntimeError: boom"),
@@ -130,6 +132,7 @@ def test_bad_plugins_get_one_clear_error(tmp_path, text, field, allowed):
         simulate(scenario_with(path), metrics=False)
     assert field in err.value.field, err.value
     assert allowed in str(err.value), err.value
+    assert str(path) in str(err.value), err.value  # every plugin error names its file
     if "compile" in allowed:  # names the file and the function, no numba traceback
         assert str(path) in err.value.field and "--debug" in err.value.allowed
 

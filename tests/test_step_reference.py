@@ -15,6 +15,7 @@ from skyflock.sim.comms import new_link_state
 from skyflock.sim.energy import BATTERY, CRASH
 from skyflock.sim.faults import P_MAX, P_START
 from skyflock.sim.init import arena_array, initial_state, mission_array
+from skyflock.sim.loop import STATUS_SIZE
 from skyflock.sim.state import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
 from skyflock.sim.step import build_model
 from skyflock.testing import call
@@ -317,8 +318,9 @@ def compiled_run(sc, n_steps, noise, gps):
     entry = controllers.for_scenario(sc).advance
     # lossy links: a table of N - 1 entries, never full
     link_state = new_link_state(model.links, len(st.pos))
+    status = np.zeros(STATUS_SIZE, np.int64)
     entry(model, st, link_state, 0, n_steps, params, arena_array(sc), mission_array(sc), noise,
-          gps, ii, jj, acc, 0, False)  # fmt: skip
+          gps, ii, jj, acc, status, False, False, None)  # fmt: skip
     names = ("pos", "vel", "command", "active", "battery", "off_time", "off_cause", "integ", "est")
     out = {name: getattr(st, name) for name in names}
     return out | {"collision_steps": acc[ACC_COLL_STEPS],

@@ -28,6 +28,12 @@ class ConfigError(UserError, ValueError):
         super().__init__(f"{field}: got {value!r}; allowed: {allowed}")
 
 
+class RunError(UserError):
+    """A run stopped: a drone's state or command turned non-finite, or an outside
+    controller's code raised. The message is one line naming the controller (and its file),
+    the drone and the simulated time; what was recorded until then is kept."""
+
+
 class FileError(UserError, OSError):
     """A path the user gave cannot be used: it is missing, unreadable, unwritable, full, or
     not the kind of file that was asked for. The message names the path and the cause."""

@@ -6,7 +6,8 @@ A controller module defines ``Params`` (a subclass of ``ControllerConfig`` with 
 literal and its parameters, each with its unit in the description) and ``kernel``, a
 function decorated with ``@compiled`` (skyflock's numba options) with the signature of
 ``skyflock.sim.controllers.base``; optionally ``pack(params) -> ndarray`` and
-``pack_agents(scenario) -> (N, P) ndarray``. Importing this module loads numba.
+``pack_agents(scenario) -> (N, P) ndarray`` (``default_pack`` is the row skyflock builds
+without them). Importing this module loads numba.
 """
 
 from __future__ import annotations
@@ -29,7 +30,9 @@ from skyflock.sim.controllers.base import (
     SQUARE,
     TARGET,
 )
+from skyflock.sim.controllers.registry import default_pack
 
 __all__ = ["CIRCLE", "CTX_AGENT", "CTX_KEY", "CTX_REFRESH", "PERIODIC", "SQUARE", "TARGET",
            "ClassVar", "ControllerConfig", "Field", "Literal", "Scenario", "braking_curve",
-           "cap_speed", "compiled", "hash_uniform", "self_propulsion", "smooth_cutoff"]  # fmt: skip
+           "cap_speed", "compiled", "default_pack", "hash_uniform", "self_propulsion",
+           "smooth_cutoff"]  # fmt: skip

@@ -14,7 +14,8 @@ import os
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
-KERNEL_DIRS = ("geometry", "sim", "sim/controllers", "metrics", "record")  # record: counters
+# every folder whose kernels are, or call, simulation kernels (record: the counter layout)
+KERNEL_DIRS = ("geometry", "sim", "sim/comms", "sim/controllers", "metrics", "record", "envs")
 
 
 def _source_hash() -> str:
@@ -63,7 +64,7 @@ def _module_names() -> set[str]:
 
 def is_warm() -> bool:
     """True when the main time-loop kernel is already in numba's on-disk cache."""
-    return any(any(d.glob("step.advance-*.nbi")) for d in _cache_dirs() if d.is_dir())
+    return any(any(d.glob("loop.advance-*.nbi")) for d in _cache_dirs() if d.is_dir())
 
 
 def ensure_fresh_plugin(source: str | Path) -> None:

@@ -108,11 +108,27 @@ def check_fitness(expression: str) -> None:
             )
 
 
+def check_fitness_defined(expression: str, sc) -> None:
+    """Refuse, before any run, a fitness that the scenario's controller leaves undefined
+    (the Vásárhelyi fitness without a preferred speed): optimising NaN optimises nothing."""
+    from skyflock.metrics.summary import fitness_note
+
+    note = fitness_note(sc)
+    names = {"fitness", "F_speed"}
+    uses = expression == "vasarhelyi" or any(
+        isinstance(node, ast.Name) and node.id in names
+        for node in ast.walk(ast.parse(expression, mode="eval")))  # fmt: skip
+    if note and uses:
+        raise ConfigError("--fitness", expression, f"an expression over other summary metrics, "
+                          f"e.g. 'phi_corr - 10 * phi_coll' ({note})")  # fmt: skip
+
+
 def score(expression: str, summary: dict[str, Any]) -> float:
     """The fitness of one run's summary; NaN (a metric the run left undefined, such as the
     arrival time of a flock that never arrived) scores as a failed run (``FAILED``)."""
     if expression == "vasarhelyi":
-        return float(summary["fitness"])
+        value = float(summary["fitness"])
+        return value if math.isfinite(value) else FAILED
     names = {k: v for k, v in summary.items() if isinstance(v, int | float)}
     try:
         value = float(eval(compile(expression, "<fitness>", "eval"),
@@ -155,9 +171,10 @@ def optimize(problem: Problem, directory: str | Path, workers: int | None = None
 
     directory = Path(directory)
     check_fitness(problem.fitness)
-    load_scenario(
+    sc = load_scenario(
         problem.base, [*problem.overrides, *(f"{p.path}={p.low}" for p in problem.params)]
     )  # fmt: skip  (bad paths fail here)
+    check_fitness_defined(problem.fitness, sc)
     (directory / "evaluations").mkdir(parents=True, exist_ok=True)
     spec_file = directory / "optimize.json"
     same = json.loads(json.dumps(problem.to_dict())) | {"budget": None}  # may be raised

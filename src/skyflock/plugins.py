@@ -16,15 +16,16 @@ A controller is one module that defines ``Params`` (its parameter model, a subcl
   listed in the environment variable ``SKYFLOCK_PLUGINS`` (os.pathsep-separated), so that
   worker processes started from this one (a local Dask cluster) inherit the permission.
 
-This module imports no kernels: ``config`` uses it to find a plugin's parameter model and
-``sim`` to find its kernel, so neither imports the other for this.
+This module is on the ground floor (it imports nothing of skyflock but ``errors`` and, to
+keep a plugin's numba cache fresh, ``kernel_cache``): ``config`` uses it to find a plugin's
+parameter model (and checks it: ``config.controllers.outside_model``) and ``sim`` to find its
+kernel (``sim.controllers.registry`` checks that), so neither imports the other for this.
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.util
-import inspect
 import os
 import re
 import sys
@@ -39,10 +40,6 @@ ENV = "SKYFLOCK_PLUGINS"
 BUILTIN = {name: f"skyflock.sim.controllers.{name}" for name in (
     "vasarhelyi", "viragh2014", "viragh_ctt", "olfati_saber", "implicit_leaders", "reynolds",
     "vicsek", "policy")}  # fmt: skip
-KERNEL_ARGS = ("own_pos", "own_vel", "nb_pos", "nb_vel", "nb_age", "params", "arena", "mission",
-               "ctx", "out")  # fmt: skip
-# a float field's description must name its unit: "in m/s", "in [0, 1]", "(dimensionless)"
-UNIT = re.compile(r"\bin\s+(\[|[^\s,.;)]+)|dimensionless|\bfraction\b|\bcount\b", re.IGNORECASE)
 
 
 def is_file(spec: str) -> bool:
@@ -71,8 +68,8 @@ def allow(*specs: str) -> None:
 
 
 def load(spec: str) -> ModuleType:
-    """Import an allowed controller module and check its shape; the clear errors of a bad
-    plugin name the spec (no traceback from inside the module unless it fails to import)."""
+    """Import an allowed controller module; a module that fails to import is one ConfigError
+    naming the spec and the exception."""
     k = key(spec)
     if k not in allowed():
         raise ConfigError(
@@ -111,8 +108,7 @@ def _import(spec: str, k: str) -> ModuleType:
         sys.modules.pop(name, None)
         raise ConfigError(
             "controller.module", spec, f"a module that imports ({type(exc).__name__}: {exc})"
-        ) from None
-    check_module(module, spec)
+        ) from exc
     return module
 
 
@@ -150,39 +146,3 @@ def module_for(name: str, module: str | None) -> ModuleType:
                           f"one of: {', '.join([*BUILTIN, *installed_names()])}, or an outside "
                           "controller named with controller.module")  # fmt: skip
     return found
-
-
-def check_module(module: ModuleType, spec: str) -> None:
-    """A controller module defines Params (a ControllerConfig with units) and kernel."""
-    from skyflock.config.controllers import ControllerConfig
-
-    params = getattr(module, "Params", None)
-    if not (inspect.isclass(params) and issubclass(params, ControllerConfig)):
-        raise ConfigError("controller.module", spec, "a module defining Params, a subclass of "
-                          "skyflock.config.ControllerConfig (docs/controllers.md)")  # fmt: skip
-    check_units(params, spec)
-    kern = getattr(module, "kernel", None)
-    py = getattr(kern, "py_func", None)
-    if py is None:
-        raise ConfigError("controller.module", spec,
-                          "a module defining kernel, a numba kernel (@skyflock.extend.compiled) "
-                          f"with arguments {', '.join(KERNEL_ARGS)}")  # fmt: skip
-    names = tuple(inspect.signature(py).parameters)
-    if len(names) != len(KERNEL_ARGS):
-        raise ConfigError(f"{spec}: kernel {py.__name__}", f"arguments ({', '.join(names)})",
-                          f"the {len(KERNEL_ARGS)} arguments "
-                          f"({', '.join(KERNEL_ARGS)})")  # fmt: skip
-
-
-def check_units(params: type, spec: str) -> None:
-    """Every number of a parameter model states its unit in its description."""
-    for field, info in params.model_fields.items():
-        if field in ("name", "module"):
-            continue
-        kind = info.annotation
-        numeric = kind in (float, int) or (getattr(kind, "__args__", None) and any(
-            a in (float, int) for a in kind.__args__))  # fmt: skip
-        if numeric and not (info.description and UNIT.search(info.description)):
-            raise ConfigError(f"{spec}: Params.{field}", info.description,
-                              "a description that states the unit ('..., in m/s', "
-                              "'(dimensionless)', 'in [0, 1]')")  # fmt: skip

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from skyflock.config import Scenario, dump_toml
-from skyflock.errors import FileError
+from skyflock.errors import FileError, RunError
 
 CHECKPOINT_EVERY = 10.0  # s of wall-clock time between two parts (and checkpoints)
 CHECKPOINT_SHARE = 0.05  # checkpoints take at most this share of the wall-clock time
@@ -46,6 +46,7 @@ def run_and_save(
     """
     from skyflock.record import parts
     from skyflock.record.atomic import write_atomic
+    from skyflock.sim.controllers.registry import provenance
     from skyflock.sim.run import check_memory, records
 
     check_memory(sc)
@@ -53,8 +54,26 @@ def run_and_save(
     for name in OUTPUTS:  # an earlier run's results would be taken for this run's
         (out / name).unlink(missing_ok=True)
     write_atomic(out / "scenario.toml", dump_toml(sc))
-    parts.start(out / parts.PARTS, sc, records(sc))
+    controller = provenance(sc)
+    if controller:
+        keep_source(out, controller)
+    parts.start(out / parts.PARTS, sc, records(sc), controller)
     return _go(sc, out, None, progress, threads, checkpoint_every)
+
+
+def keep_source(out: Path, controller: dict) -> None:
+    """An outside controller's provenance in the run folder: ``controller.json`` (name,
+    module, sha256 of its source, parameters, capabilities) and a copy of the source file,
+    ``controller/<file name>``. Reading the run needs neither (the trajectory holds the
+    same record); they say what made it, and which code a resume must find again."""
+    from skyflock.record.atomic import write_atomic
+
+    source = Path(controller["file"])
+    copy = out / "controller" / source.name
+    copy.parent.mkdir(exist_ok=True)
+    write_atomic(copy, source.read_text(encoding="utf-8"))
+    record = controller | {"copy": str(copy.relative_to(out))}
+    write_atomic(out / "controller.json", json.dumps(record, indent=1))
 
 
 def resume_run(
@@ -79,13 +98,16 @@ def resume_run(
             raise FileError(out, "the run is complete: nothing to resume")
         raise FileError(out, "not the folder of an unfinished skyflock run (no trajectory.parts)")
     body = parts.manifest(folder)
+    if body.get("stopped"):
+        raise FileError(out, f"the run stopped ({body['stopped']}): fix that and rerun it")
     if body.get("skyflock_version") != __version__:
         raise FileError(out, f"the run was made by skyflock {body.get('skyflock_version')}, "
                         f"this is {__version__}: rerun it")  # fmt: skip
     try:
-        sc = parts.scenario(folder)
+        sc = parts.scenario(folder, code=True)  # a resume runs the controller's code
     except ValueError as exc:
         raise FileError(folder / parts.MANIFEST, f"its scenario is no longer valid: {exc}") from exc
+    check_same_controller(out, sc, body.get("controller"))
     toml = out / "scenario.toml"
     saved = toml.read_text() if toml.is_file() else None
     if saved != body["scenario"] or dump_toml(sc) != body["scenario"]:
@@ -97,6 +119,20 @@ def resume_run(
     return _go(sc, out, start, progress, threads, checkpoint_every)
 
 
+def check_same_controller(out: Path, sc: Scenario, recorded: dict | None) -> None:
+    """A resume goes on with the code the run started with: FileError if the outside
+    controller's source changed since (its sha256 differs from the recorded one)."""
+    from skyflock.sim.controllers.registry import provenance
+
+    now = provenance(sc)
+    if recorded and (now is None or now["sha256"] != recorded.get("sha256")):
+        where = now["file"] if now else recorded.get("file")
+        raise FileError(out, f"the controller's source {where} changed since the run started "
+                        f"(sha256 {recorded.get('sha256', '')[:12]}... then, "
+                        f"{(now or {}).get('sha256', '')[:12]}... now): rerun it, or "
+                        f"restore the file (a copy: {out / 'controller'})")  # fmt: skip
+
+
 def _go(sc: Scenario, out: Path, start, progress: bool, threads, checkpoint_every: float):
     """Simulate from ``start`` (a ``sim.run.Checkpoint``, None: t = 0), writing parts and
     checkpoints, then the results."""
@@ -106,17 +142,25 @@ def _go(sc: Scenario, out: Path, start, progress: bool, threads, checkpoint_ever
     folder = out / parts.PARTS
     if progress and not kernel_cache.is_warm():
         print("compiling the simulation kernels (first run only, about 20 s)...", file=sys.stderr)
-    if progress:
-        _with_progress(sc, start, lambda bar: _write_parts(sc, folder, start, bar, threads,
-                                                           checkpoint_every))  # fmt: skip
-    else:
-        _write_parts(sc, folder, start, None, threads, checkpoint_every)
+    stopped = None
+    try:
+        if progress:
+            _with_progress(sc, start, lambda bar: _write_parts(sc, folder, start, bar, threads,
+                                                               checkpoint_every))  # fmt: skip
+        else:
+            _write_parts(sc, folder, start, None, threads, checkpoint_every)
+    except RunError as exc:  # the records so far stay, as an incomplete run
+        stopped = exc
+        parts.mark_stopped(folder, str(exc))
     rec = parts.read_recording(folder)
-    if not rec.complete:
+    if stopped is None and not rec.complete:
         print(f"interrupted at t = {rec.times[rec.recorded - 1]:g} s: the records so far are "
               f"in {folder}; go on with: skyflock run --resume {out}",
               file=sys.stderr)  # fmt: skip
-    return _results(to_trajectory(rec), out, folder)
+    results = _results(to_trajectory(rec), out, folder)
+    if stopped is not None:
+        raise stopped
+    return results
 
 
 def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoint_every):
@@ -129,6 +173,7 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
         build_model,
         checkpoint_arrays,
         new_recording,
+        record_bytes,
         record_into,
         records,
         snapshots,
@@ -137,8 +182,7 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
     model = build_model(sc)
     n_rec = records(sc)
     first = 0 if start is None else start.step // round(sc.run.record_interval / sc.run.dt) + 1
-    record_bytes = sc.swarm.count * (2 * sc.run.dims * 8 + 1 + 8 * (sc.run.dims + 2))
-    size = max(1, PART_BYTES // record_bytes)  # records held at most
+    size = max(1, PART_BYTES // record_bytes(sc, model))  # records held at most
     buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
     rows, last_part = 0, time.perf_counter()
     last_checkpoint, gap = last_part, checkpoint_every
@@ -156,9 +200,11 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
                 last_checkpoint = time.perf_counter()
                 gap = checkpoint_gap(checkpoint_every, last_checkpoint - last_part)
             buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, RunError) as exc:
         if rows:
             parts.write_part(folder, first, buf, rows)
+        if isinstance(exc, RunError):
+            raise
 
 
 def checkpoint_gap(checkpoint_every: float, cost: float) -> float:
@@ -171,7 +217,8 @@ def checkpoint_gap(checkpoint_every: float, cost: float) -> float:
 def _results(traj, out: Path, folder: Path):
     """Metrics, trajectory.nc (when complete), metrics.json and overview.png of a run."""
     from skyflock.metrics import add_time_series, summary
-    from skyflock.record import parts, save_trajectory
+    from skyflock.metrics.summary import fitness_note
+    from skyflock.record import parts, save_trajectory, scenario_of
     from skyflock.record.atomic import atomic_path, write_atomic
     from skyflock.viz.overview import overview
 
@@ -183,6 +230,8 @@ def _results(traj, out: Path, folder: Path):
         paths["trajectory"] = save_trajectory(traj, out / "trajectory.nc")
         parts.remove(folder)
     record = {"summary": summ, "seed": int(traj.attrs["seed"]), "complete": complete}
+    notes = {"stopped": traj.attrs.get("stopped"), "fitness_note": fitness_note(scenario_of(traj))}
+    record |= {key: text for key, text in notes.items() if text}
     paths["metrics"] = write_atomic(out / "metrics.json", json.dumps(record, indent=2))
     paths["plot"] = out / "overview.png"
     with atomic_path(paths["plot"], keep_suffix=True) as tmp:

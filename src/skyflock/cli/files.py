@@ -107,6 +107,11 @@ def read_run(run_dir: Path):
     return traj
 
 
+def read_json(path: Path) -> dict[str, Any]:
+    """A JSON object skyflock wrote (an empty dict if the file is missing)."""
+    return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
+
+
 def read_manifest(directory: Path, name: str, what: str, parse=None) -> dict[str, Any]:
     """The JSON object ``directory/name`` that marks a folder as ``what`` ("a sweep") folder.
 

@@ -127,7 +127,7 @@ def run(
         sc = load_scenario(scenario, set_ or [])
         out = files.output_dir(out or default_out_dir(scenario, sc.run.seed))
         paths, summary = run_and_save(sc, out, not quiet, checkpoint_every=every)
-    _print_summary(summary)
+    _print_summary(summary, files.read_json(paths["metrics"]).get("fitness_note"))
     for label, path in paths.items():
         typer.echo(f"{label:>10}: {path}")
     if view:
@@ -150,6 +150,18 @@ def presets() -> None:
         typer.echo(f"{section} presets (--set {section}.preset=NAME):")
         for name in table:
             typer.echo(f"  {name:<16} {DESCRIPTIONS[name].split(': ', 1)[1]}")
+
+
+@app.command()
+@_user_errors
+def controllers(
+    name: Annotated[str | None, typer.Argument(help="One controller: its parameters.")] = None,
+) -> None:
+    """List the controllers (built in, installed, allowed with --plugin), or one controller's
+    parameters with their units, defaults and ranges."""
+    from skyflock.config.reference import controllers_text
+
+    typer.echo(controllers_text(name), nl=False)
 
 
 @app.command()
@@ -331,8 +343,30 @@ def plot(run_dir: Annotated[Path, typer.Argument(help="A folder written by `run`
     from skyflock.viz.overview import overview
 
     path = run_dir / "overview.png"
-    overview(files.read_run(run_dir), path)
+    traj = files.read_run(run_dir)
+    overview(traj, path)
     typer.echo(f"overview: {path}")
+    _say_if_incomplete(traj)
+
+
+@app.command()
+@_user_errors
+def summary(run_dir: Annotated[Path, typer.Argument(help="A folder written by `run`.")]) -> None:
+    """Print the steady-state summary of a run folder (as `run` does at its end)."""
+    from skyflock.metrics import summary as summarise
+    from skyflock.metrics.summary import fitness_note
+    from skyflock.record import scenario_of
+
+    traj = files.read_run(run_dir)
+    _print_summary(summarise(traj), fitness_note(scenario_of(traj)))
+    _say_if_incomplete(traj)
+
+
+def _say_if_incomplete(traj) -> None:
+    """One line when a run has only part of its records (stopped, killed or interrupted)."""
+    if not int(traj.attrs.get("complete", 1)):
+        why = traj.attrs.get("stopped") or "killed or interrupted; skyflock run --resume goes on"
+        typer.echo(f"incomplete run: records up to t = {float(traj.time[-1]):g} s ({why})")
 
 
 @app.command()
@@ -367,7 +401,8 @@ def default_out_dir(scenario: str, seed: int) -> Path:
     return Path("runs") / f"{stem}-seed{seed}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def _print_summary(summary: dict[str, float]) -> None:
+def _print_summary(summary: dict[str, float], note: str | None = None) -> None:
+    """The steady-state table; ``note``: why the fitness is not defined, instead of its row."""
     from rich.console import Console
     from rich.table import Table
 
@@ -386,8 +421,9 @@ def _print_summary(summary: dict[str, float]) -> None:
         ("disconnected agents (mean)", "n_disconnected", "{:.2f}"),
         ("phi_wall (m)", "phi_wall", "{:.2f}"),
         ("neighbours in range", "neighbors_in_range", "{:.1f}"),
-        ("fitness (Vasarhelyi 2018)", "fitness", "{:.3f}"),
     ]
+    if note is None:
+        rows.append(("fitness (Vasarhelyi 2018)", "fitness", "{:.3f}"))
     rows.append(("drones flying at the end", "active_end", "{:d}"))
     if summary["crashed"]:
         rows.append(("drones crashed", "crashed", "{:d}"))
@@ -416,6 +452,8 @@ def _print_summary(summary: dict[str, float]) -> None:
     for label, key, fmt in rows:
         table.add_row(label, fmt.format(summary[key]))
     Console(file=sys.stdout).print(table)
+    if note:
+        typer.echo(note)
 
 
 def main() -> None:  # pragma: no cover

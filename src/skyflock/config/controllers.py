@@ -7,14 +7,19 @@ Built-in controllers are listed in ``CONTROLLERS``; outside ones are found by
 
 from __future__ import annotations
 
+import inspect
 import math
+import re
 from pathlib import Path
-from typing import TYPE_CHECKING, ClassVar, Literal
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
+from skyflock import plugins
 from skyflock.config.section import Section, _CrossError
+from skyflock.errors import ConfigError
 
 if TYPE_CHECKING:
     from skyflock.config.schema import Scenario
@@ -27,8 +32,10 @@ class ControllerConfig(Section):
     lists elsewhere: ``output`` ("velocity": the kernel returns a desired velocity in m/s;
     "acceleration": in m/s^2, applied as v_d = v_meas + tau u), ``avoids_obstacles`` (it
     reads ``arena.obstacles``), ``interaction_range`` (m, the farthest neighbour it uses,
-    which must be within ``comms.range``; None: any it hears) and ``check(scenario)`` for
-    its own cross-field rules. Outside controllers subclass this model (docs/controllers.md).
+    which must be within ``comms.range``; None: any it hears), ``preferred_speed`` (m/s, the
+    flocking speed the Vásárhelyi fitness scores the flock against; None: the controller has
+    none, and that fitness is not defined for it) and ``check(scenario)`` for its own
+    cross-field rules. Outside controllers subclass this model (docs/controllers.md).
     """
 
     output: ClassVar[Literal["velocity", "acceleration"]] = "velocity"
@@ -44,6 +51,12 @@ class ControllerConfig(Section):
     @property
     def interaction_range(self) -> float | None:
         """The farthest neighbour the controller uses, in m (None: every one it hears)."""
+        return None
+
+    @property
+    def preferred_speed(self) -> float | None:
+        """The flock's preferred speed in m/s, which the Vásárhelyi fitness scores against
+        (``metrics.summary.fitness``); None: the controller has none."""
         return None
 
     def check(self, scenario: Scenario) -> None:
@@ -78,6 +91,11 @@ class Vasarhelyi(ControllerConfig):
         "(v_flock, times s(x, R, d) near a target; cap at v_max where that is 0), as the "
         "authors' reference code does.",
     )
+
+    @property
+    def preferred_speed(self) -> float:
+        """v_flock, in m/s."""
+        return self.v_flock
 
 
 class Viragh2014(ControllerConfig):
@@ -124,6 +142,11 @@ class Viragh2014(ControllerConfig):
         60.0, gt=0, description="d_w: width of the band inside the wall where it acts, in m."
     )
     v_max: float = Field(6.0, gt=0, le=100, description="Cap on the desired speed, in m/s.")
+
+    @property
+    def preferred_speed(self) -> float:
+        """v_flock (``viragh_ctt``: the tracking speed v0), in m/s."""
+        return self.v_flock
 
 
 class ViraghCTT(Viragh2014):
@@ -291,6 +314,11 @@ class Vicsek(ControllerConfig):
         description="Width of the uniform heading noise, [-eta/2, eta/2], in rad.",
     )
 
+    @property
+    def preferred_speed(self) -> float:
+        """v0, in m/s."""
+        return self.v0
+
 
 N_FEATURES, N_SCALARS = 6, 7  # the policy's vector features and scalars
 
@@ -313,6 +341,11 @@ class Policy(ControllerConfig):
         description="The preferred speed the fitness (metrics.summary) "
         "scores the flock against, in m/s; the policy itself does not read it.",
     )
+
+    @property
+    def preferred_speed(self) -> float:
+        """v_flock, in m/s."""
+        return self.v_flock
 
     @field_validator("weights")
     @classmethod
@@ -369,3 +402,106 @@ def check_leaders(sc: Scenario) -> None:
         raise _CrossError(
             "controller.informed_count", c.informed_count, f"<= swarm.count = {sc.swarm.count}"
         )
+
+
+def controller_model(section: dict[str, Any]) -> type[ControllerConfig]:
+    """The parameter model of a scenario's controller section (``name``, ``module``): a
+    built-in model, or the ``Params`` of an installed or named outside controller (imported
+    through ``skyflock.plugins``, which needs the user's permission for a named one)."""
+    name, module = section.get("name", "vasarhelyi"), section.get("module")
+    if not module and name in CONTROLLERS:
+        return CONTROLLERS[name]
+    spec = module or name
+    return outside_model(plugins.module_for(name, module), spec)
+
+
+def outside_model(module: ModuleType, spec: str) -> type[ControllerConfig]:
+    """The checked ``Params`` of an outside controller module (``spec``: how it was named).
+
+    Every error names the module's file: Params must be a ControllerConfig subclass whose
+    ``name`` has a default (the controller's name, not a built-in one) and whose numbers
+    state their units.
+    """
+    where = getattr(module, "__file__", None) or spec
+    params = getattr(module, "Params", None)
+    if not (inspect.isclass(params) and issubclass(params, ControllerConfig)):
+        raise ConfigError(f"{where}: Params", params, "a subclass of "
+                          "skyflock.extend.ControllerConfig (docs/controllers.md)")  # fmt: skip
+    name = params.model_fields["name"].default
+    if not isinstance(name, str) or not name:
+        raise ConfigError(f"{where}: Params.name", "no default", "a default naming the "
+                          "controller: name: Literal[\"my_flock\"] = \"my_flock\"")  # fmt: skip
+    if name in CONTROLLERS or name in plugins.BUILTIN:
+        raise ConfigError(f"{where}: Params.name", name, "a name that is not a built-in "
+                          f"controller's ({', '.join(CONTROLLERS)})")  # fmt: skip
+    check_units(params, where)
+    return params
+
+
+# a unit: m, m/s, m/s^2, 1/s, m^2/s^3, rad, J, W, dBm, ... (products and quotients of these)
+_ATOM = r"(?:k?m|cm|mm|s|ms|min|h|kg|g|rad|deg|J|W|Hz|N|K|Pa|dB|dBm|1)"
+_UNIT = rf"{_ATOM}(?:\^-?\d+|²|³)?(?:\s?[*/·]\s?{_ATOM}(?:\^-?\d+|²|³)?)*"
+UNIT = re.compile(
+    rf"\bin\s+\[|\bin\s+{_UNIT}(?![\w/^])|\({_UNIT}\)|\[{_UNIT}\]|,\s*{_UNIT}\s*(?:[.;)]|$)"
+    r"|dimensionless|\bfraction\b|\bcount\b|\bratio\b|%"
+)
+
+
+def states_unit(description: str | None) -> bool:
+    """The description states a unit: "in m/s", "(m)", "[m/s]", ", m", "in [0, 1]",
+    "(dimensionless)", "a fraction", "a count"."""
+    return bool(description and UNIT.search(description))
+
+
+def check_units(params: type[ControllerConfig], where: str) -> None:
+    """Every number of a parameter model states its unit in its description."""
+    for field, info in params.model_fields.items():
+        if field in ("name", "module"):
+            continue
+        kind = info.annotation
+        numeric = kind in (float, int) or (getattr(kind, "__args__", None) and any(
+            a in (float, int) for a in kind.__args__))  # fmt: skip
+        if numeric and not states_unit(info.description):
+            raise ConfigError(f"{where}: Params.{field}", info.description,
+                              "a description that states the unit ('..., in m/s', '(m)', "
+                              "'[m/s]', ', m', '(dimensionless)', 'in [0, 1]')")  # fmt: skip
+
+
+def is_outside(section: dict[str, Any]) -> bool:
+    """The section names an outside controller (a module, or a name that is not built in)."""
+    return bool(section.get("module")) or section.get("name", "vasarhelyi") not in CONTROLLERS
+
+
+def capabilities(cfg: ControllerConfig) -> dict[str, Any]:
+    """What reading a run needs to know of its controller, as plain data."""
+    return {"output": cfg.output, "avoids_obstacles": cfg.avoids_obstacles,
+            "interaction_range": cfg.interaction_range,
+            "preferred_speed": cfg.preferred_speed}  # fmt: skip
+
+
+class RecordedController(ControllerConfig):
+    """An outside controller as a run recorded it, read without its code: its parameters as
+    plain data (any keys) and the capabilities the run stored (``capabilities``).
+
+    Reading a run (``record.scenario_of``: plot, view, animate, summary) validates its
+    scenario with this model instead of importing the plugin, so a result stays readable
+    after the plugin moved, changed or was deleted. Its rules were checked when it ran.
+    """
+
+    model_config = ConfigDict(extra="allow", frozen=True, allow_inf_nan=False)
+    avoids_obstacles: ClassVar[bool] = True  # it ran with these obstacles
+    _recorded: dict[str, Any] = PrivateAttr(default_factory=dict)
+
+    @classmethod
+    def of(cls, section: dict[str, Any], recorded: dict[str, Any] | None) -> RecordedController:
+        out = cls.model_validate(section)
+        out._recorded = dict((recorded or {}).get("capabilities") or {})
+        return out
+
+    @property
+    def interaction_range(self) -> float | None:
+        return self._recorded.get("interaction_range")
+
+    @property
+    def preferred_speed(self) -> float | None:
+        return self._recorded.get("preferred_speed")

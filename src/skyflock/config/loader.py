@@ -15,7 +15,7 @@ from typing import Any, get_args, get_origin
 import tomli_w
 from pydantic import BaseModel, ValidationError
 
-from skyflock.config.controllers import CONTROLLERS
+from skyflock.config.controllers import controller_model
 from skyflock.config.rules import bounds
 from skyflock.config.schema import Scenario
 from skyflock.config.sections import expand_section_presets
@@ -105,12 +105,21 @@ def load_scenario(source: str | Path = "default", overrides: list[str] | None = 
     return validate(apply_overrides(read_source(source), overrides or []))
 
 
-def validate(data: dict[str, Any]) -> Scenario:
-    """Validate a raw dict into a :class:`Scenario`, raising :class:`ConfigError`."""
+def validate(data: dict[str, Any], code: bool = True,
+             recorded: dict[str, Any] | None = None) -> Scenario:  # fmt: skip
+    """Validate a raw dict into a :class:`Scenario`, raising :class:`ConfigError`.
+
+    ``code=False`` reads a recorded scenario without importing its controller's code: an
+    outside controller becomes a ``RecordedController`` with the capabilities of
+    ``recorded`` (what the run stored: ``sim.controllers.registry.provenance``).
+    """
+    context = {"code": code, "recorded": recorded}
     try:
-        return Scenario.model_validate(expand_section_presets(data))
+        return Scenario.model_validate(expand_section_presets(data), context=context)
     except ValidationError as exc:
-        raise _to_config_error(exc, data) from None
+        original = (exc.errors()[0].get("ctx") or {}).get("error")
+        # the cause of a plugin's error (its import) stays, for --debug's traceback
+        raise _to_config_error(exc, data) from getattr(original, "__cause__", None)
 
 
 def dump_toml(scenario: Scenario) -> str:
@@ -143,11 +152,11 @@ def _model_at(loc: list[str], data: dict[str, Any]) -> type[BaseModel] | None:
     node: Any = data
     for part in loc:
         if part == "controller":
-            name = node.get("controller", {}).get("name", "vasarhelyi")
-            model = CONTROLLERS.get(name)
-            if model is None:
+            node = node.get("controller", {}) if isinstance(node, dict) else {}
+            try:  # the section's own model: a plugin's Params lists a plugin's keys
+                model = controller_model(node if isinstance(node, dict) else {})
+            except ConfigError:
                 return None
-            node = node.get("controller", {})
             continue
         info = model.model_fields.get(part)
         inner = _section_type(info.annotation) if info is not None else None

@@ -11,9 +11,11 @@ from typing import Any, Literal, get_args, get_origin
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
-from skyflock.config.controllers import CONTROLLERS
+from skyflock import plugins
+from skyflock.config.controllers import CONTROLLERS, ControllerConfig, outside_model
 from skyflock.config.rules import bounds
 from skyflock.config.schema import Scenario
+from skyflock.errors import ConfigError
 
 HEADER = (
     "# Configuration reference\n\n"
@@ -77,8 +79,8 @@ EXIT_CODES = (
     "| 2 | a user error: something in the command line, the scenario or the files given that "
     "you can fix | one line on stderr, `error: <field or path>: <cause>`; `skyflock --debug "
     "COMMAND ...` prints the traceback before it |",
-    "| 1 | a bug in skyflock or in an outside controller; also `skyflock sweep` when some of "
-    "its tasks failed (listed by `skyflock sweep status`) | Python's traceback |",
+    "| 1 | a bug in skyflock; also `skyflock sweep` when some of its tasks failed (listed "
+    "by `skyflock sweep status`) | Python's traceback |",
 )
 
 ERRORS = (
@@ -107,7 +109,12 @@ User errors (exit code 2, one line):
   does not accept;
 - a sweep or optimisation folder (`sweep status|table|plot DIR`, `sweep --resume DIR`,
   `optimize --resume DIR`) without a readable manifest (`sweep.json`, `optimize.json`);
-- a `--plugin` file or module that does not exist or does not define a controller.
+- a `--plugin` file or module that does not exist or does not define a controller, and
+  every check of an outside controller when it is loaded (docs/controllers.md);
+- a run that stopped: a drone's command or state turned non-finite (NaN or infinite), or an
+  outside controller's code raised an exception. The line names the controller and its
+  file, the drone and the simulated time (or the exception); what was recorded until then
+  stays in the run folder as an incomplete run that `plot`, `view` and `summary` read.
 
 Everything else is a bug and keeps its traceback (exit code 1): an exception inside the
 simulator, the metrics or the figures, and an operating-system error on a file that skyflock
@@ -190,6 +197,53 @@ def markdown() -> str:
     out.extend(f"- {rule}" for rule in CROSS_RULES)
     out.append(ERRORS)
     return "\n".join(out)
+
+
+def controller_models() -> dict[str, tuple[str, type[ControllerConfig]]]:
+    """name -> (where it comes from, parameter model) of every controller there is: built
+    in, installed (entry points; installing was the user's choice) and the outside files or
+    modules the user allowed (``--plugin``)."""
+    out: dict[str, tuple[str, type[ControllerConfig]]] = {
+        name: ("built in", model) for name, model in CONTROLLERS.items()}  # fmt: skip
+    for name in plugins.installed_names():
+        module = plugins.module_for(name, None)
+        out[name] = (f"installed: {module.__name__}", outside_model(module, name))
+    for spec in sorted(plugins.allowed()):
+        module = plugins.load(spec)
+        model = outside_model(module, spec)
+        out[model.model_fields["name"].default] = (f"--plugin {spec}", model)
+    return out
+
+
+def controllers_text(name: str | None = None) -> str:
+    """The list of controllers, or one controller's parameters (type, default, allowed
+    range, description with its unit) and capabilities, as plain text."""
+    models = controller_models()
+    if name is None:
+        lines = [f"  {key:<18} {_doc(model)} [{where}]" for key, (where, model) in models.items()]
+        return ("controllers (skyflock controllers NAME: its parameters):\n"
+                + "\n".join(lines) + "\n")  # fmt: skip
+    if name not in models:
+        raise ConfigError("controller", name, f"one of: {', '.join(models)} (an outside file "
+                          "or module: skyflock --plugin FILE controllers NAME)")  # fmt: skip
+    where, model = models[name]
+    default = model()
+    speed = default.preferred_speed
+    unit = "m/s^2, applied as v_d = v_meas + tau u" if model.output == "acceleration" else "m/s"
+    head = [f"{name} ({where}): {_doc(model)}",
+            f"  output: {model.output} ({unit}); avoids obstacles: "
+            f"{'yes' if model.avoids_obstacles else 'no'}; preferred speed (fitness): "
+            f"{'none' if speed is None else f'{speed:g} m/s by default'}"]  # fmt: skip
+    rows = [("key", "type", "default", "allowed", "description")]
+    for key, info in model.model_fields.items():
+        if key in ("name", "module"):
+            continue
+        rows.append((f"controller.{key}", type_text(info), _literal(info.default).strip("`"),
+                     range_text(info), info.description or ""))  # fmt: skip
+    widths = [max(len(r[c]) for r in rows) for c in range(4)]
+    body = ["  " + "  ".join(r[c].ljust(widths[c]) for c in range(4)) + "  " + r[4]
+            for r in rows]  # fmt: skip
+    return "\n".join(head + body) + "\n"
 
 
 if __name__ == "__main__":

@@ -15,11 +15,19 @@ from pydantic import (
     Field,
     SerializeAsAny,
     StrictInt,
+    ValidationInfo,
     field_validator,
     model_validator,
 )
 
-from skyflock.config.controllers import CONTROLLERS, ControllerConfig, Vasarhelyi
+from skyflock.config.controllers import (
+    CONTROLLERS,
+    ControllerConfig,
+    RecordedController,
+    Vasarhelyi,
+    controller_model,
+    is_outside,
+)
 from skyflock.config.rules import (
     check_classic,
     check_energy,
@@ -545,17 +553,17 @@ class Scenario(Section):
 
     @field_validator("controller", mode="before")
     @classmethod
-    def _pick_controller(cls, value: Any) -> Any:
+    def _pick_controller(cls, value: Any, info: ValidationInfo) -> Any:
         if isinstance(value, ControllerConfig):
             return value
         if not isinstance(value, dict):
             raise _CrossError("controller", value, "a table with a 'name' key")
+        context = info.context or {}
+        if not context.get("code", True) and is_outside(value):  # reading a run: no import
+            return RecordedController.of(value, context.get("recorded"))
         name, module = value.get("name", "vasarhelyi"), value.get("module")
-        model = None if module else CONTROLLERS.get(name)
-        if model is None:  # an installed or a named outside controller (skyflock.plugins)
-            from skyflock import plugins
-
-            model = plugins.module_for(name, module).Params
+        model = controller_model(value)
+        if module or name not in CONTROLLERS:  # an installed or a named outside controller
             own = model.model_fields["name"].default
             if "name" not in value:
                 value = {**value, "name": own}

@@ -3,9 +3,9 @@
 Swarm b runs with run.seed = the b-th child of ``numpy.random.SeedSequence(root_seed)``
 (its first 32-bit word), so one root seed fixes the whole batch and swarm b is the plain
 run of that seed. The batch is split into ``threads`` contiguous blocks, and each block is
-stepped by one compiled call (``_batch_step``: the swarms' ``envs.core`` step in a loop;
-it releases the GIL, so the blocks run in parallel). Scenarios with link models (a
-neighbour table that may have to grow) step swarm by swarm instead.
+stepped by one compiled call (``_batch_step``: the swarms' ``sim.loop.advance`` in a loop,
+as ``envs.core.Swarm.step`` steps one; it releases the GIL, so the blocks run in parallel).
+Scenarios with link models (a neighbour table that may have to grow) step swarm by swarm.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 from numba import typed
 
 from skyflock.config.schema import Scenario
-from skyflock.envs.core import Swarm, _step_function, as_command, hold, with_seed
+from skyflock.envs.core import Swarm, as_command, hold, observer_controller, with_seed
 from skyflock.envs.rewards import (
     TERMS,
     RewardWeights,
@@ -30,6 +30,7 @@ from skyflock.envs.rewards import (
 )
 from skyflock.errors import ConfigError
 from skyflock.geometry.jit import kernel as compiled
+from skyflock.sim.loop import STATUS_AT, STATUS_SIZE, STATUS_STOP
 from skyflock.sim.run import default_threads
 
 
@@ -41,24 +42,28 @@ def batch_seeds(root_seed: int, batch: int) -> list[int]:
 
 @cache
 def _batch_step():
-    step = _step_function()
+    advance = observer_controller().advance
 
     @compiled(nogil=True)
     def batch_step(models, states, lo, hi, ks, n_steps, params, arena, missions, noise, gps,
-                   iis, jjs, accs, command, accel, skip):  # fmt: skip
+                   iis, jjs, accs, statuses, command, accel, skip):  # fmt: skip
         """Swarms lo..hi-1, at steps ks[b], hold ``command[b]`` (``envs.core.hold``) for one
-        refresh (``envs.core`` step, disk links only); ks advances by n_steps. Swarms
-        with skip[b] are left alone."""
+        refresh (``loop.advance`` with ``finish``, as ``Swarm.step``; disk links only); ks
+        advances by n_steps. Swarms with skip[b] are left alone; a swarm whose state turned
+        non-finite stops with the reason in statuses[b] (``loop.STATUS_*``)."""
         for b in range(lo, hi):
             if skip[b]:
                 continue
-            st = states[b]
+            st, status = states[b], statuses[b]
             hold(st.command, st.active, params[b], command[b], models[b].core.tau, accel)
-            ii, jj, _ = step(models[b], st, None, ks[b], n_steps, params[b], arena, missions[b],
-                             noise[b], gps[b], iis[b], jjs[b], accs[b], False)  # fmt: skip
+            status[:] = 0
+            ii, jj = advance(models[b], st, None, ks[b], n_steps, params[b], arena, missions[b],
+                             noise[b], gps[b], iis[b], jjs[b], accs[b], status, True, True,
+                             None)  # fmt: skip
             iis[b] = ii
             jjs[b] = jj
-            ks[b] += n_steps
+            if status[0] == 0:
+                ks[b] += n_steps
 
     return batch_step
 
@@ -98,6 +103,7 @@ class BatchedSwarms:
             self.accs = np.stack([sw.acc for sw in sws])
             self.actives = np.stack([sw.st.active for sw in sws])
             self.ks = np.zeros(len(sws), dtype=np.int64)
+            self.statuses = np.zeros((len(sws), STATUS_SIZE), dtype=np.int64)
             self.models = typed.List([sw.model for sw in sws])
             self.states = typed.List([sw.st for sw in sws])
             self.iis = typed.List([sw.ii for sw in sws])
@@ -129,6 +135,7 @@ class BatchedSwarms:
         """Swarm b's arrays become views of the batch arrays (and enter the typed lists)."""
         sw = self.swarms[b]
         sw.params, sw.mission, sw.acc = self.params[b], self.missions[b], self.accs[b]
+        sw.loop.params = sw.params
         sw.st = sw.st._replace(active=self.actives[b])
         self.models[b], self.states[b] = sw.model, sw.st
         self.iis[b], self.jjs[b] = sw.ii, sw.jj
@@ -158,10 +165,15 @@ class BatchedSwarms:
                     sws[b].noise_gen.standard_normal(out=self.noise[b])
                     sws[b].gps_gen.standard_normal(out=self.gps[b])
             step(self.models, self.states, lo, hi, self.ks, r, self.params, sws[0].arena,
-                 self.missions, self.noise, self.gps, self.iis, self.jjs, self.accs, cmd,
-                 accel, skip)  # fmt: skip
+                 self.missions, self.noise, self.gps, self.iis, self.jjs, self.accs,
+                 self.statuses, cmd, accel, skip)  # fmt: skip
 
         self._run(block)
+        stopped = np.flatnonzero(self.statuses[:, STATUS_STOP])
+        if stopped.size:  # a non-finite state: the same RunError as Swarm.step gives
+            b = int(stopped[0])
+            sws[b].loop.status[:] = self.statuses[b]
+            raise sws[b].loop.failure(int(self.ks[b] + self.statuses[b, STATUS_AT]))
         for sw, k in zip(sws, self.ks.tolist(), strict=True):  # (ii, jj: in self.iis, jjs)
             sw.k = k
         return np.where(self.actives[:, :, None], self.params[:, :, 1:], 0.0)

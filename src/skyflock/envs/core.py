@@ -1,12 +1,11 @@
-"""One swarm stepped a sensor refresh at a time, on the simulator's own stage kernels.
+"""One swarm stepped a sensor refresh at a time, on the simulator's own time loop.
 
 ``Swarm`` holds what ``sim.run.snapshots`` carries (state, link state, collision list,
 mission) and draws its noise from the same named streams in the same order, so a swarm
 whose actions are the commands a controller computes from its observations reproduces
-``sim.run.run`` bit for bit. Its compiled step (``_entry``) is ``step.advance`` over the
-steps between two refreshes, then stages 1-5 of the next refresh (``step.sense``,
-``mission.track_target``, ``step.refresh_commands``) with the observer controller
-(``envs.observer``), whose "command" is the observation.
+``sim.run.run`` bit for bit. A step is ``sim.loop.Loop.steps`` with ``finish``: the motion
+of the refresh just done, the steps up to the next refresh, and stages 1-5 of that refresh
+with the observer controller (``envs.observer``), whose "command" is the observation.
 """
 
 from __future__ import annotations
@@ -23,37 +22,12 @@ from skyflock.geometry.jit import kernel as compiled
 from skyflock.record.recording import ACC_SIZE
 from skyflock.sim import step
 from skyflock.sim.collisions import collision_candidates
-from skyflock.sim.comms import new_link_state, with_capacity
+from skyflock.sim.comms import new_link_state
 from skyflock.sim.controllers import registry
 from skyflock.sim.controllers.policy import obs_size
 from skyflock.sim.init import arena_array, initial_state, mission_array
+from skyflock.sim.loop import Loop
 from skyflock.sim.mission import track_target
-
-
-def _entry(ident: int):
-    """The env step compiled for the observer's id (a literal, as ``registry`` does)."""
-
-    @compiled(nogil=True)
-    def env_step(model, st, link_state, k0, n_steps, params, arena, mission, noise, gps, ii, jj,
-                 acc, redo):  # fmt: skip
-        """Motion of step k0 (its refresh done), steps k0+1 .. k0+n_steps-1, then stages 1-5
-        of step k = k0 + n_steps; ``redo``: only stage 5 again (the table grew). Returns
-        (ii, jj, done): done False when the neighbour table must grow first."""
-        core = model.core
-        k = k0 + n_steps
-        if not redo:
-            if n_steps > 0:
-                ii, jj = step.advance(ident, model, st, link_state, k0, n_steps, params, arena,
-                                      mission, noise, gps, ii, jj, acc, 0, True)  # fmt: skip
-            step.sense(core, model.gps, st, k, gps, 0)
-            if model.target.times.shape[0] > 1:
-                track_target(model.target, mission, k)
-        done = step.refresh_commands(ident, core, model.links, link_state, st,
-                                     k // core.refresh_steps, params, arena, mission,
-                                     acc)  # fmt: skip
-        return ii, jj, done
-
-    return env_step
 
 
 def as_command(command, shape: tuple, accel: bool) -> np.ndarray:
@@ -79,8 +53,9 @@ def hold(held, active, params, cmd, tau, accel):
 
 
 @cache
-def _step_function():
-    return _entry(registry.register(observer).ident)
+def observer_controller():
+    """The observer's registry entry (its compiled time loop: ``advance``)."""
+    return registry.register(observer)
 
 
 def with_seed(sc: Scenario, seed: int) -> Scenario:
@@ -101,7 +76,6 @@ class Swarm:
         self.sc, self.neighbours, self.accel = sc, neighbours, accel
         self.dim = sc.run.dims
         self.obs_size = obs_size(neighbours, self.dim)
-        self._step = _step_function()
 
     def reset(self, seed: int | None = None) -> np.ndarray:
         """The observations at t = 0 (a new seed: ``run.seed`` = seed)."""
@@ -118,6 +92,7 @@ class Swarm:
         self.link_state = new_link_state(model.links, st.pos.shape[0])
         self.params = observer.rows(self.neighbours, self.dim, st.pos.shape[0])
         self.acc = np.zeros(ACC_SIZE, dtype=np.int64)
+        self.loop = Loop(observer_controller(), model, self.params, self.arena)
         self.noise_gen = rng.stream(sc.run.seed, "outer_noise")
         self.gps_gen = rng.stream(sc.run.seed, "gps", 1)
         self.k = 0
@@ -160,13 +135,6 @@ class Swarm:
         noise, gps = self._noise, self._gps
         self.noise_gen.standard_normal(out=noise)
         self.gps_gen.standard_normal(out=gps)
-        redo = False
-        while True:
-            self.ii, self.jj, done = self._step(self.model, self.st, self.link_state, self.k,
-                                                n_steps, self.params, self.arena, self.mission,
-                                                noise, gps, self.ii, self.jj, self.acc,
-                                                redo)  # fmt: skip
-            if done:
-                return
-            self.link_state = with_capacity(self.link_state, int(self.link_state.report[0]))
-            redo = True
+        self.ii, self.jj, self.link_state = self.loop.steps(
+            self.st, self.link_state, self.k, n_steps, self.mission, noise, gps, self.ii, self.jj,
+            self.acc, finish=True, sensed=n_steps > 0)  # fmt: skip

@@ -1,6 +1,6 @@
 """The environments' observer: a controller whose "command" is the observation.
 
-It runs where a controller runs (``step.refresh_commands``, so through ``comms.receive``
+It runs where a controller runs (``loop.refresh``, so through ``comms.receive``
 and every link model), writes the agent's observation (``policy.observation``) into its
 own parameter row after the first number (K) and holds the measured velocity as its
 command; the environment then replaces the command with the agent's action.

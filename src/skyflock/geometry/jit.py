@@ -8,6 +8,8 @@ Kernels must therefore guard their divisions themselves, as they do.
 
 from __future__ import annotations
 
+import re
+
 from numba import njit
 
 
@@ -15,3 +17,14 @@ def kernel(func=None, **options):
     """``numba.njit`` with skyflock's defaults; use as ``@kernel`` or ``@kernel(nogil=True)``."""
     opts = {"cache": True, "error_model": "numpy", **options}
     return njit(**opts) if func is None else njit(**opts)(func)
+
+
+def one_line(exc: BaseException) -> str:
+    """The line of an error that says what is wrong, at most 200 characters: for a numba
+    error, not its pipeline banner, source excerpt or file positions (numba's colours off)."""
+    skip = ("Failed in ", "During: ", "File ", "^", "Internal error at", "<", ">")
+    for line in str(exc).splitlines():
+        text = re.sub(r"\x1b\[[0-9;]*m", "", line).strip()
+        if text and not text.startswith(skip):
+            return text[:200]
+    return type(exc).__name__

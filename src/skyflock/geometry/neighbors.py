@@ -41,10 +41,11 @@ def build_grid(pos, active, radius, max_cells, period):
         if active[i]:
             n_active += 1
             for a in range(dim):
-                lo[a] = min(lo[a], pos[i, a])
-                hi[a] = max(hi[a], pos[i, a])
-    if n_active == 0:
-        for a in range(dim):
+                if np.isfinite(pos[i, a]):  # a NaN or inf position sits in a border cell
+                    lo[a] = min(lo[a], pos[i, a])
+                    hi[a] = max(hi[a], pos[i, a])
+    for a in range(dim):
+        if lo[a] > hi[a]:  # no active agent (or none with a finite coordinate)
             lo[a] = 0.0
             hi[a] = 0.0
     if period > 0.0:
@@ -52,19 +53,22 @@ def build_grid(pos, active, radius, max_cells, period):
             lo[a] = -0.5 * period
             hi[a] = 0.5 * period
     size = 0.5 * radius
-    while True:  # grow the cells until they fit the cap (float product: no overflow)
+    for _ in range(1000):  # grow the cells until they fit the cap (float product: no overflow)
         total_f = 1.0
         for a in range(dim):
             total_f *= np.floor((hi[a] - lo[a]) / size) + 1.0
         if total_f <= max_cells:
             break
         size *= max(1.1, (total_f / max_cells) ** (1.0 / dim))
+    else:  # spans near the float limit: one cell (never an endless loop)
+        size = np.inf
     if period > 0.0:  # whole cells across the box: the side grows a little, never shrinks
         size = period / max(1, int(period / size))
     dims = np.ones(dim, np.int64)
     total = 1
     for a in range(dim):
-        dims[a] = int((hi[a] - lo[a]) / size) + 1
+        span = (hi[a] - lo[a]) / size
+        dims[a] = int(span) + 1 if span < max_cells else 1  # (NaN: inf / inf spans)
         if period > 0.0 and a < 2:
             dims[a] = max(1, round(period / size))
         total *= dims[a]
@@ -94,8 +98,13 @@ def build_grid(pos, active, radius, max_cells, period):
 
 @kernel(inline="always")
 def cell_coord(x, lo, size, dims, a):
-    c = int((x - lo[a]) / size)
-    return min(max(c, 0), dims[a] - 1)
+    """The cell of coordinate x on axis a, clamped to the grid (NaN: the first cell)."""
+    u = (x - lo[a]) / size
+    if not u > 0.0:  # also NaN: int() of it is undefined
+        return 0
+    if u >= dims[a]:
+        return dims[a] - 1
+    return int(u)
 
 
 @kernel

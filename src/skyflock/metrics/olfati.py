@@ -14,7 +14,7 @@ from skyflock.metrics.graph import graph_metrics
 from skyflock.record import Trajectory, scenario_of
 from skyflock.sim.controllers.implicit_leaders import informed_agents
 from skyflock.sim.controllers.olfati_saber import action, pack
-from skyflock.sim.init import informed_flags
+from skyflock.sim.mission import informed_flags
 
 
 def _params(traj: Trajectory):

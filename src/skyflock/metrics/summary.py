@@ -27,7 +27,7 @@ from skyflock.metrics.order import (
     vicsek_order,
 )
 from skyflock.record import Trajectory, scenario_of
-from skyflock.sim.energy import BATTERY, CRASH
+from skyflock.record.recording import BATTERY, CRASH
 
 STEADY_FRACTION = 1.0 / 3.0
 
@@ -79,14 +79,16 @@ def fitness(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
     """Vásárhelyi et al. 2018 fitness over the steady window, with its partial factors.
 
     F = F_speed F_coll F_disc F_wall F_cluster F_corr, from time averages over the window:
-    F_speed = F1(phi_vel, v_flock, v_tol); F_coll = F3(phi_coll, a_tol);
+    F_speed = F1(phi_vel, v_flock, v_tol) with v_flock the controller's preferred_speed (NaN,
+    and so the fitness, without one: ``fitness_note``); F_coll = F3(phi_coll, a_tol);
     F_disc = F3(mean disconnected agents, N/5); F_wall = exp(-phi_wall^2 / r_tol^2);
     F_cluster = F1(mean minimum cluster size, N/5, N/5); F_corr = max(phi_corr_cluster, 0).
     See docs/model.md for how this was read from the paper.
     """
     w = steady_window(_with_series(traj), fraction)
     sc = scenario_of(traj)
-    v_flock = getattr(sc.controller, "v_flock", float("nan"))
+    speed = sc.controller.preferred_speed
+    v_flock = float("nan") if speed is None else speed
     fifth = sc.swarm.count / 5
     mean = {k: float(np.nan_to_num(w[k].mean())) for k in
             ("phi_vel", "phi_coll", "n_disconnected", "phi_wall", "min_cluster_size",
@@ -101,6 +103,17 @@ def fitness(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
     }
     parts["fitness"] = float(np.prod(list(parts.values())))
     return parts
+
+
+def fitness_note(sc) -> str | None:
+    """Why the Vásárhelyi fitness of a scenario's runs is not defined (NaN), in one line;
+    None when it is."""
+    if sc.controller.preferred_speed is None:
+        return (
+            f"fitness: not defined: controller {sc.controller.name} declares no preferred "
+            "speed (the preferred_speed of its parameter model; docs/controllers.md)"
+        )
+    return None
 
 
 def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, float]:

@@ -43,11 +43,14 @@ class Final(NamedTuple):
     off_cause: np.ndarray  # 0 flying, 1 battery, 2 crash
 
 
-def start(folder: Path, sc: Scenario, records: int) -> None:
-    """Begin the parts folder of a new run (an earlier one there is removed)."""
+def start(folder: Path, sc: Scenario, records: int, controller: dict | None = None) -> None:
+    """Begin the parts folder of a new run (an earlier one there is removed); ``controller``:
+    an outside controller's provenance (``registry.provenance``)."""
     remove(folder)
     folder.mkdir(parents=True)
     body = {"scenario": dump_toml(sc), "skyflock_version": __version__, "records": records}
+    if controller:
+        body["controller"] = controller
     write_atomic(folder / MANIFEST, json.dumps(body, indent=1))
 
 
@@ -61,11 +64,20 @@ def manifest(folder: Path) -> dict:
                         f"{exc.__class__.__name__})") from exc  # fmt: skip
 
 
-def scenario(folder: Path) -> Scenario:
-    """The scenario of the run a parts folder belongs to."""
+def mark_stopped(folder: Path, why: str) -> None:
+    """Say in run.json why the run stopped early (a non-finite state, a controller that
+    raised): its parts are then an incomplete run that is not resumed."""
+    body = manifest(folder) | {"stopped": why}
+    write_atomic(folder / MANIFEST, json.dumps(body, indent=1))
+
+
+def scenario(folder: Path, code: bool = False) -> Scenario:
+    """The scenario of the run a parts folder belongs to; an outside controller is read as
+    recorded, without its code, unless ``code`` (a resume runs it)."""
     import tomllib
 
-    return validate(tomllib.loads(manifest(folder)["scenario"]))
+    body = manifest(folder)
+    return validate(tomllib.loads(body["scenario"]), code=code, recorded=body.get("controller"))
 
 
 def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
@@ -121,7 +133,8 @@ def read_recording(folder: Path) -> Recording:
     """
     folder = Path(folder)
     sc = scenario(folder)
-    total = int(manifest(folder)["records"])
+    body = manifest(folder)
+    total = int(body["records"])
     out: dict[str, np.ndarray] = {}
     final, filled = None, 0
     for first, path in _parts(folder):
@@ -143,7 +156,9 @@ def read_recording(folder: Path) -> Recording:
     return Recording(scenario=sc, times=times, pos=out["pos"], vel=out["vel"],
                      active=out["active"], counters=out["counters"], model=None, final=final,
                      target=out.get("target"), battery=out.get("battery"),
-                     estimate=out.get("estimate"), recorded=filled)  # fmt: skip
+                     estimate=out.get("estimate"), recorded=filled,
+                     stopped=body.get("stopped", ""),
+                     controller=body.get("controller"))  # fmt: skip
 
 
 def remove(folder: Path) -> None:

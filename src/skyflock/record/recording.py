@@ -21,6 +21,10 @@ ACC_PAIRS_IN_RANGE, ACC_LINKS_OK, ACC_REFRESHES, ACC_COLL_STEPS, ACC_COLL_EVENTS
 ACC_VIEW_SIZE, ACC_VIEW_AGE_STEPS = 5, 6
 ACC_SIZE = 7
 
+# why a drone left the flock (a run's ``off_cause`` per drone): the simulator writes these
+# codes, and reading a run (metrics, the viewer) takes them from here, without the engine
+FLYING, BATTERY, CRASH = 0, 1, 2
+
 
 @dataclass
 class Recording:
@@ -37,11 +41,13 @@ class Recording:
     active: np.ndarray  # (T, N) bool
     counters: np.ndarray  # (T, ACC_SIZE) int64
     model: tuple  # the run's skyflock.sim.state.Model
-    final: tuple  # its skyflock.sim.state.State at the end (off_time, off_cause are read)
+    final: tuple  # its skyflock.sim.step.State at the end (off_time, off_cause are read)
     target: np.ndarray | None = None  # (T, D) m, the target's position at each record
     battery: np.ndarray | None = None  # (T, N) J, energy left (with a power model)
     estimate: np.ndarray | None = None  # (T, N, D + 1) fault estimates (with an estimator)
     recorded: int = 1  # records filled so far; all of them unless interrupted
+    stopped: str = ""  # why the run stopped early (errors.RunError), "" if it did not
+    controller: dict | None = None  # an outside controller's provenance (name, sha256, ...)
 
     @property
     def complete(self) -> bool:
@@ -56,4 +62,4 @@ class Recording:
         estimate = None if self.estimate is None else self.estimate[:r]
         return Recording(self.scenario, self.times[:r], self.pos[:r], self.vel[:r],
                          self.active[:r], self.counters[:r], self.model, self.final, target,
-                         battery, estimate, r)  # fmt: skip
+                         battery, estimate, r, self.stopped, self.controller)  # fmt: skip

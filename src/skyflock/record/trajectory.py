@@ -9,6 +9,7 @@ file says how it was made.
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -109,6 +110,10 @@ def to_trajectory(rec: Recording) -> Trajectory:
             "complete": int(complete),
         },
     )
+    if rec.stopped:
+        ds.attrs["stopped"] = rec.stopped
+    if rec.controller:  # an outside controller: what reading the run needs (no code)
+        ds.attrs["controller"] = json.dumps(rec.controller)
     if rec.target is not None:
         ds["target"] = (("time", "axis"), rec.target, {"units": "m", "long_name": "target"})
     if rec.battery is not None:
@@ -134,10 +139,12 @@ def to_trajectory(rec: Recording) -> Trajectory:
 
 
 def scenario_of(traj: Trajectory) -> Scenario:
-    """The scenario a trajectory was made from (from its attributes)."""
+    """The scenario a trajectory was made from (from its attributes), read without importing
+    an outside controller's code (``config.validate`` with ``code=False``)."""
     import tomllib
 
-    return validate(tomllib.loads(traj.attrs["scenario"]))
+    recorded = json.loads(traj.attrs["controller"]) if "controller" in traj.attrs else None
+    return validate(tomllib.loads(traj.attrs["scenario"]), code=False, recorded=recorded)
 
 
 def save_trajectory(traj: Trajectory, path: str | Path) -> Path:

@@ -21,6 +21,10 @@ from skyflock.geometry.jit import kernel
 from skyflock.geometry.neighbors import pairs_within, separation2
 from skyflock.sim import state
 from skyflock.sim.energy import CRASH, deactivate
+from skyflock.sim.state import Var
+
+STATE = (Var("built_pos", ("N", "D"), np.float64, "pos", "m, positions when the collision list "
+             "was built"),)  # fmt: skip
 
 
 class Collisions(NamedTuple):

@@ -16,8 +16,22 @@ import numpy as np
 
 from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
+from skyflock.record.recording import BATTERY, CRASH  # noqa: F401 (State.off_cause codes)
+from skyflock.sim.state import Var
 
-BATTERY, CRASH = 1, 2  # causes of leaving the flock (State.off_cause); 0: still flying
+STATE = (
+    Var("battery", ("N",), np.float64, None, "J, energy left (inf without a power model)",
+        record="battery", stage="power"),
+    Var("off_time", ("N",), np.float64, np.nan, "s, when the drone left the flock (NaN: "
+        "still flying)"),
+    Var("off_cause", ("N",), np.int64, 0, "why: record.recording FLYING, BATTERY or CRASH"),
+)  # fmt: skip
+
+
+def initial_values(sc: Scenario, model, z, made) -> dict[str, np.ndarray]:
+    """Full batteries (inf without a power model)."""
+    full = np.inf if model.power is None else sc.vehicle.battery_energy
+    return {"battery": np.full(z.N, full)}
 
 
 class Power(NamedTuple):

@@ -28,11 +28,44 @@ import numpy as np
 
 from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
+from skyflock.sim.state import Var
 
 NO_ESTIMATOR, BATCH, RLS = 0, 1, 2
 ESTIMATORS = {"none": NO_ESTIMATOR, "batch": BATCH, "rls": RLS}
 P_START = 1e3  # RLS: initial covariance (weak prior around alpha = 0, beta = 1)
 P_MAX = 1e6  # RLS: cap on the covariance trace while unexcited
+
+STATE = (
+    Var("faulty", ("N",), np.bool_, None, "the drone's actuators are faulty"),
+    Var("fault_alpha", ("N", "D"), np.float64, None, "m/s^2, additive fault"),
+    Var("fault_beta", ("N",), np.float64, None, "multiplicative fault (dimensionless)"),
+    Var("fault_u", ("N", "D"), np.float64, 0.0, "m/s^2, the last acceleration sent to the "
+        "actuators"),
+    Var("est", ("N", "D+1"), np.float64, np.nan, "estimate (alpha_hat in m/s^2, beta_hat); "
+        "NaN: not identifiable", record="estimate", stage="estimator"),
+    Var("est_ok", ("N",), np.bool_, False, "the estimate is valid"),
+    Var("ring_u", ("W", "N", "D"), np.float64, 0.0, "m/s^2, batch window of commands"),
+    Var("ring_y", ("W", "N", "D"), np.float64, 0.0, "m/s^2, batch window of measured "
+        "accelerations"),
+    Var("sums", ("N", "D+D+3"), np.float64, 0.0, "batch sufficient statistics"),
+    Var("theta", ("N", "D+1"), np.float64, None, "RLS parameters (alpha, beta)"),
+    Var("cov", ("R", "D+1", "D+1"), np.float64, None, "RLS covariance (R = N with rls, else 0)"),
+    Var("ew", ("N", "3"), np.float64, 0.0, "RLS weighted count, sum u, sum u^2"),
+)  # fmt: skip
+
+
+def initial_values(sc: Scenario, model, z, made) -> dict[str, np.ndarray]:
+    """The faulty drones and their faults; the RLS prior (alpha = 0, beta = 1, P_START I)."""
+    f = sc.faults
+    faulty = np.zeros(z.N, dtype=np.bool_)
+    faulty[list(f.agents)] = True
+    alpha = np.zeros((z.N, z.D))
+    alpha[faulty] = f.additive or np.zeros(z.D)
+    theta = np.zeros((z.N, z.D + 1))
+    theta[:, z.D] = 1.0
+    return {"faulty": faulty, "fault_alpha": alpha,
+            "fault_beta": np.where(faulty, f.multiplicative, 1.0), "theta": theta,
+            "cov": np.tile(P_START * np.eye(z.D + 1), (z.R, 1, 1))}  # fmt: skip
 
 
 class Faults(NamedTuple):

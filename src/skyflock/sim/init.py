@@ -1,4 +1,5 @@
-"""Config -> initial state (placement, velocities, GPS errors) and the controller's arrays.
+"""Config -> initial state (placement, velocities; the stages' own arrays as they declare
+them) and the controller's arrays.
 
 The parameters of the stages are built by ``step.build_model``.
 """
@@ -17,10 +18,8 @@ from skyflock.sim.controllers.base import (
     MISSION_SIZE,
     OBSTACLE_KINDS,
 )
-from skyflock.sim.faults import P_START
-from skyflock.sim.sensing import initial_errors
-from skyflock.sim.state import State, history_slots
-from skyflock.sim.step import Model
+from skyflock.sim.state import initial_array
+from skyflock.sim.step import STATE_VARS, STATEFUL, Model, State, sizes
 
 
 def arena_array(sc: Scenario) -> np.ndarray:
@@ -31,44 +30,6 @@ def arena_array(sc: Scenario) -> np.ndarray:
         centre = (*ob.centre, 0.0, 0.0, 0.0)[:3]
         out += [OBSTACLE_KINDS[ob.shape], *centre, ob.radius]
     return np.array(out, dtype=np.float64)
-
-
-def fault_arrays(sc: Scenario, n: int, dim: int) -> dict[str, np.ndarray]:
-    """The State arrays of fault injection and estimation (empty windows when unused)."""
-    f = sc.faults
-    faulty = np.zeros(n, dtype=np.bool_)
-    faulty[list(f.agents)] = True
-    alpha = np.zeros((n, dim))
-    alpha[faulty] = f.additive or np.zeros(dim)
-    window = round(f.window / sc.run.dt) if f.estimator == "batch" else 0
-    rls = f.estimator == "rls"
-    theta = np.zeros((n, dim + 1))
-    theta[:, dim] = 1.0
-    return {
-        "faulty": faulty,
-        "fault_alpha": alpha,
-        "fault_beta": np.where(faulty, f.multiplicative, 1.0),
-        "fault_u": np.zeros((n, dim)),
-        "est": np.full((n, dim + 1), np.nan),
-        "est_ok": np.zeros(n, dtype=np.bool_),
-        "ring_u": np.zeros((window, n, dim)),
-        "ring_y": np.zeros((window, n, dim)),
-        "sums": np.zeros((n, 2 * dim + 3)),
-        "theta": theta,
-        "cov": np.tile(P_START * np.eye(dim + 1), (n if rls else 0, 1, 1)),
-        "ew": np.zeros((n, 3)),
-    }
-
-
-def informed_flags(sc: Scenario) -> np.ndarray:
-    """(N,) bool: which drones know the mission's target (all unless known_by = informed)."""
-    m, n = sc.mission, sc.swarm.count
-    if m.known_by == "all":
-        return np.ones(n, dtype=np.bool_)
-    flags = np.zeros(n, dtype=np.bool_)
-    flags[rng.pick_agents(sc.run.seed, n, m.informed_fraction, m.informed_count,
-                          m.informed_selection)] = True  # fmt: skip
-    return flags
 
 
 def obstacle_clearance(sc: Scenario, pos: np.ndarray) -> np.ndarray:
@@ -202,7 +163,8 @@ def initial_velocities(sc: Scenario) -> np.ndarray:
 
 
 def initial_state(sc: Scenario, model: Model) -> State:
-    """The state at t = 0. Messages 'sent' before t = 0 carry the initial state."""
+    """The state at t = 0: positions and velocities from here, every other array as its
+    stage declares it (``step.STATEFUL``)."""
     pos = placement(sc)
     inside = obstacle_clearance(sc, pos) <= 0
     if inside.any():
@@ -212,36 +174,12 @@ def initial_state(sc: Scenario, model: Model) -> State:
             sc.arena.obstacles[k].model_dump(),
             "an obstacle clear of the initial placement (a drone starts inside it)",
         )
-    vel = initial_velocities(sc)
-    n, dim = pos.shape
-    gen = rng.stream(sc.run.seed, "gps")
-    s = sc.sensing
-    args = (s.refresh_period, s.gps_damping, s.gps_spring, sc.gps_noise)
-    own_err, own_rate = initial_errors(gen, (n, dim), *args)
-    sent_err, sent_rate = initial_errors(gen, (n, dim), *args)
-    core, links = model.core, model.links
-    hold = 0 if links is None else links.medium.hold
-    slots = history_slots(core.delay_steps, core.refresh_steps, hold)
-    full_battery = np.inf if model.power is None else sc.vehicle.battery_energy
-    return State(
-        pos=pos,
-        vel=vel,
-        active=np.ones(n, dtype=np.bool_),
-        informed=informed_flags(sc),
-        battery=np.full(n, full_battery),
-        off_time=np.full(n, np.nan),
-        off_cause=np.zeros(n, dtype=np.int64),
-        integ=np.zeros((n, dim)),
-        wind=np.zeros((n, dim)),
-        **fault_arrays(sc, n, dim),
-        command=vel.copy(),
-        own_err=own_err,
-        own_rate=own_rate,
-        sent_err=sent_err,
-        sent_rate=sent_rate,
-        hist_pos=np.repeat((pos + sent_err)[None], slots, axis=0),
-        hist_vel=np.repeat((vel + sent_rate)[None], slots, axis=0),
-        new_vel=vel.copy(),
-        prev_pos=pos.copy(),
-        built_pos=pos.copy(),
-    )
+    z = sizes(sc)
+    made = {"pos": pos, "vel": initial_velocities(sc)}
+    for module in STATEFUL:
+        if hasattr(module, "initial_values"):
+            made |= module.initial_values(sc, model, z, made)
+    for var in STATE_VARS:
+        if var.name not in made:
+            made[var.name] = initial_array(var, z, made)
+    return State(**made)

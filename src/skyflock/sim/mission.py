@@ -19,6 +19,24 @@ import numpy as np
 from skyflock import rng as streams
 from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
+from skyflock.sim.state import Var
+
+STATE = (Var("informed", ("N",), np.bool_, None, "the drone knows the mission's target"),)
+
+
+def informed_flags(sc: Scenario) -> np.ndarray:
+    """(N,) bool: which drones know the mission's target (all unless known_by = informed)."""
+    m, n = sc.mission, sc.swarm.count
+    if m.known_by == "all":
+        return np.ones(n, dtype=np.bool_)
+    flags = np.zeros(n, dtype=np.bool_)
+    flags[streams.pick_agents(sc.run.seed, n, m.informed_fraction, m.informed_count,
+                              m.informed_selection)] = True  # fmt: skip
+    return flags
+
+
+def initial_values(sc: Scenario, model, z, made) -> dict[str, np.ndarray]:
+    return {"informed": informed_flags(sc)}
 
 
 @dataclass(frozen=True)

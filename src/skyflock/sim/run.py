@@ -11,7 +11,6 @@ swarm runs on threads), never once per step.
 
 from __future__ import annotations
 
-import itertools
 import json
 import os
 from collections.abc import Callable, Iterator
@@ -26,33 +25,33 @@ from skyflock.errors import ConfigError
 from skyflock.record.recording import ACC_SIZE, Recording
 from skyflock.sim import controllers
 from skyflock.sim.collisions import collision_candidates
-from skyflock.sim.comms import (
-    SINR,
-    LinkState,
-    medium_params,
-    new_link_state,
-    schedule_frame,
-    with_capacity,
-)
+from skyflock.sim.comms import LinkState, new_link_state
 from skyflock.sim.init import arena_array, initial_state, mission_array
+from skyflock.sim.loop import (
+    BAD_STATE,
+    STATUS_AGENT,
+    STATUS_STOP,
+    Loop,
+    first_nonfinite,
+)
 from skyflock.sim.mission import Path, track_target
-from skyflock.sim.state import State, history_slots
-from skyflock.sim.step import Model, build_model, count_links, refresh_view, sense
+from skyflock.sim.state import recorded
+from skyflock.sim.step import STATE_VARS, Model, State, build_model, sizes
 
 NOISE_BUDGET = 2_000_000  # float64 numbers of pre-drawn outer noise per chunk
 
 
 def memory_needed(sc: Scenario) -> int:
-    """Bytes of the recording (pos, vel, active per record) and of the delay ring."""
-    n, dim = sc.swarm.count, sc.run.dims
-    records = round(sc.run.duration / sc.run.record_interval) + 1
-    steps = round(sc.comms.delay / sc.run.dt), round(sc.sensing.refresh_period / sc.run.dt)
-    slots = history_slots(*steps, medium_params(sc).hold)
-    battery = 8 if sc.vehicle.power_model != "none" else 0
-    estimates = 8 * (dim + 1) if sc.faults.estimator != "none" else 0
-    window = round(sc.faults.window / sc.run.dt) if sc.faults.estimator == "batch" else 0
-    return (records * n * (2 * dim * 8 + 1 + battery + estimates)
-            + 2 * (slots + window) * n * dim * 8)  # fmt: skip
+    """Bytes of the recording (every recorded array, per record) and of the state."""
+    z, model = sizes(sc), build_model(sc)
+    per_record = sum(var.nbytes(z) for var in recorded(STATE_VARS, model))
+    return records(sc) * per_record + sum(var.nbytes(z) for var in STATE_VARS)
+
+
+def record_bytes(sc: Scenario, model: Model) -> int:
+    """Bytes of one record (its recorded arrays)."""
+    z = sizes(sc)
+    return sum(var.nbytes(z) for var in recorded(STATE_VARS, model))
 
 
 def check_memory(sc: Scenario, fraction: float = 0.8) -> None:
@@ -75,9 +74,6 @@ def check_memory(sc: Scenario, fraction: float = 0.8) -> None:
 def refreshes_in(k: int, n: int, every: int) -> int:
     """How many steps k' in [k, k + n) satisfy k' % every == 0."""
     return (k + n - 1) // every - (k - 1) // every
-
-
-PARALLEL_MIN_AGENTS = 2000  # below this a thread hand-off per refresh costs more than it saves
 
 
 def default_threads() -> int:
@@ -145,25 +141,25 @@ def records(sc: Scenario) -> int:
 
 def new_recording(sc: Scenario, model: Model, first: int, count: int) -> Recording:
     """An empty Recording of records first .. first + count - 1 (a whole run, or a buffer
-    of part of it); ``final`` and ``recorded`` are set as records are made."""
+    of part of it), with room for every array the stages record (``state.recorded``);
+    ``final`` and ``recorded`` are set as records are made."""
     every = round(sc.run.record_interval / sc.run.dt)
     times = np.arange(first, first + count) * every * sc.run.dt
-    n, dim = sc.swarm.count, sc.run.dims
+    z = sizes(sc)
     target = model.target
     path = Path(target.times, target.points) if target.times.shape[0] > 0 else None
+    arrays = {var.record: np.empty((count, *var.shape_in(z)), var.dtype)
+              for var in recorded(STATE_VARS, model)}  # fmt: skip
     return Recording(
         scenario=sc,
         times=times,
-        pos=np.empty((count, n, dim)),
-        vel=np.empty((count, n, dim)),
-        active=np.empty((count, n), dtype=np.bool_),
         counters=np.zeros((count, ACC_SIZE), dtype=np.int64),
         model=model,
         final=None,
         target=None if path is None else path.position(times),
-        battery=None if model.power is None else np.empty((count, n)),
-        estimate=None if model.estimator is None else np.empty((count, n, dim + 1)),
         recorded=0,
+        controller=controllers.registry.provenance(sc),
+        **arrays,
     )
 
 
@@ -178,13 +174,14 @@ def snapshots(
     ``start`` checkpoint (its own record is not repeated).
 
     ``model``: ``build_model(sc)`` (built when None). ``progress(k, total)`` is called after
-    each compiled chunk (steps done, steps of the run).
+    each compiled chunk (steps done, steps of the run). A drone whose state or command turns
+    non-finite, or an outside controller that raises, ends the loop with a ``loop.RunError``
+    (the snapshots before it were all finite).
     """
     model = model or build_model(sc)
     core, target = model.core, model.target
     spec = controllers.for_scenario(sc)
     params = controllers.agent_params(sc)
-    arena = arena_array(sc)
     total = sc.steps
     every = round(sc.run.record_interval / sc.run.dt)
     acc = np.zeros(ACC_SIZE, dtype=np.int64)
@@ -200,57 +197,35 @@ def snapshots(
     else:
         k0, st, link_state, (ii, jj), mission, streams = start
     n, dim = st.pos.shape
-    threads = threads or default_threads()
-    threaded = threads > 1 and n >= PARALLEL_MIN_AGENTS
+    stepper = Loop(spec, model, params, arena_array(sc), threads or default_threads())
     cap = max(1, NOISE_BUDGET // (n * dim))
-    chunks = chunk_plan(total, every, cap, core.refresh_steps if threaded else total, k0)
+    chunks = chunk_plan(total, every, cap, core.refresh_steps if stepper.threaded else total, k0)
     draws = _prefetch(_noise_chunks(sc, core, chunks, n, dim, streams))
-    with ThreadPoolExecutor(max_workers=threads) as pool:
+    try:
         for (k, n_steps), (noise, gps, streams) in zip(chunks, draws, strict=True):
-            used, sensed = 0, False
-            if threaded and k % core.refresh_steps == 0:
-                used = sense(core, model.gps, st, k, gps, 0)
-                if target.times.shape[0] > 1:
-                    track_target(target, mission, k)
-                link_state = _threaded_refresh(pool, threads, spec, model, st, link_state,
-                                               k // core.refresh_steps, params, arena,
-                                               mission, acc)  # fmt: skip
-                sensed = True
-            done = 0
-            while True:
-                ii, jj = spec.advance(model, st, link_state, k + done, n_steps - done, params,
-                                      arena, mission, noise[done:], gps, ii, jj, acc, used,
-                                      sensed)  # fmt: skip
-                if link_state is None or link_state.report[0] == 0:
-                    break
-                # a neighbour table was full at the refresh of step k + done + s: grow it,
-                # redo that refresh here and go on from its motion stage
-                done += int(link_state.report[1])
-                used = int(link_state.report[2])
-                link_state = _threaded_refresh(pool, threads, spec, model, st, link_state,
-                                               (k + done) // core.refresh_steps, params,
-                                               arena, mission, acc)  # fmt: skip
-                sensed = True
+            ii, jj, link_state = stepper.steps(st, link_state, k, n_steps, mission, noise, gps,
+                                               ii, jj, acc)  # fmt: skip
             k += n_steps
             if k % every == 0:
+                bad = first_nonfinite(st)
+                if bad >= 0:  # between two refreshes: not recorded either
+                    stepper.status[STATUS_STOP], stepper.status[STATUS_AGENT] = BAD_STATE, bad
+                    raise stepper.failure(k)
                 cp = Checkpoint(k, st, link_state, (ii, jj), mission, streams)
                 yield Snapshot(k // every, acc, cp)
                 acc[:] = 0
             if progress is not None:
                 progress(k, total)
+    finally:
+        stepper.close()
 
 
 def record_into(rec: Recording, row: int, snap: Snapshot) -> None:
     """Copy a snapshot's records into row ``row`` of ``rec``."""
     st = snap.checkpoint.state
-    rec.pos[row] = st.pos
-    rec.vel[row] = st.vel
-    rec.active[row] = st.active
+    for var in recorded(STATE_VARS, rec.model):
+        getattr(rec, var.record)[row] = getattr(st, var.name)
     rec.counters[row] = snap.counters
-    if rec.battery is not None:
-        rec.battery[row] = st.battery
-    if rec.estimate is not None:
-        rec.estimate[row] = st.est
 
 
 def checkpoint_arrays(cp: Checkpoint) -> dict[str, np.ndarray]:
@@ -288,39 +263,6 @@ def checkpoint_from(sc: Scenario, arrays: dict[str, np.ndarray]) -> Checkpoint:
         mission=np.ascontiguousarray(arrays["mission"]),
         streams=None if streams is None else tuple(streams),
     )
-
-
-def _threaded_refresh(pool, threads, spec, model: Model, st: State,
-                      link_state: LinkState | None, refresh: int, params, arena, mission,
-                      acc) -> LinkState | None:  # fmt: skip
-    """The refresh stages (4-5 of ``step``) with blocks of agents on threads (the kernels
-    release the GIL).
-
-    The medium access is decided first, serially. A full neighbour table grows and the
-    refresh is redone (receivers that fitted get the same result again). Returns the link
-    state (a new one if the table grew).
-    """
-    core, links = model.core, model.links
-    sent_pos, sent_vel, grid = refresh_view(core, st, refresh)
-    if links is not None and links.link == SINR:
-        schedule_frame(core, links, link_state, st, refresh)
-    bounds = np.linspace(0, st.pos.shape[0], 4 * threads + 1).astype(np.int64)
-    while True:
-        if link_state is not None and link_state.report[0] > 0:
-            link_state = with_capacity(link_state, int(link_state.report[0]))
-        head = (core, links, link_state, st, sent_pos, sent_vel, grid)
-        tail = (refresh, params, arena, mission, st.command)
-        jobs = [
-            pool.submit(spec.refresh, *head, lo, hi, *tail) for lo, hi in itertools.pairwise(bounds)
-        ]
-        counts = np.array([job.result() for job in jobs])
-        need = int(counts[:, 4].max())
-        if need == 0:
-            break
-        link_state.report[0] = need
-    total = counts.sum(axis=0)
-    count_links(acc, total[0], total[1], total[2], total[3])
-    return link_state
 
 
 def chunk_plan(total: int, every: int, cap: int, boundary: int,

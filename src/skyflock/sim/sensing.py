@@ -17,9 +17,30 @@ from typing import NamedTuple
 
 import numpy as np
 
+from skyflock import rng
 from skyflock.config.rules import gps_transition
 from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
+from skyflock.sim.state import Var
+
+STATE = (
+    Var("own_err", ("N", "D"), np.float64, None, "m, GPS error of the drone's own measurement"),
+    Var("own_rate", ("N", "D"), np.float64, None, "m/s, its rate"),
+    Var("sent_err", ("N", "D"), np.float64, None, "m, GPS error of the broadcast copy"),
+    Var("sent_rate", ("N", "D"), np.float64, None, "m/s, its rate"),
+)
+
+
+def initial_values(sc: Scenario, model, z, made) -> dict[str, np.ndarray]:
+    """Both GPS error processes drawn from their stationary distribution (stream "gps":
+    the own process first, then the broadcast one)."""
+    gen = rng.stream(sc.run.seed, "gps")
+    s = sc.sensing
+    args = (s.refresh_period, s.gps_damping, s.gps_spring, sc.gps_noise)
+    own_err, own_rate = initial_errors(gen, (z.N, z.D), *args)
+    sent_err, sent_rate = initial_errors(gen, (z.N, z.D), *args)
+    return {"own_err": own_err, "own_rate": own_rate, "sent_err": sent_err,
+            "sent_rate": sent_rate}  # fmt: skip
 
 
 class Gps(NamedTuple):

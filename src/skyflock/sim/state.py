@@ -1,12 +1,21 @@
-"""State as arrays per field, apart from the parameters (STYLE 1).
+"""State as arrays per field, apart from the parameters (STYLE 1), declared by each stage.
 
-``State`` holds the per-agent arrays that the step pipeline updates in place. The frozen
-parameters are one tuple per stage, built next to each stage's kernels and composed into
-``step.Model``.
+Every stage module that keeps state declares its arrays next to its kernels, as ``STATE``:
+a tuple of :class:`Var` (name, shape, dtype, initial value, unit and meaning, and the
+``Recording`` array it is recorded into, if any), and, for values that are not a constant,
+``initial_values(sc, model, sizes, made)``. ``step.State`` is composed from those
+declarations (``compose``), and so are the initial state (``init.initial_state``), the
+memory estimate (``run.memory_needed``) and what the time loop records (``recorded``). A
+new stateful stage is one declaration in its own module and its name in ``step.STATEFUL``.
+
+The frozen parameters are one tuple per stage, built next to each stage's kernels and
+composed into ``step.Model``.
 """
 
 from __future__ import annotations
 
+import collections
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -24,40 +33,70 @@ from skyflock.record.recording import (  # noqa: F401
 )
 
 
-class State(NamedTuple):
-    """Per-agent arrays. N agents, D axes, H history slots."""
+class Sizes(NamedTuple):
+    """The sizes that state shapes are written in."""
 
-    pos: np.ndarray  # (N, D) m, true position
-    vel: np.ndarray  # (N, D) m/s, true velocity
-    active: np.ndarray  # (N,) bool
-    informed: np.ndarray  # (N,) bool, the agent knows the mission's target
-    battery: np.ndarray  # (N,) J, energy left (inf without a power model)
-    off_time: np.ndarray  # (N,) s, when the agent left the flock (NaN: still flying)
-    off_cause: np.ndarray  # (N,) int64, why: 0 flying, energy.BATTERY, energy.CRASH
-    integ: np.ndarray  # (N, D) m/s^2, integral action of the velocity loop
-    wind: np.ndarray  # (N, D) m/s, wind at each drone in the last step
-    faulty: np.ndarray  # (N,) bool
-    fault_alpha: np.ndarray  # (N, D) m/s^2, additive fault
-    fault_beta: np.ndarray  # (N,) multiplicative fault
-    fault_u: np.ndarray  # (N, D) m/s^2, the last acceleration sent to the actuators
-    est: np.ndarray  # (N, D + 1) estimate (alpha_hat, beta_hat); NaN: not identifiable
-    est_ok: np.ndarray  # (N,) bool, the estimate is valid
-    ring_u: np.ndarray  # (W, N, D) batch window of commands (W = 0 without batch)
-    ring_y: np.ndarray  # (W, N, D) batch window of measured accelerations
-    sums: np.ndarray  # (N, 2D + 3) batch sufficient statistics
-    theta: np.ndarray  # (N, D + 1) RLS parameters
-    cov: np.ndarray  # (N or 0, D + 1, D + 1) RLS covariance
-    ew: np.ndarray  # (N, 3) RLS weighted count, sum u, sum u^2
-    command: np.ndarray  # (N, D) m/s, desired velocity held between refreshes
-    own_err: np.ndarray  # (N, D) m, GPS error of the agent's own measurement
-    own_rate: np.ndarray  # (N, D) m/s
-    sent_err: np.ndarray  # (N, D) m, GPS error of the broadcast copy
-    sent_rate: np.ndarray  # (N, D) m/s
-    hist_pos: np.ndarray  # (H, N, D) m, broadcast positions waiting to be received
-    hist_vel: np.ndarray  # (H, N, D) m/s
-    new_vel: np.ndarray  # (N, D) m/s, scratch: velocities at the end of the step
-    prev_pos: np.ndarray  # (N, D) m, positions at the start of the step
-    built_pos: np.ndarray  # (N, D) m, positions when the collision list was built
+    N: int  # agents
+    D: int  # axes
+    H: int  # slots of the delay ring (``history_slots``)
+    W: int  # steps of the batch fault estimator's window (0 without it)
+    R: int  # rows of the RLS covariance: N with the rls estimator, else 0
+
+
+class Var(NamedTuple):
+    """One state array of a stage.
+
+    ``shape``: sizes of :class:`Sizes` ("N", "D", "D+1", ...); ``initial``: a constant it
+    starts at, the name of another array it starts as a copy of, a function (sizes, the
+    arrays made so far) -> array, or None (the module's ``initial_values`` gives it; those
+    are made first); ``record``: the ``Recording`` array it is copied into at every record
+    point, when the stage ``stage`` (a ``step.Model`` field; None: always) runs.
+    """
+
+    name: str
+    shape: tuple[str, ...]
+    dtype: type
+    initial: float | bool | str | Callable | None
+    doc: str  # unit and meaning
+    record: str | None = None
+    stage: str | None = None
+
+    def shape_in(self, z: Sizes) -> tuple[int, ...]:
+        """The shape for these sizes ("D+1" -> z.D + 1)."""
+        return tuple(sum(getattr(z, t) if t.isalpha() else int(t) for t in axis.split("+"))
+                     for axis in self.shape)  # fmt: skip
+
+    def nbytes(self, z: Sizes) -> int:
+        return int(np.prod(self.shape_in(z))) * np.dtype(self.dtype).itemsize
+
+
+def compose(name: str, module: str, declarations) -> type:
+    """The NamedTuple of every declared array, in declaration order; its docstring lists
+    them (``module``: where it is defined, so that numba's cache finds it again)."""
+    fields = [v.name for v in declarations]
+    twice = sorted({f for f in fields if fields.count(f) > 1})
+    if twice:
+        raise ValueError(f"state arrays declared twice: {twice}")
+    cls = collections.namedtuple(name, fields, module=module)
+    lines = [f"    {v.name}: ({', '.join(v.shape)}) {np.dtype(v.dtype).name}, {v.doc}"
+             for v in declarations]  # fmt: skip
+    cls.__doc__ = "Per-agent arrays declared by the stages (``STATE``):\n\n" + "\n".join(lines)
+    return cls
+
+
+def initial_array(var: Var, z: Sizes, made: dict[str, np.ndarray]) -> np.ndarray:
+    """A declared array at its constant, copied or computed initial value."""
+    if isinstance(var.initial, str):
+        return made[var.initial].copy()
+    if callable(var.initial):
+        return var.initial(z, made)
+    return np.full(var.shape_in(z), var.initial, dtype=var.dtype)
+
+
+def recorded(declarations, model) -> list[Var]:
+    """The arrays a run of ``model`` (``step.Model``) records."""
+    return [v for v in declarations
+            if v.record and (v.stage is None or getattr(model, v.stage) is not None)]  # fmt: skip
 
 
 def history_slots(delay_steps: int, refresh_steps: int, hold: int = 0) -> int:

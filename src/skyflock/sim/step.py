@@ -1,8 +1,8 @@
-"""The step pipeline (DESIGN section 2), its parameters and the compiled loop over a chunk.
+"""The stages of a step (DESIGN section 2), their parameters and the state they keep.
 
 One step k, all agents from one snapshot (synchronous update). Each stage is a kernel
 ``stage(params, st, k, ...)``: its own parameter tuple (built next to it by its module's
-``params(sc)``), the ``state.State`` it updates in place, the step index (t = k dt), then
+``params(sc)``), the ``State`` (below) it updates in place, the step index (t = k dt), then
 its other inputs. A stage whose tuple is None is left out of the compiled loop.
 
 ====  =========================  ==============================  =============================
@@ -12,7 +12,7 @@ step  stage                      kernel                          parameters (``M
 2     broadcast for t + t_del    ``step.broadcast``              ``step.Core`` (core)
 3     moving target (refresh)    ``mission.track_target``        ``mission.Target`` (target)
 4     medium access (refresh)    ``comms.schedule_frame``        ``comms.Links`` (links), sinr
-5     views and commands         ``step.refresh_commands``       core, links (None: disk links)
+5     views and commands         ``step.refresh_agents``         core, links (None: disk links)
       (refresh; zero-order hold  (``comms.receive``,
       between refreshes)         ``controllers.dispatch``)
 6     vehicle: inertia, limits   ``vehicle.vehicle_step``        ``vehicle.Vehicle`` (vehicle)
@@ -27,20 +27,21 @@ step  stage                      kernel                          parameters (``M
                                                                  (collisions)
 ====  =========================  ==============================  =============================
 
-Steps 1-2 are ``sense``, 3-5 run at every refresh (every t_s) in ``advance``, 6-13 are
-``motion``. ``Model`` holds one tuple per stage and ``build_model`` builds it; ``advance``
-runs a chunk of steps. Adding a stage means: its tuple, ``params`` and kernel in its own
-module, a ``Model`` field, a line in ``build_model``, a call in ``motion`` (or ``advance``)
+The time loop that calls them in this order is ``sim.loop``: stages 1-3 are its ``start``,
+4-5 its ``refresh`` (every t_s), 6-13 its ``motion``. ``Model`` holds one tuple per stage
+and ``build_model`` builds it. Adding a stage means: its tuple, ``params``, kernel and state
+arrays (``STATE``, ``state.Var``) in its own module, a ``Model`` field, a line in
+``build_model``, the module in ``STATEFUL``, a call in ``loop.motion`` (or ``loop.start``)
 and a row above.
 
-The off stages are pruned at compile time: ``advance`` hands each optional tuple to
-``motion`` or ``refresh_commands`` as an argument, and numba removes an
-``if p is not None:`` block when ``p`` is typed None. So a run compiles (and caches) only the
-stages it uses.
+The off stages are pruned at compile time: the loop hands each optional tuple to
+``motion`` or ``refresh`` as an argument, and numba removes an ``if p is not None:`` block
+when ``p`` is typed None. So a run compiles (and caches) only the stages it uses.
 """
 
 from __future__ import annotations
 
+import sys
 from typing import NamedTuple
 
 import numpy as np
@@ -56,34 +57,61 @@ from skyflock.geometry.neighbors import (
     slot_span,
     wrap_delta,
 )
-from skyflock.sim import state
-from skyflock.sim.collisions import Collisions, collide
+from skyflock.sim import collisions, energy, faults, mission, sensing, state, vehicle, wind
+from skyflock.sim.collisions import Collisions
 from skyflock.sim.collisions import params as collision_params
 from skyflock.sim.comms import (
     SINR,
     Links,
     link_budget,
+    medium_params,
     receive,
     receive_indexed,
-    schedule_frame,
     scratch,
     sinr_index,
 )
 from skyflock.sim.comms import params as link_params
 from skyflock.sim.controllers.base import CTX_AGENT, CTX_KEY, CTX_REFRESH, CTX_SIZE
 from skyflock.sim.controllers.dispatch import command
-from skyflock.sim.energy import Power, drain
+from skyflock.sim.energy import Power
 from skyflock.sim.energy import params as power_params
-from skyflock.sim.faults import Estimator, Faults, actuate, estimate, estimator_params
+from skyflock.sim.faults import Estimator, Faults, estimator_params
 from skyflock.sim.faults import params as fault_params
-from skyflock.sim.mission import Target, track_target
+from skyflock.sim.mission import Target
 from skyflock.sim.mission import params as target_params
 from skyflock.sim.sensing import Gps, gps_update
 from skyflock.sim.sensing import params as gps_params
-from skyflock.sim.vehicle import Vehicle, vehicle_step
+from skyflock.sim.vehicle import Vehicle
 from skyflock.sim.vehicle import params as vehicle_params
-from skyflock.sim.wind import Wind, apply_wind
+from skyflock.sim.wind import Wind
 from skyflock.sim.wind import params as wind_params
+
+STATE = (
+    state.Var("pos", ("N", "D"), np.float64, None, "m, true position", record="pos"),
+    state.Var("vel", ("N", "D"), np.float64, None, "m/s, true velocity", record="vel"),
+    state.Var("active", ("N",), np.bool_, True, "the drone flies", record="active"),
+    state.Var("command", ("N", "D"), np.float64, "vel", "m/s, desired velocity held between "
+              "refreshes"),
+    state.Var("hist_pos", ("H", "N", "D"), np.float64, lambda z, made: ring(z, made, "pos",
+              "sent_err"), "m, broadcast positions waiting to be received (the delay ring)"),
+    state.Var("hist_vel", ("H", "N", "D"), np.float64, lambda z, made: ring(z, made, "vel",
+              "sent_rate"), "m/s, their velocities"),
+    state.Var("new_vel", ("N", "D"), np.float64, "vel", "m/s, scratch: velocities at the end "
+              "of the step"),
+    state.Var("prev_pos", ("N", "D"), np.float64, "pos", "m, positions at the start of the step"),
+)  # fmt: skip
+
+
+def ring(z: state.Sizes, made: dict, true: str, error: str) -> np.ndarray:
+    """The delay ring at t = 0: messages 'sent' before t = 0 carry the initial state (from
+    ``init``) plus the broadcast GPS error (from ``sensing``)."""
+    return np.repeat((made[true] + made[error])[None], z.H, axis=0)
+
+
+# the stages that keep state; State is their declarations in this order
+STATEFUL = (sys.modules[__name__], sensing, mission, energy, vehicle, wind, faults, collisions)
+STATE_VARS = tuple(var for module in STATEFUL for var in module.STATE)
+State = state.compose("State", __name__, STATE_VARS)
 
 
 class Core(NamedTuple):
@@ -155,6 +183,16 @@ def build_model(sc: Scenario) -> Model:
     )
 
 
+def sizes(sc: Scenario) -> state.Sizes:
+    """The sizes of a scenario's state arrays."""
+    n, dim, f = sc.swarm.count, sc.run.dims, sc.faults
+    delay, refresh = round(sc.comms.delay / sc.run.dt), round(sc.sensing.refresh_period / sc.run.dt)
+    hold = medium_params(sc).hold
+    window = round(f.window / sc.run.dt) if f.estimator == "batch" else 0
+    return state.Sizes(N=n, D=dim, H=state.history_slots(delay, refresh, hold), W=window,
+                       R=n if f.estimator == "rls" else 0)  # fmt: skip
+
+
 @kernel
 def copy_into(dst, src):
     """dst[...] = src for two (N, D) arrays, as a plain loop (cheap to compile)."""
@@ -200,9 +238,10 @@ def refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid,
     views and commands (m/s) into cmd (N, D).
 
     Returns (pairs in range, links heard, neighbours in the views, summed age of their data
-    in steps, table capacity needed). A capacity > 0 means some receiver's neighbour table
-    was full: those receivers kept their old table and command, and the caller must grow
-    the table and redo the refresh (which is idempotent for the others).
+    in steps, table capacity needed, lowest agent whose command is not finite or -1). A
+    capacity > 0 means some receiver's neighbour table was full: those receivers kept their
+    old table and command, and the caller must grow the table and redo the refresh (which is
+    idempotent for the others).
 
     ``params`` is (N, P): one parameter row per agent (identical rows unless the controller
     gives agents roles, as implicit leaders do). sent_pos, sent_vel (N, D): the delayed
@@ -245,6 +284,7 @@ def refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid,
     views = 0
     age = 0
     need = 0
+    bad = -1
     period = core.period
     if links is not None:
         work = scratch(links, n)
@@ -308,8 +348,10 @@ def refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid,
         command(ident, own_pos, own_vel, nb_pos[:k], nb_vel[:k], nb_age[:k], params[i], arena,
                 mission if st.informed[i] else blind, ctx, out)  # fmt: skip
         for a in range(dim):
+            if not np.isfinite(out[a]) and (bad < 0 or i < bad):
+                bad = i
             cmd[i, a] = own_vel[a] + core.tau * out[a] if core.accel_output else out[a]
-    return in_range, heard, views, age, need
+    return in_range, heard, views, age, need, bad
 
 
 @kernel(nogil=True, inline="always")
@@ -329,29 +371,6 @@ def count_links(acc, in_range, heard, views, age_steps):
     acc[state.ACC_REFRESHES] += 1
     acc[state.ACC_VIEW_SIZE] += views
     acc[state.ACC_VIEW_AGE_STEPS] += age_steps
-
-
-@kernel
-def refresh_commands(ident, core, links, link_state, st, refresh, params, arena, mission, acc):
-    """Stages 4-5 at refresh ``refresh``: every active agent's held command, serially.
-
-    With sinr links the medium access of the frame is decided first (a serial pre-pass).
-    Returns False, counting nothing, when the neighbour table must grow first
-    (``link_state.report[0]``: the capacity needed). ``run`` splits the same work over
-    threads for large swarms (bit-identical result).
-    """
-    ident = literally(ident)
-    sent_pos, sent_vel, grid = refresh_view(core, st, refresh)
-    if links is not None and links.link == SINR:
-        schedule_frame(core, links, link_state, st, refresh)
-    got = refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid, 0,
-                         st.pos.shape[0], refresh, params, arena, mission,
-                         st.command)  # fmt: skip
-    if links is not None and got[4] > 0:
-        link_state.report[0] = got[4]
-        return False
-    count_links(acc, got[0], got[1], got[2], got[3])
-    return True
 
 
 @kernel
@@ -384,70 +403,3 @@ def move_positions(core, st):
             if period > 0.0:
                 for a in range(2):
                     pos[i, a] -= period * np.floor(pos[i, a] / period + 0.5)
-
-
-@kernel
-def motion(core, vehicle, faults, wind, estimator, power, collisions, st, noise, s, k, ii, jj,
-           acc):  # fmt: skip
-    """Stages 6-13 of step k (chunk step s): vehicle, faults, wind, outer noise, fault
-    estimation, positions, battery, collisions. Returns the Verlet list (ii, jj).
-
-    noise: (n_steps, N, D) standard normals of the chunk, or (0, N, D) without outer noise.
-    A stage whose tuple is None is pruned at compile time (a separate, cached compilation
-    for each combination of stages).
-    """
-    vehicle_step(vehicle, st)
-    if faults is not None:
-        actuate(faults, st, k)
-    if wind is not None:
-        apply_wind(wind, st, k)
-    if noise.shape[0] > 0:
-        outer_noise(core, st, noise[s])
-    if estimator is not None:
-        estimate(estimator, st, k)
-    move_positions(core, st)
-    if power is not None:
-        drain(power, st, k)
-    copy_into(st.vel, st.new_vel)
-    return collide(collisions, st, k, ii, jj, acc)
-
-
-@kernel(nogil=True)
-def advance(ident, model, st, link_state, k0, n_steps, params, arena, mission, noise, gps_noise,
-            ii, jj, acc, used, first_sensed):  # fmt: skip
-    """Run steps k0 .. k0 + n_steps - 1 in compiled code.
-
-    model: the :class:`Model`; link_state: a ``comms.LinkState`` when ``model.links`` is set,
-    else None. params (N, P): the controller's parameter rows; arena, mission: the
-    controller protocol's arrays (``controllers.base``; the mission is updated in place).
-    noise: (n_steps, N, D) standard normals (or (0, N, D) when sigma_out = 0); gps_noise:
-    (R, 2, N, D) standard normals, one slice per refresh in the chunk (own and broadcast
-    processes), of which ``used`` are already consumed. ii, jj: the collision candidate
-    list. With ``first_sensed``, stages 1-5 of step k0 were done by the caller (the threaded
-    refresh of large swarms). Returns the (possibly rebuilt) candidate list.
-
-    If a refresh finds the neighbour table full, the loop stops before that refresh's
-    motion stage with ``link_state.report`` = (capacity needed, chunk step s, GPS draws
-    used): the caller grows the table, redoes the refresh and resumes at step k0 + s with
-    ``first_sensed``.
-    """
-    ident = literally(ident)  # one compiled loop per controller (controllers.dispatch)
-    core, target = model.core, model.target
-    for s in range(n_steps):
-        k = k0 + s
-        if s > 0 or not first_sensed:
-            used = sense(core, model.gps, st, k, gps_noise, used)
-            if k % core.refresh_steps == 0:
-                if target.times.shape[0] > 1:
-                    track_target(target, mission, k)
-                done = refresh_commands(ident, core, model.links, link_state, st,
-                                        k // core.refresh_steps, params, arena, mission,
-                                        acc)  # fmt: skip
-                if link_state is not None and not done:  # stop: the table grows (see run)
-                    link_state.report[1] = s
-                    link_state.report[2] = used
-                    return ii, jj
-        ii, jj = motion(core, model.vehicle, model.faults, model.wind, model.estimator,
-                        model.power, model.collisions, st, noise, s, k, ii, jj,
-                        acc)  # fmt: skip
-    return ii, jj

@@ -17,6 +17,9 @@ import numpy as np
 
 from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
+from skyflock.sim.state import Var
+
+STATE = (Var("integ", ("N", "D"), np.float64, 0.0, "m/s^2, integral action of the velocity loop"),)
 
 
 class Vehicle(NamedTuple):

@@ -34,6 +34,9 @@ from skyflock import rng as streams
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.geometry.jit import kernel
+from skyflock.sim.state import Var
+
+STATE = (Var("wind", ("N", "D"), np.float64, 0.0, "m/s, wind at each drone in the last step"),)
 
 FOOT = 0.3048  # m
 W20_HEIGHT = 6.1  # m (20 ft)

@@ -19,7 +19,7 @@ from skyflock.errors import ConfigError
 from skyflock.metrics import add_time_series
 from skyflock.metrics.graph import cluster_labels as graph_cluster_labels
 from skyflock.record import Trajectory, scenario_of
-from skyflock.sim.energy import BATTERY, CRASH
+from skyflock.record.recording import BATTERY, CRASH
 
 FORMAT = "skyflock-viewer"
 FORMAT_VERSION = 1

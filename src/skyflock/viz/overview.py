@@ -65,9 +65,11 @@ def overview(traj: Trajectory, path: str | Path | None = None):
     ax_dist.legend(loc="upper right", ncols=2, fontsize=9)
     ax_dist.grid(alpha=0.3)
     _fleet(fig.add_subplot(grid[2, 1], sharex=ax_order), traj)
+    t_end = float(traj.time[-1])
+    part = "" if int(traj.attrs.get("complete", 1)) else f" (incomplete: to t = {t_end:g} s)"
     fig.suptitle(
         f"skyflock: {count_text(sc.swarm.count)} drones, {sc.controller.name}, "
-        f"delay {sc.comms.delay:g} s, range {sc.comms.range:g} m, seed {sc.run.seed}"
+        f"delay {sc.comms.delay:g} s, range {sc.comms.range:g} m, seed {sc.run.seed}{part}"
     )
     if path is not None:
         fig.savefig(path, dpi=110)

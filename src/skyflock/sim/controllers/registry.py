@@ -8,7 +8,7 @@ parameter row; default: every number of the model in field order) and ``pack_age
 - ``ident``: a 60-bit number from the controller's name and its module's source text, so
   an edited controller gets a new compiled loop (and numba's cache a new entry) instead of
   a stale one;
-- ``advance`` and ``refresh``: ``step.advance`` and ``step.refresh_agents`` compiled for
+- ``advance`` and ``refresh``: ``loop.advance`` and ``step.refresh_agents`` compiled for
   this controller only. They are closures over ``ident``; numba freezes ``ident`` as a
   literal, so ``controllers.dispatch.command`` resolves the kernel at compile time, and
   numba's cache keys each closure by its ident: built-in and outside controllers are
@@ -23,19 +23,20 @@ import contextlib
 import hashlib
 import importlib
 import inspect
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 
 from skyflock import plugins
-from skyflock.config.controllers import ControllerConfig
+from skyflock.config.controllers import ControllerConfig, capabilities, outside_model
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.geometry.jit import kernel as compiled
-from skyflock.sim import step
+from skyflock.geometry.jit import one_line
+from skyflock.sim import loop, step
 from skyflock.sim.controllers.dispatch import BY_IDENT
 
 
@@ -49,9 +50,10 @@ class Controller:
     pack: Callable[[ControllerConfig], np.ndarray]
     pack_agents: Callable[[Scenario], np.ndarray] | None
     ident: int
-    advance: Callable  # the time loop compiled for this controller (``step.advance``)
+    advance: Callable  # the time loop compiled for this controller (``loop.advance``)
     refresh: Callable  # the refresh of a block of agents (``step.refresh_agents``)
     source: str  # the module's file
+    builtin: bool  # part of skyflock (an exception in its kernel is a bug, not the user's)
 
     @property
     def output(self) -> str:
@@ -77,13 +79,13 @@ def ident_of(name: str, module: ModuleType) -> int:
 
 
 def _entry_points(ident: int):
-    """``step.advance`` and ``step.refresh_agents`` with ``ident`` frozen as a literal."""
+    """``loop.advance`` and ``step.refresh_agents`` with ``ident`` frozen as a literal."""
 
     @compiled(nogil=True)
     def advance(model, st, link_state, k0, n_steps, params, arena, mission, noise, gps, ii, jj,
-                acc, used, sensed):  # fmt: skip
-        return step.advance(ident, model, st, link_state, k0, n_steps, params, arena, mission,
-                            noise, gps, ii, jj, acc, used, sensed)  # fmt: skip
+                acc, status, sensed, finish, timer):  # fmt: skip
+        return loop.advance(ident, model, st, link_state, k0, n_steps, params, arena, mission,
+                            noise, gps, ii, jj, acc, status, sensed, finish, timer)  # fmt: skip
 
     @compiled(nogil=True)
     def refresh(core, links, link_state, st, sent_pos, sent_vel, grid, first, last, index, params,
@@ -94,18 +96,44 @@ def _entry_points(ident: int):
     return advance, refresh
 
 
+KERNEL_ARGS = ("own_pos", "own_vel", "nb_pos", "nb_vel", "nb_age", "params", "arena", "mission",
+               "ctx", "out")  # fmt: skip
+
+
+def check_kernel(module: ModuleType) -> None:
+    """An outside module defines ``kernel``, a numba kernel whose arguments are named as the
+    protocol's (``controllers.base``), in its order: a kernel of the right length with its
+    arguments in another order would fly nonsense."""
+    where = getattr(module, "__file__", None) or module.__name__
+    kern = getattr(module, "kernel", None)
+    py = getattr(kern, "py_func", None)
+    if py is None:
+        raise ConfigError(f"{where}: kernel", type(kern).__name__,
+                          "a numba kernel (@skyflock.extend.compiled) with arguments "
+                          f"({', '.join(KERNEL_ARGS)})")  # fmt: skip
+    names = tuple(inspect.signature(py).parameters)
+    if names != KERNEL_ARGS:
+        raise ConfigError(f"{where}: kernel {py.__name__}", f"arguments ({', '.join(names)})",
+                          f"the {len(KERNEL_ARGS)} arguments, named and ordered as "
+                          f"({', '.join(KERNEL_ARGS)})")  # fmt: skip
+
+
 def probe(module: ModuleType, pack: Callable) -> None:
     """Compile an outside kernel on a 2-D and a 3-D view and check what it writes.
 
-    A kernel that fails to compile, returns a value or leaves ``out`` unwritten gets one
-    ConfigError naming its file and function (with ``SKYFLOCK_DEBUG=1``, or ``skyflock
-    --debug``, the original numba error instead).
+    A kernel that fails to compile (numba's cause in the message; the traceback, with
+    numba's whole message, with ``skyflock --debug``), raises, returns a value or leaves
+    ``out`` unwritten gets one ConfigError naming its file and function.
     """
     from numba.core.errors import NumbaError
 
     origin = getattr(module, "__file__", None) or module.__name__
     where = f"{origin}: kernel {module.kernel.py_func.__name__}"
-    prm = np.ascontiguousarray(pack(module.Params()), dtype=np.float64)
+    try:
+        prm = np.ascontiguousarray(pack(module.Params()), dtype=np.float64)
+    except Exception as exc:
+        raise ConfigError(f"{origin}: pack", "an exception", f"a pack(params) that returns the "
+                          f"parameter row ({type(exc).__name__}: {exc})") from exc  # fmt: skip
     for dim in (2, 3):
         own, vel = np.zeros(dim), np.eye(dim)[0]
         nb_pos, nb_vel = 10.0 * np.eye(dim)[:1], np.eye(dim)[:1].copy()
@@ -116,12 +144,12 @@ def probe(module: ModuleType, pack: Callable) -> None:
             ret = module.kernel(own, vel, nb_pos, nb_vel, np.ones(1), prm, np.zeros(3), mission,
                                 np.array([0, 0, 1], np.int64), out)  # fmt: skip
         except NumbaError as exc:
-            if os.environ.get("SKYFLOCK_DEBUG"):
-                raise
-            first = next((line for line in str(exc).splitlines() if line.strip()), "")
             raise ConfigError(where, "a kernel that does not compile",
-                              f"one numba compiles ({first.strip()[:200]}; run with --debug "
-                              "for numba's message)") from None  # fmt: skip
+                              f"one numba compiles (numba: {one_line(exc)}; skyflock --debug "
+                              "shows numba's whole message)") from exc  # fmt: skip
+        except Exception as exc:
+            raise ConfigError(where, f"a kernel that raises {type(exc).__name__}: {exc}",
+                              "one that runs on a view") from exc  # fmt: skip
         if ret is not None:
             raise ConfigError(
                 where,
@@ -137,19 +165,24 @@ def probe(module: ModuleType, pack: Callable) -> None:
 def register(module: ModuleType) -> Controller:
     """Register the controller that ``module`` defines (again: the same entry); an outside
     module's kernel is probed first (see ``probe``)."""
+    outside = not module.__name__.startswith("skyflock.")
+    if outside:
+        outside_model(module, module.__name__)
+        check_kernel(module)
     params = module.Params
     name = params.model_fields["name"].default
     ident = ident_of(name, module)
     if name in REGISTRY and REGISTRY[name].ident == ident:
         return REGISTRY[name]
-    if module.__name__ not in plugins.BUILTIN.values():
+    if outside:
         probe(module, getattr(module, "pack", default_pack))
     advance, refresh = _entry_points(ident)
     entry = Controller(name=name, params=params, kernel=module.kernel,
                        pack=getattr(module, "pack", default_pack),
                        pack_agents=getattr(module, "pack_agents", None), ident=ident,
                        advance=advance, refresh=refresh,
-                       source=getattr(module, "__file__", "") or "")  # fmt: skip
+                       source=getattr(module, "__file__", "") or "",
+                       builtin=not outside)  # fmt: skip
     REGISTRY[name] = entry
     BY_IDENT[ident] = entry
     return entry
@@ -165,6 +198,27 @@ def get(name: str, module: str | None = None) -> Controller:
 def for_scenario(sc: Scenario) -> Controller:
     """The controller of a scenario."""
     return get(sc.controller.name, sc.controller.module)
+
+
+def provenance(sc: Scenario) -> dict | None:
+    """What a run of an outside controller records so that it is read without the code:
+    its name, module spec, source file and that file's sha256, its parameters as plain data
+    and its capabilities (``config.controllers.capabilities``); None for a built-in one."""
+    spec = for_scenario(sc)
+    if spec.builtin:
+        return None
+    return {"name": spec.name, "module": sc.controller.module or spec.name,
+            "file": spec.source, "sha256": source_sha256(spec.source),
+            "params": sc.controller.model_dump(mode="json", exclude={"name", "module"}),
+            "capabilities": capabilities(sc.controller)}  # fmt: skip
+
+
+def source_sha256(path: str) -> str:
+    """sha256 (hex) of a controller's source file ("" if it cannot be read)."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return ""
 
 
 def agent_params(sc: Scenario) -> np.ndarray:
