@@ -227,6 +227,14 @@ def test_reward_terms_on_a_placed_state(scenario):
     np.testing.assert_allclose(parts["speed"], [0, 0, -0.5])
     team = combine(RewardWeights(shared=1.0), parts, active)
     assert np.ptp(team) == 0.0
+    # the product form: f_speed f_coll f_disc f_wall f_corr (the default)
+    np.testing.assert_allclose(combine(RewardWeights(), parts, active), [0, 0, 0])
+    w = RewardWeights(collisions=2.0, disconnection=0.0, correlation=0.0, walls=0.001)
+    np.testing.assert_allclose(combine(w, parts, active), [0.25, 0.25, 0.5 * np.exp(-0.4)])
+    summed = combine(RewardWeights(form="sum", walls=0.1), parts, active)
+    np.testing.assert_allclose(summed, [-1 - 1, -1 - 1, -0.5 - 1 - 20])
+    with pytest.raises(ConfigError, match=r"reward\.speed: got -1.0; allowed: >= 0 with"):
+        reward_weights({"speed": -1.0}, scenario)
 
 
 def test_reward_weights_come_from_the_scenario(scenario):

@@ -481,18 +481,29 @@ class Run(Section):
 
 
 class Reward(Section):
-    """Weights of the learning environments' reward terms (skyflock.envs, docs/learning.md).
+    """The learning environments' reward (skyflock.envs, docs/learning.md).
 
-    A drone's reward is (1 - shared) r_i + shared mean_j r_j, with r_i the weighted sum of
-    the terms; the simulator itself does not use this section.
+    form = "product" (the default): r_i = f_speed^w_speed f_coll^w_coll f_disc^w_disc
+    f_wall^w_walls f_corr^w_corr + w_target_distance target_distance + w_arrival arrival,
+    the factors in [0, 1] after the Vasarhelyi et al. 2018 fitness (a zero factor zeroes
+    the step: flying fast, or straight into a wall, does not pay). form = "sum": r_i = the
+    weighted sum of the terms. Then a drone's reward is (1 - shared) r_i + shared mean_j
+    r_j. The simulator itself does not use this section.
     """
 
+    form: Literal["product", "sum"] = Field(
+        "product",
+        description="product: the weights are exponents of the factors f in [0, 1] "
+        "(f_speed = max(0, 1 - | |v| - v_flock | / v_flock), f_coll = 1 / (1 + drones closer "
+        "than vehicle.collision_distance), f_disc = 0 alone else 1, f_wall = exp(-(d_out / "
+        "10 m)^2), f_corr = (1 + mean cos) / 2), target terms added; sum: weighted sum.",
+    )
     speed: float = Field(
         1.0,
         ge=-1e6,
         le=1e6,
         description="Weight of the speed term -| |v| - v_flock | / v_flock "
-        "(v_flock: reward.preferred_speed).",
+        "(v_flock: reward.preferred_speed); product form: >= 0.",
     )
     collisions: float = Field(
         1.0, ge=0, le=1e6, description="Weight of the collision term, per drone closer than "
@@ -503,19 +514,20 @@ class Reward(Section):
         "within comms.range).",
     )  # fmt: skip
     walls: float = Field(
-        0.1, ge=0, le=1e6, description="Weight of the walls term, in 1/m (per m outside the wall)."
-    )
+        1.0, ge=0, le=1e6, description="Weight of the walls term: sum form in 1/m (per m "
+        "outside the wall), product form the exponent of f_wall.",
+    )  # fmt: skip
     correlation: float = Field(
         1.0, ge=-1e6, le=1e6, description="Weight of the velocity correlation term (mean cosine "
-        "with the drones within comms.range).",
+        "with the drones within comms.range); product form: >= 0.",
     )  # fmt: skip
     target_distance: float = Field(
         0.0, ge=-1e6, le=1e6, description="Weight of the target distance term "
-        "-|x - x_target| / arena.size.",
+        "-|x - x_target| / arena.size (added in both forms).",
     )  # fmt: skip
     arrival: float = Field(
         0.0, ge=-1e6, le=1e6, description="Weight of the arrival term (1 within the mission's "
-        "radius of the target).",
+        "radius of the target; added in both forms).",
     )  # fmt: skip
     preferred_speed: float = Field(
         4.0, gt=0, le=100, description="v_flock of the speed term, in m/s."
@@ -524,6 +536,15 @@ class Reward(Section):
         0.0, ge=0, le=1, description="Team share of each drone's reward, in [0, 1] (1: one "
         "team reward).",
     )  # fmt: skip
+
+    @model_validator(mode="after")
+    def _exponents(self) -> Reward:
+        if self.form == "product":
+            for name in ("speed", "correlation"):
+                if getattr(self, name) < 0:
+                    allowed = ">= 0 with reward.form = 'product' (an exponent)"
+                    raise _CrossError(f"reward.{name}", getattr(self, name), allowed)
+        return self
 
 
 class Scenario(Section):

@@ -24,6 +24,7 @@ from skyflock.envs.rewards import (
     RewardWeights,
     batch_rewards,
     combine,
+    product,
     reward_weights,
     terms,
     weight_vector,
@@ -201,7 +202,8 @@ class BatchedSwarms:
         def block(lo, hi):
             batch_rewards(self.states, self.missions, lo, hi, sws[0].arena, sc.arena.period,
                           sc.comms.range, sc.vehicle.collision_distance, wt.preferred_speed,
-                          sc.arena.size, w, wt.shared, self.terms, out)  # fmt: skip
+                          sc.arena.size, w, wt.shared, product(wt), self.terms,
+                          out)  # fmt: skip
 
         self._run(block)
         return out

@@ -1,72 +1,71 @@
-"""``FlockingEnv``: a PettingZoo ``ParallelEnv`` of one swarm (one step = one refresh t_s)."""
+"""``FlockingEnv``: a PettingZoo ``ParallelEnv`` of one swarm, or of B independent swarms
+(one step = one sensor refresh t_s)."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
-from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from skyflock.config.loader import load_scenario
 from skyflock.config.schema import Scenario
-from skyflock.envs.core import Swarm
-from skyflock.envs.rewards import RewardWeights, combine, reward_weights, terms
+from skyflock.envs.flock import Flock
+from skyflock.envs.render import RENDER_MODES
+from skyflock.envs.rewards import RewardWeights
+from skyflock.envs.spaces import check_action
 from skyflock.errors import ConfigError
-from skyflock.sim.controllers.policy import head_size, slot_size
-
-
-def observation_box(k_slots: int, dim: int, n: int) -> spaces.Box:
-    """The Box of one drone's observation (layout: ``sim.controllers.policy``), float64:
-    positions (m), velocities (m/s), ages (s) and the wall distance (m) unbounded, flags in
-    [0, 1], the neighbours heard in [0, N - 1]."""
-    low = np.full(head_size(dim) + k_slots * slot_size(dim), -np.inf)
-    high = -low
-    flags = [2 * dim] + [head_size(dim) + s * slot_size(dim) for s in range(k_slots)]
-    low[flags], high[flags] = 0.0, 1.0
-    low[3 * dim + 2], high[3 * dim + 2] = 0.0, max(n - 1, 0)
-    return spaces.Box(low, high, dtype=np.float64)
-
-
-def action_box(sc: Scenario, action: str) -> spaces.Box:
-    """The Box of one drone's action: "velocity", a desired velocity in m/s per axis within
-    +-vehicle.v_max, or "acceleration", m/s^2 within +-vehicle.a_max; else a ConfigError."""
-    if action not in ("velocity", "acceleration"):
-        raise ConfigError("action", action, "'velocity' or 'acceleration'")
-    limit = sc.vehicle.v_max if action == "velocity" else sc.vehicle.a_max
-    return spaces.Box(-limit, limit, (sc.run.dims,), dtype=np.float64)
 
 
 class FlockingEnv(ParallelEnv):
-    """The drones of one swarm as PettingZoo agents ``drone_0`` .. ``drone_{N-1}``.
+    """The drones of ``swarms`` swarms as PettingZoo agents ``drone_0`` .. ``drone_{BN-1}``
+    (drone k flies in swarm k // N; the swarms are independent and stepped together on
+    ``threads``, as ``BatchedSwarms``).
 
     ``scenario``: a Scenario or a preset/file name. Each step holds every drone's action
     for one sensor refresh period (sensing.refresh_period) while the whole model runs in
-    compiled code (``envs.core.Swarm``); observations are what the drone's controller
-    would receive (``sim.controllers.policy`` documents the layout). Drones that land or
-    crash terminate; every drone is truncated at run.duration. ``reward``: the weights of
-    the named terms (``envs.rewards``): the scenario's [reward] section, with the fields of
-    a table given here in place of its own. ``action``: "velocity" (m/s, clipped to
-    +-vehicle.v_max) or "acceleration" (m/s^2, clipped to +-vehicle.a_max; v_d = v_meas +
-    tau u).
+    compiled code; observations are what the drone's controller would receive
+    (``sim.controllers.policy`` documents the layout, ``envs.spaces`` the Boxes and scales).
+    Drones that land or crash terminate and leave ``agents``; every drone is truncated at
+    run.duration. ``reward``: fields in place of the scenario's [reward] section.
+    ``action``: "velocity" (m/s) or "acceleration" (m/s^2; v_d = v_meas + tau u), clipped
+    to the Box. ``normalise``: observations and actions in [-1, 1] (``envs.spaces``).
+    ``render_mode``: None or "rgb_array" (swarm 0). ``record``: a run folder for the next
+    episode (``{episode}`` in it: every episode; ``envs.recorder``).
+
+    ``step(actions)`` takes one action of shape (D,) for every agent in ``agents``, keyed by
+    its name; actions of agents that have left are ignored; anything else (another name,
+    another shape, NaN or inf) is a ConfigError naming it.
     """
 
-    metadata: ClassVar[dict] = {"name": "skyflock_flocking_v0", "render_modes": []}
+    metadata: ClassVar[dict] = {"name": "skyflock_flocking_v0", "render_modes": RENDER_MODES,
+                                "render_fps": 5, "is_parallelizable": True}  # fmt: skip
 
     def __init__(self, scenario: Scenario | str = "tiny", neighbours: int = 8,
-                 reward: RewardWeights | dict | None = None,
-                 action: str = "velocity"):  # fmt: skip
-        sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-        self._act_space = action_box(sc, action)
-        self.swarm = Swarm(sc, neighbours, accel=action == "acceleration")
-        self.weights = reward_weights(reward, sc)
-        n, dim = sc.swarm.count, sc.run.dims
-        self.possible_agents = [f"drone_{i}" for i in range(n)]
-        self.agents = []
-        self._obs_space = observation_box(neighbours, dim, n)
+                 reward: RewardWeights | dict | None = None, action: str = "velocity", *,
+                 swarms: int = 1, normalise: bool = False, render_mode: str | None = None,
+                 record: str | Path | None = None, threads: int | None = None):  # fmt: skip
+        self.flock = flock = Flock(scenario, swarms, neighbours, reward, action, normalise,
+                                   threads, render_mode, record)  # fmt: skip
+        self.render_mode = flock.render_mode
+        self.metadata = {**self.metadata, "render_fps": 1.0 / flock.sc.sensing.refresh_period}
+        self.weights = flock.weights
+        rows = flock.count * flock.n
+        self.possible_agents = [f"drone_{k}" for k in range(rows)]
+        self._index = {a: k for k, a in enumerate(self.possible_agents)}
+        self.agents: list[str] = []
+        self._live = np.arange(0)
+        self._obs_space = flock.spaces.observation_box()
+        self._act_space = flock.spaces.action_box()
         self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
         self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
+        self.state_space = flock.spaces.state_box(rows)
         self.last_terms: dict[str, np.ndarray] = {}
+
+    @property
+    def swarm(self):
+        """Swarm 0 (``envs.core.Swarm``): its state, model and step index."""
+        return self.flock.batch.swarms[0]
 
     def observation_space(self, agent):
         return self._obs_space
@@ -75,39 +74,80 @@ class FlockingEnv(ParallelEnv):
         return self._act_space
 
     def reset(self, seed=None, options=None):
-        obs = self.swarm.reset(seed)
+        obs = self.flock.reset(seed).reshape(len(self.possible_agents), -1)
         self.agents = list(self.possible_agents)
-        return self._obs_dict(obs), {a: {} for a in self.agents}
+        self._live = np.arange(len(self.agents))
+        return dict(zip(self.agents, obs, strict=True)), {a: {} for a in self.agents}
 
     def step(self, actions):
-        sw = self.swarm
-        cmd = np.zeros((len(self.possible_agents), sw.dim))
-        for agent, value in actions.items():
-            cmd[int(agent[6:])] = value
-        lim = self._act_space.high
-        obs = sw.step(np.clip(cmd, -lim, lim))
-        rewards = self.rewards_now()
-        active, over = sw.st.active, sw.done
-        alive = self.agents
-        rew = {a: float(rewards[int(a[6:])]) for a in alive}
-        term = {a: not bool(active[int(a[6:])]) for a in alive}
-        trunc = dict.fromkeys(alive, over)
-        out = self._obs_dict(obs, alive)
-        infos = {a: {} for a in alive}
-        self.agents = [a for a in alive if not (term[a] or over)]
+        fl = self.flock
+        fl.require_reset()
+        if not self.agents:
+            raise ConfigError("step", "no agents left", "reset() first (the episode is over)")
+        rows = len(self.possible_agents)
+        obs = fl.step(self._commands(actions), (rows, fl.dim), name="actions").reshape(rows, -1)
+        rewards = fl.rewards().reshape(-1)
+        self.last_terms = fl.terms(0)
+        live, names = self._live, self.agents
+        active = fl.active.reshape(-1)[live]
+        over = np.repeat(fl.dones, fl.n)[live]
+        out = dict(zip(names, obs[live], strict=True))
+        rew = dict(zip(names, rewards[live].tolist(), strict=True))
+        term = dict(zip(names, (~active).tolist(), strict=True))
+        trunc = dict(zip(names, over.tolist(), strict=True))
+        infos = {a: {} for a in names}
+        keep = active & ~over
+        if not keep.all():
+            self._live = live[keep]
+            self.agents = [a for a, k in zip(names, keep.tolist(), strict=True) if k]
         return out, rew, term, trunc, infos
 
-    def rewards_now(self) -> np.ndarray:
-        """(N,) the drones' rewards in the current state (``last_terms``: the terms)."""
-        sw = self.swarm
-        st = sw.st
-        self.last_terms = terms(sw.sc, st.pos, st.vel, st.active, sw.mission, sw.arena,
-                                self.weights.preferred_speed)  # fmt: skip
-        return combine(self.weights, self.last_terms, st.active)
+    def _commands(self, actions) -> np.ndarray:
+        """(B N, D) actions from the dict, checked (names, shapes, finite values)."""
+        if not isinstance(actions, dict):
+            raise ConfigError("actions", type(actions).__name__,
+                              "a dict {agent name: action of shape (D,)}")  # fmt: skip
+        index, dim = self._index, self.flock.dim
+        try:
+            rows = [index[a] for a in actions]
+        except (KeyError, TypeError):
+            bad = next(a for a in actions if not isinstance(a, str) or a not in index)
+            last = self.possible_agents[-1]
+            allowed = f"names of possible_agents, drone_0 .. {last}"
+            raise ConfigError("actions", bad, allowed) from None
+        given = np.zeros(len(self.possible_agents), dtype=bool)
+        given[rows] = True
+        if not given[self._live].all():
+            miss = self.possible_agents[self._live[~given[self._live]][0]]
+            raise ConfigError("actions", f"no action for {miss}",
+                              "an action for every agent in env.agents")  # fmt: skip
+        try:
+            values = np.array(list(actions.values()), dtype=np.float64)
+        except (TypeError, ValueError):
+            values = None
+        if values is None or values.shape != (len(rows), dim) or not np.isfinite(values).all():
+            for a, value in actions.items():  # name the first bad one
+                check_action(value, (dim,), f"actions[{a!r}]")
+        cmd = np.zeros((len(self.possible_agents), dim))
+        cmd[rows] = values
+        return cmd
 
     def state(self) -> np.ndarray:
-        """The true positions and velocities (N, 2D), m and m/s."""
-        return np.concatenate([self.swarm.st.pos, self.swarm.st.vel], axis=1)
+        """(B N, 2D) float32: the true positions and velocities (``state_space``)."""
+        return self.flock.state()
 
-    def _obs_dict(self, obs, agents=None):
-        return {a: obs[int(a[6:])].copy() for a in (agents or self.agents)}
+    def rewards_now(self) -> np.ndarray:
+        """(B N,) the drones' rewards in the current state (``last_terms``: swarm 0's terms)."""
+        out = self.flock.rewards().reshape(-1)
+        self.last_terms = self.flock.terms(0)
+        return out
+
+    def record(self, path: str | Path | None, swarm: int = 0) -> None:
+        """Record swarm ``swarm``'s next episode as a run folder (``envs.recorder``)."""
+        self.flock.record(path, swarm)
+
+    def render(self):
+        return self.flock.render()
+
+    def close(self):
+        self.flock.close()

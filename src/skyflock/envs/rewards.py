@@ -11,9 +11,17 @@ Each term is computed per drone from the true state after the step (SI units):
 - ``target_distance``: -|x_i - x_target| / arena.size (0 without a target);
 - ``arrival``: 1 within the mission's radius of the target.
 
-A drone's reward is (1 - shared) r_i + shared mean_j r_j, with r_i = sum of weight x term
-and the mean over the flying drones (``shared`` = 1: one team reward). The weights are the
-scenario's ``[reward]`` section (``config.schema.Reward``).
+A drone's own reward r_i is, with the weights w of the scenario's ``[reward]`` section
+(``config.schema.Reward``):
+
+- ``form = "product"`` (default): prod_t f_t^w_t over the five flocking factors in [0, 1]
+  (``factor``: f_speed = max(0, 1 + speed), f_coll = 1 / (1 - collisions), f_disc = 1 +
+  disconnection, f_wall = exp(-(walls / R_TOL)^2), f_corr = (1 + correlation) / 2), plus
+  w_target_distance target_distance + w_arrival arrival;
+- ``form = "sum"``: sum_t w_t term_t.
+
+Then (1 - shared) r_i + shared mean_j r_j, the mean over the flying drones (``shared`` = 1:
+one team reward).
 """
 
 from __future__ import annotations
@@ -30,6 +38,8 @@ from skyflock.sim.controllers.policy import wall_distance
 
 TERMS = ("speed", "collisions", "disconnection", "walls", "correlation", "target_distance",
          "arrival")  # fmt: skip
+FACTORS = 5  # the first five terms are the product form's factors
+R_TOL = 10.0  # m, the wall factor's scale (metrics.summary.R_TOL, Vasarhelyi's r_tol)
 
 
 RewardWeights = Reward  # the scenario's [reward] section (config.schema.Reward)
@@ -46,6 +56,9 @@ def reward_weights(value: Reward | dict | None, sc: Scenario) -> Reward:
         return Reward.model_validate({**sc.reward.model_dump(), **(value or {})})
     except ValidationError as exc:  # name the first bad field
         err = exc.errors()[0]
+        cross = err.get("ctx", {}).get("error")
+        if isinstance(cross, ValueError) and hasattr(cross, "allowed"):  # a rule of the section
+            raise ConfigError(cross.field, cross.value, cross.allowed) from None
         field = ".".join(str(p) for p in err["loc"])
         got = (value or {}).get(err["loc"][0], "?") if err["loc"] else value
         allowed = err["msg"] if field in Reward.model_fields else (
@@ -110,13 +123,17 @@ def combine(weights: Reward, parts: dict[str, np.ndarray], active) -> np.ndarray
     """The drones' rewards (N,) from the terms (inactive drones: 0)."""
     out = np.empty(active.shape[0])
     combine_values(np.stack([parts[name] for name in TERMS]), active, weight_vector(weights),
-                   weights.shared, out)  # fmt: skip
+                   weights.shared, product(weights), out)  # fmt: skip
     return out
 
 
 def weight_vector(weights: Reward) -> np.ndarray:
     """(7,) the weights in ``TERMS`` order."""
     return np.array([getattr(weights, name) for name in TERMS])
+
+
+def product(weights: Reward) -> bool:
+    return weights.form == "product"
 
 
 @compiled(nogil=True)
@@ -130,14 +147,36 @@ def mean_active(x, active):
     return total / count if count > 0 else 0.0
 
 
+@compiled(nogil=True, inline="always")
+def factor(t, value):
+    """The product form's factor in [0, 1] of term t (< FACTORS) of value ``value``."""
+    if t == 0:
+        return max(0.0, 1.0 + value)
+    if t == 1:
+        return 1.0 / (1.0 - value)
+    if t == 2:
+        return 1.0 + value
+    if t == 3:
+        return np.exp(-((value / R_TOL) ** 2))
+    return 0.5 * (1.0 + value)
+
+
 @compiled(nogil=True)
-def combine_values(values, active, w, shared, out):
-    """out (N,): (1 - shared) r_i + shared mean_j r_j with r_i = w . values[:, i] (values
-    (7, N) in ``TERMS`` order); 0 for inactive drones."""
+def combine_values(values, active, w, shared, prod, out):
+    """out (N,): (1 - shared) r_i + shared mean_j r_j with r_i from values (7, N) in
+    ``TERMS`` order (``prod``: the product form, else w . values[:, i]); 0 when inactive."""
     for i in range(out.shape[0]):
         own = 0.0
-        for t in range(w.shape[0]):
-            own += w[t] * values[t, i]
+        if prod:
+            own = 1.0
+            for t in range(FACTORS):
+                if w[t] != 0.0:
+                    own *= factor(t, values[t, i]) ** w[t]
+            for t in range(FACTORS, w.shape[0]):
+                own += w[t] * values[t, i]
+        else:
+            for t in range(w.shape[0]):
+                own += w[t] * values[t, i]
         out[i] = own
     team = mean_active(out, active)
     for i in range(out.shape[0]):
@@ -146,10 +185,10 @@ def combine_values(values, active, w, shared, out):
 
 @compiled(nogil=True)
 def batch_rewards(states, missions, lo, hi, arena, period, r_comm, d_coll, v_flock, size, w,
-                  shared, values, out):  # fmt: skip
+                  shared, prod, values, out):  # fmt: skip
     """out[b] (N,): the rewards of swarms lo..hi-1 (``values`` (B, 7, N): their terms)."""
     for b in range(lo, hi):
         st = states[b]
         term_values(st.pos, st.vel, st.active, period, r_comm, d_coll, v_flock, arena,
                     missions[b], size, values[b])  # fmt: skip
-        combine_values(values[b], st.active, w, shared, out[b])
+        combine_values(values[b], st.active, w, shared, prod, out[b])
