@@ -1,6 +1,6 @@
 # Two entry points for a fresh machine that has only Python:
 #   make run   - set up .venv, install skyflock, run the default scenario
-#   make test  - set up .venv with dev extras, run the whole test suite
+#   make test  - set up .venv with the dev and rl extras, run the whole test suite
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -18,7 +18,7 @@ $(STAMP): $(BIN)/python pyproject.toml
 	touch $(STAMP)
 
 $(DEVSTAMP): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,rl]"
 	touch $(STAMP) $(DEVSTAMP)
 
 run: $(STAMP)

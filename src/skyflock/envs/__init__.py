@@ -22,7 +22,7 @@ import importlib
 
 _NAMES = {"FlockingEnv": "parallel", "SwarmEnv": "single", "BatchedSwarms": "batch",
           "Swarm": "core", "RewardWeights": "rewards", "SwarmVectorEnv": "vector",
-          }  # fmt: skip
+          "FlockingVecEnv": "sb3", "supersuit_vec_env": "sb3"}  # fmt: skip
 __all__ = list(_NAMES)
 
 IDS = {"skyflock/Flocking-v0": ("skyflock.envs.single:SwarmEnv",

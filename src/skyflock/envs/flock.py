@@ -43,6 +43,8 @@ class Flock:
                  reward: RewardWeights | dict | None = None, action: str = "velocity",
                  normalise: bool = False, threads: int | None = None,
                  render_mode: str | None = None, record: str | Path | None = None):  # fmt: skip
+        self._args = (scenario, swarms, neighbours, reward, action, normalise, threads,
+                      render_mode, record)  # fmt: skip
         self.sc = sc = as_scenario(scenario)
         self.count = check_count(swarms, "swarms")
         self.spaces = drone_spaces(sc, neighbours, action, normalise)
@@ -57,6 +59,16 @@ class Flock:
         if record is not None:
             self.record(record)
         self._painter: Painter | None = None
+
+    def __getstate__(self) -> dict:
+        """Pickled (SuperSuit copies envs so, ``copy.deepcopy`` too) as its arguments and its
+        generators: the copy is a fresh env, to be reset, whose ``reset()`` without a seed
+        continues from the same generator states."""
+        return {"args": self._args, "rngs": self.seeds.rngs}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(*state["args"])
+        self.seeds.rngs = state["rngs"]
 
     # episodes
     def reset(self, seed=None) -> np.ndarray:
