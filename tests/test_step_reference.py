@@ -9,7 +9,7 @@ from skyflock import rng
 from skyflock.api import simulate
 from skyflock.config import load_scenario
 from skyflock.geometry.rngkernel import hash_uniform
-from skyflock.sim import controllers, run
+from skyflock.sim import controllers, loop, run
 from skyflock.sim.collisions import collision_candidates
 from skyflock.sim.comms import new_link_state
 from skyflock.sim.energy import BATTERY, CRASH
@@ -437,7 +437,7 @@ def test_thread_count_does_not_change_the_numbers():
     """Above PARALLEL_MIN_AGENTS the refresh runs on threads: same numbers as serial."""
     sc = load_scenario("default", ["swarm.count=2500", "arena.size=2300", "swarm.extent=1000",
                                    "run.duration=2", 'comms.link="lossy"'])  # fmt: skip
-    assert sc.swarm.count >= run.PARALLEL_MIN_AGENTS
+    assert sc.swarm.count >= loop.PARALLEL_MIN_AGENTS
     a = simulate(sc, metrics=False, threads=1)
     b = simulate(sc, metrics=False, threads=3)
     assert np.array_equal(a.pos.values, b.pos.values)
