@@ -123,6 +123,14 @@ def test_the_example_passes_the_equivariance_and_reference_helpers():
          "returns nothing"),
         (GOOD.format(name="n", body="1.0").replace("range(own_pos.shape[0])", "range(1)"),
          "kernel kernel", "all D components"),
+        (GOOD.format(name="n", body="np.sqrt(params[0])"), "kernel kernel",
+         "NameError: name 'np' is not defined"),  # numba's reason, in the one line
+        (GOOD.format(name="n", body="1.0").replace('name: Literal["n"] = "n"', ""),
+         ": Params.name", "a default naming the controller"),
+        (GOOD.format(name="vasarhelyi", body="1.0"), ": Params.name", "not a built-in"),
+        (GOOD.format(name="n", body="1.0").replace('"Cruise speed, in m/s."',
+                                                   '"How much to mix in neighbours."'),
+         "Params.speed", "states the unit"),
     ],
 )  # fmt: skip
 def test_bad_plugins_get_one_clear_error(tmp_path, text, field, allowed):
@@ -135,6 +143,35 @@ def test_bad_plugins_get_one_clear_error(tmp_path, text, field, allowed):
     assert str(path) in str(err.value), err.value  # every plugin error names its file
     if "compile" in allowed:  # names the file and the function, no numba traceback
         assert str(path) in err.value.field and "--debug" in err.value.allowed
+
+
+def test_an_unknown_key_lists_the_plugins_own_keys(tmp_path):
+    path = write(tmp_path, "keys", GOOD.format(name="keys", body="params[0]"))
+    plugins.allow(str(path))
+    with pytest.raises(ConfigError) as err:
+        scenario_with(path, f'controller={{module = "{path}", sped = 1.0}}')
+    assert err.value.field == "controller.sped"
+    assert "speed" in err.value.allowed and "v_flock" not in err.value.allowed, err.value
+
+
+@pytest.mark.parametrize(
+    "text,ok",
+    [("Speed, in m/s.", True), ("Distance (m).", True), ("Speed [m/s].", True),
+     ("Radius, m", True), ("Gain, in 1/s.", True), ("Noise, in m^2/s^3.", True),
+     ("Weight, in [0, 1].", True), ("Gain (dimensionless).", True), ("Drones, a count.", True),
+     ("How much to mix in neighbours.", False), ("Speed.", False), ("in the flock", False)],
+)  # fmt: skip
+def test_units_are_read_in_their_common_written_forms(text, ok):
+    from skyflock.config.controllers import states_unit
+
+    assert states_unit(text) is ok
+
+
+def test_every_built_in_parameter_states_its_unit():
+    from skyflock.config.controllers import CONTROLLERS, check_units
+
+    for name, model in CONTROLLERS.items():
+        check_units(model, name)
 
 
 def test_an_edited_plugin_gets_a_new_compiled_loop(tmp_path):
@@ -223,3 +260,20 @@ def test_a_remote_cluster_that_lacks_the_plugin_is_refused_before_any_task(tmp_p
                   scheduler=cluster.scheduler_address)  # fmt: skip
     assert err.value.field == "--plugin" and err.value.value == "no_such_flock_package"
     assert not list((tmp_path / "s").glob("results/*"))  # nothing ran
+
+
+def test_debug_shows_numbas_message_and_keeps_exit_code_2(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    monkeypatch.delenv("SKYFLOCK_DEBUG", raising=False)  # --debug sets it: restored after
+    from skyflock.cli import app
+
+    path = write(tmp_path, "nonp", GOOD.format(name="nonp", body="np.sqrt(params[0])"))
+    args = ["--plugin", str(path), "run", "tiny", "--set", f'controller={{module = "{path}"}}',
+            "--quiet", "--out", str(tmp_path / "r")]  # fmt: skip
+    plain = CliRunner().invoke(app, args)
+    assert plain.exit_code == 2 and len(plain.stderr.strip().splitlines()) == 1, plain.stderr
+    assert "NameError: name 'np' is not defined" in plain.stderr
+    debug = CliRunner().invoke(app, ["--debug", *args])
+    assert debug.exit_code == 2, debug.output
+    assert "Traceback" in debug.stderr and "nopython" in debug.stderr

@@ -112,7 +112,8 @@ def test_one_bad_drone_is_named_and_nothing_non_finite_is_recorded(flaky):
         simulate(sc)
 
 
-def test_an_exception_in_a_controller_is_one_line_and_exit_2(flaky, tmp_path):
+def test_an_exception_in_a_controller_is_one_line_and_exit_2(flaky, tmp_path, monkeypatch):
+    monkeypatch.delenv("SKYFLOCK_DEBUG", raising=False)  # --debug sets it: restored after
     args = ["run", "tiny", "--set", controller(flaky, fail=2, after=2), "--quiet", "--out"]
     got = run("--plugin", str(flaky), *args, str(tmp_path / "a"))
     assert got.exit_code == 2, got.output

@@ -31,7 +31,12 @@ from types import ModuleType
 import numpy as np
 
 from skyflock import plugins
-from skyflock.config.controllers import ControllerConfig, capabilities, outside_model
+from skyflock.config.controllers import (
+    ControllerConfig,
+    RecordedController,
+    capabilities,
+    outside_model,
+)
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
 from skyflock.geometry.jit import kernel as compiled
@@ -196,7 +201,11 @@ def get(name: str, module: str | None = None) -> Controller:
 
 
 def for_scenario(sc: Scenario) -> Controller:
-    """The controller of a scenario."""
+    """The controller of a scenario (not one read from a run without its code)."""
+    if isinstance(sc.controller, RecordedController):
+        raise ConfigError("controller", sc.controller.name, "a scenario validated with its "
+                          "code to run it again (this one was read from a run without it: "
+                          "skyflock.config.validate(data) imports the plugin)")  # fmt: skip
     return get(sc.controller.name, sc.controller.module)
 
 
