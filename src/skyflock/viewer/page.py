@@ -1,7 +1,7 @@
 """The viewer page: the template with its script, style and data inlined, in one HTML file.
 
-The static files (``static/template.html``, ``viewer.css``, ``viewer.js``) are package data;
-the page needs no network and no build step.
+The static files (``static/template.html``, ``viewer.css``, ``gl.js``, ``viewer.js``) are
+package data; the page needs no network and no build step.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from skyflock.viewer.payload import document, encode_run
 
 TRAJECTORY = "trajectory.nc"
 DATA_OPEN = '<script id="skyflock-data" type="application/json">'
+SCRIPTS = ("gl.js", "viewer.js")  # inlined in this order
 
 
 def static_text(name: str) -> str:
@@ -36,7 +37,7 @@ def render(doc: dict, title: str) -> str:
     values = {
         "title": escape(title),
         "style": _script_safe(static_text("viewer.css")),
-        "script": _script_safe(static_text("viewer.js")),
+        "script": _script_safe("\n".join(static_text(name) for name in SCRIPTS)),
         "data": _script_safe(json.dumps(doc, separators=(",", ":"), allow_nan=False)),
     }
     # one pass, so that nothing inlined is searched for placeholders again

@@ -1,120 +1,176 @@
-// skyflock viewer: plays one or two recorded runs on one clock, on Canvas 2D.
-// The data format is documented in docs/viewer.md; nothing here needs the network.
+// skyflock viewer: plays one or two recorded runs on one clock. WebGL 2 (gl.js) draws the
+// views, Canvas 2D their labels and the time series. The data format is documented in
+// docs/viewer.md; nothing here needs the network.
 "use strict";
-(function () {
+(async function () {
   const DATA = JSON.parse(document.getElementById("skyflock-data").textContent);
-  if (DATA.format !== "skyflock-viewer" || DATA.version !== 1) {
+  if (DATA.format !== "skyflock-viewer" || DATA.version !== 2) {
     throw new Error("skyflock viewer: unknown data format " + DATA.format + " " + DATA.version);
   }
-  const BG = "#ffffff";
   const RUN_COLOURS = ["#1f77b4", "#d62728"];
-  const FLYING_COLOUR = "#1f77b4";
-  const STATUS_COLOURS = ["#1f77b4", "#ff7f0e", "#d62728", "#7f7f7f"]; // flying landed crashed off
+  const STATUS_RGB = [[31, 119, 180], [255, 127, 14], [214, 39, 40], [127, 127, 127]]; // flying landed crashed off
   const STATUS_NAMES = ["flying", "landed (battery)", "crashed", "inactive"];
-  const TAB10 = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
-    "#7f7f7f", "#bcbd22", "#17becf"];
+  // cluster colours: tab10 without its grey, so that none is the links' grey
+  const CLUSTER_RGB = [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
+    [140, 86, 75], [227, 119, 194], [188, 189, 34], [23, 190, 207]];
+  const FAULT_RGB = [[31, 119, 180], [240, 160, 160], [214, 39, 40]]; // healthy, faulty before onset, faulty
+  const LINK_RGB = [70, 70, 70];
+  const LINK_ALPHA = 0.17; // opacity of one direction of a link; both directions: 1 - (1 - a)^2
+  const TARGET_RGB = [214, 39, 40];
   const NO_CLUSTER = 65535;
-  const LEVELS = 32; // colour buckets of the continuous colour maps
   const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500];
-  const SERIES_ROW = 54;
-  const SERIES_LEFT = 190;
-  const SERIES_RIGHT = 14;
-  const RASTER_FROM = 2000; // more drones than this: arrows written as pixels (state.raster "auto")
+  const DENSITY_SPACING = 6; // px between drones on screen below which "auto" draws the density
+  const ARROWS_MAX = 40000; // more drones on screen than this: the density whatever the spacing
+  const LINKS_GL_MAX = 6000; // more links on screen than this: written as pixels (counts)
+  const DENSITY_CELL = 2; // device px per cell of the density layer
+  const BIG_RUN = 2000; // trails start switched off above this many drones
+  const dpr = window.devicePixelRatio || 1;
 
-  // ---- colour maps: LEVELS entries each, as CSS colours -------------------------------------
-  function ramp(stops) {
-    const out = [];
-    for (let l = 0; l < LEVELS; l++) {
-      const x = l / (LEVELS - 1) * (stops.length - 1);
-      const i = Math.min(Math.floor(x), stops.length - 2), f = x - i;
-      const c = [0, 1, 2].map((k) => Math.round(stops[i][k] + f * (stops[i + 1][k] - stops[i][k])));
-      out.push("rgb(" + c.join(",") + ")");
-    }
+  // ---- colour maps: 256 entries each, as the uint32 colours of gl.js --------------------------
+  function rampRGB(stops, x) {
+    const s = Math.min(Math.max(x, 0), 1) * (stops.length - 1), i = Math.min(Math.floor(s), stops.length - 2), f = s - i;
+    return [0, 1, 2].map((c) => Math.round(stops[i][c] + f * (stops[i + 1][c] - stops[i][c])));
+  }
+  const VIRIDIS = [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]];
+  const RDYLGN = [[215, 48, 39], [252, 141, 89], [254, 224, 139], [145, 207, 96], [26, 152, 80]];
+  const lut = (stops) => Uint32Array.from({ length: 256 }, (_, l) => SkyGL.rgba(rampRGB(stops, l / 255)));
+  const VIRIDIS_LUT = lut(VIRIDIS), RDYLGN_LUT = lut(RDYLGN);
+  const css = (c, a) => a === undefined ? "rgb(" + c.join(",") + ")" : "rgba(" + c.join(",") + "," + a + ")";
+  const rgbaOf = (c, a) => SkyGL.rgba(c, a);
+
+  // ---- decoding ---------------------------------------------------------------------------------
+  const TYPES = { int16: Int16Array, uint16: Uint16Array, uint8: Uint8Array, int32: Int32Array,
+    uint32: Uint32Array, float32: Float32Array };
+  function fromBase64(s) {
+    if (Uint8Array.fromBase64) return Uint8Array.fromBase64(s);
+    const bin = atob(s), out = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
     return out;
   }
-  const VIRIDIS = ramp([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]]);
-  const RDYLGN = ramp([[215, 48, 39], [252, 141, 89], [254, 224, 139], [145, 207, 96], [26, 152, 80]]);
-
-  // ---- decoding -----------------------------------------------------------------------------
-  const TYPES = { int16: Int16Array, uint16: Uint16Array, uint8: Uint8Array, float32: Float32Array };
-  function decode(blob) {
-    const bin = atob(blob.data);
-    const bytes = new Uint8Array(bin.length);
-    for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
-    const raw = new TYPES[blob.dtype](bytes.buffer);
-    if (!blob.offset) return raw;
-    const d = blob.offset.length, out = new Float32Array(raw.length);
-    for (let i = 0; i < raw.length; i++) {
-      const a = i % d;
-      out[i] = blob.offset[a] + blob.scale[a] * raw[i];
-    }
+  async function inflate(bytes) {
+    const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("deflate"));
+    return new Uint8Array(await new Response(stream).arrayBuffer());
+  }
+  function unshuffle(bytes, size) {
+    if (size === 1) return bytes;
+    const n = bytes.length / size, out = new Uint8Array(bytes.length);
+    for (let b = 0; b < size; b++) for (let i = 0, o = b; i < n; i++, o += size) out[o] = bytes[b * n + i];
     return out;
   }
+  // the stored values of a blob (docs/viewer.md): the encodings undone, offset and scale not applied
+  async function decodeBlob(blob) {
+    const T = TYPES[blob.dtype], steps = blob.encoding || [];
+    let bytes = fromBase64(blob.data);
+    for (const s of steps.slice().reverse()) {
+      if (s === "deflate") bytes = await inflate(bytes);
+      else if (s === "shuffle") bytes = unshuffle(bytes, T.BYTES_PER_ELEMENT);
+      else if (s !== "delta") throw new Error("skyflock viewer: unknown blob encoding " + s);
+    }
+    const arr = new T(bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength));
+    const row = blob.shape.slice(1).reduce((a, b) => a * b, 1);
+    for (const s of steps) {
+      if (s !== "delta") continue;
+      for (let i = row; i < arr.length; i++) arr[i] += arr[i - row]; // wraps as the dtype does
+    }
+    return arr;
+  }
 
-  function makeRun(r, index) {
+  async function makeRun(r, index) {
     const run = Object.assign({}, r);
     const N = r.agents, D = r.dims;
     run.index = index;
     run.N = N; run.D = D; run.T = r.records;
-    run.pos = decode(r.arrays.pos);
-    run.vel = decode(r.arrays.vel);
-    run.status = decode(r.arrays.status);
-    run.cluster = decode(r.arrays.cluster);
-    run.battery = r.arrays.battery ? decode(r.arrays.battery) : null;
-    run.cur = new Float32Array(N * D);
-    run.curVel = new Float32Array(N * D);
+    const blob = (name) => r.arrays[name] ? decodeBlob(r.arrays[name]) : null;
+    [run.posRaw, run.velRaw, run.status, run.battery, run.clusterGiven] =
+      await Promise.all([blob("pos"), blob("vel"), blob("status"), blob("battery"), blob("cluster")]);
+    const scaleOf = (b) => b.offset ? [b.offset, b.scale] : [new Array(D).fill(0), new Array(D).fill(1)];
+    [run.posOffset, run.posScale] = scaleOf(r.arrays.pos);
+    [run.velOffset, run.velScale] = scaleOf(r.arrays.vel);
+    run.batteryScale = r.arrays.battery && r.arrays.battery.scale ? r.arrays.battery.scale[0] : 1;
+    if (r.links) {
+      run.linkCounts = await decodeBlob(r.links.counts);
+      run.linkSenders = r.links.senders ? await decodeBlob(r.links.senders) : null;
+      run.linkStart = new Float64Array(run.T * N + 1);
+      for (let q = 0; q < run.T * N; q++) run.linkStart[q + 1] = run.linkStart[q] + run.linkCounts[q];
+    }
+    run.cache = new Map(); // record -> {pos, vel} as Float32Array (N * 3), z = 0 in 2-D
+    run.cur = new Float32Array(N * 3);
+    run.curVel = new Float32Array(N * 3);
     run.curStatus = new Uint8Array(N);
-    run.colour = new Uint8Array(N);
+    run.rgba = new Uint32Array(N);
     run.faulty = new Uint8Array(N);
     for (const a of r.faults.agents) if (a >= 0 && a < N) run.faulty[a] = 1;
+    run.hasOff = run.status.some((s) => s !== 0);
     run.k = 0; run.f = 0; run.kNear = 0;
-    run.panels = D === 3 ? [{ name: "top", ax: [0, 1], share: 0.6 }, { name: "side", ax: [0, 2], share: 0.4 }]
-      : [{ name: "top", ax: [0, 1], share: 1 }];
-    run.camera = { c: [0, 0, 0], scale: 1 };
+    run.pairs = new Map(); run.clusters = new Map(); run.delivered = new Map();
+    run.end = r.time[run.T - 1];
     run.extent = extentOf(run);
     return run;
   }
 
-  // lo, hi per axis (m): every recorded position, the target path, and the arena when it is
-  // at most 4 times the flock's extent (as the GIF animation does)
+  // positions and velocities (m, m/s) of record k, N * 3 floats each (z = 0 in 2-D)
+  function record(run, k) {
+    let rec = run.cache.get(k);
+    if (rec) return rec;
+    const N = run.N, D = run.D, pos = new Float32Array(N * 3), vel = new Float32Array(N * 3);
+    const base = k * N * D;
+    for (let a = 0; a < D; a++) {
+      const po = run.posOffset[a], ps = run.posScale[a], vo = run.velOffset[a], vs = run.velScale[a];
+      for (let i = 0, j = base + a, o = a; i < N; i++, j += D, o += 3) {
+        pos[o] = po + ps * run.posRaw[j];
+        vel[o] = vo + vs * run.velRaw[j];
+      }
+    }
+    rec = { pos, vel };
+    run.cache.set(k, rec);
+    const keep = Math.max(8, state.trail + 4);
+    while (run.cache.size > keep) run.cache.delete(run.cache.keys().next().value);
+    return rec;
+  }
+
+  // lo, hi per axis (m) of every recorded position, the target's path and radius
   function extentOf(run) {
-    const b = run.arrays.pos, lo = [], hi = [];
+    const lo = [0, 0, 0], hi = [0, 0, 0], b = run.arrays.pos;
     for (let a = 0; a < run.D; a++) {
-      if (b.offset) {
-        lo.push(b.offset[a] - b.scale[a] * 32767);
-        hi.push(b.offset[a] + b.scale[a] * 32767);
-        continue;
-      }
-      let l = Infinity, h = -Infinity; // float32 positions: their range
-      for (let j = a; j < run.pos.length; j += run.D) { l = Math.min(l, run.pos[j]); h = Math.max(h, run.pos[j]); }
-      lo.push(isFinite(l) ? l : -1); hi.push(isFinite(h) ? h : 1);
+      if (b.offset) { lo[a] = b.offset[a] - b.scale[a] * 32767; hi[a] = b.offset[a] + b.scale[a] * 32767; continue; }
+      let l = Infinity, h = -Infinity; // positions stored as floats: their range
+      for (let j = a; j < run.posRaw.length; j += run.D) { l = Math.min(l, run.posRaw[j]); h = Math.max(h, run.posRaw[j]); }
+      lo[a] = isFinite(l) ? l : -1; hi[a] = isFinite(h) ? h : 1;
     }
-    if (run.target) {
-      for (const p of run.target) {
-        for (let a = 0; a < run.D; a++) { lo[a] = Math.min(lo[a], p[a]); hi[a] = Math.max(hi[a], p[a]); }
+    for (const p of targetPoints(run)) {
+      for (let a = 0; a < run.D; a++) {
+        const r = a < 2 ? run.mission.radius : 0;
+        lo[a] = Math.min(lo[a], p[a] - r); hi[a] = Math.max(hi[a], p[a] + r);
       }
-    }
-    const span = Math.max(hi[0] - lo[0], hi[1] - lo[1], 1);
-    if (run.arena.shape !== "none" && run.arena.size <= 4 * span) {
-      const h = run.arena.size / 2;
-      for (let a = 0; a < 2; a++) { lo[a] = Math.min(lo[a], -h); hi[a] = Math.max(hi[a], h); }
     }
     return { lo, hi };
   }
-
-  const runs = DATA.runs.map(makeRun);
-  const tMin = Math.min(...runs.map((r) => r.time[0]));
-  const tMax = Math.max(...runs.map((r) => r.time[r.T - 1]));
-  const tSpan = Math.max(tMax - tMin, 1e-9);
+  function targetPoints(run) {
+    if (run.target) return run.target;
+    if (run.mission.kind === "target") return [run.mission.target];
+    return run.mission.waypoints;
+  }
+  function arenaExtent(run) {
+    const e = { lo: run.extent.lo.slice(), hi: run.extent.hi.slice() };
+    if (run.arena.shape !== "none") {
+      const h = run.arena.size / 2;
+      for (let a = 0; a < 2; a++) { e.lo[a] = Math.min(e.lo[a], -h); e.hi[a] = Math.max(e.hi[a], h); }
+    }
+    return e;
+  }
 
   const state = {
-    t: tMin, playing: false, speed: 1, last: 0, dirty: true, loop: false,
-    colorBy: "speed", trail: 10, links: false, follow: false, interpolate: true, raster: "auto",
-    renders: 0, drawMs: [], hover: null,
+    t: 0, playing: false, speed: 1, last: 0, dirty: true, loop: false,
+    colorBy: "speed", trail: 10, links: "off", drawing: "auto", grid: true, follow: false,
+    interpolate: true, renders: 0, drawMs: [], hover: null,
   };
-  const dpr = window.devicePixelRatio || 1;
+  const runs = await Promise.all(DATA.runs.map(makeRun));
+  const tMin = Math.min(...runs.map((r) => r.time[0]));
+  const tMax = Math.max(...runs.map((r) => r.end));
+  const tSpan = Math.max(tMax - tMin, 1e-9);
+  state.t = tMin;
 
-  // ---- the frame at time t: positions interpolated between the two records around t --------
+  // ---- the frame at time t: positions interpolated between the two records around t ---------
   function locate(run, t) {
     const time = run.time, T = run.T;
     if (t <= time[0] || T === 1) return [0, 0];
@@ -130,214 +186,829 @@
   function fillFrame(run, t) {
     const [k, f] = locate(run, t);
     const useF = state.interpolate ? f : 0;
-    const kn = useF > 0 ? k + 1 : k;
     run.k = k; run.f = f; run.kNear = f < 0.5 ? k : Math.min(k + 1, run.T - 1);
-    const N = run.N, D = run.D, ND = N * D, a0 = k * ND, a1 = kn * ND;
-    const half = run.period / 2, pos = run.pos, vel = run.vel, cur = run.cur, cv = run.curVel;
-    for (let j = 0; j < ND; j++) {
-      const x0 = pos[a0 + j], dx = pos[a1 + j] - x0;
+    const a = record(run, k), b = useF > 0 ? record(run, k + 1) : a;
+    const n3 = run.N * 3, half = run.period / 2, cur = run.cur, cv = run.curVel;
+    for (let j = 0; j < n3; j++) {
+      const x0 = a.pos[j], dx = b.pos[j] - x0;
       // a drone that crossed the periodic box's edge jumps instead of sweeping across it
-      cur[j] = half > 0 && (j % D) < 2 && Math.abs(dx) > half ? (useF < 0.5 ? x0 : x0 + dx) : x0 + useF * dx;
-      const v0 = vel[a0 + j];
-      cv[j] = v0 + useF * (vel[a1 + j] - v0);
+      cur[j] = half > 0 && (j % 3) < 2 && Math.abs(dx) > half ? (useF < 0.5 ? x0 : x0 + dx) : x0 + useF * dx;
+      cv[j] = a.vel[j] + useF * (b.vel[j] - a.vel[j]);
     }
-    const s = run.status, base = run.kNear * N;
-    for (let i = 0; i < N; i++) run.curStatus[i] = s[base + i];
+    run.curStatus.set(run.status.subarray(run.kNear * run.N, (run.kNear + 1) * run.N));
+    colours(run);
   }
 
-  // ---- colours per drone ---------------------------------------------------------------------
-  function palette() {
-    switch (state.colorBy) {
-      case "speed": return VIRIDIS;
-      case "battery": return RDYLGN;
-      case "cluster": return TAB10.concat(["#b0b0b0"]);
-      case "status": return STATUS_COLOURS;
-      default: return [FLYING_COLOUR, "#f0a0a0", "#d62728"]; // fault: none, before onset, on
-    }
-  }
-
-  function colourIndices(run) {
-    const N = run.N, D = run.D, out = run.colour, mode = state.colorBy;
+  // ---- colours per drone ------------------------------------------------------------------------
+  function colours(run) {
+    const N = run.N, out = run.rgba, mode = state.colorBy, cv = run.curVel;
     if (mode === "speed") {
-      const vmax = Math.max(run.speed_max, 1e-9);
+      const k = 255 / Math.max(run.speed_max, 1e-9);
       for (let i = 0; i < N; i++) {
-        let s = 0;
-        for (let a = 0; a < D; a++) s += run.curVel[i * D + a] ** 2;
-        out[i] = Math.min(LEVELS - 1, Math.round(Math.sqrt(s) / vmax * (LEVELS - 1)));
+        const s = Math.sqrt(cv[3 * i] ** 2 + cv[3 * i + 1] ** 2 + cv[3 * i + 2] ** 2);
+        out[i] = VIRIDIS_LUT[Math.min(255, Math.round(s * k))];
       }
     } else if (mode === "battery") {
-      if (!run.battery) { out.fill(LEVELS - 1); return; }
-      const base = run.kNear * N;
-      for (let i = 0; i < N; i++) out[i] = Math.round(run.battery[base + i] / 255 * (LEVELS - 1));
+      if (!run.battery) { out.fill(RDYLGN_LUT[255]); return; }
+      const base = run.kNear * N, k = 255 * run.batteryScale;
+      for (let i = 0; i < N; i++) out[i] = RDYLGN_LUT[Math.min(255, Math.round(run.battery[base + i] * k))];
     } else if (mode === "cluster") {
-      const base = run.kNear * N;
-      for (let i = 0; i < N; i++) {
-        const c = run.cluster[base + i];
-        out[i] = c === NO_CLUSTER ? 10 : c % 10;
-      }
+      const labels = clustersAt(run, run.kNear).labels, pal = CLUSTER_RGB.map((c) => rgbaOf(c));
+      for (let i = 0; i < N; i++) out[i] = labels[i] === NO_CLUSTER ? rgbaOf(STATUS_RGB[3]) : pal[labels[i] % pal.length];
     } else if (mode === "status") {
-      for (let i = 0; i < N; i++) out[i] = run.curStatus[i];
+      const pal = STATUS_RGB.map((c) => rgbaOf(c));
+      for (let i = 0; i < N; i++) out[i] = pal[run.curStatus[i]];
     } else {
-      const on = state.t >= run.faults.start;
-      for (let i = 0; i < N; i++) out[i] = run.faulty[i] ? (on ? 2 : 1) : 0;
+      const on = state.t >= run.faults.start, pal = FAULT_RGB.map((c) => rgbaOf(c));
+      for (let i = 0; i < N; i++) out[i] = pal[run.faulty[i] ? (on ? 2 : 1) : 0];
     }
   }
 
-  // ---- layout ----------------------------------------------------------------------------------
-  const views = document.getElementById("views");
-  const side = document.getElementById("side");
-  const seriesCanvas = document.getElementById("series");
-  const tooltip = document.getElementById("tooltip");
-
-  function esc(s) {
-    return String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]);
+  // ---- links and clusters at a record -------------------------------------------------------------
+  // pairs (i < j) of flying drones within comms range at record k, by a cell list over x-y
+  // (distances in all axes; minimum image in the periodic box)
+  function pairsAt(run, k) {
+    let got = run.pairs.get(k);
+    if (got) return got;
+    const N = run.N, pos = record(run, k).pos, status = run.status.subarray(k * N, (k + 1) * N);
+    const r = run.comms_range, r2 = r * r, P = run.period;
+    const live = [];
+    for (let i = 0; i < N; i++) if (status[i] === 0) live.push(i);
+    let lox = Infinity, loy = Infinity, hix = -Infinity, hiy = -Infinity;
+    for (const i of live) {
+      lox = Math.min(lox, pos[3 * i]); hix = Math.max(hix, pos[3 * i]);
+      loy = Math.min(loy, pos[3 * i + 1]); hiy = Math.max(hiy, pos[3 * i + 1]);
+    }
+    let cell = r, nx = Math.floor((hix - lox) / cell) + 1, ny = Math.floor((hiy - loy) / cell) + 1;
+    if (P > 0) { lox = loy = -P / 2; nx = ny = Math.max(1, Math.floor(P / r)); cell = P / nx; }
+    while (P === 0 && nx * ny > 4 * live.length + 1024) { cell *= 2; nx = Math.floor((hix - lox) / cell) + 1; ny = Math.floor((hiy - loy) / cell) + 1; }
+    const ncell = nx * ny, start = new Int32Array(ncell + 1), cellOf = new Int32Array(live.length);
+    const wrap = (g, n) => ((g % n) + n) % n;
+    for (let q = 0; q < live.length; q++) {
+      const i = live[q];
+      let gx = Math.floor((pos[3 * i] - lox) / cell), gy = Math.floor((pos[3 * i + 1] - loy) / cell);
+      gx = P > 0 ? wrap(gx, nx) : Math.min(gx, nx - 1); gy = P > 0 ? wrap(gy, ny) : Math.min(gy, ny - 1);
+      cellOf[q] = gx * ny + gy;
+      start[cellOf[q] + 1]++;
+    }
+    for (let c = 0; c < ncell; c++) start[c + 1] += start[c];
+    const fillAt = start.slice(0, ncell), order = new Int32Array(live.length);
+    for (let q = 0; q < live.length; q++) order[fillAt[cellOf[q]]++] = live[q];
+    let out = new Int32Array(1 << 12), n = 0;
+    const seen = new Int32Array(9);
+    for (let q = 0; q < live.length; q++) {
+      const i = live[q], gx = Math.floor(cellOf[q] / ny), gy = cellOf[q] % ny;
+      const xi = pos[3 * i], yi = pos[3 * i + 1], zi = pos[3 * i + 2];
+      let ns = 0;
+      for (let dx = -1; dx <= 1; dx++) {
+        for (let dy = -1; dy <= 1; dy++) {
+          let cx = gx + dx, cy = gy + dy;
+          if (P > 0) { cx = wrap(cx, nx); cy = wrap(cy, ny); } else if (cx < 0 || cy < 0 || cx >= nx || cy >= ny) continue;
+          const c = cx * ny + cy;
+          let dup = false;
+          for (let s = 0; s < ns; s++) if (seen[s] === c) dup = true;
+          if (dup) continue;
+          seen[ns++] = c;
+          for (let t = start[c]; t < start[c + 1]; t++) {
+            const j = order[t];
+            if (j <= i) continue;
+            let ddx = pos[3 * j] - xi, ddy = pos[3 * j + 1] - yi;
+            const ddz = pos[3 * j + 2] - zi;
+            if (P > 0) { ddx -= P * Math.round(ddx / P); ddy -= P * Math.round(ddy / P); }
+            if (ddx * ddx + ddy * ddy + ddz * ddz <= r2) {
+              if (n + 2 > out.length) { const o2 = new Int32Array(2 * out.length); o2.set(out); out = o2; }
+              out[n++] = i; out[n++] = j;
+            }
+          }
+        }
+      }
+    }
+    got = { pairs: out.slice(0, n), weight: null };
+    run.pairs.set(k, got);
+    if (run.pairs.size > 4) run.pairs.delete(run.pairs.keys().next().value);
+    return got;
   }
 
-  function buildDom() {
+  // the links the link model delivered at the last refresh before record k (recorded with
+  // run.record_links): pairs (i < j) weighted 1 (one direction heard) or 2 (both)
+  function deliveredAt(run, k) {
+    let got = run.delivered.get(k);
+    if (got) return got;
+    const N = run.N, keys = [];
+    if (run.linkSenders) {
+      for (let i = 0; i < N; i++) {
+        const q = k * N + i;
+        for (let e = run.linkStart[q]; e < run.linkStart[q + 1]; e++) {
+          const j = run.linkSenders[e];
+          keys.push(i < j ? i * N + j : j * N + i);
+        }
+      }
+    }
+    const sorted = Float64Array.from(keys).sort();
+    const pairs = [], weight = [];
+    for (let q = 0; q < sorted.length;) {
+      let w = 1;
+      while (q + w < sorted.length && sorted[q + w] === sorted[q]) w++;
+      pairs.push(Math.floor(sorted[q] / N), sorted[q] % N);
+      weight.push(Math.min(w, 2));
+      q += w;
+    }
+    got = { pairs: Int32Array.from(pairs), weight: Uint8Array.from(weight) };
+    run.delivered.set(k, got);
+    if (run.delivered.size > 4) run.delivered.delete(run.delivered.keys().next().value);
+    return got;
+  }
+
+  function linksAt(run, k) {
+    return state.links === "delivered" && run.links ? deliveredAt(run, k) : pairsAt(run, k);
+  }
+
+  // cluster labels (N) at record k: the connected components of the pairs within range,
+  // numbered 0.. in drone order (a cluster by its lowest drone id); NO_CLUSTER if not flying
+  function clustersAt(run, k) {
+    let got = run.clusters.get(k);
+    if (got) return got;
+    const N = run.N, labels = new Uint32Array(N);
+    let count = 0;
+    if (run.clusterGiven) {
+      labels.set(run.clusterGiven.subarray(k * N, (k + 1) * N));
+      const seen = new Set();
+      for (let i = 0; i < N; i++) if (labels[i] !== NO_CLUSTER) seen.add(labels[i]);
+      count = seen.size;
+    } else {
+      const parent = Int32Array.from({ length: N }, (_, i) => i), pairs = pairsAt(run, k).pairs;
+      const find = (i) => { while (parent[i] !== i) { parent[i] = parent[parent[i]]; i = parent[i]; } return i; };
+      for (let q = 0; q < pairs.length; q += 2) {
+        const a = find(pairs[q]), b = find(pairs[q + 1]);
+        if (a !== b) parent[Math.max(a, b)] = Math.min(a, b);
+      }
+      const status = run.status.subarray(k * N, (k + 1) * N), label = new Int32Array(N).fill(-1);
+      for (let i = 0; i < N; i++) {
+        if (status[i] !== 0) { labels[i] = NO_CLUSTER; continue; }
+        const root = find(i);
+        if (label[root] < 0) label[root] = count++;
+        labels[i] = label[root];
+      }
+    }
+    got = { labels, count };
+    run.clusters.set(k, got);
+    if (run.clusters.size > 4) run.clusters.delete(run.clusters.keys().next().value);
+    return got;
+  }
+
+  // ---- panels ---------------------------------------------------------------------------------------
+  const views = document.getElementById("views");
+  const tooltip = document.getElementById("tooltip");
+  const esc = (s) => String(s).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]);
+
+  function panelsOf(run) {
+    if (run.D === 2) return [{ name: "top", kind: "ortho", ax: [0, 1, 2], title: "x\u2013y" }];
+    return [{ name: "3d", kind: "orbit", ax: [0, 1, 2], title: "3-D (drag: orbit, shift-drag: pan)" },
+      { name: "top", kind: "ortho", ax: [0, 1, 2], title: "top (x\u2013y)" },
+      { name: "side", kind: "ortho", ax: [0, 2, 1], title: "side (x\u2013z)" }];
+  }
+
+  function buildViews() {
     for (const run of runs) {
       const box = document.createElement("div");
-      box.className = "run";
-      const done = run.complete ? "" : " \u2014 incomplete (killed run)";
+      box.className = "run" + (run.D === 3 ? " three" : "");
+      const notes = [];
+      if (!run.complete) notes.push("incomplete (killed run)");
+      if (run.every > 1) notes.push("every " + ordinal(run.every) + " record of " + run.records_total + " shown");
       box.innerHTML = '<h2><span class="mark" style="background:' + RUN_COLOURS[run.index] + '"></span>' +
-        esc(run.name) + " \u2014 " + run.N + " drones, " + esc(run.controller) + ", seed " + run.seed +
-        (run.D === 3 ? ", 3-D (top: x\u2013y, side: x\u2013z)" : "") + esc(done) + "</h2>";
+        esc(run.name) + " \u2014 " + run.N.toLocaleString("en") + " drones, " + esc(run.controller) + ", seed " + run.seed +
+        (notes.length ? ' <span class="note">' + esc(notes.join("; ")) + "</span>" : "") + "</h2>";
+      const area = document.createElement("div");
+      area.className = "panels";
+      box.appendChild(area);
+      run.panels = panelsOf(run);
       for (const p of run.panels) {
-        const c = document.createElement("canvas");
+        p.run = run;
+        const div = document.createElement("div");
+        div.className = "panel panel-" + p.name;
+        // three layers: the page's own pixels (white, the density, many links), WebGL (the
+        // environment, trails, links, drones), the labels
+        const r = document.createElement("canvas"), c = document.createElement("canvas"), o = document.createElement("canvas");
         c.id = "view-" + run.index + "-" + p.name;
-        c.dataset.run = run.index;
-        c.dataset.panel = p.name;
-        box.appendChild(c);
-        p.canvas = c;
-        p.ctx = c.getContext("2d", { alpha: false });
+        r.className = "raster"; c.className = "gl"; o.className = "overlay";
+        o.dataset.run = run.index; o.dataset.panel = p.name;
+        div.append(r, c, o);
+        area.appendChild(div);
+        Object.assign(p, { div, canvas: c, raster: r, rctx: r.getContext("2d"),
+          overlay: o, octx: o.getContext("2d"), cam: null, mvp: null, rasterUsed: true,
+          sx: new Float32Array(run.N), sy: new Float32Array(run.N), shown: "arrows", ticks: [] });
+        try {
+          p.layer = new SkyGL.Layer(c);
+        } catch (err) {
+          p.layer = null;
+          p.error = "This view needs WebGL 2, which this browser did not give (" + err.message + ").";
+        }
         attachPointer(run, p);
       }
       views.appendChild(box);
-      const info = document.createElement("div");
-      const dur = run.time[run.T - 1] - run.time[0];
-      info.innerHTML = "<h3>" + esc(run.name) + "</h3><dl>" +
-        "<dt>drones</dt><dd>" + run.N + "</dd><dt>records</dt><dd>" + run.T + " over " + dur.toFixed(1) +
-        " s</dd><dt>comms range</dt><dd>" + run.comms_range + " m</dd><dt>complete</dt><dd>" +
-        (run.complete ? "yes" : "no") + "</dd></dl><pre></pre>";
-      info.querySelector("pre").textContent = run.scenario;
-      side.appendChild(info);
     }
+  }
+
+  function ordinal(k) {
+    return k + (k % 10 === 1 && k % 100 !== 11 ? "st" : k % 10 === 2 && k % 100 !== 12 ? "nd" : k % 10 === 3 && k % 100 !== 13 ? "rd" : "th");
   }
 
   function layout() {
     const header = document.querySelector("header").getBoundingClientRect().height;
-    const rows = seriesKeys().length;
-    const seriesH = rows ? rows * SERIES_ROW + 24 : 0;
-    const viewH = Math.max(300, window.innerHeight - header - seriesH - 70);
+    const avail = Math.max(260, window.innerHeight - header - 12);
+    const narrow = window.innerWidth < 900;
+    document.body.classList.toggle("narrow", narrow);
+    views.style.height = (narrow ? Math.max(300, Math.round(0.62 * window.innerHeight)) : avail) + "px";
+    aside.style.height = (narrow ? 420 : avail) + "px";
     for (const run of runs) {
       for (const p of run.panels) {
-        const w = Math.max(100, p.canvas.parentElement.clientWidth);
-        const h = Math.max(120, Math.round(viewH * p.share));
+        const w = Math.max(60, p.div.clientWidth), h = Math.max(60, p.div.clientHeight);
         p.w = w; p.h = h;
-        p.canvas.style.width = w + "px";
-        p.canvas.style.height = h + "px";
-        p.canvas.width = Math.round(w * dpr);
-        p.canvas.height = Math.round(h * dpr);
+        p.rasterUsed = true;
+        for (const c of [p.raster, p.canvas, p.overlay]) {
+          c.style.width = w + "px"; c.style.height = h + "px";
+          c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
+        }
       }
     }
-    side.style.maxHeight = viewH + 40 + "px";
-    const sw = Math.max(200, seriesCanvas.parentElement.clientWidth - 16); // box padding
-    seriesCanvas.style.width = sw + "px";
-    seriesCanvas.style.height = seriesH + "px";
-    seriesCanvas.width = Math.round(sw * dpr);
-    seriesCanvas.height = Math.round(seriesH * dpr);
-    seriesCanvas.cssW = sw; seriesCanvas.cssH = seriesH;
-    drawSeriesBackground();
+    layoutSeries();
     state.dirty = true;
   }
 
-  function fit(run) {
-    const { lo, hi } = run.extent;
-    let scale = Infinity;
-    for (const p of run.panels) {
-      const [ax, ay] = p.ax;
-      scale = Math.min(scale, 0.92 * p.w / Math.max(hi[ax] - lo[ax], 1),
-        0.92 * p.h / Math.max(hi[ay] - lo[ay], 1));
+  // ---- cameras ----------------------------------------------------------------------------------
+  function fit(run, how) {
+    const e = how === "arena" ? arenaExtent(run) : how === "now" ? nowExtent(run) : run.extent;
+    for (const p of run.panels) fitPanel(run, p, e);
+  }
+
+  function fitPanel(run, p, e) {
+    const lo = e.lo, hi = e.hi, centre = [0, 1, 2].map((a) => (lo[a] + hi[a]) / 2);
+    if (p.kind === "ortho") {
+      const [u, v] = p.ax;
+      const scale = Math.min(0.9 * p.w / Math.max(hi[u] - lo[u], 1), 0.9 * (p.h - 18) / Math.max(hi[v] - lo[v], 1));
+      p.cam = { c: centre, scale };
+    } else {
+      const r = 0.5 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) || 1;
+      const fov = 40 * Math.PI / 180, aspect = p.w / p.h;
+      const fit = Math.min(Math.sin(fov / 2), Math.sin(Math.atan(Math.tan(fov / 2) * aspect)));
+      const old = p.cam || { yaw: -0.95, pitch: 0.5 };
+      p.cam = { target: centre, yaw: old.yaw, pitch: old.pitch, dist: 1.02 * r / fit, fov };
     }
-    run.camera.scale = scale;
-    for (let a = 0; a < run.D; a++) run.camera.c[a] = (lo[a] + hi[a]) / 2;
+    state.dirty = true;
+  }
+
+  // the flying drones and the target now (m)
+  function nowExtent(run) {
+    const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+    for (let i = 0; i < run.N; i++) {
+      if (run.curStatus[i] !== 0) continue;
+      for (let a = 0; a < 3; a++) { lo[a] = Math.min(lo[a], run.cur[3 * i + a]); hi[a] = Math.max(hi[a], run.cur[3 * i + a]); }
+    }
+    const here = targetNow(run);
+    if (here) {
+      for (let a = 0; a < 3; a++) {
+        const r = a < 2 ? run.mission.radius : 0;
+        lo[a] = Math.min(lo[a], here[a] - r); hi[a] = Math.max(hi[a], here[a] + r);
+      }
+    }
+    if (!isFinite(lo[0])) return run.extent;
+    return { lo, hi };
+  }
+
+  function setMatrix(p) {
+    if (p.kind === "ortho") {
+      const depth = Math.max(...[0, 1, 2].map((a) => p.run.extent.hi[a] - p.run.extent.lo[a])) * 4;
+      p.mvp = SkyGL.mat.ortho(p.ax, p.cam.scale, p.cam.c, p.w, p.h, depth);
+      p.vscale = 1;
+    } else {
+      const c = p.cam, cp = Math.cos(c.pitch);
+      const eye = [c.target[0] + c.dist * cp * Math.cos(c.yaw), c.target[1] + c.dist * cp * Math.sin(c.yaw),
+        c.target[2] + c.dist * Math.sin(c.pitch)];
+      c.eye = eye;
+      const view = SkyGL.mat.lookAt(eye, c.target, [0, 0, 1]);
+      const proj = SkyGL.mat.perspective(c.fov, p.w / p.h, c.dist / 500, c.dist * 60);
+      p.mvp = SkyGL.mat.mul(proj, view);
+      p.vscale = 1e-3 * c.dist / Math.max(p.run.speed_max, 1e-6);
+    }
+  }
+
+  // a world point (m) -> [x, y] in CSS px of the panel, or null behind the camera
+  function project(p, x, y, z) {
+    const m = p.mvp, w = m[3] * x + m[7] * y + m[11] * z + m[15];
+    if (w <= 1e-9) return null;
+    return [(m[0] * x + m[4] * y + m[8] * z + m[12]) / w * 0.5 * p.w + 0.5 * p.w,
+      0.5 * p.h - (m[1] * x + m[5] * y + m[9] * z + m[13]) / w * 0.5 * p.h];
+  }
+
+  // every drone's screen position (CSS px) into p.sx, p.sy (NaN: behind the camera)
+  function projectAll(run, p) {
+    const m = p.mvp, cur = run.cur, N = run.N, hw = 0.5 * p.w, hh = 0.5 * p.h;
+    for (let i = 0; i < N; i++) {
+      const x = cur[3 * i], y = cur[3 * i + 1], z = cur[3 * i + 2];
+      const w = m[3] * x + m[7] * y + m[11] * z + m[15];
+      if (w <= 1e-9) { p.sx[i] = NaN; p.sy[i] = NaN; continue; }
+      p.sx[i] = (m[0] * x + m[4] * y + m[8] * z + m[12]) / w * hw + hw;
+      p.sy[i] = hh - (m[1] * x + m[5] * y + m[9] * z + m[13]) / w * hh;
+    }
+  }
+
+  // ---- drawing ------------------------------------------------------------------------------------
+  const segs = new SkyGL.Segments(), linkSegs = new SkyGL.Segments(), tris = new SkyGL.Triangles();
+  const arrows = new SkyGL.Glyphs(), crosses = new SkyGL.Glyphs();
+
+  function niceStep(span, count) {
+    const raw = span / Math.max(count, 1), mag = 10 ** Math.floor(Math.log10(raw));
+    return [1, 2, 5, 10].map((m) => m * mag).find((v) => v >= raw * 0.999);
+  }
+  function decimals(step) { return Math.max(0, -Math.floor(Math.log10(step) + 1e-9)); }
+  function tickText(v, step) {
+    const d = decimals(step), s = Math.abs(v) < step / 2 ? 0 : v;
+    return Math.abs(s) >= 1e4 && d === 0 ? s.toLocaleString("en") : s.toFixed(d);
+  }
+
+  const GRID = rgbaOf([0, 0, 0], 0.08), GRID_AXIS = rgbaOf([0, 0, 0], 0.22), WALL = rgbaOf([120, 120, 120], 0.9);
+  const OBSTACLE = rgbaOf([105, 105, 105], 0.45), OBSTACLE_EDGE = rgbaOf([105, 105, 105], 0.8);
+  const PATH = rgbaOf(TARGET_RGB, 0.5), RADIUS = rgbaOf(TARGET_RGB, 0.75), RADIUS_FILL = rgbaOf(TARGET_RGB, 0.06);
+
+  // the ticks of an orthographic panel: world values along its two axes that are on screen
+  function orthoTicks(p) {
+    const [u, v] = p.ax, s = p.cam.scale, cu = p.cam.c[u], cv = p.cam.c[v];
+    const out = [];
+    const stepU = niceStep(p.w / s, Math.max(2, Math.floor(p.w / 90)));
+    const stepV = niceStep(p.h / s, Math.max(2, Math.floor(p.h / 60)));
+    const step = Math.max(stepU, stepV);
+    for (const [axis, c, half, pxAxis] of [[u, cu, p.w / 2 / s, "x"], [v, cv, p.h / 2 / s, "y"]]) {
+      for (let t = Math.ceil((c - half) / step) * step; t <= c + half; t += step) {
+        const px = pxAxis === "x" ? (t - cu) * s + p.w / 2 : p.h / 2 - (t - cv) * s;
+        out.push({ axis: "xyz"[axis], value: t, text: tickText(t, step), px, screen: pxAxis });
+      }
+    }
+    p.ticks = out; p.tickStep = step;
+    return out;
+  }
+
+  function circle(cx, cy, cz, r, plane, n, width, colour, list) {
+    let px = null;
+    for (let q = 0; q <= n; q++) {
+      const a = 2 * Math.PI * q / n, c = r * Math.cos(a), s = r * Math.sin(a);
+      const pt = plane === "xy" ? [cx + c, cy + s, cz] : plane === "xz" ? [cx + c, cy, cz + s] : [cx, cy + c, cz + s];
+      if (px) list.add(px[0], px[1], px[2], pt[0], pt[1], pt[2], width, colour);
+      px = pt;
+    }
+  }
+  function disc(cx, cy, cz, r, plane, n, colour) {
+    for (let q = 0; q < n; q++) {
+      const a0 = 2 * Math.PI * q / n, a1 = 2 * Math.PI * (q + 1) / n;
+      for (const [c, s] of [[0, 0], [r * Math.cos(a0), r * Math.sin(a0)], [r * Math.cos(a1), r * Math.sin(a1)]]) {
+        if (plane === "xy") tris.add(cx + c, cy + s, cz, colour); else tris.add(cx + c, cy, cz + s, colour);
+      }
+    }
+  }
+  function rect(x0, y0, x1, y1, plane, z, colour) { // a filled rectangle in a view plane
+    const put = (a, b) => plane === "xy" ? tris.add(a, b, z, colour) : tris.add(a, z, b, colour);
+    put(x0, y0); put(x1, y0); put(x1, y1); put(x0, y0); put(x1, y1); put(x0, y1);
+  }
+  function dashed(ax, ay, az, bx, by, bz, dash, width, colour) {
+    const len = Math.hypot(bx - ax, by - ay, bz - az), n = Math.min(400, Math.max(1, Math.floor(len / dash)));
+    for (let q = 0; q < n; q += 2) {
+      const f0 = q / n, f1 = Math.min(1, (q + 1) / n);
+      segs.add(ax + f0 * (bx - ax), ay + f0 * (by - ay), az + f0 * (bz - az), ax + f1 * (bx - ax), ay + f1 * (by - ay), az + f1 * (bz - az), width, colour);
+    }
+  }
+
+  function groundOf(run) { return run.D === 3 ? Math.min(0, run.extent.lo[2]) : 0; }
+
+  // grid, arena, obstacles, the target's path and radius (into segs and tris)
+  function environment(run, p) {
+    const D = dpr, orbit = p.kind === "orbit", side = p.name === "side", g = groundOf(run);
+    const zTop = run.D === 3 ? run.extent.hi[2] : 0, zLo = run.D === 3 ? run.extent.lo[2] : 0;
+    // grid
+    if (p.kind === "ortho") {
+      const ticks = orthoTicks(p);
+      if (state.grid) {
+        const [u, v] = p.ax, s = p.cam.scale, hu = p.w / 2 / s, hv = p.h / 2 / s;
+        for (const t of ticks) {
+          const a = [0, 0, 0], b = [0, 0, 0];
+          if (t.screen === "x") { a[u] = b[u] = t.value; a[v] = p.cam.c[v] - hv; b[v] = p.cam.c[v] + hv; } else { a[v] = b[v] = t.value; a[u] = p.cam.c[u] - hu; b[u] = p.cam.c[u] + hu; }
+          segs.add(a[0], a[1], a[2], b[0], b[1], b[2], D, Math.abs(t.value) < 1e-9 ? GRID_AXIS : GRID);
+        }
+      }
+      if (side) { // the ground
+        const hu = p.w / 2 / p.cam.scale;
+        segs.add(p.cam.c[0] - hu, 0, 0, p.cam.c[0] + hu, 0, 0, 1.5 * D, rgbaOf([110, 90, 60], 0.6));
+      }
+    } else {
+      orbitGrid(run, p, g);
+    }
+    // arena
+    const h = run.arena.size / 2, shape = run.arena.shape;
+    if (shape === "square" || shape === "periodic") {
+      const corners = [[-h, -h], [h, -h], [h, h], [-h, h], [-h, -h]];
+      if (!side) {
+        for (let q = 0; q < 4; q++) {
+          const [a, b] = [corners[q], corners[q + 1]];
+          if (shape === "periodic") dashed(a[0], a[1], g, b[0], b[1], g, run.arena.size / 80, 1.5 * D, WALL);
+          else segs.add(a[0], a[1], g, b[0], b[1], g, 1.5 * D, WALL);
+        }
+        if (orbit && shape === "square") for (const [x, y] of corners.slice(0, 4)) segs.add(x, y, g, x, y, zTop, D, rgbaOf([120, 120, 120], 0.35));
+      } else {
+        for (const x of [-h, h]) segs.add(x, 0, zLo - 1e6, x, 0, zTop + 1e6, 1.5 * D, WALL);
+      }
+    } else if (shape === "circle") {
+      if (!side) circle(0, 0, g, h, "xy", 96, 1.5 * D, WALL, segs);
+      else for (const x of [-h, h]) segs.add(x, 0, zLo - 1e6, x, 0, zTop + 1e6, 1.5 * D, WALL);
+    }
+    // obstacles
+    for (const ob of run.obstacles) {
+      const x = ob.centre[0], y = ob.centre[1], z = ob.centre.length > 2 ? ob.centre[2] : 0, r = ob.radius;
+      if (orbit) {
+        if (ob.shape === "sphere") for (const pl of ["xy", "xz", "yz"]) circle(x, y, z, r, pl, 48, D, OBSTACLE_EDGE, segs);
+        else {
+          for (const zz of [g, zTop]) circle(x, y, zz, r, "xy", 48, D, OBSTACLE_EDGE, segs);
+          for (let q = 0; q < 4; q++) { const a = q * Math.PI / 2; segs.add(x + r * Math.cos(a), y + r * Math.sin(a), g, x + r * Math.cos(a), y + r * Math.sin(a), zTop, D, OBSTACLE_EDGE); }
+        }
+      } else if (side && ob.shape === "cylinder") {
+        rect(x - r, zLo - 1e6, x + r, zTop + 1e6, "xz", 0, OBSTACLE);
+      } else {
+        disc(x, side ? 0 : y, side ? z : z, r, side ? "xz" : "xy", 48, OBSTACLE);
+        circle(x, side ? 0 : y, z, r, side ? "xz" : "xy", 48, D, OBSTACLE_EDGE, segs);
+      }
+    }
+    // the mission: waypoints' path, the target's path and its radius
+    const m = run.mission;
+    const wp = m.waypoints.map((w) => [w[0], w[1], w.length > 2 ? w[2] : (run.D === 3 ? zLo : 0)]);
+    for (let q = 1; q < wp.length; q++) dashed(...wp[q - 1], ...wp[q], Math.max(1e-3, 6 / pxPerMetre(p)), D, PATH);
+    if (run.target) {
+      for (let q = 1; q < run.T; q++) {
+        const a = run.target[q - 1], b = run.target[q];
+        segs.add(a[0], a[1], run.D === 3 ? a[2] : 0, b[0], b[1], run.D === 3 ? b[2] : 0, 1.2 * D, PATH);
+      }
+    }
+    const here = targetNow(run);
+    if (here && m.radius > 0) {
+      if (side) { circle(here[0], here[1], here[2], m.radius, "xz", 96, 1.2 * D, RADIUS, segs); } else {
+        circle(here[0], here[1], here[2], m.radius, "xy", 96, 1.2 * D, RADIUS, segs);
+        if (!orbit) disc(here[0], here[1], here[2], m.radius, "xy", 64, RADIUS_FILL);
+      }
+    }
+  }
+
+  function pxPerMetre(p) {
+    if (p.kind === "ortho") return p.cam.scale;
+    return 0.5 * p.h / (p.cam.dist * Math.tan(p.cam.fov / 2));
+  }
+
+  // the ground grid and axes of the 3-D view (grid step from the zoom)
+  function orbitGrid(run, p, g) {
+    const e = run.extent, step = niceStep(Math.max(p.cam.dist * Math.tan(p.cam.fov / 2) * 2, 1), 8);
+    let gs = step;
+    while (Math.max(e.hi[0] - e.lo[0], e.hi[1] - e.lo[1]) / gs > 60) gs *= 2;
+    const x0 = Math.floor(e.lo[0] / gs) * gs, x1 = Math.ceil(e.hi[0] / gs) * gs;
+    const y0 = Math.floor(e.lo[1] / gs) * gs, y1 = Math.ceil(e.hi[1] / gs) * gs;
+    const zs = niceStep(Math.max(e.hi[2] - g, 1), 5), z1 = Math.ceil(e.hi[2] / zs) * zs;
+    const eye = p.cam.eye;
+    // axes along the grid edges nearest the camera; z up the corner farthest from it
+    const yEdge = Math.abs(eye[1] - y0) < Math.abs(eye[1] - y1) ? y0 : y1;
+    const xEdge = Math.abs(eye[0] - x0) < Math.abs(eye[0] - x1) ? x0 : x1;
+    const zx = xEdge === x0 ? x1 : x0, zy = yEdge === y0 ? y1 : y0;
+    const ticks = [];
+    if (state.grid) {
+      for (let x = x0; x <= x1 + gs / 2; x += gs) segs.add(x, y0, g, x, y1, g, dpr, Math.abs(x) < 1e-9 ? GRID_AXIS : GRID);
+      for (let y = y0; y <= y1 + gs / 2; y += gs) segs.add(x0, y, g, x1, y, g, dpr, Math.abs(y) < 1e-9 ? GRID_AXIS : GRID);
+    } else {
+      for (const [a, b] of [[[x0, y0], [x1, y0]], [[x1, y0], [x1, y1]], [[x1, y1], [x0, y1]], [[x0, y1], [x0, y0]]]) segs.add(a[0], a[1], g, b[0], b[1], g, dpr, GRID);
+    }
+    const AX = rgbaOf([40, 40, 40], 0.7);
+    segs.add(x0, yEdge, g, x1, yEdge, g, 1.5 * dpr, AX);
+    segs.add(xEdge, y0, g, xEdge, y1, g, 1.5 * dpr, AX);
+    segs.add(zx, zy, g, zx, zy, z1, 1.5 * dpr, AX);
+    const every = Math.max(1, Math.ceil(Math.max(x1 - x0, y1 - y0) / gs / 8));
+    let q = 0;
+    for (let x = x0; x <= x1 + gs / 2; x += gs, q++) if (q % every === 0) ticks.push({ axis: "x", value: x, text: tickText(x, gs * every), at: [x, yEdge, g] });
+    q = 0;
+    for (let y = y0; y <= y1 + gs / 2; y += gs, q++) if (q % every === 0) ticks.push({ axis: "y", value: y, text: tickText(y, gs * every), at: [xEdge, y, g] });
+    for (let z = Math.ceil(g / zs) * zs; z <= z1 + zs / 2; z += zs) {
+      ticks.push({ axis: "z", value: z, text: tickText(z, zs), at: [zx, zy, z] });
+      segs.add(zx, zy, z, zx + (zx === x0 ? -1 : 1) * gs * 0.15, zy, z, dpr, AX);
+    }
+    p.ticks = ticks; p.tickStep = gs;
+    p.axisEnds = { x: [x1 + 0.06 * (x1 - x0), yEdge, g], y: [xEdge, y1 + 0.06 * (y1 - y0), g], z: [zx, zy, z1 + 0.08 * (z1 - g)] };
+  }
+
+  function targetNow(run) {
+    if (run.target) {
+      const a = run.target[run.k], b = run.target[Math.min(run.k + 1, run.T - 1)], f = state.interpolate ? run.f : 0;
+      return [0, 1, 2].map((c) => c < run.D ? a[c] + f * (b[c] - a[c]) : 0);
+    }
+    if (run.mission.kind === "target") { const t = run.mission.target; return [t[0], t[1], t.length > 2 ? t[2] : 0]; }
+    return null;
+  }
+
+  function trails(run, p) {
+    const L = state.trail;
+    if (L <= 0 || (run.k === 0 && run.f === 0)) return;
+    const N = run.N, k0 = Math.max(0, run.k - L), half = run.period / 2, w = dpr;
+    const recs = [];
+    for (let k = k0; k <= run.k; k++) recs.push(record(run, k).pos);
+    recs.push(run.cur);
+    for (let q = 1; q < recs.length; q++) {
+      const a = recs[q - 1], b = recs[q], alpha = 0.1 + 0.3 * q / recs.length, col = rgbaOf([90, 110, 150], alpha);
+      for (let i = 0; i < N; i++) {
+        if (run.curStatus[i] !== 0) continue;
+        const sx = p.sx[i];
+        if (!(sx > -200 && sx < p.w + 200 && p.sy[i] > -200 && p.sy[i] < p.h + 200)) continue;
+        const ax = a[3 * i], ay = a[3 * i + 1], az = a[3 * i + 2], bx = b[3 * i], by = b[3 * i + 1], bz = b[3 * i + 2];
+        if (half > 0 && (Math.abs(bx - ax) > half || Math.abs(by - ay) > half)) continue;
+        segs.add(ax, ay, az, bx, by, bz, w, col);
+      }
+    }
+  }
+
+  // the links shown: as GL segments when few are on screen, else their pixels counted here
+  function links(run, p) {
+    p.linkInfo = null;
+    if (state.links === "off") return;
+    const L = linksAt(run, run.kNear), pairs = L.pairs, weight = L.weight, cur = run.cur, P = run.period;
+    const sx = p.sx, sy = p.sy, W = p.w, H = p.h;
+    let visible = 0;
+    for (let q = 0; q < pairs.length; q += 2) {
+      const i = pairs[q], j = pairs[q + 1];
+      if ((sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H) || (sx[j] >= 0 && sx[j] < W && sy[j] >= 0 && sy[j] < H)) visible++;
+    }
+    const cols = [0, rgbaOf(LINK_RGB, LINK_ALPHA), rgbaOf(LINK_RGB, 1 - (1 - LINK_ALPHA) ** 2)];
+    p.linkInfo = { total: pairs.length / 2, visible, pixels: visible > LINKS_GL_MAX };
+    if (visible <= LINKS_GL_MAX) {
+      for (let q = 0; q < pairs.length; q += 2) {
+        const i = pairs[q], j = pairs[q + 1];
+        if (!((sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H) || (sx[j] >= 0 && sx[j] < W && sy[j] >= 0 && sy[j] < H))) continue;
+        let dx = cur[3 * j] - cur[3 * i], dy = cur[3 * j + 1] - cur[3 * i + 1];
+        if (P > 0) { dx -= P * Math.round(dx / P); dy -= P * Math.round(dy / P); }
+        linkSegs.add(cur[3 * i], cur[3 * i + 1], cur[3 * i + 2], cur[3 * i] + dx, cur[3 * i + 1] + dy, cur[3 * j + 2], dpr,
+          cols[weight ? weight[q >> 1] : 2]);
+      }
+      return;
+    }
+    // many links: each one's pixels (1 device px wide) counted, and the counts blended as
+    // that many translucent lines would be (gl.js, image "counts")
+    const Wd = p.canvas.width, Hd = p.canvas.height;
+    if (!p.counts || p.counts.length !== Wd * Hd) p.counts = new Uint8Array(Wd * Hd);
+    const counts = p.counts;
+    counts.fill(0);
+    for (let q = 0; q < pairs.length; q += 2) {
+      const i = pairs[q], j = pairs[q + 1], w = weight ? weight[q >> 1] : 2;
+      let x0 = sx[i], y0 = sy[i], x1 = sx[j], y1 = sy[j];
+      if (P > 0) {
+        const dx = cur[3 * j] - cur[3 * i], dy = cur[3 * j + 1] - cur[3 * i + 1];
+        if (Math.abs(dx) > P / 2 || Math.abs(dy) > P / 2) {
+          const e = project(p, cur[3 * i] + dx - P * Math.round(dx / P), cur[3 * i + 1] + dy - P * Math.round(dy / P), cur[3 * j + 2]);
+          if (!e) continue;
+          [x1, y1] = e;
+        }
+      }
+      if (!(x0 === x0 && x1 === x1)) continue; // behind the camera
+      if ((x0 < 0 && x1 < 0) || (x0 >= W && x1 >= W) || (y0 < 0 && y1 < 0) || (y0 >= H && y1 >= H)) continue;
+      x0 *= dpr; y0 *= dpr; x1 *= dpr; y1 *= dpr;
+      const n = Math.max(1, Math.ceil(Math.max(Math.abs(x1 - x0), Math.abs(y1 - y0))));
+      if (n > 4 * (Wd + Hd)) continue;
+      const ux = (x1 - x0) / n, uy = (y1 - y0) / n;
+      let x = x0 + 0.5 * ux, y = y0 + 0.5 * uy;
+      for (let t = 0; t < n; t++, x += ux, y += uy) {
+        if (x < 0 || y < 0 || x >= Wd || y >= Hd) continue;
+        const o = (y | 0) * Wd + (x | 0), c = counts[o] + w;
+        counts[o] = c > 255 ? 255 : c;
+      }
+    }
+    p.linkImage = true;
+  }
+
+  function droneSize(spacing) { return Math.min(11, Math.max(6, 0.75 * spacing)); }
+
+  // px between drones on screen, from the flying drones' box at the record shown
+  function spacing(run, p) {
+    const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+    let n = 0;
+    const cur = run.cur;
+    for (let i = 0; i < run.N; i++) {
+      if (run.curStatus[i] !== 0) continue;
+      n++;
+      for (let a = 0; a < 3; a++) { const v = cur[3 * i + a]; if (v < lo[a]) lo[a] = v; if (v > hi[a]) hi[a] = v; }
+    }
+    if (n < 2) return 100;
+    let xl = Infinity, xh = -Infinity, yl = Infinity, yh = -Infinity;
+    for (let c = 0; c < 8; c++) {
+      const q = project(p, c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]);
+      if (!q) continue;
+      xl = Math.min(xl, q[0]); xh = Math.max(xh, q[0]); yl = Math.min(yl, q[1]); yh = Math.max(yh, q[1]);
+    }
+    if (!isFinite(xl)) return 100;
+    return Math.sqrt(Math.max(xh - xl, 1) * Math.max(yh - yl, 1) / n);
+  }
+
+  function drones(run, p) {
+    const N = run.N, cur = run.cur, cv = run.curVel, sx = p.sx, sy = p.sy, W = p.w, H = p.h;
+    const gap = spacing(run, p);
+    let visible = 0;
+    for (let i = 0; i < N; i++) if (run.curStatus[i] === 0 && sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H) visible++;
+    const density = state.drawing === "density" || (state.drawing === "auto" && (gap < DENSITY_SPACING || visible > ARROWS_MAX));
+    p.shown = density ? "density" : "arrows";
+    p.spacing = gap;
+    p.visible = visible;
+    const size = droneSize(gap) * dpr, m = 12;
+    if (!density) {
+      for (let i = 0; i < N; i++) {
+        if (run.curStatus[i] !== 0 || !(sx[i] > -m && sx[i] < W + m && sy[i] > -m && sy[i] < H + m)) continue;
+        arrows.add(cur[3 * i], cur[3 * i + 1], cur[3 * i + 2], cv[3 * i], cv[3 * i + 1], cv[3 * i + 2], size, run.rgba[i]);
+      }
+    } else {
+      densityCells(run, p);
+    }
+    if (run.hasOff) {
+      const pal = STATUS_RGB.map((c) => rgbaOf(c));
+      for (let i = 0; i < N; i++) {
+        const s = run.curStatus[i];
+        if (s === 0 || !(sx[i] > -m && sx[i] < W + m && sy[i] > -m && sy[i] < H + m)) continue;
+        crosses.add(cur[3 * i], cur[3 * i + 1], cur[3 * i + 2], 0, 0, 0, Math.max(7, 0.8 * size / dpr) * dpr, pal[s]);
+      }
+    }
+  }
+
+  // the flying drones binned into cells of DENSITY_CELL device px (their count and summed
+  // colour), drawn by rasterLayer
+  function densityCells(run, p) {
+    const c = DENSITY_CELL, gw = Math.ceil(p.raster.width / c), gh = Math.ceil(p.raster.height / c), n = gw * gh;
+    if (!p.dens || p.dens.n !== n) p.dens = { n, gw, gh, count: new Float32Array(n), sum: new Float32Array(3 * n) };
+    const d = p.dens, count = d.count, sum = d.sum, rgba = run.rgba, k = dpr / c;
+    count.fill(0); sum.fill(0);
+    for (let i = 0; i < run.N; i++) {
+      if (run.curStatus[i] !== 0) continue;
+      const x = p.sx[i] * k, y = p.sy[i] * k;
+      if (!(x >= 0 && x < gw && y >= 0 && y < gh)) continue;
+      const o = (y | 0) * gw + (x | 0), col = rgba[i];
+      count[o]++;
+      sum[3 * o] += col & 255; sum[3 * o + 1] += (col >>> 8) & 255; sum[3 * o + 2] += (col >>> 16) & 255;
+    }
+  }
+
+  // links over white: one colour per count, as that many translucent lines blend
+  const LINK_OVER_WHITE = Uint32Array.from({ length: 256 }, (_, n) => {
+    const a = 1 - (1 - LINK_ALPHA) ** n;
+    return SkyGL.rgba(LINK_RGB.map((v) => Math.round(255 * (1 - a) + v * a)));
+  });
+
+  // the page's own pixels of a panel, under the WebGL canvas: white, the links' counts, the
+  // density's cells (each cell's mean colour, as opaque as that many half-transparent dots
+  // on top of each other)
+  function rasterLayer(run, p) {
+    const ctx = p.rctx, W = p.raster.width, H = p.raster.height, density = p.shown === "density";
+    if (!p.linkImage && !density) {
+      if (p.rasterUsed) { ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, W, H); p.rasterUsed = false; }
+      return;
+    }
+    if (!p.img || p.img.width !== W || p.img.height !== H) { p.img = ctx.createImageData(W, H); p.img32 = new Uint32Array(p.img.data.buffer); }
+    const img = p.img32;
+    if (p.linkImage) {
+      const counts = p.counts;
+      for (let o = 0; o < img.length; o++) img[o] = LINK_OVER_WHITE[counts[o]];
+    } else img.fill(0xffffffff);
+    if (density) {
+      const d = p.dens, c = DENSITY_CELL;
+      for (let q = 0; q < d.n; q++) {
+        const m = d.count[q];
+        if (m === 0) continue;
+        const a = 1 - 0.55 ** m, f = a / m, cx = (q % d.gw) * c, cy = Math.floor(q / d.gw) * c;
+        const r = d.sum[3 * q] * f, g = d.sum[3 * q + 1] * f, b = d.sum[3 * q + 2] * f, keep = 1 - a;
+        for (let y = cy; y < Math.min(cy + c, H); y++) {
+          for (let x = cx, o = y * W + cx; x < Math.min(cx + c, W); x++, o++) {
+            const v = img[o];
+            img[o] = ((255 << 24) | ((((v >>> 16) & 255) * keep + b) << 16) | ((((v >>> 8) & 255) * keep + g) << 8) |
+              ((v & 255) * keep + r)) >>> 0;
+          }
+        }
+      }
+    }
+    ctx.putImageData(p.img, 0, 0);
+    p.rasterUsed = true;
+  }
+
+  function drawPanel(run, p) {
+    const layer = p.layer;
+    if (!p.cam) fitPanel(run, p, run.extent);
+    if (state.follow) {
+      const c = centroid(run);
+      if (c) { if (p.kind === "ortho") p.cam.c = c; else p.cam.target = c; }
+    }
+    setMatrix(p);
+    projectAll(run, p);
+    segs.clear(); linkSegs.clear(); tris.clear(); arrows.clear(); crosses.clear();
+    p.linkImage = false;
+    environment(run, p);
+    trails(run, p);
+    links(run, p);
+    drones(run, p);
+    rasterLayer(run, p);
+    if (layer) {
+      // the environment and trails, the links, the drones
+      layer.begin(false);
+      layer.triangles(tris, p.mvp);
+      layer.segments(segs, p.mvp);
+      layer.segments(linkSegs, p.mvp);
+      layer.depth(p.kind === "orbit");
+      layer.glyphs(arrows, p.mvp, "arrow", p.vscale);
+      layer.glyphs(crosses, p.mvp, "cross", p.vscale);
+    }
+    overlay(run, p);
   }
 
   function centroid(run) {
-    const N = run.N, D = run.D, c = new Array(D).fill(0);
+    const c = [0, 0, 0];
     let n = 0;
-    for (let i = 0; i < N; i++) {
+    for (let i = 0; i < run.N; i++) {
       if (run.curStatus[i] !== 0) continue;
       n++;
-      for (let a = 0; a < D; a++) c[a] += run.cur[i * D + a];
+      for (let a = 0; a < 3; a++) c[a] += run.cur[3 * i + a];
     }
     return n ? c.map((v) => v / n) : null;
   }
 
-  // ---- drawing ---------------------------------------------------------------------------------
-  function toScreen(run, p) {
-    const s = run.camera.scale, cx = run.camera.c[p.ax[0]], cy = run.camera.c[p.ax[1]];
-    const w2 = p.w / 2, h2 = p.h / 2;
-    return [(x) => (x - cx) * s + w2, (y) => h2 - (y - cy) * s];
-  }
-
-  function drawEnvironment(run, p, ctx, X, Y) {
-    const s = run.camera.scale, top = p.name === "top";
-    ctx.lineWidth = 1.5;
-    ctx.strokeStyle = "#888";
-    ctx.setLineDash(run.arena.shape === "periodic" ? [4, 4] : []);
-    const h = run.arena.size / 2;
-    if (run.arena.shape === "square" || run.arena.shape === "periodic") {
-      if (top) ctx.strokeRect(X(-h), Y(h), 2 * h * s, 2 * h * s);
-      else { ctx.beginPath(); ctx.moveTo(X(-h), 0); ctx.lineTo(X(-h), p.h); ctx.moveTo(X(h), 0); ctx.lineTo(X(h), p.h); ctx.stroke(); }
-    } else if (run.arena.shape === "circle") {
-      ctx.beginPath();
-      if (top) ctx.arc(X(0), Y(0), h * s, 0, 2 * Math.PI);
-      else { ctx.moveTo(X(-h), 0); ctx.lineTo(X(-h), p.h); ctx.moveTo(X(h), 0); ctx.lineTo(X(h), p.h); }
-      ctx.stroke();
+  // ---- the labels over a panel ----------------------------------------------------------------------
+  function overlay(run, p) {
+    const ctx = p.octx, W = p.w, H = p.h;
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    ctx.clearRect(0, 0, W, H);
+    ctx.font = "11px system-ui, sans-serif";
+    ctx.textBaseline = "middle";
+    if (p.error) { ctx.fillStyle = "#a00"; ctx.fillText(p.error, 10, 30); return; }
+    // target and waypoints
+    const m = run.mission;
+    for (const w of m.waypoints) {
+      const q = project(p, w[0], w[1], w.length > 2 ? w[2] : 0);
+      if (q) { ctx.fillStyle = css(TARGET_RGB); ctx.fillRect(q[0] - 3, q[1] - 3, 6, 6); }
     }
-    ctx.setLineDash([]);
-    ctx.fillStyle = "rgba(105,105,105,0.45)";
-    for (const ob of run.obstacles) {
-      const x = ob.centre[0], r = ob.radius;
-      if (!top && ob.shape === "cylinder") { ctx.fillRect(X(x - r), 0, 2 * r * s, p.h); continue; }
-      const y = top ? ob.centre[1] : (ob.centre.length > 2 ? ob.centre[2] : 0);
-      ctx.beginPath();
-      ctx.arc(X(x), Y(y), Math.max(r * s, 1), 0, 2 * Math.PI);
-      ctx.fill();
+    const here = targetNow(run);
+    if (here) { const q = project(p, ...here); if (q) star(ctx, q[0], q[1], 8, css(TARGET_RGB)); }
+    if (state.hover && state.hover.run === run.index) {
+      const i = state.hover.agent, x = p.sx[i], y = p.sy[i];
+      if (x === x) { ctx.strokeStyle = "#000"; ctx.lineWidth = 1.5; ctx.beginPath(); ctx.arc(x, y, 9, 0, 2 * Math.PI); ctx.stroke(); }
     }
-  }
-
-  function drawMission(run, p, ctx, X, Y) {
-    const [ax, ay] = p.ax, m = run.mission;
-    if (m.waypoints.length) {
-      ctx.strokeStyle = "rgba(214,39,40,0.5)";
-      ctx.setLineDash([2, 4]);
-      ctx.lineWidth = 1;
-      ctx.beginPath();
-      m.waypoints.forEach((w, i) => {
-        const x = X(w[ax]), y = Y(w[ay] !== undefined ? w[ay] : 0);
-        if (i) ctx.lineTo(x, y); else ctx.moveTo(x, y);
-      });
-      ctx.stroke();
-      ctx.setLineDash([]);
-      ctx.fillStyle = "#d62728";
-      for (const w of m.waypoints) ctx.fillRect(X(w[ax]) - 3, Y(w[ay] !== undefined ? w[ay] : 0) - 3, 6, 6);
+    // ticks
+    ctx.fillStyle = "#555"; ctx.strokeStyle = "#555"; ctx.lineWidth = 1;
+    if (p.kind === "ortho") {
+      const names = { x: p.ax[0], y: p.ax[1] };
+      ctx.textAlign = "center";
+      for (const t of p.ticks) {
+        if (t.screen === "x") {
+          if (t.px < 24 || t.px > W - 10) continue;
+          ctx.beginPath(); ctx.moveTo(t.px, H); ctx.lineTo(t.px, H - 5); ctx.stroke();
+          ctx.fillText(t.text, t.px, H - 11);
+        }
+      }
+      ctx.textAlign = "left";
+      for (const t of p.ticks) {
+        if (t.screen === "y") {
+          if (t.px < 26 || t.px > H - 24) continue;
+          ctx.beginPath(); ctx.moveTo(0, t.px); ctx.lineTo(5, t.px); ctx.stroke();
+          ctx.fillText(t.text, 7, t.px);
+        }
+      }
+      ctx.font = "600 11px system-ui, sans-serif";
+      ctx.textAlign = "right";
+      ctx.fillText("xyz"[names.x] + " (m)", W - 6, H - 24);
+      ctx.textAlign = "left";
+      ctx.fillText("xyz"[names.y] + " (m)", 7, 38);
+    } else {
+      ctx.textAlign = "center";
+      for (const t of p.ticks) {
+        const q = project(p, ...t.at);
+        if (!q || q[0] < 0 || q[0] > W || q[1] < 0 || q[1] > H) continue;
+        const dx = t.axis === "z" ? 0 : 0;
+        ctx.fillText(t.text, q[0] + (t.axis === "z" ? 18 : dx), q[1] + (t.axis === "z" ? 0 : 10));
+      }
+      ctx.font = "600 12px system-ui, sans-serif";
+      for (const [axis, at] of Object.entries(p.axisEnds || {})) {
+        const q = project(p, ...at);
+        if (q) ctx.fillText(axis + (axis === "z" ? " (m)" : ""), q[0], q[1]);
+      }
     }
-    let here = null;
-    if (run.target) {
-      ctx.strokeStyle = "rgba(214,39,40,0.55)";
-      ctx.setLineDash([6, 4]);
-      ctx.lineWidth = 1.2;
-      ctx.beginPath();
-      run.target.forEach((q, i) => { if (i) ctx.lineTo(X(q[ax]), Y(q[ay])); else ctx.moveTo(X(q[ax]), Y(q[ay])); });
-      ctx.stroke();
-      ctx.setLineDash([]);
-      const a = run.target[run.k], b = run.target[Math.min(run.k + 1, run.T - 1)], f = state.interpolate ? run.f : 0;
-      here = [a[ax] + f * (b[ax] - a[ax]), a[ay] + f * (b[ay] - a[ay])];
-    } else if (m.kind === "target") {
-      here = [m.target[ax], m.target[ay] !== undefined ? m.target[ay] : 0];
+    // title, time, and what is drawn
+    ctx.font = "12px system-ui, sans-serif";
+    ctx.textAlign = "left";
+    ctx.fillStyle = "#222";
+    ctx.fillText(p.title + "   t = " + state.t.toFixed(1) + " s (record " + run.k + ")", 8, 14);
+    const notes = [];
+    if (p.shown === "density") notes.push("density of flying drones (" + p.spacing.toFixed(1) + " px apart: zoom in for arrows)");
+    if (p.linkInfo && p.linkInfo.pixels) notes.push(p.linkInfo.visible.toLocaleString("en") + " links on screen, drawn as pixels");
+    ctx.fillStyle = "#666";
+    notes.forEach((n, q) => ctx.fillText(n, 8, 28 + 13 * q));
+    if (state.t > run.end + 1e-9) {
+      ctx.font = "600 13px system-ui, sans-serif";
+      ctx.textAlign = "center";
+      ctx.fillStyle = "rgba(255,255,255,0.8)";
+      const text = "ended at t = " + run.end.toFixed(1) + " s";
+      const tw = ctx.measureText(text).width;
+      ctx.fillRect(W / 2 - tw / 2 - 8, 22, tw + 16, 22);
+      ctx.fillStyle = "#a00";
+      ctx.fillText(text, W / 2, 33);
     }
-    if (here) star(ctx, X(here[0]), Y(here[1]), 9, "#d62728");
   }
 
   function star(ctx, x, y, r, colour) {
@@ -349,407 +1020,188 @@
     ctx.closePath();
     ctx.fillStyle = colour;
     ctx.fill();
+    ctx.strokeStyle = "#fff"; ctx.lineWidth = 1; ctx.stroke();
   }
 
-  function drawTrails(run, p, ctx, X, Y) {
-    const L = state.trail;
-    if (L <= 0 || run.k === 0 && run.f === 0) return;
-    const N = run.N, D = run.D, ND = N * D, [ax, ay] = p.ax, half = run.period / 2;
-    const k0 = Math.max(0, run.k - L), pos = run.pos;
-    ctx.strokeStyle = "rgba(90,110,150,0.35)";
-    ctx.lineWidth = 1;
-    ctx.beginPath();
-    for (let i = 0; i < N; i++) {
-      if (run.curStatus[i] !== 0) continue;
-      let px = pos[k0 * ND + i * D + ax], py = pos[k0 * ND + i * D + ay];
-      ctx.moveTo(X(px), Y(py));
-      for (let k = k0 + 1; k <= run.k + 1; k++) {
-        let x, y;
-        if (k > run.k) { x = run.cur[i * D + ax]; y = run.cur[i * D + ay]; } else {
-          x = pos[k * ND + i * D + ax]; y = pos[k * ND + i * D + ay];
-        }
-        if (half > 0 && (Math.abs(x - px) > half || Math.abs(y - py) > half)) ctx.moveTo(X(x), Y(y));
-        else ctx.lineTo(X(x), Y(y));
-        px = x; py = y;
-      }
-      if (i % CHUNK === CHUNK - 1) { ctx.stroke(); ctx.beginPath(); }
-    }
-    ctx.stroke();
-  }
-
-  // pairs (i < j) of flying drones within comms range at the frame on screen, by a cell list
-  // over x-y (distances in all axes; minimum image in the periodic box)
-  function eachPair(run, cur, visit) {
-    const N = run.N, D = run.D, r = run.comms_range, r2 = r * r, P = run.period;
-    const live = [];
-    for (let i = 0; i < N; i++) if (run.curStatus[i] === 0) live.push(i);
-    let lox = Infinity, loy = Infinity, hix = -Infinity, hiy = -Infinity;
-    for (const i of live) {
-      lox = Math.min(lox, cur[i * D]); hix = Math.max(hix, cur[i * D]);
-      loy = Math.min(loy, cur[i * D + 1]); hiy = Math.max(hiy, cur[i * D + 1]);
-    }
-    let cell = r, nx = Math.floor((hix - lox) / cell) + 1, ny = Math.floor((hiy - loy) / cell) + 1;
-    if (P > 0) { lox = loy = -P / 2; nx = ny = Math.max(1, Math.floor(P / r)); cell = P / nx; }
-    while (P === 0 && nx * ny > 4 * live.length + 1024) { cell *= 2; nx = Math.floor((hix - lox) / cell) + 1; ny = Math.floor((hiy - loy) / cell) + 1; }
-    const ncell = nx * ny, start = new Int32Array(ncell + 1), cellOf = new Int32Array(live.length);
-    const wrap = (g, n) => ((g % n) + n) % n;
-    live.forEach((i, q) => {
-      let gx = Math.floor((cur[i * D] - lox) / cell), gy = Math.floor((cur[i * D + 1] - loy) / cell);
-      gx = P > 0 ? wrap(gx, nx) : Math.min(gx, nx - 1); gy = P > 0 ? wrap(gy, ny) : Math.min(gy, ny - 1);
-      cellOf[q] = gx * ny + gy;
-      start[cellOf[q] + 1]++;
-    });
-    for (let c = 0; c < ncell; c++) start[c + 1] += start[c];
-    const fillAt = start.slice(0, ncell), order = new Int32Array(live.length);
-    live.forEach((i, q) => { order[fillAt[cellOf[q]]++] = i; });
-    const seen = new Set();
-    for (let q = 0; q < live.length; q++) {
-      const i = live[q], gx = Math.floor(cellOf[q] / ny), gy = cellOf[q] % ny;
-      seen.clear();
-      for (let dx = -1; dx <= 1; dx++) {
-        for (let dy = -1; dy <= 1; dy++) {
-          let cx = gx + dx, cy = gy + dy;
-          if (P > 0) { cx = wrap(cx, nx); cy = wrap(cy, ny); } else if (cx < 0 || cy < 0 || cx >= nx || cy >= ny) continue;
-          const c = cx * ny + cy;
-          if (seen.has(c)) continue;
-          seen.add(c);
-          for (let t = start[c]; t < start[c + 1]; t++) {
-            const j = order[t];
-            if (j <= i) continue;
-            let d2 = 0;
-            for (let a = 0; a < D; a++) {
-              let d = cur[j * D + a] - cur[i * D + a];
-              if (P > 0 && a < 2) d -= P * Math.round(d / P);
-              d2 += d * d;
-            }
-            if (d2 <= r2) visit(i, j);
-          }
-        }
-      }
-    }
-  }
-
-  // positions (N * D) at the record nearest to the time shown
-  function nearestRecord(run) {
-    const ND = run.N * run.D;
-    return run.pos.subarray(run.kNear * ND, (run.kNear + 1) * ND);
-  }
-
-  // the pairs (i, j) of flying drones within range at the nearest record, kept until it changes
-  function pairsNow(run) {
-    if (run.pairsK !== run.kNear) {
-      const list = [];
-      eachPair(run, nearestRecord(run), (i, j) => { list.push(i, j); });
-      run.pairs = Int32Array.from(list);
-      run.pairsK = run.kNear;
-    }
-    return run.pairs;
-  }
-
-  const LINK_RGB = [31, 119, 180], LINK_ALPHA = 0.35;
-
-  function drawLinks(run, p, ctx, X, Y) {
-    const D = run.D, cur = run.cur, [ax, ay] = p.ax, P = run.period, pairs = pairsNow(run);
-    const seg = new Float32Array(pairs.length * 2);
-    for (let q = 0; q < pairs.length; q += 2) {
-      const i = pairs[q], j = pairs[q + 1], x = cur[i * D + ax], y = cur[i * D + ay];
-      let dx = cur[j * D + ax] - x, dy = cur[j * D + ay] - y;
-      if (P > 0) { dx -= P * Math.round(dx / P); if (ay < 2) dy -= P * Math.round(dy / P); }
-      seg[2 * q] = X(x); seg[2 * q + 1] = Y(y); seg[2 * q + 2] = X(x + dx); seg[2 * q + 3] = Y(y + dy);
-    }
-    if (usesRaster(run)) { rasterLines(p, ctx, seg); return; }
-    ctx.strokeStyle = "rgba(" + LINK_RGB.join(",") + "," + LINK_ALPHA + ")";
-    ctx.lineWidth = 1;
-    ctx.beginPath();
-    for (let t = 0; t < seg.length; t += 4) {
-      ctx.moveTo(seg[t], seg[t + 1]);
-      ctx.lineTo(seg[t + 2], seg[t + 3]);
-      if ((t / 4) % (4 * CHUNK) === 4 * CHUNK - 1) { ctx.stroke(); ctx.beginPath(); }
-    }
-    ctx.stroke();
-  }
-
-  // segments (x0, y0, x1, y1 in CSS px) blended straight into the canvas pixels, one pixel wide
-  function rasterLines(p, ctx, seg) {
-    const W = p.canvas.width, H = p.canvas.height, img = ctx.getImageData(0, 0, W, H), d = img.data;
-    const k = 1 - LINK_ALPHA, r = LINK_RGB[0] * LINK_ALPHA, g = LINK_RGB[1] * LINK_ALPHA, b = LINK_RGB[2] * LINK_ALPHA;
-    for (let s = 0; s < seg.length; s += 4) {
-      const x0 = seg[s] * dpr, y0 = seg[s + 1] * dpr, x1 = seg[s + 2] * dpr, y1 = seg[s + 3] * dpr;
-      if (Math.max(x0, x1) < 0 || Math.min(x0, x1) >= W || Math.max(y0, y1) < 0 || Math.min(y0, y1) >= H) continue;
-      const n = Math.max(1, Math.ceil(Math.max(Math.abs(x1 - x0), Math.abs(y1 - y0))));
-      const sx = (x1 - x0) / n, sy = (y1 - y0) / n;
-      let x = x0, y = y0;
-      for (let t = 0; t <= n; t++, x += sx, y += sy) {
-        if (x < 0 || y < 0 || x >= W || y >= H) continue;
-        const o = ((y | 0) * W + (x | 0)) * 4;
-        d[o] = d[o] * k + r; d[o + 1] = d[o + 1] * k + g; d[o + 2] = d[o + 2] * k + b;
-      }
-    }
-    ctx.putImageData(img, 0, 0);
-  }
-
-  function usesRaster(run) {
-    return state.raster === "auto" ? run.N > RASTER_FROM : state.raster === "on";
-  }
-
-  // arrow of a drone at screen (x, y) heading (ux, uy) (unit), size s px: tip, then the base
-  function arrow(x, y, ux, uy, s) {
-    return [x + s * ux, y + s * uy, x - 0.6 * s * ux - 0.5 * s * uy, y - 0.6 * s * uy + 0.5 * s * ux,
-      x - 0.6 * s * ux + 0.5 * s * uy, y - 0.6 * s * uy - 0.5 * s * ux];
-  }
-
-  // CSS colour -> 32-bit pixel as the canvas stores it (RGBA bytes, little-endian)
-  const pixelCache = new Map();
-  const probe = document.createElement("canvas").getContext("2d", { willReadFrequently: true });
-  function pixelOf(css) {
-    if (!pixelCache.has(css)) {
-      probe.clearRect(0, 0, 1, 1);
-      probe.fillStyle = css;
-      probe.fillRect(0, 0, 1, 1);
-      const d = probe.getImageData(0, 0, 1, 1).data;
-      pixelCache.set(css, (255 << 24 | d[2] << 16 | d[1] << 8 | d[0]) >>> 0);
-    }
-    return pixelCache.get(css);
-  }
-
-  // the arrows written straight into the canvas pixels (no anti-aliasing): for many drones,
-  // where Canvas 2D paths cost far more than the pixels they cover
-  function rasterArrows(p, ctx, list, cols) {
-    const W = p.canvas.width, H = p.canvas.height, img = ctx.getImageData(0, 0, W, H);
-    const buf = new Uint32Array(img.data.buffer);
-    for (const [b, tri] of list) {
-      const c = pixelOf(cols[b]);
-      for (let t = 0; t < tri.length; t += 6) {
-        const ax = tri[t] * dpr, ay = tri[t + 1] * dpr, bx = tri[t + 2] * dpr, by = tri[t + 3] * dpr;
-        const cx = tri[t + 4] * dpr, cy = tri[t + 5] * dpr;
-        const area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
-        if (area === 0) continue;
-        const sg = area > 0 ? 1 : -1;
-        // edge functions e(x, y) = A x + B y + C, >= 0 inside, at pixel centres
-        const A0 = sg * (ay - by), B0 = sg * (bx - ax), C0 = sg * (ax * by - ay * bx);
-        const A1 = sg * (by - cy), B1 = sg * (cx - bx), C1 = sg * (bx * cy - by * cx);
-        const A2 = sg * (cy - ay), B2 = sg * (ax - cx), C2 = sg * (cx * ay - cy * ax);
-        const x0 = Math.max(0, Math.floor(Math.min(ax, bx, cx))), x1 = Math.min(W - 1, Math.ceil(Math.max(ax, bx, cx)));
-        const y0 = Math.max(0, Math.floor(Math.min(ay, by, cy))), y1 = Math.min(H - 1, Math.ceil(Math.max(ay, by, cy)));
-        for (let py = y0; py <= y1; py++) {
-          const qy = py + 0.5, qx = x0 + 0.5, row = py * W;
-          let e0 = A0 * qx + B0 * qy + C0, e1 = A1 * qx + B1 * qy + C1, e2 = A2 * qx + B2 * qy + C2;
-          for (let px = x0; px <= x1; px++) {
-            if (e0 >= 0 && e1 >= 0 && e2 >= 0) buf[row + px] = c;
-            e0 += A0; e1 += A1; e2 += A2;
-          }
-        }
-      }
-    }
-    ctx.putImageData(img, 0, 0);
-  }
-
-  const CHUNK = 16; // sub-paths per fill or stroke: long paths cost more than in proportion
-
-  function drawDrones(run, p, ctx, X, Y) {
-    const N = run.N, D = run.D, [ax, ay] = p.ax, cols = palette();
-    const size = N > 3000 ? 5 : N > 500 ? 7 : 9;
-    const raster = usesRaster(run);
-    colourIndices(run);
-    // drones sorted into their colour buckets: one colour at a time
-    const counts = new Int32Array(cols.length + 1);
-    for (let i = 0; i < N; i++) if (run.curStatus[i] === 0) counts[run.colour[i] + 1]++;
-    for (let b = 0; b < cols.length; b++) counts[b + 1] += counts[b];
-    const order = new Int32Array(counts[cols.length]), at = counts.slice(0, cols.length);
-    for (let i = 0; i < N; i++) if (run.curStatus[i] === 0) order[at[run.colour[i]]++] = i;
-    const list = [];
-    for (let b = 0; b < cols.length; b++) {
-      if (counts[b + 1] === counts[b]) continue;
-      const tri = new Float32Array(6 * (counts[b + 1] - counts[b]));
-      for (let t = counts[b], o = 0; t < counts[b + 1]; t++, o += 6) {
-        const i = order[t], x = X(run.cur[i * D + ax]), y = Y(run.cur[i * D + ay]);
-        const ux = run.curVel[i * D + ax], uy = -run.curVel[i * D + ay], n = Math.hypot(ux, uy);
-        // no heading in this plane: a small upward arrow keeps the drone visible
-        tri.set(n < 1e-9 ? arrow(x, y, 0, -1, size * 0.7) : arrow(x, y, ux / n, uy / n, size), o);
-      }
-      list.push([b, tri]);
-    }
-    if (raster) rasterArrows(p, ctx, list, cols);
-    else {
-      for (const [b, tri] of list) {
-        ctx.fillStyle = cols[b];
-        ctx.beginPath();
-        for (let t = 0; t < tri.length; t += 6) {
-          ctx.moveTo(tri[t], tri[t + 1]);
-          ctx.lineTo(tri[t + 2], tri[t + 3]);
-          ctx.lineTo(tri[t + 4], tri[t + 5]);
-          ctx.closePath();
-          if ((t / 6) % CHUNK === CHUNK - 1) { ctx.fill(); ctx.beginPath(); }
-        }
-        ctx.fill();
-      }
-    }
-    // drones that left the flock: crosses coloured by why
-    ctx.lineWidth = 1.6;
-    const q = size * 0.5;
-    for (let s = 1; s < 4; s++) {
-      ctx.strokeStyle = STATUS_COLOURS[s];
-      ctx.beginPath();
-      let n = 0;
-      for (let i = 0; i < N; i++) {
-        if (run.curStatus[i] !== s) continue;
-        const x = X(run.cur[i * D + ax]), y = Y(run.cur[i * D + ay]);
-        ctx.moveTo(x - q, y - q); ctx.lineTo(x + q, y + q);
-        ctx.moveTo(x - q, y + q); ctx.lineTo(x + q, y - q);
-        if (++n % CHUNK === 0) { ctx.stroke(); ctx.beginPath(); }
-      }
-      ctx.stroke();
-    }
-    if (state.hover && state.hover.run === run.index) {
-      const i = state.hover.agent;
-      ctx.strokeStyle = "#000";
-      ctx.lineWidth = 1.5;
-      ctx.beginPath();
-      ctx.arc(X(run.cur[i * D + ax]), Y(run.cur[i * D + ay]), size + 4, 0, 2 * Math.PI);
-      ctx.stroke();
-    }
-  }
-
-  function drawPanel(run, p) {
-    const ctx = p.ctx;
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    ctx.fillStyle = BG;
-    ctx.fillRect(0, 0, p.w, p.h);
-    const [X, Y] = toScreen(run, p);
-    drawEnvironment(run, p, ctx, X, Y);
-    drawMission(run, p, ctx, X, Y);
-    drawTrails(run, p, ctx, X, Y);
-    if (state.links) drawLinks(run, p, ctx, X, Y);
-    drawDrones(run, p, ctx, X, Y);
-    ctx.fillStyle = "#333";
-    ctx.font = "12px system-ui, sans-serif";
-    const label = run.D === 3 ? (p.name === "top" ? "top (x\u2013y)" : "side (x\u2013z)") : "x\u2013y";
-    ctx.fillText(label + "   t = " + state.t.toFixed(1) + " s (record " + run.k + ")", 8, 16);
-    scaleBar(run, p, ctx);
-  }
-
-  function scaleBar(run, p, ctx) {
-    const s = run.camera.scale, want = 100 / s;
-    const mag = 10 ** Math.floor(Math.log10(want)), len = [1, 2, 5, 10].map((m) => m * mag).find((v) => v >= want);
-    const x = 10, y = p.h - 12;
-    ctx.strokeStyle = "#333";
-    ctx.lineWidth = 2;
-    ctx.beginPath(); ctx.moveTo(x, y); ctx.lineTo(x + len * s, y); ctx.stroke();
-    ctx.fillText(len + " m", x + len * s + 6, y + 4);
-  }
-
-  // ---- time series -------------------------------------------------------------------------------
-  function seriesKeys() {
-    const keys = [];
-    for (const run of runs) for (const s of run.series) if (!keys.includes(s.key)) keys.push(s.key);
-    return keys;
-  }
+  // ---- time series ------------------------------------------------------------------------------------
+  const aside = document.getElementById("side");
+  const seriesCanvas = document.getElementById("series");
+  const SERIES_LEFT = 46, SERIES_RIGHT = 10, SERIES_TOP = 17, SERIES_BOTTOM = 6, AXIS_H = 18;
+  const seriesKeys = [];
+  for (const run of runs) for (const s of run.series) if (!seriesKeys.includes(s.key)) seriesKeys.push(s.key);
+  let seriesRows = [];
   let seriesImage = null;
-  const tx = (t, w) => SERIES_LEFT + (t - tMin) / tSpan * (w - SERIES_LEFT - SERIES_RIGHT);
 
-  function drawSeriesBackground() {
-    const keys = seriesKeys(), w = seriesCanvas.cssW, h = seriesCanvas.cssH;
-    seriesCanvas.parentElement.hidden = !keys.length;
-    if (!keys.length) return;
-    const img = document.createElement("canvas");
-    img.width = seriesCanvas.width; img.height = seriesCanvas.height;
-    const ctx = img.getContext("2d");
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    ctx.fillStyle = BG; ctx.fillRect(0, 0, w, h);
-    ctx.font = "12px system-ui, sans-serif";
-    keys.forEach((key, row) => {
-      const y0 = row * SERIES_ROW + 4, y1 = y0 + SERIES_ROW - 10;
+  // one row per series: its range, ticks and number format (the same for every number shown)
+  function seriesMeta() {
+    return seriesKeys.map((key) => {
       let lo = Infinity, hi = -Infinity, meta = null;
       for (const run of runs) {
         const s = run.series.find((q) => q.key === key);
         if (!s) continue;
-        meta = s;
+        meta = meta || s;
         for (const v of s.values) if (v !== null) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
       }
+      const fixed = meta.range || [null, null], integer = !!meta.integer;
       if (!isFinite(lo)) { lo = 0; hi = 1; }
-      if (hi - lo < 1e-12) { lo -= 0.5; hi += 0.5; }
-      const Y = (v) => y1 - (v - lo) / (hi - lo) * (y1 - y0);
-      ctx.strokeStyle = "#e4e4e4"; ctx.lineWidth = 1;
-      ctx.strokeRect(SERIES_LEFT, y0, w - SERIES_LEFT - SERIES_RIGHT, y1 - y0);
-      ctx.fillStyle = "#333";
-      ctx.fillText(meta.label + (meta.units ? " (" + meta.units + ")" : ""), 8, y0 + 13);
-      ctx.fillStyle = "#888";
-      ctx.textAlign = "right";
-      ctx.fillText(fmt(hi), SERIES_LEFT - 4, y0 + 10);
-      ctx.fillText(fmt(lo), SERIES_LEFT - 4, y1);
-      ctx.textAlign = "left";
+      if (fixed[0] !== null && fixed[0] !== undefined) lo = Math.min(lo, fixed[0]);
+      if (fixed[1] !== null && fixed[1] !== undefined) hi = Math.max(hi, fixed[1]);
+      if (hi - lo < 1e-12) { lo = Math.min(lo, 0); hi = Math.max(hi, 0); if (hi - lo < 1e-12) hi = lo + 1; }
+      const step = niceStep(hi - lo, 3);
+      const free = (v) => v === null || v === undefined;
+      if (free(fixed[1])) hi = Math.ceil(hi / step - 1e-9) * step;
+      if (free(fixed[0])) lo = Math.floor(lo / step + 1e-9) * step;
+      const ticks = [];
+      for (let v = Math.ceil(lo / step - 1e-9) * step; v <= hi + step * 1e-6; v += step) ticks.push(v);
+      const d = integer ? 0 : decimals(step) + 1;
+      const format = (v) => v === null || !isFinite(v) ? "\u2013" : Math.abs(v) >= 1e4 ? Math.round(v).toLocaleString("en") : v.toFixed(d);
+      return { key, meta, lo, hi, step, ticks, format, tickFormat: (v) => integer || decimals(step) === 0 ? tickText(v, step) : v.toFixed(decimals(step)) };
+    });
+  }
+  const seriesInfo = seriesMeta();
+
+  function layoutSeries() {
+    const panel = seriesCanvas.parentElement;
+    const w = Math.max(200, panel.clientWidth), h = Math.max(120, panel.clientHeight);
+    seriesCanvas.style.width = w + "px"; seriesCanvas.style.height = h + "px";
+    seriesCanvas.width = Math.round(w * dpr); seriesCanvas.height = Math.round(h * dpr);
+    seriesCanvas.cssW = w; seriesCanvas.cssH = h;
+    const rowH = seriesKeys.length ? (h - AXIS_H) / seriesKeys.length : 0;
+    seriesRows = seriesInfo.map((s, r) => Object.assign({}, s, { y0: r * rowH + SERIES_TOP, y1: (r + 1) * rowH - SERIES_BOTTOM }));
+    drawSeriesBackground();
+  }
+  const sx0 = () => SERIES_LEFT, sx1 = () => seriesCanvas.cssW - SERIES_RIGHT;
+  const tx = (t) => sx0() + (t - tMin) / tSpan * (sx1() - sx0());
+  const timeStep = () => niceStep(tSpan, Math.max(2, Math.floor((sx1() - sx0()) / 70)));
+
+  function drawSeriesBackground() {
+    if (!seriesKeys.length) { seriesCanvas.parentElement.hidden = true; return; }
+    const w = seriesCanvas.cssW, h = seriesCanvas.cssH, img = document.createElement("canvas");
+    img.width = seriesCanvas.width; img.height = seriesCanvas.height;
+    const ctx = img.getContext("2d");
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, w, h);
+    ctx.font = "11px system-ui, sans-serif";
+    ctx.textBaseline = "middle";
+    const ts = timeStep(), tticks = [];
+    for (let t = Math.ceil(tMin / ts - 1e-9) * ts; t <= tMax + ts * 1e-6; t += ts) tticks.push(t);
+    for (const row of seriesRows) {
+      const Y = (v) => row.y1 - (v - row.lo) / (row.hi - row.lo) * (row.y1 - row.y0);
+      row.Y = Y;
+      ctx.strokeStyle = "#eee"; ctx.lineWidth = 1;
+      ctx.beginPath();
+      for (const t of tticks) { ctx.moveTo(Math.round(tx(t)) + 0.5, row.y0); ctx.lineTo(Math.round(tx(t)) + 0.5, row.y1); }
+      for (const v of row.ticks) { ctx.moveTo(sx0(), Math.round(Y(v)) + 0.5); ctx.lineTo(sx1(), Math.round(Y(v)) + 0.5); }
+      ctx.stroke();
+      ctx.strokeStyle = "#ccc"; ctx.strokeRect(sx0() + 0.5, row.y0 + 0.5, sx1() - sx0(), row.y1 - row.y0);
+      ctx.fillStyle = "#888"; ctx.textAlign = "right";
+      for (const v of row.ticks) ctx.fillText(row.tickFormat(v), sx0() - 4, Y(v));
+      ctx.fillStyle = "#333"; ctx.textAlign = "left";
+      ctx.font = "600 11px system-ui, sans-serif";
+      ctx.fillText(row.meta.label + (row.meta.units ? " (" + row.meta.units + ")" : ""), sx0(), row.y0 - 8);
+      ctx.font = "11px system-ui, sans-serif";
       for (const run of runs) {
-        const s = run.series.find((q) => q.key === key);
+        const s = run.series.find((q) => q.key === row.key);
         if (!s) continue;
         ctx.strokeStyle = RUN_COLOURS[run.index]; ctx.lineWidth = 1.3;
         ctx.beginPath();
         let pen = false;
         s.values.forEach((v, k) => {
           if (v === null) { pen = false; return; }
-          const x = tx(run.time[k], w), y = Y(v);
-          if (pen) ctx.lineTo(x, y); else ctx.moveTo(x, y);
+          const x = tx(run.time[k]), y = Y(v);
+          if (s.interval && k > 0) { // a value over the interval that ends at this record
+            const x0 = tx(run.time[k - 1]);
+            if (pen) ctx.lineTo(x0, y); else ctx.moveTo(x0, y);
+            ctx.lineTo(x, y);
+          } else if (pen) ctx.lineTo(x, y); else ctx.moveTo(x, y);
           pen = true;
         });
         ctx.stroke();
+        if (run.end < tMax - 1e-9) { // a run that ended earlier
+          ctx.setLineDash([3, 3]); ctx.strokeStyle = RUN_COLOURS[run.index];
+          ctx.beginPath(); ctx.moveTo(tx(run.end) + 0.5, row.y0); ctx.lineTo(tx(run.end) + 0.5, row.y1); ctx.stroke();
+          ctx.setLineDash([]);
+        }
       }
-    });
-    ctx.fillStyle = "#888";
-    ctx.fillText(fmt(tMin) + " s", SERIES_LEFT, h - 6);
-    ctx.fillText(fmt(tMax) + " s", w - SERIES_RIGHT - 40, h - 6);
+    }
+    ctx.fillStyle = "#666"; ctx.textAlign = "center";
+    const yAxis = h - AXIS_H / 2;
+    seriesTimeTicks = tticks.map((t) => ({ value: t, text: tickText(t, ts) + (t === tticks[tticks.length - 1] ? "" : ""), px: tx(t) }));
+    for (const t of seriesTimeTicks) ctx.fillText(t.text, t.px, yAxis);
+    ctx.textAlign = "right";
+    ctx.fillText("t (s)", sx0() - 4, yAxis);
     seriesImage = img;
   }
+  let seriesTimeTicks = [];
 
-  function fmt(v) {
-    if (v === null || !isFinite(v)) return "\u2013";
-    const a = Math.abs(v);
-    return a !== 0 && (a < 1e-2 || a >= 1e5) ? v.toExponential(2) : (+v.toPrecision(4)).toString();
+  // the value of a series at time t: a snapshot series at the record shown, an interval one
+  // over the interval that contains t (the first interval at the first record)
+  function seriesValue(run, s, t) {
+    if (!s.interval) return [s.values[run.kNear], null];
+    const time = run.time;
+    let k = 1;
+    while (k < run.T - 1 && time[k] < t - 1e-9) k++;
+    if (t > run.end + 1e-9 || run.T < 2) return [null, null];
+    return [s.values[k], [time[k - 1], time[k]]];
   }
 
   function drawSeries() {
-    if (!seriesImage || !seriesCanvas.width || !seriesCanvas.height) return;
-    const ctx = seriesCanvas.getContext("2d"), w = seriesCanvas.cssW, h = seriesCanvas.cssH;
+    if (!seriesImage || !seriesCanvas.width) return;
+    const ctx = seriesCanvas.getContext("2d"), h = seriesCanvas.cssH;
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.drawImage(seriesImage, 0, 0);
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    const x = tx(state.t, w);
+    const x = tx(state.t);
     ctx.strokeStyle = "#000"; ctx.lineWidth = 1;
-    ctx.beginPath(); ctx.moveTo(x, 0); ctx.lineTo(x, h - 18); ctx.stroke();
-    ctx.font = "11px system-ui, sans-serif";
-    seriesKeys().forEach((key, row) => {
-      const y = row * SERIES_ROW + 30;
-      runs.forEach((run, q) => {
-        const s = run.series.find((z) => z.key === key);
-        if (!s) return;
+    ctx.beginPath(); ctx.moveTo(x, SERIES_TOP - 4); ctx.lineTo(x, h - AXIS_H); ctx.stroke();
+    ctx.font = "11px system-ui, sans-serif"; ctx.textBaseline = "middle";
+    for (const row of seriesRows) {
+      let right = sx1();
+      ctx.textAlign = "right";
+      for (const run of runs.slice().reverse()) {
+        const s = run.series.find((q) => q.key === row.key);
+        if (!s) continue;
+        const [v, span] = seriesValue(run, s, state.t);
+        let text = row.format(v);
+        if (span) text += " over " + span[0].toFixed(span[0] % 1 ? 1 : 0) + "\u2013" + span[1].toFixed(span[1] % 1 ? 1 : 0) + " s";
+        ctx.font = "600 11px system-ui, sans-serif";
         ctx.fillStyle = RUN_COLOURS[run.index];
-        ctx.fillText(fmt(s.values[run.kNear]), 8 + 52 * q, y + 10);
-      });
-    });
+        ctx.fillText(text, right, row.y0 - 8);
+        right -= ctx.measureText(text).width + 10;
+        if (v !== null && isFinite(v)) {
+          ctx.beginPath(); ctx.arc(x, row.Y(Math.min(row.hi, Math.max(row.lo, v))), 2.5, 0, 2 * Math.PI); ctx.fill();
+        }
+      }
+    }
+    // the cursor's time in the time axis
+    const text = "t = " + state.t.toFixed(1) + " s", tw = ctx.measureText(text).width + 10;
+    const bx = Math.min(Math.max(x - tw / 2, 0), seriesCanvas.cssW - tw);
+    ctx.fillStyle = "#222"; ctx.fillRect(bx, h - AXIS_H + 1, tw, AXIS_H - 2);
+    ctx.fillStyle = "#fff"; ctx.textAlign = "center"; ctx.font = "600 11px system-ui, sans-serif";
+    ctx.fillText(text, bx + tw / 2, h - AXIS_H / 2);
   }
 
   function tAt(event) {
-    const rect = seriesCanvas.getBoundingClientRect(), w = seriesCanvas.cssW;
-    const x = event.clientX - rect.left;
-    return tMin + (x - SERIES_LEFT) / (w - SERIES_LEFT - SERIES_RIGHT) * tSpan;
+    const rect = seriesCanvas.getBoundingClientRect();
+    return tMin + (event.clientX - rect.left - sx0()) / (sx1() - sx0()) * tSpan;
   }
 
-  // ---- the render loop ---------------------------------------------------------------------------
+  // ---- the render loop -----------------------------------------------------------------------------
   const slider = document.getElementById("slider");
   const clock = document.getElementById("clock");
   const playButton = document.getElementById("play");
+  const live = document.getElementById("legend-now");
 
   function render() {
     const start = performance.now();
     for (const run of runs) {
       fillFrame(run, state.t);
-      if (state.follow) {
-        const c = centroid(run);
-        if (c) run.camera.c = c;
-      }
       for (const p of run.panels) drawPanel(run, p);
     }
     drawSeries();
     slider.value = state.t;
     clock.textContent = "t = " + state.t.toFixed(1) + " s / " + tMax.toFixed(0) + " s";
+    legendNow();
     state.renders++;
     state.drawMs.push(performance.now() - start);
     if (state.drawMs.length > 600) state.drawMs.shift();
@@ -785,34 +1237,49 @@
   function stepRecord(direction) {
     const times = [...new Set(runs.flatMap((r) => r.time))].sort((a, b) => a - b);
     const eps = 1e-9 * Math.max(1, Math.abs(state.t));
-    const next = direction > 0 ? times.find((v) => v > state.t + eps)
-      : [...times].reverse().find((v) => v < state.t - eps);
+    const next = direction > 0 ? times.find((v) => v > state.t + eps) : [...times].reverse().find((v) => v < state.t - eps);
     if (next !== undefined) setTime(next);
   }
 
-  // ---- pointer: zoom, pan, hover ------------------------------------------------------------------
+  // ---- pointer: zoom, pan, orbit, hover -------------------------------------------------------------
   function attachPointer(run, p) {
-    const c = p.canvas;
+    const c = p.overlay;
     let drag = null;
     c.addEventListener("wheel", (e) => {
       e.preventDefault();
+      if (!p.cam) return;
       const rect = c.getBoundingClientRect(), mx = e.clientX - rect.left, my = e.clientY - rect.top;
-      const cam = run.camera, s = cam.scale, [ax, ay] = p.ax;
-      const wx = cam.c[ax] + (mx - p.w / 2) / s, wy = cam.c[ay] - (my - p.h / 2) / s;
-      cam.scale = s * Math.exp(-e.deltaY * 0.0015);
-      cam.c[ax] = wx - (mx - p.w / 2) / cam.scale;
-      cam.c[ay] = wy + (my - p.h / 2) / cam.scale;
+      const k = Math.exp(-e.deltaY * 0.0015);
+      if (p.kind === "ortho") {
+        const cam = p.cam, s = cam.scale, [u, v] = p.ax;
+        const wu = cam.c[u] + (mx - p.w / 2) / s, wv = cam.c[v] - (my - p.h / 2) / s;
+        cam.scale = s * k;
+        cam.c[u] = wu - (mx - p.w / 2) / cam.scale;
+        cam.c[v] = wv + (my - p.h / 2) / cam.scale;
+      } else p.cam.dist /= k;
       state.dirty = true;
     }, { passive: false });
-    c.addEventListener("mousedown", (e) => { drag = [e.clientX, e.clientY]; c.classList.add("dragging"); });
+    c.addEventListener("mousedown", (e) => { drag = { x: e.clientX, y: e.clientY, pan: e.shiftKey || e.button !== 0 || p.kind === "ortho" }; c.classList.add("dragging"); e.preventDefault(); });
+    c.addEventListener("contextmenu", (e) => e.preventDefault());
     window.addEventListener("mouseup", () => { drag = null; c.classList.remove("dragging"); });
     c.addEventListener("mousemove", (e) => {
-      if (drag) {
-        const cam = run.camera, [ax, ay] = p.ax;
-        cam.c[ax] -= (e.clientX - drag[0]) / cam.scale;
-        cam.c[ay] += (e.clientY - drag[1]) / cam.scale;
-        drag = [e.clientX, e.clientY];
-        document.getElementById("follow").checked = state.follow = false;
+      if (drag && p.cam) {
+        const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
+        drag.x = e.clientX; drag.y = e.clientY;
+        if (p.kind === "ortho") {
+          const [u, v] = p.ax;
+          p.cam.c[u] -= dx / p.cam.scale; p.cam.c[v] += dy / p.cam.scale;
+          document.getElementById("follow").checked = state.follow = false;
+        } else if (drag.pan) {
+          const cam = p.cam, k = 2 * cam.dist * Math.tan(cam.fov / 2) / p.h;
+          const right = [-Math.sin(cam.yaw), Math.cos(cam.yaw), 0];
+          const up = [-Math.sin(cam.pitch) * Math.cos(cam.yaw), -Math.sin(cam.pitch) * Math.sin(cam.yaw), Math.cos(cam.pitch)];
+          for (let a = 0; a < 3; a++) cam.target[a] += (-dx * right[a] + dy * up[a]) * k;
+          document.getElementById("follow").checked = state.follow = false;
+        } else {
+          p.cam.yaw -= dx * 0.008;
+          p.cam.pitch = Math.min(1.55, Math.max(-0.2, p.cam.pitch + dy * 0.008));
+        }
         state.dirty = true;
         return;
       }
@@ -822,13 +1289,14 @@
   }
 
   function neighbours(run, i) {
-    const N = run.N, D = run.D, cur = nearestRecord(run), r2 = run.comms_range ** 2, P = run.period;
+    const N = run.N, pos = record(run, run.kNear).pos, r2 = run.comms_range ** 2, P = run.period;
+    const status = run.status.subarray(run.kNear * N, (run.kNear + 1) * N);
     let n = 0;
     for (let j = 0; j < N; j++) {
-      if (j === i || run.curStatus[j] !== 0) continue;
+      if (j === i || status[j] !== 0) continue;
       let d2 = 0;
-      for (let a = 0; a < D; a++) {
-        let d = cur[j * D + a] - cur[i * D + a];
+      for (let a = 0; a < 3; a++) {
+        let d = pos[3 * j + a] - pos[3 * i + a];
         if (P > 0 && a < 2) d -= P * Math.round(d / P);
         d2 += d * d;
       }
@@ -838,11 +1306,10 @@
   }
 
   function hover(run, p, e) {
-    const rect = p.canvas.getBoundingClientRect(), mx = e.clientX - rect.left, my = e.clientY - rect.top;
-    const [X, Y] = toScreen(run, p), D = run.D, [ax, ay] = p.ax;
+    const rect = p.overlay.getBoundingClientRect(), mx = e.clientX - rect.left, my = e.clientY - rect.top;
     let best = -1, bestD = 100; // px^2
     for (let i = 0; i < run.N; i++) {
-      const d = (X(run.cur[i * D + ax]) - mx) ** 2 + (Y(run.cur[i * D + ay]) - my) ** 2;
+      const d = (p.sx[i] - mx) ** 2 + (p.sy[i] - my) ** 2;
       if (d < bestD) { bestD = d; best = i; }
     }
     if (best < 0) {
@@ -850,14 +1317,15 @@
       if (state.hover) { state.hover = null; state.dirty = true; }
       return;
     }
-    let v = 0;
-    for (let a = 0; a < D; a++) v += run.curVel[best * D + a] ** 2;
-    const lines = ["drone " + best, "speed " + Math.sqrt(v).toFixed(2) + " m/s",
-      neighbours(run, best) + " neighbours within " + run.comms_range + " m",
-      STATUS_NAMES[run.curStatus[best]]];
-    const c = run.cluster[run.kNear * run.N + best];
-    if (c !== NO_CLUSTER) lines.push("cluster " + c);
-    if (run.battery) lines.push("battery " + Math.round(run.battery[run.kNear * run.N + best] / 2.55) + " %");
+    const v = Math.hypot(run.curVel[3 * best], run.curVel[3 * best + 1], run.curVel[3 * best + 2]);
+    const lines = ["drone " + best, "speed " + v.toFixed(2) + " m/s",
+      neighbours(run, best) + " neighbours within " + run.comms_range + " m", STATUS_NAMES[run.curStatus[best]]];
+    if (run.links && run.linkCounts) lines.push("heard " + run.linkCounts[run.kNear * run.N + best] + " at the last refresh");
+    if (state.colorBy === "cluster" || run.clusterGiven) {
+      const c = clustersAt(run, run.kNear).labels[best];
+      if (c !== NO_CLUSTER) lines.push("cluster " + c);
+    }
+    if (run.battery) lines.push("battery " + Math.round(100 * run.battery[run.kNear * run.N + best] * run.batteryScale) + " %");
     if (run.faulty[best]) lines.push("faulty (from " + run.faults.start + " s)");
     tooltip.textContent = lines.join("\n");
     tooltip.style.left = e.clientX + 14 + "px";
@@ -867,28 +1335,82 @@
     state.dirty = true;
   }
 
-  // ---- controls -----------------------------------------------------------------------------------
+  // ---- legend, controls, side panel ---------------------------------------------------------------------
+  const sw = (c, t) => '<span><span class="swatch" style="background:' + c + '"></span>' + esc(t) + "</span>";
+  const cross = (c, t) => '<span><span class="cross" style="color:' + c + '">\u00d7</span>' + esc(t) + "</span>";
+  const grad = (stops, a, b) => "<span>" + esc(a) + '<span class="ramp" style="background:linear-gradient(90deg,' +
+    stops.map((c) => css(c)).join(",") + ')"></span>' + esc(b) + "</span>";
+
   function legend() {
-    const box = document.getElementById("legend"), mode = state.colorBy;
-    const sw = (c, t) => '<span><span class="swatch" style="background:' + c + '"></span>' + esc(t) + "</span>";
-    const grad = (cols, a, b) => "<span>" + esc(a) + '<span class="ramp" style="background:linear-gradient(90deg,' +
-      cols.join(",") + ')"></span>' + esc(b) + "</span>";
+    const box = document.getElementById("legend-static"), mode = state.colorBy;
     let html = "";
-    if (mode === "speed") html = grad(VIRIDIS, "speed 0", fmt(Math.max(...runs.map((r) => r.speed_max))) + " m/s");
+    if (mode === "speed") html = grad(VIRIDIS, "speed 0", tickText(Math.max(...runs.map((r) => r.speed_max)), 0.01) + " m/s");
     else if (mode === "battery") {
       html = runs.some((r) => r.battery) ? grad(RDYLGN, "battery empty", "full") : "<span>no battery recorded (vehicle.power_model = none)</span>";
-    } else if (mode === "cluster") html = "<span>clusters within comms range, in order of their lowest drone id (10 colours, repeating)</span>" + sw("#b0b0b0", "inactive");
-    else if (mode === "status") html = STATUS_NAMES.map((n, s) => sw(STATUS_COLOURS[s], n)).join("");
-    else html = sw(FLYING_COLOUR, "healthy") + sw("#f0a0a0", "faulty, before onset") + sw("#d62728", "faulty");
-    if (mode !== "status") html += sw(STATUS_COLOURS[1], "\u00d7 landed") + sw(STATUS_COLOURS[2], "\u00d7 crashed");
-    html += sw("rgba(214,39,40,0.8)", "target / waypoints");
+    } else if (mode === "cluster") html = CLUSTER_RGB.map((c) => '<span class="swatch" style="background:' + css(c) + '"></span>').join("") +
+      "<span>clusters within comms range, by their lowest drone id (9 colours, repeating)</span>";
+    else if (mode === "status") html = STATUS_NAMES.map((n, s) => s === 0 || runs.some((r) => r.status.includes(s)) ? sw(css(STATUS_RGB[s]), n) : "").join("");
+    else if (runs.some((r) => r.faults.agents.length)) html = sw(css(FAULT_RGB[0]), "healthy") + sw(css(FAULT_RGB[1]), "faulty, before onset") + sw(css(FAULT_RGB[2]), "faulty");
+    else html = "<span>no faulty drones in this run</span>";
+    if (mode !== "status") {
+      for (let s = 1; s < 4; s++) if (runs.some((r) => r.status.includes(s))) html += cross(css(STATUS_RGB[s]), STATUS_NAMES[s]);
+    }
+    if (runs.some((r) => r.target || r.mission.kind === "target")) html += '<span><span class="star">\u2605</span>target' + (runs.some((r) => r.mission.radius > 0) ? " and its radius" : "") + "</span>";
+    if (runs.some((r) => r.mission.waypoints.length)) html += sw(css(TARGET_RGB), "waypoints");
+    if (state.links !== "off") {
+      const delivered = state.links === "delivered";
+      if (delivered) {
+        html += sw(css(LINK_RGB, 1 - (1 - LINK_ALPHA) ** 2), "link heard both ways") + sw(css(LINK_RGB, LINK_ALPHA), "one way");
+        html += "<span>links delivered at the last refresh before each record (" + runs.map((r) => r.links ? r.links.model : "not recorded").join(", ") + ")</span>";
+      } else html += sw(css(LINK_RGB, 0.3), "links: pairs within comms range (disk graph, not the link model's outcome)");
+    }
     if (runs.length > 1) html += runs.map((r) => sw(RUN_COLOURS[r.index], "series: " + r.name)).join("");
     box.innerHTML = html;
   }
 
+  function legendNow() {
+    const parts = [];
+    if (state.colorBy === "cluster") {
+      for (const run of runs) parts.push((runs.length > 1 ? run.name + ": " : "") + clustersAt(run, run.kNear).count + " clusters at t = " + run.time[run.kNear].toFixed(1) + " s");
+    }
+    const text = parts.join("; ");
+    if (live.textContent !== text) live.textContent = text;
+  }
+
+  function buildSide() {
+    const tabs = document.getElementById("tabs"), body = document.getElementById("scenario");
+    let html = "";
+    if (DATA.differences) {
+      html += "<h3>differs between the runs</h3>";
+      if (!DATA.differences.length) html += "<p>the two scenarios are the same</p>";
+      else {
+        html += '<table class="diff"><tr><th>key</th>' + runs.map((r) => '<th style="color:' + RUN_COLOURS[r.index] + '">' + esc(r.name) + "</th>").join("") + "</tr>";
+        for (const d of DATA.differences) html += "<tr><td>" + esc(d.key) + "</td>" + d.values.map((v) => "<td>" + esc(v === null ? "(not set)" : JSON.stringify(v)) + "</td>").join("") + "</tr>";
+        html += "</table>";
+      }
+    }
+    for (const run of runs) {
+      const dur = run.end - run.time[0];
+      html += "<details" + (runs.length === 1 ? " open" : "") + '><summary style="color:' + RUN_COLOURS[run.index] + '">' + esc(run.name) + "</summary><dl>" +
+        "<dt>drones</dt><dd>" + run.N + "</dd><dt>records</dt><dd>" + run.T + (run.every > 1 ? " (every " + ordinal(run.every) + " of " + run.records_total + ")" : "") + " over " + dur.toFixed(1) +
+        " s</dd><dt>comms range</dt><dd>" + run.comms_range + " m</dd><dt>complete</dt><dd>" + (run.complete ? "yes" : "no") +
+        "</dd></dl><pre>" + esc(run.scenario) + "</pre></details>";
+    }
+    body.innerHTML = html;
+    tabs.addEventListener("click", (e) => {
+      const b = e.target.closest("button");
+      if (!b) return;
+      for (const x of tabs.querySelectorAll("button")) x.classList.toggle("on", x === b);
+      document.getElementById("series-box").hidden = b.dataset.tab !== "series";
+      body.hidden = b.dataset.tab !== "scenario";
+      layoutSeries();
+      state.dirty = true;
+    });
+    if (DATA.differences) tabs.querySelector('[data-tab="scenario"]').textContent = "scenarios (differences)";
+  }
+
   function bindControls() {
-    const speed = document.getElementById("speed");
-    const want = tSpan / 40;
+    const speed = document.getElementById("speed"), want = tSpan / 40;
     const chosen = SPEEDS.filter((v) => v <= want).pop() || SPEEDS[0];
     for (const v of SPEEDS) {
       const o = document.createElement("option");
@@ -899,7 +1421,7 @@
     state.speed = chosen;
     speed.addEventListener("change", () => { state.speed = +speed.value; });
     slider.min = tMin; slider.max = tMax;
-    const step = Math.min(...runs.map((r) => (r.T > 1 ? (r.time[r.T - 1] - r.time[0]) / (r.T - 1) : 1)));
+    const step = Math.min(...runs.map((r) => (r.T > 1 ? (r.end - r.time[0]) / (r.T - 1) : 1)));
     slider.step = step > 0 ? step / 10 : "any";
     slider.addEventListener("input", () => setTime(slider.value));
     playButton.addEventListener("click", () => setPlaying(!state.playing));
@@ -908,15 +1430,26 @@
     const colorBy = document.getElementById("color-by");
     colorBy.addEventListener("change", () => { state.colorBy = colorBy.value; legend(); state.dirty = true; });
     const trail = document.getElementById("trail"), trailLabel = document.getElementById("trail-label");
-    state.trail = runs.some((r) => r.N > 2000) ? 0 : 10;
+    state.trail = runs.some((r) => r.N > BIG_RUN) ? 0 : 10;
     trail.value = state.trail; trailLabel.textContent = state.trail;
     trail.addEventListener("input", () => { state.trail = +trail.value; trailLabel.textContent = trail.value; state.dirty = true; });
-    document.getElementById("links").addEventListener("change", (e) => { state.links = e.target.checked; state.dirty = true; });
-    document.getElementById("follow").addEventListener("change", (e) => { state.follow = e.target.checked; if (!state.follow) runs.forEach(fit); state.dirty = true; });
-    document.getElementById("fit").addEventListener("click", () => { runs.forEach(fit); state.dirty = true; });
-    document.getElementById("show-scenario").addEventListener("change", (e) => {
-      side.classList.toggle("hidden", !e.target.checked);
-      layout(); runs.forEach(fit);
+    const linksSel = document.getElementById("links");
+    if (!runs.some((r) => r.links)) linksSel.querySelector('[value="delivered"]').disabled = true;
+    linksSel.addEventListener("change", () => { state.links = linksSel.value; legend(); state.dirty = true; });
+    const drawing = document.getElementById("drawing");
+    drawing.addEventListener("change", () => { state.drawing = drawing.value; state.dirty = true; });
+    const grid = document.getElementById("grid");
+    grid.addEventListener("change", () => { state.grid = grid.checked; state.dirty = true; });
+    // follow keeps the zoom: only the centre moves
+    document.getElementById("follow").addEventListener("change", (e) => { state.follow = e.target.checked; state.dirty = true; });
+    for (const how of ["run", "now", "arena"]) {
+      const b = document.getElementById("fit-" + how);
+      if (how === "arena" && runs.every((r) => r.arena.shape === "none")) { b.hidden = true; continue; }
+      b.addEventListener("click", () => { runs.forEach((r) => fit(r, how)); state.dirty = true; });
+    }
+    document.getElementById("show-side").addEventListener("change", (e) => {
+      document.body.classList.toggle("no-side", !e.target.checked);
+      layout(); runs.forEach((r) => fit(r, "run"));
     });
     let scrub = false;
     seriesCanvas.addEventListener("mousedown", (e) => { scrub = true; setTime(tAt(e)); });
@@ -928,28 +1461,42 @@
       if (e.key === " ") { e.preventDefault(); setPlaying(!state.playing); } else if (e.key === "ArrowRight") stepRecord(1);
       else if (e.key === "ArrowLeft") stepRecord(-1);
     });
-    window.addEventListener("resize", () => { layout(); runs.forEach(fit); });
+    window.addEventListener("resize", () => { layout(); runs.forEach((r) => fit(r, "run")); });
   }
 
-  // ---- for tests and measurements ------------------------------------------------------------------
+  // ---- for tests and measurements ------------------------------------------------------------------------
   function panelOf(r, name) {
     return runs[r].panels.find((p) => p.name === (name || "top"));
   }
 
   window.skyflock = {
     data: DATA, runs, state, tMin, tMax,
-    setTime, play: () => setPlaying(true), pause: () => setPlaying(false),
-    render,
+    setTime, play: () => setPlaying(true), pause: () => setPlaying(false), render,
     frame: () => ({ t: state.t, records: runs.map((r) => r.k), playing: state.playing, renders: state.renders }),
-    // world point (m) -> canvas pixel (device pixels, as getImageData counts them)
+    // world point (m) -> canvas pixel (device pixels, as pixel() counts them)
     worldToPixel(r, name, x, y, z) {
-      const run = runs[r], p = panelOf(r, name), [X, Y] = toScreen(run, p), w = [x, y, z];
-      return [X(w[p.ax[0]]) * dpr, Y(w[p.ax[1]]) * dpr];
+      const p = panelOf(r, name), q = project(p, x, y, runs[r].D === 3 ? z : 0);
+      return q ? [q[0] * dpr, q[1] * dpr] : null;
     },
     canvasId: (r, name) => panelOf(r, name).canvas.id,
+    panels: (r) => runs[r].panels.map((p) => p.name),
+    // RGBA at a device pixel of a panel as shown: the page's pixels, the WebGL drawing
+    // (premultiplied) over them and the labels over both
     pixel(r, name, px, py) {
-      return Array.from(panelOf(r, name).ctx.getImageData(Math.floor(px), Math.floor(py), 1, 1).data);
+      render();
+      const p = panelOf(r, name), x = Math.floor(px), y = Math.floor(py);
+      const g = p.layer ? p.layer.pixel(x, y) : [0, 0, 0, 0], ga = g[3] / 255;
+      const b = p.rctx.getImageData(x, y, 1, 1).data;
+      const o = p.octx.getImageData(x, y, 1, 1).data, oa = o[3] / 255;
+      return [0, 1, 2].map((c) => Math.round(o[c] * oa + (g[c] + b[c] * (1 - ga)) * (1 - oa))).concat([255]);
     },
+    gl: (r, name) => { const p = panelOf(r, name); return p.layer ? Object.assign({ webgl2: true }, p.layer.info) : null; },
+    ticks: (r, name) => panelOf(r, name).ticks.map((t) => ({ axis: t.axis, value: t.value, text: t.text })),
+    drawn: (r, name) => { const p = panelOf(r, name); return { drones: p.shown, spacing: p.spacing, visible: p.visible, links: p.linkInfo }; },
+    series: () => ({ time: seriesTimeTicks.map((t) => t.text), rows: seriesRows.map((s) => ({ key: s.key, lo: s.lo, hi: s.hi, ticks: s.ticks.map(s.tickFormat) })) }),
+    clusters: (r) => { const run = runs[r]; const c = clustersAt(run, run.kNear); return { count: c.count, labels: Array.from(c.labels) }; },
+    colour: (r, i) => { const c = runs[r].rgba[i]; return [c & 255, (c >>> 8) & 255, (c >>> 16) & 255]; },
+    camera: (r, name) => JSON.parse(JSON.stringify(panelOf(r, name).cam)),
     // play for `seconds` of wall time, looping; frames drawn per second and draw times (ms)
     measure(seconds) {
       state.loop = true; state.renders = 0; state.drawMs = [];
@@ -960,16 +1507,19 @@
         setPlaying(false); state.loop = false;
         resolve({ frames: state.renders, seconds: wall, fps: state.renders / wall,
           draw_ms_mean: ms.reduce((a, b) => a + b, 0) / Math.max(ms.length, 1),
-          draw_ms_p95: ms[Math.floor(0.95 * (ms.length - 1))] || 0 });
+          draw_ms_p95: ms[Math.floor(0.95 * (ms.length - 1))] || 0,
+          drawn: runs.map((r) => r.panels.map((p) => ({ panel: p.name, drones: p.shown, links: p.linkInfo }))) });
       }, seconds * 1000));
     },
   };
 
-  buildDom();
+  buildViews();
+  buildSide();
   bindControls();
   legend();
   layout();
-  runs.forEach(fit);
+  for (const run of runs) fillFrame(run, state.t);
+  runs.forEach((r) => fit(r, "run"));
   render();
   window.skyflock.ready = true;
   requestAnimationFrame((now) => { state.last = now; tick(now); });
