@@ -17,7 +17,13 @@ PortOption = Annotated[
 OpenOption = Annotated[
     bool, typer.Option("--open/--no-open", help="--serve: open the page in a browser.")
 ]
-EveryOption = Annotated[int, typer.Option(help="Keep every k-th record (smaller pages).")]
+EveryOption = Annotated[
+    int | None,
+    typer.Option(
+        help="Keep every k-th record and the last (a smaller page); default: every record, "
+        "or every k-th so that the page's arrays stay below 120 MB (the page says which)."
+    ),
+]
 
 
 def view(
@@ -32,16 +38,35 @@ def view(
     serve: Annotated[bool, typer.Option(help="Serve the page on 127.0.0.1 until Ctrl-C.")] = False,
     port: PortOption = None,
     open_: OpenOption = True,
-    every: EveryOption = 1,
+    every: EveryOption = None,
 ) -> None:
     """Write an interactive viewer of one run (or two on one clock): a self-contained
     view.html that works offline (docs/viewer.md)."""
     from skyflock.viewer.page import default_output, run_name, write_page
+    from skyflock.viewer.payload import auto_every
 
     if len(runs) > 2:
         raise ConfigError("view", [str(r) for r in runs], "one or two runs")
-    pairs = [(read(path), run_name(path)) for path in runs]
-    show(write_page(pairs, out or default_output(runs), every), serve, port, open_)
+    if every is not None and every < 1:
+        raise ConfigError("--every", every, "an integer >= 1")
+    target = out or default_output(runs)
+    server = None
+    if serve:  # a bad or taken port is refused before anything is written
+        from skyflock.viewer.serve import open_server
+
+        server = open_server(target, port)
+    try:
+        pairs = [(read(path), run_name(path)) for path in runs]
+        page = write_page(pairs, target, every)
+        for traj, name in pairs:
+            kept = every or auto_every(*(traj.sizes[d] for d in ("time", "agent", "axis")))
+            if kept > 1:
+                typer.echo(f"{name}: every {kept}th record of {traj.sizes['time']} (and the last) "
+                           "is in the page (--every 1 keeps all)")  # fmt: skip
+        show(page, serve, port, open_, server)
+    finally:
+        if server is not None:
+            server.server_close()
 
 
 def read(path: Path):
@@ -68,11 +93,16 @@ def read(path: Path):
 
 
 def show(
-    page: Path, serve: bool = False, port: int | None = None, open_browser: bool = True
+    page: Path,
+    serve: bool = False,
+    port: int | None = None,
+    open_browser: bool = True,
+    server=None,
 ) -> None:
-    """Print the page's path; with ``serve``, serve it until Ctrl-C."""
+    """Print the page's path; with ``serve``, serve it until Ctrl-C (on ``server`` if
+    given)."""
     typer.echo(f"view: {page}")
     if serve:
         from skyflock.viewer.serve import serve as serve_page
 
-        serve_page(page, port, open_browser, echo=typer.echo)
+        serve_page(page, port, open_browser, echo=typer.echo, server=server)

@@ -80,7 +80,7 @@ def load(path: str | Path):
         raise FileError(path, "no such run folder or trajectory file") from None
 
 
-def write_page(runs: list[tuple[object, str]], out: str | Path, every: int = 1) -> Path:
+def write_page(runs: list[tuple[object, str]], out: str | Path, every: int | None = None) -> Path:
     """Write the viewer of one or two (trajectory, name) pairs to ``out``; returns the path."""
     if not 1 <= len(runs) <= 2:
         raise ConfigError("view", len(runs), "one or two runs")
@@ -91,10 +91,13 @@ def write_page(runs: list[tuple[object, str]], out: str | Path, every: int = 1) 
     return write_atomic(out, render(doc, f"skyflock: {title}"))
 
 
-def write_viewer(paths: list[str | Path], out: str | Path | None = None, every: int = 1) -> Path:
+def write_viewer(
+    paths: list[str | Path], out: str | Path | None = None, every: int | None = None
+) -> Path:
     """Write the viewer of one or two runs (folders or trajectory files); returns its path.
 
-    ``out`` defaults to :func:`default_output`; ``every``: keep every k-th record.
+    ``out`` defaults to :func:`default_output`; ``every``: keep every k-th record and the
+    last (None: all of them unless the page would be large, ``payload.auto_every``).
     """
     paths = [Path(p) for p in paths]
     if not 1 <= len(paths) <= 2:

@@ -54,19 +54,25 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def serve(page: str | Path, port: int | None = None, open_browser: bool = True,
-          echo=print) -> None:  # fmt: skip
-    """Serve ``page`` until Ctrl-C on ``port`` (None: DEFAULT_PORT, or any free port if it is
-    taken); open it in the default browser when asked and a display exists (else only print
-    the address)."""
-    import webbrowser
-
+def open_server(page: str | Path, port: int | None = None) -> ThreadingHTTPServer:
+    """The server of ``page`` on ``port`` (None: DEFAULT_PORT, or any free port if it is
+    taken), opened before the page is written so that a bad port is refused first."""
     try:
-        server = make_server(page, DEFAULT_PORT if port is None else port)
+        return make_server(page, DEFAULT_PORT if port is None else port)
     except ConfigError:
         if port is not None:
             raise
-        server = make_server(page, 0)
+        return make_server(page, 0)
+
+
+def serve(page: str | Path, port: int | None = None, open_browser: bool = True,
+          echo=print, server: ThreadingHTTPServer | None = None) -> None:  # fmt: skip
+    """Serve ``page`` until Ctrl-C on ``server`` (or one from :func:`open_server` on
+    ``port``); open it in the default browser when asked and a display exists (else only
+    print the address)."""
+    import webbrowser
+
+    server = server or open_server(page, port)
     url = url_of(server, page)
     echo(f"serving: {url}  (Ctrl-C stops)")
     if open_browser and has_display():

@@ -35,7 +35,7 @@ def task_trajectory(directory: str | Path, task_id: str):
 
 
 def write_task_viewer(directory: str | Path, task_id: str, out: str | Path | None = None,
-                      every: int = 1) -> tuple[Path, bool]:  # fmt: skip
+                      every: int | None = None) -> tuple[Path, bool]:  # fmt: skip
     """Write DIR/view-TASK_ID.html (or ``out``); returns (path, whether it was re-simulated)."""
     traj, rerun = task_trajectory(directory, task_id)
     out = Path(out) if out else Path(directory) / f"view-{task_id}.html"

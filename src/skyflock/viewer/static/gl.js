@@ -133,42 +133,55 @@ const SkyGL = (function () {
     return { prog, loc };
   }
 
-  // ---- instance batches: an interleaved buffer of floats and 4 colour bytes per item -------
+  // ---- batches: interleaved vertices (floats, then 4 colour bytes) built here, drawn with
+  // plain drawArrays: SwiftShader, the software WebGL of headless Chromium, runs instanced
+  // draws far slower than the same vertices written out
   class Batch {
-    constructor(floats) { this.floats = floats; this.stride = 4 * floats + 4; this.n = 0; this.grow(256); }
+    constructor(floats, verts) {
+      this.floats = floats; this.verts = verts; this.stride = 4 * floats + 4; this.n = 0; this.grow(256);
+    }
     grow(cap) {
-      const buf = new ArrayBuffer(cap * this.stride);
-      if (this.buf) new Uint8Array(buf).set(new Uint8Array(this.buf, 0, this.n * this.stride));
+      const buf = new ArrayBuffer(cap * this.verts * this.stride);
+      if (this.buf) new Uint8Array(buf).set(new Uint8Array(this.buf, 0, this.n * this.verts * this.stride));
       this.buf = buf; this.f = new Float32Array(buf); this.u = new Uint32Array(buf); this.cap = cap;
     }
     clear() { this.n = 0; }
-    reserve(more) { if (this.n + more > this.cap) this.grow(Math.max(2 * this.cap, this.n + more)); }
+    bytes() { return new Uint8Array(this.buf, 0, this.n * this.verts * this.stride); }
   }
-  // a segment: a (m), b (m), width (px), colour (RGBA as a little-endian uint32)
+  // a segment: a (m), b (m), width (px), colour (RGBA as a little-endian uint32), as the two
+  // triangles of a quad: (end 0 or 1, side -1 or 1) per vertex
+  const SEG_CORNERS = [0, -1, 1, -1, 0, 1, 0, 1, 1, -1, 1, 1];
   class Segments extends Batch {
-    constructor() { super(7); }
+    constructor() { super(9, 6); }
     add(ax, ay, az, bx, by, bz, width, rgba) {
       if (this.n === this.cap) this.grow(2 * this.cap);
-      const o = this.n * 8, f = this.f;
-      f[o] = ax; f[o + 1] = ay; f[o + 2] = az; f[o + 3] = bx; f[o + 4] = by; f[o + 5] = bz; f[o + 6] = width;
-      this.u[o + 7] = rgba;
+      const f = this.f, u = this.u;
+      for (let v = 0, o = this.n * 60; v < 6; v++, o += 10) {
+        f[o] = ax; f[o + 1] = ay; f[o + 2] = az; f[o + 3] = bx; f[o + 4] = by; f[o + 5] = bz;
+        f[o + 6] = SEG_CORNERS[2 * v]; f[o + 7] = SEG_CORNERS[2 * v + 1]; f[o + 8] = width; u[o + 9] = rgba;
+      }
       this.n++;
     }
   }
-  // a glyph: position (m), velocity (m/s), size (px), colour
+  // a glyph: position (m), velocity (m/s), size (px), colour; its template's vertices
+  // (offsets in units of the size, barycentric coordinates for the smoothed edges)
   class Glyphs extends Batch {
-    constructor() { super(7); }
+    constructor(template) { super(12, template.offs.length / 2); this.t = template; }
     add(x, y, z, vx, vy, vz, size, rgba) {
       if (this.n === this.cap) this.grow(2 * this.cap);
-      const o = this.n * 8, f = this.f;
-      f[o] = x; f[o + 1] = y; f[o + 2] = z; f[o + 3] = vx; f[o + 4] = vy; f[o + 5] = vz; f[o + 6] = size;
-      this.u[o + 7] = rgba;
+      const f = this.f, u = this.u, t = this.t;
+      for (let v = 0, o = this.n * this.verts * 13; v < this.verts; v++, o += 13) {
+        f[o] = t.offs[2 * v]; f[o + 1] = t.offs[2 * v + 1];
+        f[o + 2] = t.bary[3 * v]; f[o + 3] = t.bary[3 * v + 1]; f[o + 4] = t.bary[3 * v + 2];
+        f[o + 5] = x; f[o + 6] = y; f[o + 7] = z; f[o + 8] = vx; f[o + 9] = vy; f[o + 10] = vz;
+        f[o + 11] = size; u[o + 12] = rgba;
+      }
       this.n++;
     }
   }
   // flat triangles: three corners (m) each with a colour
   class Triangles extends Batch {
-    constructor() { super(3); }
+    constructor() { super(3, 1); }
     add(x, y, z, rgba) {
       if (this.n === this.cap) this.grow(2 * this.cap);
       const o = this.n * 4;
@@ -179,7 +192,7 @@ const SkyGL = (function () {
 
   // glyph templates: (x along the heading, y across) in units of the glyph size, and the
   // barycentric coordinates that smooth the outer edges (1 on an edge that is not smoothed)
-  const ARROW = { offs: [1, 0, -0.6, 0.5, -0.6, -0.5], bary: [1, 0, 0, 0, 1, 0, 0, 0, 1] };
+  const ARROW = { offs: [1, 0, -0.6, 0.5, -0.6, -0.5], bary: [1, 0, 0, 0, 1, 0, 0, 0, 1], rotate: true };
   function crossTemplate() {
     const offs = [], bary = [], w = 0.14, l = 0.5;
     for (const [ux, uy] of [[Math.SQRT1_2, Math.SQRT1_2], [Math.SQRT1_2, -Math.SQRT1_2]]) {
@@ -187,8 +200,35 @@ const SkyGL = (function () {
       for (const k of [0, 1, 2, 0, 2, 3]) offs.push(...c[k]);
       for (let k = 0; k < 6; k++) bary.push(1, 1, 1);
     }
-    return { offs, bary };
+    return { offs, bary, rotate: false };
   }
+  const CROSS = crossTemplate();
+  // a five-pointed star, a square and a ring (unit diameter), smoothed on their outer edges
+  function fan(points, rotate) {
+    const offs = [], bary = [];
+    for (let q = 0; q < points.length; q++) {
+      const a = points[q], b = points[(q + 1) % points.length];
+      offs.push(0, 0, ...a, ...b);
+      bary.push(1, 1, 1, 0, 1, 1, 0, 1, 1);
+    }
+    return { offs, bary, rotate };
+  }
+  const STAR = fan(Array.from({ length: 10 }, (_, i) => {
+    const a = Math.PI / 2 + i * Math.PI / 5, r = i % 2 ? 0.22 : 0.5;
+    return [r * Math.cos(a), r * Math.sin(a)];
+  }), false);
+  const SQUARE = fan([[0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [0.5, -0.5]], false);
+  function ringTemplate(n, r0, r1) {
+    const offs = [], bary = [];
+    for (let q = 0; q < n; q++) {
+      const a = 2 * Math.PI * q / n, b = 2 * Math.PI * (q + 1) / n;
+      const p = (r, t) => [r * Math.cos(t), r * Math.sin(t)];
+      offs.push(...p(r0, a), ...p(r1, a), ...p(r1, b), ...p(r0, a), ...p(r1, b), ...p(r0, b));
+      for (let k = 0; k < 6; k++) bary.push(1, 1, 1);
+    }
+    return { offs, bary, rotate: false };
+  }
+  const RING = ringTemplate(24, 0.42, 0.5);
 
   // ---- one canvas ------------------------------------------------------------------------------
   class Layer {
@@ -200,23 +240,10 @@ const SkyGL = (function () {
       this.seg = compile(gl, SEG_VS, SEG_FS);
       this.glyph = compile(gl, GLYPH_VS, GLYPH_FS);
       this.tri = compile(gl, TRI_VS, TRI_FS);
-      this.instBuf = gl.createBuffer();
-      this.triBuf = gl.createBuffer();
-      this.segCorner = this.staticBuffer(new Float32Array([0, -1, 1, -1, 0, 1, 1, 1]));
-      this.templates = {};
-      for (const [name, t] of [["arrow", ARROW], ["cross", crossTemplate()]]) {
-        this.templates[name] = { offs: this.staticBuffer(new Float32Array(t.offs)),
-          bary: this.staticBuffer(new Float32Array(t.bary)), count: t.offs.length / 2 };
-      }
+      this.buf = gl.createBuffer();
       const dbg = gl.getExtension("WEBGL_debug_renderer_info");
       this.info = { version: gl.getParameter(gl.VERSION),
         renderer: dbg ? gl.getParameter(dbg.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER) };
-    }
-    staticBuffer(data) {
-      const gl = this.gl, b = gl.createBuffer();
-      gl.bindBuffer(gl.ARRAY_BUFFER, b);
-      gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
-      return b;
     }
     // start a frame: the viewport (device px), transparent (the page's pixel layer and its
     // white are under this canvas), blending of premultiplied colours
@@ -235,68 +262,44 @@ const SkyGL = (function () {
       const gl = this.gl;
       if (on) { gl.enable(gl.DEPTH_TEST); gl.depthFunc(gl.LEQUAL); } else gl.disable(gl.DEPTH_TEST);
     }
-    attrib(loc, size, type, normalized, stride, offset, divisor) {
+    attrib(loc, size, type, normalized, stride, offset) {
       const gl = this.gl;
       if (loc === undefined || loc < 0) return;
       gl.enableVertexAttribArray(loc);
       gl.vertexAttribPointer(loc, size, type, normalized, stride, offset);
-      gl.vertexAttribDivisor(loc, divisor);
     }
-    reset(prog) {
-      const gl = this.gl;
-      for (let i = 0; i < 8; i++) { gl.disableVertexAttribArray(i); gl.vertexAttribDivisor(i, 0); }
+    // a program with a batch's vertices bound: attributes named in order, the floats first
+    // and the colour last
+    use(prog, batch, names) {
+      const gl = this.gl, L = prog.loc, s = batch.stride;
+      for (let i = 0; i < 8; i++) gl.disableVertexAttribArray(i);
       gl.useProgram(prog.prog);
-    }
-    upload(batch) {
-      const gl = this.gl;
-      gl.bindBuffer(gl.ARRAY_BUFFER, this.instBuf);
-      gl.bufferData(gl.ARRAY_BUFFER, new Uint8Array(batch.buf, 0, batch.n * batch.stride), gl.STREAM_DRAW);
+      gl.bindBuffer(gl.ARRAY_BUFFER, this.buf);
+      gl.bufferData(gl.ARRAY_BUFFER, batch.bytes(), gl.STREAM_DRAW);
+      let off = 0;
+      for (const [name, size] of names) { this.attrib(L[name], size, gl.FLOAT, false, s, off); off += 4 * size; }
+      this.attrib(L.colour, 4, gl.UNSIGNED_BYTE, true, s, off);
+      if (L.viewport) gl.uniform2f(L.viewport, this.viewport[0], this.viewport[1]);
+      return L;
     }
     segments(batch, mvp) {
       if (!batch.n) return;
-      const gl = this.gl, P = this.seg, L = P.loc;
-      this.reset(P);
+      const gl = this.gl, L = this.use(this.seg, batch, [["a", 3], ["b", 3], ["corner", 2], ["width", 1]]);
       gl.uniformMatrix4fv(L.mvp, false, mvp);
-      gl.uniform2f(L.viewport, this.viewport[0], this.viewport[1]);
-      gl.bindBuffer(gl.ARRAY_BUFFER, this.segCorner);
-      this.attrib(L.corner, 2, gl.FLOAT, false, 0, 0, 0);
-      this.upload(batch);
-      const s = batch.stride;
-      this.attrib(L.a, 3, gl.FLOAT, false, s, 0, 1);
-      this.attrib(L.b, 3, gl.FLOAT, false, s, 12, 1);
-      this.attrib(L.width, 1, gl.FLOAT, false, s, 24, 1);
-      this.attrib(L.colour, 4, gl.UNSIGNED_BYTE, true, s, 28, 1);
-      gl.drawArraysInstanced(gl.TRIANGLE_STRIP, 0, 4, batch.n);
+      gl.drawArrays(gl.TRIANGLES, 0, 6 * batch.n);
     }
-    glyphs(batch, mvp, template, vscale) {
+    glyphs(batch, mvp, vscale) {
       if (!batch.n) return;
-      const gl = this.gl, P = this.glyph, L = P.loc, t = this.templates[template];
-      this.reset(P);
+      const gl = this.gl, L = this.use(this.glyph, batch, [["offs", 2], ["bary", 3], ["p", 3], ["v", 3], ["size", 1]]);
       gl.uniformMatrix4fv(L.mvp, false, mvp);
-      gl.uniform2f(L.viewport, this.viewport[0], this.viewport[1]);
-      gl.uniform1f(L.rotate, template === "arrow" ? 1 : 0);
+      gl.uniform1f(L.rotate, batch.t.rotate ? 1 : 0);
       gl.uniform1f(L.vscale, vscale);
-      gl.bindBuffer(gl.ARRAY_BUFFER, t.offs);
-      this.attrib(L.offs, 2, gl.FLOAT, false, 0, 0, 0);
-      gl.bindBuffer(gl.ARRAY_BUFFER, t.bary);
-      this.attrib(L.bary, 3, gl.FLOAT, false, 0, 0, 0);
-      this.upload(batch);
-      const s = batch.stride;
-      this.attrib(L.p, 3, gl.FLOAT, false, s, 0, 1);
-      this.attrib(L.v, 3, gl.FLOAT, false, s, 12, 1);
-      this.attrib(L.size, 1, gl.FLOAT, false, s, 24, 1);
-      this.attrib(L.colour, 4, gl.UNSIGNED_BYTE, true, s, 28, 1);
-      gl.drawArraysInstanced(gl.TRIANGLES, 0, t.count, batch.n);
+      gl.drawArrays(gl.TRIANGLES, 0, batch.verts * batch.n);
     }
     triangles(batch, mvp) {
       if (!batch.n) return;
-      const gl = this.gl, P = this.tri, L = P.loc;
-      this.reset(P);
+      const gl = this.gl, L = this.use(this.tri, batch, [["p", 3]]);
       gl.uniformMatrix4fv(L.mvp, false, mvp);
-      gl.bindBuffer(gl.ARRAY_BUFFER, this.triBuf);
-      gl.bufferData(gl.ARRAY_BUFFER, new Uint8Array(batch.buf, 0, batch.n * batch.stride), gl.STREAM_DRAW);
-      this.attrib(L.p, 3, gl.FLOAT, false, batch.stride, 0, 0);
-      this.attrib(L.colour, 4, gl.UNSIGNED_BYTE, true, batch.stride, 12, 0);
       gl.drawArrays(gl.TRIANGLES, 0, batch.n);
     }
     // premultiplied RGBA of one device pixel (x right, y down), read right after drawing
@@ -313,5 +316,5 @@ const SkyGL = (function () {
     return ((al << 24) | (c[2] << 16) | (c[1] << 8) | c[0]) >>> 0;
   }
 
-  return { mat, Layer, Segments, Glyphs, Triangles, rgba };
+  return { mat, Layer, Segments, Glyphs, Triangles, ARROW, CROSS, STAR, SQUARE, RING, rgba };
 })();

@@ -20,8 +20,11 @@
   const NO_CLUSTER = 65535;
   const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500];
   const DENSITY_SPACING = 6; // px between drones on screen below which "auto" draws the density
-  const ARROWS_MAX = 40000; // more drones on screen than this: the density whatever the spacing
-  const LINKS_GL_MAX = 6000; // more links on screen than this: written as pixels (counts)
+  const ARROWS_MAX = 200000; // more drones on screen than this: the density whatever the spacing
+  const ARROWS_MAX_SOFTWARE = 4000; // the same on a software WebGL
+  const LINKS_GL_MAX = 200000; // more links than this: written as pixels, even with a GPU
+  const LINKS_CACHED = 20000; // more links than this as pixels: counted once per record and camera
+  const TRAIL_RGB = [90, 110, 150], TRAIL_ALPHA = 0.3;
   const DENSITY_CELL = 2; // device px per cell of the density layer
   const BIG_RUN = 2000; // trails start switched off above this many drones
   const dpr = window.devicePixelRatio || 1;
@@ -161,7 +164,7 @@
 
   const state = {
     t: 0, playing: false, speed: 1, last: 0, dirty: true, loop: false,
-    colorBy: "speed", trail: 10, links: "off", drawing: "auto", grid: true, follow: false,
+    colorBy: "speed", trail: 10, links: "off", drawing: "auto", lines: "auto", grid: true, follow: false,
     interpolate: true, renders: 0, drawMs: [], hover: null,
   };
   const runs = await Promise.all(DATA.runs.map(makeRun));
@@ -392,10 +395,12 @@
         c.id = "view-" + run.index + "-" + p.name;
         r.className = "raster"; c.className = "gl"; o.className = "overlay";
         o.dataset.run = run.index; o.dataset.panel = p.name;
-        div.append(r, c, o);
+        const label = document.createElement("div"), notes = document.createElement("div"), ended = document.createElement("div");
+        label.className = "label"; notes.className = "notes"; ended.className = "ended"; ended.hidden = true;
+        div.append(r, c, o, label, notes, ended);
         area.appendChild(div);
         Object.assign(p, { div, canvas: c, raster: r, rctx: r.getContext("2d"),
-          overlay: o, octx: o.getContext("2d"), cam: null, mvp: null, rasterUsed: true,
+          overlay: o, octx: o.getContext("2d"), label, notes, ended, cam: null, mvp: null, rasterUsed: true,
           sx: new Float32Array(run.N), sy: new Float32Array(run.N), shown: "arrows", ticks: [] });
         try {
           p.layer = new SkyGL.Layer(c);
@@ -514,7 +519,8 @@
 
   // ---- drawing ------------------------------------------------------------------------------------
   const segs = new SkyGL.Segments(), linkSegs = new SkyGL.Segments(), tris = new SkyGL.Triangles();
-  const arrows = new SkyGL.Glyphs(), crosses = new SkyGL.Glyphs();
+  const arrows = new SkyGL.Glyphs(SkyGL.ARROW), crosses = new SkyGL.Glyphs(SkyGL.CROSS);
+  const stars = new SkyGL.Glyphs(SkyGL.STAR), squares = new SkyGL.Glyphs(SkyGL.SQUARE), rings = new SkyGL.Glyphs(SkyGL.RING);
 
   function niceStep(span, count) {
     const raw = span / Math.max(count, 1), mag = 10 ** Math.floor(Math.log10(raw));
@@ -683,16 +689,17 @@
     segs.add(xEdge, y0, g, xEdge, y1, g, 1.5 * dpr, AX);
     segs.add(zx, zy, g, zx, zy, z1, 1.5 * dpr, AX);
     const every = Math.max(1, Math.ceil(Math.max(x1 - x0, y1 - y0) / gs / 8));
+    const oy = yEdge === y0 ? -gs : gs, ox = xEdge === x0 ? -gs : gs, oz = zx === x0 ? -gs : gs;
     let q = 0;
-    for (let x = x0; x <= x1 + gs / 2; x += gs, q++) if (q % every === 0) ticks.push({ axis: "x", value: x, text: tickText(x, gs * every), at: [x, yEdge, g] });
+    for (let x = x0; x <= x1 + gs / 2; x += gs, q++) if (q % every === 0) ticks.push({ axis: "x", value: x, text: tickText(x, gs * every), at: [x, yEdge, g], out: [x, yEdge + oy, g] });
     q = 0;
-    for (let y = y0; y <= y1 + gs / 2; y += gs, q++) if (q % every === 0) ticks.push({ axis: "y", value: y, text: tickText(y, gs * every), at: [xEdge, y, g] });
+    for (let y = y0; y <= y1 + gs / 2; y += gs, q++) if (q % every === 0) ticks.push({ axis: "y", value: y, text: tickText(y, gs * every), at: [xEdge, y, g], out: [xEdge + ox, y, g] });
     for (let z = Math.ceil(g / zs) * zs; z <= z1 + zs / 2; z += zs) {
-      ticks.push({ axis: "z", value: z, text: tickText(z, zs), at: [zx, zy, z] });
-      segs.add(zx, zy, z, zx + (zx === x0 ? -1 : 1) * gs * 0.15, zy, z, dpr, AX);
+      ticks.push({ axis: "z", value: z, text: tickText(z, zs), at: [zx, zy, z], out: [zx + oz, zy, z] });
+      segs.add(zx, zy, z, zx + 0.15 * oz, zy, z, dpr, AX);
     }
     p.ticks = ticks; p.tickStep = gs;
-    p.axisEnds = { x: [x1 + 0.06 * (x1 - x0), yEdge, g], y: [xEdge, y1 + 0.06 * (y1 - y0), g], z: [zx, zy, z1 + 0.08 * (z1 - g)] };
+    p.axisEnds = { x: [x1 + 0.5 * gs, yEdge + oy, g], y: [xEdge + ox, y1 + 0.5 * gs, g], z: [zx, zy, z1 + 0.06 * (z1 - g) + 0.3 * gs] };
   }
 
   function targetNow(run) {
@@ -704,19 +711,70 @@
     return null;
   }
 
+  // Lines (trails, links) go through WebGL, or, on a software WebGL (SwiftShader, as in
+  // headless Chromium without a GPU, whose cost grows with each thin line's bounding box)
+  // and for many links, into the page's own pixels: each line's pixels (1 device px wide)
+  // counted, the counts blended as that many translucent lines would blend
+  function linesAsPixels(count) {
+    if (state.lines !== "auto") return state.lines === "pixels";
+    return software || count > LINKS_GL_MAX;
+  }
+
+  function countBuffer(p, name) {
+    const n = p.raster.width * p.raster.height;
+    if (!p[name] || p[name].length !== n) p[name] = new Uint8Array(n);
+    p[name].fill(0);
+    return p[name];
+  }
+
+  // add w to the count of every device pixel on the segment (x0, y0)-(x1, y1) (CSS px)
+  function countLine(p, counts, x0, y0, x1, y1, w) {
+    const W = p.w, H = p.h, Wd = p.raster.width, Hd = p.raster.height;
+    if (!(x0 === x0 && x1 === x1)) return; // behind the camera
+    if ((x0 < 0 && x1 < 0) || (x0 >= W && x1 >= W) || (y0 < 0 && y1 < 0) || (y0 >= H && y1 >= H)) return;
+    x0 *= dpr; y0 *= dpr; x1 *= dpr; y1 *= dpr;
+    const n = Math.max(1, Math.ceil(Math.max(Math.abs(x1 - x0), Math.abs(y1 - y0))));
+    if (n > 4 * (Wd + Hd)) return;
+    const ux = (x1 - x0) / n, uy = (y1 - y0) / n;
+    let x = x0 + 0.5 * ux, y = y0 + 0.5 * uy;
+    for (let t = 0; t < n; t++, x += ux, y += uy) {
+      if (x < 0 || y < 0 || x >= Wd || y >= Hd) continue;
+      const o = (y | 0) * Wd + (x | 0), c = counts[o] + w;
+      counts[o] = c > 255 ? 255 : c;
+    }
+  }
+
   function trails(run, p) {
     const L = state.trail;
+    p.trailImage = false;
     if (L <= 0 || (run.k === 0 && run.f === 0)) return;
     const N = run.N, k0 = Math.max(0, run.k - L), half = run.period / 2, w = dpr;
     const recs = [];
     for (let k = k0; k <= run.k; k++) recs.push(record(run, k).pos);
     recs.push(run.cur);
+    const near = (i) => p.sx[i] > -200 && p.sx[i] < p.w + 200 && p.sy[i] > -200 && p.sy[i] < p.h + 200;
+    if (linesAsPixels(0)) {
+      const counts = countBuffer(p, "trailCounts");
+      let prev = null;
+      for (let q = 0; q < recs.length; q++) {
+        const pos = recs[q], pts = new Float32Array(2 * N);
+        for (let i = 0; i < N; i++) {
+          if (run.curStatus[i] !== 0 || !near(i)) continue;
+          const s = project(p, pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) || [NaN, NaN];
+          pts[2 * i] = s[0]; pts[2 * i + 1] = s[1];
+          if (prev && !(half > 0 && (Math.abs(pos[3 * i] - recs[q - 1][3 * i]) > half || Math.abs(pos[3 * i + 1] - recs[q - 1][3 * i + 1]) > half))) {
+            countLine(p, counts, prev[2 * i], prev[2 * i + 1], pts[2 * i], pts[2 * i + 1], 1);
+          }
+        }
+        prev = pts;
+      }
+      p.trailImage = true;
+      return;
+    }
     for (let q = 1; q < recs.length; q++) {
-      const a = recs[q - 1], b = recs[q], alpha = 0.1 + 0.3 * q / recs.length, col = rgbaOf([90, 110, 150], alpha);
+      const a = recs[q - 1], b = recs[q], alpha = 0.1 + 0.3 * q / recs.length, col = rgbaOf(TRAIL_RGB, alpha);
       for (let i = 0; i < N; i++) {
-        if (run.curStatus[i] !== 0) continue;
-        const sx = p.sx[i];
-        if (!(sx > -200 && sx < p.w + 200 && p.sy[i] > -200 && p.sy[i] < p.h + 200)) continue;
+        if (run.curStatus[i] !== 0 || !near(i)) continue;
         const ax = a[3 * i], ay = a[3 * i + 1], az = a[3 * i + 2], bx = b[3 * i], by = b[3 * i + 1], bz = b[3 * i + 2];
         if (half > 0 && (Math.abs(bx - ax) > half || Math.abs(by - ay) > half)) continue;
         segs.add(ax, ay, az, bx, by, bz, w, col);
@@ -724,23 +782,27 @@
     }
   }
 
-  // the links shown: as GL segments when few are on screen, else their pixels counted here
+  // the links shown (disk graph or delivered, at the record nearest the time shown), drawn
+  // between the drones' positions on screen
   function links(run, p) {
-    p.linkInfo = null;
+    p.linkInfo = null; p.linkImage = false;
     if (state.links === "off") return;
     const L = linksAt(run, run.kNear), pairs = L.pairs, weight = L.weight, cur = run.cur, P = run.period;
     const sx = p.sx, sy = p.sy, W = p.w, H = p.h;
+    const on = (i) => sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H;
+    const pixels = linesAsPixels(pairs.length / 2);
+    // very many links as pixels: counted once per record, camera and size (between the
+    // drones' positions when counted; at most a record's motion from where they are drawn)
+    const key = [run.kNear, state.links, p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
+    if (pixels && pairs.length / 2 > LINKS_CACHED && p.linkKey === key) { p.linkInfo = p.linkKeyInfo; p.linkImage = true; return; }
     let visible = 0;
-    for (let q = 0; q < pairs.length; q += 2) {
-      const i = pairs[q], j = pairs[q + 1];
-      if ((sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H) || (sx[j] >= 0 && sx[j] < W && sy[j] >= 0 && sy[j] < H)) visible++;
-    }
-    const cols = [0, rgbaOf(LINK_RGB, LINK_ALPHA), rgbaOf(LINK_RGB, 1 - (1 - LINK_ALPHA) ** 2)];
-    p.linkInfo = { total: pairs.length / 2, visible, pixels: visible > LINKS_GL_MAX };
-    if (visible <= LINKS_GL_MAX) {
+    for (let q = 0; q < pairs.length; q += 2) if (on(pairs[q]) || on(pairs[q + 1])) visible++;
+    p.linkInfo = { total: pairs.length / 2, visible, pixels };
+    if (!pixels) {
+      const cols = [0, rgbaOf(LINK_RGB, LINK_ALPHA), rgbaOf(LINK_RGB, 1 - (1 - LINK_ALPHA) ** 2)];
       for (let q = 0; q < pairs.length; q += 2) {
         const i = pairs[q], j = pairs[q + 1];
-        if (!((sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H) || (sx[j] >= 0 && sx[j] < W && sy[j] >= 0 && sy[j] < H))) continue;
+        if (!on(i) && !on(j)) continue;
         let dx = cur[3 * j] - cur[3 * i], dy = cur[3 * j + 1] - cur[3 * i + 1];
         if (P > 0) { dx -= P * Math.round(dx / P); dy -= P * Math.round(dy / P); }
         linkSegs.add(cur[3 * i], cur[3 * i + 1], cur[3 * i + 2], cur[3 * i] + dx, cur[3 * i + 1] + dy, cur[3 * j + 2], dpr,
@@ -748,16 +810,11 @@
       }
       return;
     }
-    // many links: each one's pixels (1 device px wide) counted, and the counts blended as
-    // that many translucent lines would be (gl.js, image "counts")
-    const Wd = p.canvas.width, Hd = p.canvas.height;
-    if (!p.counts || p.counts.length !== Wd * Hd) p.counts = new Uint8Array(Wd * Hd);
-    const counts = p.counts;
-    counts.fill(0);
+    const counts = countBuffer(p, "linkCounts");
     for (let q = 0; q < pairs.length; q += 2) {
       const i = pairs[q], j = pairs[q + 1], w = weight ? weight[q >> 1] : 2;
-      let x0 = sx[i], y0 = sy[i], x1 = sx[j], y1 = sy[j];
-      if (P > 0) {
+      let x1 = sx[j], y1 = sy[j];
+      if (P > 0) { // across the periodic box's edge: to the partner's nearest image
         const dx = cur[3 * j] - cur[3 * i], dy = cur[3 * j + 1] - cur[3 * i + 1];
         if (Math.abs(dx) > P / 2 || Math.abs(dy) > P / 2) {
           const e = project(p, cur[3 * i] + dx - P * Math.round(dx / P), cur[3 * i + 1] + dy - P * Math.round(dy / P), cur[3 * j + 2]);
@@ -765,20 +822,10 @@
           [x1, y1] = e;
         }
       }
-      if (!(x0 === x0 && x1 === x1)) continue; // behind the camera
-      if ((x0 < 0 && x1 < 0) || (x0 >= W && x1 >= W) || (y0 < 0 && y1 < 0) || (y0 >= H && y1 >= H)) continue;
-      x0 *= dpr; y0 *= dpr; x1 *= dpr; y1 *= dpr;
-      const n = Math.max(1, Math.ceil(Math.max(Math.abs(x1 - x0), Math.abs(y1 - y0))));
-      if (n > 4 * (Wd + Hd)) continue;
-      const ux = (x1 - x0) / n, uy = (y1 - y0) / n;
-      let x = x0 + 0.5 * ux, y = y0 + 0.5 * uy;
-      for (let t = 0; t < n; t++, x += ux, y += uy) {
-        if (x < 0 || y < 0 || x >= Wd || y >= Hd) continue;
-        const o = (y | 0) * Wd + (x | 0), c = counts[o] + w;
-        counts[o] = c > 255 ? 255 : c;
-      }
+      countLine(p, counts, sx[i], sy[i], x1, y1, w);
     }
     p.linkImage = true;
+    p.linkKey = key; p.linkKeyInfo = p.linkInfo;
   }
 
   function droneSize(spacing) { return Math.min(11, Math.max(6, 0.75 * spacing)); }
@@ -809,7 +856,8 @@
     const gap = spacing(run, p);
     let visible = 0;
     for (let i = 0; i < N; i++) if (run.curStatus[i] === 0 && sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H) visible++;
-    const density = state.drawing === "density" || (state.drawing === "auto" && (gap < DENSITY_SPACING || visible > ARROWS_MAX));
+    const most = software ? ARROWS_MAX_SOFTWARE : ARROWS_MAX;
+    const density = state.drawing === "density" || (state.drawing === "auto" && (gap < DENSITY_SPACING || visible > most));
     p.shown = density ? "density" : "arrows";
     p.spacing = gap;
     p.visible = visible;
@@ -849,45 +897,59 @@
     }
   }
 
-  // links over white: one colour per count, as that many translucent lines blend
-  const LINK_OVER_WHITE = Uint32Array.from({ length: 256 }, (_, n) => {
-    const a = 1 - (1 - LINK_ALPHA) ** n;
-    return SkyGL.rgba(LINK_RGB.map((v) => Math.round(255 * (1 - a) + v * a)));
+  // lines over white: one colour per count, as that many translucent lines blend
+  const overWhite = (rgb, alpha) => Uint32Array.from({ length: 256 }, (_, n) => {
+    const a = 1 - (1 - alpha) ** n;
+    return SkyGL.rgba(rgb.map((v) => Math.round(255 * (1 - a) + v * a)));
   });
+  const LINK_OVER_WHITE = overWhite(LINK_RGB, LINK_ALPHA), TRAIL_OVER_WHITE = overWhite(TRAIL_RGB, TRAIL_ALPHA);
 
-  // the page's own pixels of a panel, under the WebGL canvas: white, the links' counts, the
-  // density's cells (each cell's mean colour, as opaque as that many half-transparent dots
-  // on top of each other)
+  // the page's own pixels of a panel, under the WebGL canvas: white, the trails' and the
+  // links' counts, the density's cells (each cell's mean colour, as opaque as that many
+  // half-transparent dots on top of each other)
   function rasterLayer(run, p) {
     const ctx = p.rctx, W = p.raster.width, H = p.raster.height, density = p.shown === "density";
-    if (!p.linkImage && !density) {
+    if (!p.linkImage && !p.trailImage && !density) {
       if (p.rasterUsed) { ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, W, H); p.rasterUsed = false; }
       return;
     }
     if (!p.img || p.img.width !== W || p.img.height !== H) { p.img = ctx.createImageData(W, H); p.img32 = new Uint32Array(p.img.data.buffer); }
     const img = p.img32;
-    if (p.linkImage) {
-      const counts = p.counts;
-      for (let o = 0; o < img.length; o++) img[o] = LINK_OVER_WHITE[counts[o]];
+    if (p.trailImage) {
+      const counts = p.trailCounts;
+      for (let o = 0; o < img.length; o++) img[o] = TRAIL_OVER_WHITE[counts[o]];
     } else img.fill(0xffffffff);
+    if (p.linkImage) {
+      const counts = p.linkCounts;
+      if (!p.trailImage) for (let o = 0; o < img.length; o++) img[o] = LINK_OVER_WHITE[counts[o]];
+      else {
+        for (let o = 0; o < img.length; o++) {
+          const c = counts[o];
+          if (c) img[o] = blend(img[o], LINK_RGB, 1 - (1 - LINK_ALPHA) ** c);
+        }
+      }
+    }
     if (density) {
       const d = p.dens, c = DENSITY_CELL;
       for (let q = 0; q < d.n; q++) {
         const m = d.count[q];
         if (m === 0) continue;
-        const a = 1 - 0.55 ** m, f = a / m, cx = (q % d.gw) * c, cy = Math.floor(q / d.gw) * c;
-        const r = d.sum[3 * q] * f, g = d.sum[3 * q + 1] * f, b = d.sum[3 * q + 2] * f, keep = 1 - a;
+        const a = 1 - 0.55 ** m, f = 1 / m, cx = (q % d.gw) * c, cy = Math.floor(q / d.gw) * c;
+        const col = [d.sum[3 * q] * f, d.sum[3 * q + 1] * f, d.sum[3 * q + 2] * f];
         for (let y = cy; y < Math.min(cy + c, H); y++) {
-          for (let x = cx, o = y * W + cx; x < Math.min(cx + c, W); x++, o++) {
-            const v = img[o];
-            img[o] = ((255 << 24) | ((((v >>> 16) & 255) * keep + b) << 16) | ((((v >>> 8) & 255) * keep + g) << 8) |
-              ((v & 255) * keep + r)) >>> 0;
-          }
+          for (let x = cx, o = y * W + cx; x < Math.min(cx + c, W); x++, o++) img[o] = blend(img[o], col, a);
         }
       }
     }
     ctx.putImageData(p.img, 0, 0);
     p.rasterUsed = true;
+  }
+
+  // a pixel (uint32 RGBA) with the colour rgb (0-255) of opacity a over it
+  function blend(v, rgb, a) {
+    const k = 1 - a;
+    return ((255 << 24) | ((((v >>> 16) & 255) * k + rgb[2] * a) << 16) | ((((v >>> 8) & 255) * k + rgb[1] * a) << 8) |
+      ((v & 255) * k + rgb[0] * a)) >>> 0;
   }
 
   function drawPanel(run, p) {
@@ -900,7 +962,7 @@
     setMatrix(p);
     projectAll(run, p);
     segs.clear(); linkSegs.clear(); tris.clear(); arrows.clear(); crosses.clear();
-    p.linkImage = false;
+    stars.clear(); squares.clear(); rings.clear();
     environment(run, p);
     trails(run, p);
     links(run, p);
@@ -913,10 +975,24 @@
       layer.segments(segs, p.mvp);
       layer.segments(linkSegs, p.mvp);
       layer.depth(p.kind === "orbit");
-      layer.glyphs(arrows, p.mvp, "arrow", p.vscale);
-      layer.glyphs(crosses, p.mvp, "cross", p.vscale);
+      layer.glyphs(arrows, p.mvp, p.vscale);
+      layer.glyphs(crosses, p.mvp, p.vscale);
+      layer.depth(false);
+      marks(run, p);
+      for (const b of [squares, stars, rings]) layer.glyphs(b, p.mvp, p.vscale);
     }
     overlay(run, p);
+  }
+
+  // the target now, the waypoints and the drone under the pointer
+  function marks(run, p) {
+    for (const w of run.mission.waypoints) squares.add(w[0], w[1], w.length > 2 ? w[2] : 0, 0, 0, 0, 7 * dpr, rgbaOf(TARGET_RGB));
+    const here = targetNow(run);
+    if (here) stars.add(here[0], here[1], here[2], 0, 0, 0, 18 * dpr, rgbaOf(TARGET_RGB));
+    if (state.hover && state.hover.run === run.index) {
+      const i = state.hover.agent;
+      rings.add(run.cur[3 * i], run.cur[3 * i + 1], run.cur[3 * i + 2], 0, 0, 0, 20 * dpr, rgbaOf([0, 0, 0]));
+    }
   }
 
   function centroid(run) {
@@ -930,58 +1006,53 @@
     return n ? c.map((v) => v / n) : null;
   }
 
-  // ---- the labels over a panel ----------------------------------------------------------------------
+  // ---- the labels over a panel: a canvas redrawn only when they change (a canvas changed
+  // every frame costs the browser's compositor as much as the drawing), and text in the DOM
   function overlay(run, p) {
+    const notes = [];
+    if (p.shown === "density") notes.push("density of flying drones (" + p.spacing.toFixed(1) + " px apart: zoom in for arrows)");
+    if (p.linkInfo && p.linkInfo.pixels) notes.push(p.linkInfo.visible.toLocaleString("en") + " links on screen, drawn as pixels");
+    const title = p.title + "   t = " + state.t.toFixed(1) + " s (record " + run.k + ")";
+    if (p.label.textContent !== title) p.label.textContent = title;
+    const noteText = notes.join("\n");
+    if (p.notes.textContent !== noteText) p.notes.textContent = noteText;
+    const ended = state.t > run.end + 1e-9;
+    if (p.ended.hidden === ended) { p.ended.hidden = !ended; p.ended.textContent = "ended at t = " + run.end.toFixed(1) + " s"; }
+    const key = Array.prototype.join.call(p.mvp, ",") + "|" + p.w + "x" + p.h + "|" + state.grid + "|" + (p.error || "");
+    if (key === p.overlayKey) return;
+    p.overlayKey = key;
     const ctx = p.octx, W = p.w, H = p.h;
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
     ctx.clearRect(0, 0, W, H);
     ctx.font = "11px system-ui, sans-serif";
     ctx.textBaseline = "middle";
-    if (p.error) { ctx.fillStyle = "#a00"; ctx.fillText(p.error, 10, 30); return; }
-    // target and waypoints
-    const m = run.mission;
-    for (const w of m.waypoints) {
-      const q = project(p, w[0], w[1], w.length > 2 ? w[2] : 0);
-      if (q) { ctx.fillStyle = css(TARGET_RGB); ctx.fillRect(q[0] - 3, q[1] - 3, 6, 6); }
-    }
-    const here = targetNow(run);
-    if (here) { const q = project(p, ...here); if (q) star(ctx, q[0], q[1], 8, css(TARGET_RGB)); }
-    if (state.hover && state.hover.run === run.index) {
-      const i = state.hover.agent, x = p.sx[i], y = p.sy[i];
-      if (x === x) { ctx.strokeStyle = "#000"; ctx.lineWidth = 1.5; ctx.beginPath(); ctx.arc(x, y, 9, 0, 2 * Math.PI); ctx.stroke(); }
-    }
-    // ticks
+    if (p.error) { ctx.fillStyle = "#a00"; ctx.fillText(p.error, 10, 50); return; }
     ctx.fillStyle = "#555"; ctx.strokeStyle = "#555"; ctx.lineWidth = 1;
     if (p.kind === "ortho") {
-      const names = { x: p.ax[0], y: p.ax[1] };
       ctx.textAlign = "center";
       for (const t of p.ticks) {
-        if (t.screen === "x") {
-          if (t.px < 24 || t.px > W - 10) continue;
-          ctx.beginPath(); ctx.moveTo(t.px, H); ctx.lineTo(t.px, H - 5); ctx.stroke();
-          ctx.fillText(t.text, t.px, H - 11);
-        }
+        if (t.screen !== "x" || t.px < 24 || t.px > W - 10) continue;
+        ctx.beginPath(); ctx.moveTo(t.px, H); ctx.lineTo(t.px, H - 5); ctx.stroke();
+        ctx.fillText(t.text, t.px, H - 11);
       }
       ctx.textAlign = "left";
       for (const t of p.ticks) {
-        if (t.screen === "y") {
-          if (t.px < 26 || t.px > H - 24) continue;
-          ctx.beginPath(); ctx.moveTo(0, t.px); ctx.lineTo(5, t.px); ctx.stroke();
-          ctx.fillText(t.text, 7, t.px);
-        }
+        if (t.screen !== "y" || t.px < 44 || t.px > H - 24) continue;
+        ctx.beginPath(); ctx.moveTo(0, t.px); ctx.lineTo(5, t.px); ctx.stroke();
+        ctx.fillText(t.text, 7, t.px);
       }
       ctx.font = "600 11px system-ui, sans-serif";
       ctx.textAlign = "right";
-      ctx.fillText("xyz"[names.x] + " (m)", W - 6, H - 24);
+      ctx.fillText("xyz"[p.ax[0]] + " (m)", W - 6, H - 24);
       ctx.textAlign = "left";
-      ctx.fillText("xyz"[names.y] + " (m)", 7, 38);
+      ctx.fillText("xyz"[p.ax[1]] + " (m)", 7, 34);
     } else {
       ctx.textAlign = "center";
       for (const t of p.ticks) {
-        const q = project(p, ...t.at);
-        if (!q || q[0] < 0 || q[0] > W || q[1] < 0 || q[1] > H) continue;
-        const dx = t.axis === "z" ? 0 : 0;
-        ctx.fillText(t.text, q[0] + (t.axis === "z" ? 18 : dx), q[1] + (t.axis === "z" ? 0 : 10));
+        const q = project(p, ...t.at), o = project(p, ...t.out);
+        if (!q || !o || q[0] < 0 || q[0] > W || q[1] < 0 || q[1] > H) continue;
+        const dx = o[0] - q[0], dy = o[1] - q[1], l = Math.hypot(dx, dy) || 1;
+        ctx.fillText(t.text, q[0] + dx / l * 16, q[1] + dy / l * 10);
       }
       ctx.font = "600 12px system-ui, sans-serif";
       for (const [axis, at] of Object.entries(p.axisEnds || {})) {
@@ -989,38 +1060,6 @@
         if (q) ctx.fillText(axis + (axis === "z" ? " (m)" : ""), q[0], q[1]);
       }
     }
-    // title, time, and what is drawn
-    ctx.font = "12px system-ui, sans-serif";
-    ctx.textAlign = "left";
-    ctx.fillStyle = "#222";
-    ctx.fillText(p.title + "   t = " + state.t.toFixed(1) + " s (record " + run.k + ")", 8, 14);
-    const notes = [];
-    if (p.shown === "density") notes.push("density of flying drones (" + p.spacing.toFixed(1) + " px apart: zoom in for arrows)");
-    if (p.linkInfo && p.linkInfo.pixels) notes.push(p.linkInfo.visible.toLocaleString("en") + " links on screen, drawn as pixels");
-    ctx.fillStyle = "#666";
-    notes.forEach((n, q) => ctx.fillText(n, 8, 28 + 13 * q));
-    if (state.t > run.end + 1e-9) {
-      ctx.font = "600 13px system-ui, sans-serif";
-      ctx.textAlign = "center";
-      ctx.fillStyle = "rgba(255,255,255,0.8)";
-      const text = "ended at t = " + run.end.toFixed(1) + " s";
-      const tw = ctx.measureText(text).width;
-      ctx.fillRect(W / 2 - tw / 2 - 8, 22, tw + 16, 22);
-      ctx.fillStyle = "#a00";
-      ctx.fillText(text, W / 2, 33);
-    }
-  }
-
-  function star(ctx, x, y, r, colour) {
-    ctx.beginPath();
-    for (let i = 0; i < 10; i++) {
-      const a = -Math.PI / 2 + i * Math.PI / 5, q = i % 2 ? r * 0.45 : r;
-      ctx.lineTo(x + q * Math.cos(a), y + q * Math.sin(a));
-    }
-    ctx.closePath();
-    ctx.fillStyle = colour;
-    ctx.fill();
-    ctx.strokeStyle = "#fff"; ctx.lineWidth = 1; ctx.stroke();
   }
 
   // ---- time series ------------------------------------------------------------------------------------
@@ -1030,7 +1069,12 @@
   const seriesKeys = [];
   for (const run of runs) for (const s of run.series) if (!seriesKeys.includes(s.key)) seriesKeys.push(s.key);
   let seriesRows = [];
-  let seriesImage = null;
+  // what moves with the clock is in the DOM over the static canvas: the cursor, its time,
+  // the values and a dot on each line
+  const seriesDom = (() => {
+    const box = seriesCanvas.parentElement, make = (cls) => { const e = document.createElement("div"); e.className = cls; box.appendChild(e); return e; };
+    return { box, make, cursor: make("cursor"), time: make("cursor-time"), rows: [] };
+  })();
 
   // one row per series: its range, ticks and number format (the same for every number shown)
   function seriesMeta() {
@@ -1067,7 +1111,18 @@
     seriesCanvas.width = Math.round(w * dpr); seriesCanvas.height = Math.round(h * dpr);
     seriesCanvas.cssW = w; seriesCanvas.cssH = h;
     const rowH = seriesKeys.length ? (h - AXIS_H) / seriesKeys.length : 0;
+    for (const row of seriesRows) for (const el of row.dom) if (el) { el.value.remove(); el.dot.remove(); }
     seriesRows = seriesInfo.map((s, r) => Object.assign({}, s, { y0: r * rowH + SERIES_TOP, y1: (r + 1) * rowH - SERIES_BOTTOM }));
+    for (const row of seriesRows) {
+      row.dom = runs.map((run) => {
+        if (!run.series.some((q) => q.key === row.key)) return null;
+        const value = seriesDom.make("series-value"), dot = seriesDom.make("series-dot");
+        value.style.top = row.y0 - 16 + "px"; value.style.color = dot.style.background = RUN_COLOURS[run.index];
+        return { value, dot };
+      });
+    }
+    seriesDom.cursor.style.top = SERIES_TOP - 4 + "px"; seriesDom.cursor.style.height = h - AXIS_H - SERIES_TOP + 4 + "px";
+    seriesDom.time.style.top = h - AXIS_H + 1 + "px";
     drawSeriesBackground();
   }
   const sx0 = () => SERIES_LEFT, sx1 = () => seriesCanvas.cssW - SERIES_RIGHT;
@@ -1076,9 +1131,7 @@
 
   function drawSeriesBackground() {
     if (!seriesKeys.length) { seriesCanvas.parentElement.hidden = true; return; }
-    const w = seriesCanvas.cssW, h = seriesCanvas.cssH, img = document.createElement("canvas");
-    img.width = seriesCanvas.width; img.height = seriesCanvas.height;
-    const ctx = img.getContext("2d");
+    const w = seriesCanvas.cssW, h = seriesCanvas.cssH, ctx = seriesCanvas.getContext("2d");
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
     ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, w, h);
     ctx.font = "11px system-ui, sans-serif";
@@ -1129,8 +1182,7 @@
     seriesTimeTicks = tticks.map((t) => ({ value: t, text: tickText(t, ts) + (t === tticks[tticks.length - 1] ? "" : ""), px: tx(t) }));
     for (const t of seriesTimeTicks) ctx.fillText(t.text, t.px, yAxis);
     ctx.textAlign = "right";
-    ctx.fillText("t (s)", sx0() - 4, yAxis);
-    seriesImage = img;
+    ctx.fillText("t (s)", sx0() - 10, yAxis);
   }
   let seriesTimeTicks = [];
 
@@ -1146,39 +1198,29 @@
   }
 
   function drawSeries() {
-    if (!seriesImage || !seriesCanvas.width) return;
-    const ctx = seriesCanvas.getContext("2d"), h = seriesCanvas.cssH;
-    ctx.setTransform(1, 0, 0, 1, 0, 0);
-    ctx.drawImage(seriesImage, 0, 0);
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    const x = tx(state.t);
-    ctx.strokeStyle = "#000"; ctx.lineWidth = 1;
-    ctx.beginPath(); ctx.moveTo(x, SERIES_TOP - 4); ctx.lineTo(x, h - AXIS_H); ctx.stroke();
-    ctx.font = "11px system-ui, sans-serif"; ctx.textBaseline = "middle";
+    if (!seriesKeys.length || !seriesCanvas.width) return;
+    const x = tx(state.t), box = seriesDom;
+    box.cursor.style.left = Math.round(x) + "px";
     for (const row of seriesRows) {
       let right = sx1();
-      ctx.textAlign = "right";
       for (const run of runs.slice().reverse()) {
-        const s = run.series.find((q) => q.key === row.key);
-        if (!s) continue;
+        const s = run.series.find((q) => q.key === row.key), el = row.dom[run.index];
+        if (!s || !el) continue;
         const [v, span] = seriesValue(run, s, state.t);
         let text = row.format(v);
         if (span) text += " over " + span[0].toFixed(span[0] % 1 ? 1 : 0) + "\u2013" + span[1].toFixed(span[1] % 1 ? 1 : 0) + " s";
-        ctx.font = "600 11px system-ui, sans-serif";
-        ctx.fillStyle = RUN_COLOURS[run.index];
-        ctx.fillText(text, right, row.y0 - 8);
-        right -= ctx.measureText(text).width + 10;
-        if (v !== null && isFinite(v)) {
-          ctx.beginPath(); ctx.arc(x, row.Y(Math.min(row.hi, Math.max(row.lo, v))), 2.5, 0, 2 * Math.PI); ctx.fill();
-        }
+        if (el.value.textContent !== text) el.value.textContent = text;
+        el.value.style.right = seriesCanvas.cssW - right + "px";
+        right -= el.value.offsetWidth + 10;
+        const ok = v !== null && isFinite(v);
+        el.dot.hidden = !ok;
+        if (ok) { el.dot.style.left = x - 3 + "px"; el.dot.style.top = row.Y(Math.min(row.hi, Math.max(row.lo, v))) - 3 + "px"; }
       }
     }
-    // the cursor's time in the time axis
-    const text = "t = " + state.t.toFixed(1) + " s", tw = ctx.measureText(text).width + 10;
-    const bx = Math.min(Math.max(x - tw / 2, 0), seriesCanvas.cssW - tw);
-    ctx.fillStyle = "#222"; ctx.fillRect(bx, h - AXIS_H + 1, tw, AXIS_H - 2);
-    ctx.fillStyle = "#fff"; ctx.textAlign = "center"; ctx.font = "600 11px system-ui, sans-serif";
-    ctx.fillText(text, bx + tw / 2, h - AXIS_H / 2);
+    const text = "t = " + state.t.toFixed(1) + " s";
+    if (box.time.textContent !== text) box.time.textContent = text;
+    const tw = box.time.offsetWidth;
+    box.time.style.left = Math.min(Math.max(x - tw / 2, 0), seriesCanvas.cssW - tw) + "px";
   }
 
   function tAt(event) {
@@ -1490,7 +1532,7 @@
       const o = p.octx.getImageData(x, y, 1, 1).data, oa = o[3] / 255;
       return [0, 1, 2].map((c) => Math.round(o[c] * oa + (g[c] + b[c] * (1 - ga)) * (1 - oa))).concat([255]);
     },
-    gl: (r, name) => { const p = panelOf(r, name); return p.layer ? Object.assign({ webgl2: true }, p.layer.info) : null; },
+    gl: (r, name) => { const p = panelOf(r, name); return p.layer ? Object.assign({ webgl2: true, software }, p.layer.info) : null; },
     ticks: (r, name) => panelOf(r, name).ticks.map((t) => ({ axis: t.axis, value: t.value, text: t.text })),
     drawn: (r, name) => { const p = panelOf(r, name); return { drones: p.shown, spacing: p.spacing, visible: p.visible, links: p.linkInfo }; },
     series: () => ({ time: seriesTimeTicks.map((t) => t.text), rows: seriesRows.map((s) => ({ key: s.key, lo: s.lo, hi: s.hi, ticks: s.ticks.map(s.tickFormat) })) }),
@@ -1514,6 +1556,9 @@
   };
 
   buildViews();
+  const layers = runs.flatMap((r) => r.panels.map((p) => p.layer)).filter((l) => l);
+  // a software WebGL: lines as the page's own pixels, fewer arrows (ARROWS_MAX_SOFTWARE)
+  const software = layers.some((l) => /swiftshader|llvmpipe|softpipe|software/i.test(l.info.renderer));
   buildSide();
   bindControls();
   legend();
