@@ -67,7 +67,41 @@ def test_positions_round_trip_within_the_quantisation_step(doc, tiny_traj):
 def test_velocities_round_trip(doc, tiny_traj):
     vel = payload.unblob(doc["runs"][0]["arrays"]["vel"])
     vmax = np.abs(tiny_traj.vel.values).max()
-    assert np.abs(vel - tiny_traj.vel.values).max() <= 0.5 * vmax / 32767 + 1e-12
+    assert np.abs(vel - tiny_traj.vel.values).max() <= 0.5 * vmax / payload.VEL_LEVELS + 1e-12
+
+
+@pytest.mark.parametrize("dtype", ["int16", "uint8", "uint16", "float32"])
+@pytest.mark.parametrize(
+    "encoding", [(), ("deflate",), ("delta", "deflate"), ("delta", "delta", "shuffle", "deflate")]
+)
+def test_blob_encodings_round_trip(dtype, encoding):
+    rng = np.random.default_rng(1)
+    info = np.iinfo(dtype) if dtype != "float32" else None
+    if info is None and "delta" in encoding:
+        with pytest.raises(ValueError, match="integer"):
+            payload.blob(np.zeros(3), dtype, encoding=encoding)
+        return
+    if info is None:
+        values = rng.normal(size=(9, 5, 3)).astype(dtype)
+    else:  # the whole range: deltas wrap around
+        values = rng.integers(info.min, info.max, size=(9, 5, 3), endpoint=True).astype(dtype)
+    b = payload.blob(values, dtype, encoding=encoding)
+    assert b.get("encoding", []) == list(encoding)
+    np.testing.assert_array_equal(payload.unblob(b), values)
+
+
+def test_deltas_make_smooth_motion_smaller():
+    """Second differences along time, byte planes and deflate beat the plain int16 bytes
+    and deflate alone, for drones flying smoothly (60 records of 200 drones)."""
+    rng = np.random.default_rng(2)
+    vel = 8.0 * rng.normal(size=(1, 200, 2)) + np.cumsum(0.3 * rng.normal(size=(60, 200, 2)), 0)
+    pos = np.cumsum(vel, axis=0)
+    centre, half = payload.box(pos)
+    q = payload.quantise(pos, centre, half)
+    size = {enc: len(payload.blob(q, "int16", encoding=enc)["data"])
+            for enc in [(), ("deflate",), ("delta", "delta", "shuffle", "deflate")]}  # fmt: skip
+    packed = size[("delta", "delta", "shuffle", "deflate")]
+    assert packed < 0.6 * size[()] and packed < 0.7 * size[("deflate",)], size
 
 
 def test_quantise_clips_and_maps_the_box_to_the_int16_range():
@@ -112,11 +146,19 @@ def test_cluster_labels_agree_with_graph_metrics(tiny_traj):
 def test_series_are_the_metrics_values(doc, tiny_traj):
     full = add_time_series(tiny_traj)
     got = {s["key"]: s for s in doc["runs"][0]["series"]}
-    assert list(got) == ["phi_corr", "phi_vel", "min_distance", "n_active", "link_success"]
+    keys = ["phi_corr", "phi_vel", "min_distance", "n_active", "n_clusters", "link_success"]
+    assert list(got) == keys
     for key, s in got.items():
         values = np.array([np.nan if v is None else v for v in s["values"]])
         np.testing.assert_allclose(values, full[key].values, equal_nan=True)
     assert got["link_success"]["values"][0] is None  # NaN at t = 0 (no interval yet)
+    assert got["link_success"]["interval"] and not got["phi_vel"]["interval"]
+    # fixed ranges for bounded quantities, the data's for the others
+    assert got["link_success"]["range"] == [0.0, 1.0]
+    assert got["n_active"]["range"] == [0.0, 12.0] and got["n_active"]["integer"]
+    assert got["phi_vel"]["range"] == [0.0, None]
+    low = np.nanmin(full["phi_corr"].values)
+    assert got["phi_corr"]["range"] == ([-1.0, 1.0] if low < 0 else [0.0, 1.0])
 
 
 def test_document_fields(doc, tiny_traj):
@@ -127,7 +169,9 @@ def test_document_fields(doc, tiny_traj):
     assert run["comms_range"] == 100.0 and run["period"] == 0.0
     assert run["scenario"] == tiny_traj.attrs["scenario"]
     assert run["target"] is None and run["complete"] is True
+    assert run["every"] == 1 and run["records_total"] == 7
     assert "battery" not in run["arrays"]
+    assert "cluster" not in run["arrays"]  # the page computes the clusters it shows
     np.testing.assert_allclose(run["time"], tiny_traj.time.values)
 
 
@@ -144,10 +188,31 @@ def test_battery_and_target_are_kept():
     assert run["mission"]["waypoints"] == [[0.0, 0.0], [50.0, 0.0]]
 
 
-def test_every_keeps_every_kth_record(tiny_traj):
+def test_every_keeps_every_kth_record_and_the_last(tiny_traj):
     run = payload.encode_run(tiny_traj, "t", every=3)
-    np.testing.assert_allclose(run["time"], tiny_traj.time.values[::3])
+    np.testing.assert_allclose(run["time"], tiny_traj.time.values[::3])  # 0, 3, 6: 6 is last
     assert payload.unblob(run["arrays"]["pos"]).shape[0] == 3
+    run = payload.encode_run(tiny_traj, "t", every=4)
+    np.testing.assert_allclose(run["time"], tiny_traj.time.values[[0, 4, 6]])
+    assert run["every"] == 4 and run["records_total"] == 7
+
+
+def test_every_auto_keeps_the_page_below_its_budget(tiny_traj, monkeypatch):
+    assert payload.encode_run(tiny_traj, "t", every=None)["every"] == 1  # small: all of it
+    per_record = payload.raw_bytes(1, 12, 2)
+    monkeypatch.setattr(payload, "AUTO_BYTES", 3 * per_record)  # room for 3 records of 7
+    run = payload.encode_run(tiny_traj, "t", every=None)
+    assert run["every"] == 3 and run["records"] == 3
+    assert payload.raw_bytes(run["records"], 12, 2) <= payload.AUTO_BYTES
+
+
+def test_two_runs_list_the_scenario_keys_that_differ(tiny_traj):
+    other = tiny_traj.copy()
+    other.attrs["scenario"] = tiny_traj.attrs["scenario"].replace("seed = 0", "seed = 7")
+    run_a, run_b = (payload.encode_run(t, n) for t, n in ((tiny_traj, "a"), (other, "b")))
+    doc = payload.document([run_a, run_b])
+    assert doc["differences"] == [{"key": "run.seed", "values": [0, 7]}]
+    assert "differences" not in payload.document([run_a])
 
 
 def test_a_page_too_large_is_refused_with_the_way_out():
@@ -200,14 +265,16 @@ def test_view_of_a_trajectory_file_and_two_runs(run_dir, tmp_path):
         (["view", "{tmp}"], "holds no trajectory"),
         (["view", "{run}", "{run}", "{run}"], "one or two runs"),
         (["view", "{run}", "--every", "0"], "--every: got 0"),
+        (["view", "{run}", "--serve", "--port", "99999"], "--port: got 99999"),
     ],
 )
 def test_view_errors_are_one_line(args, message, run_dir, tmp_path):
-    args = [a.format(tmp=tmp_path, run=run_dir) for a in args]
+    args = [a.format(tmp=tmp_path, run=run_dir) for a in args] + ["--out", str(tmp_path / "v.html")]
     result = runner.invoke(app, args)
     assert result.exit_code == 2, result.output
     assert message in result.output
     assert "Traceback" not in result.output
+    assert not (tmp_path / "v.html").exists()  # refused before anything was written
 
 
 # --- server ---------------------------------------------------------------------------------

@@ -78,10 +78,12 @@ def _undelta(arr: np.ndarray) -> np.ndarray:
 def blob(values: np.ndarray, dtype: str, offset=None, scale=None, encoding=("deflate",)) -> dict:
     """One array as {dtype, shape, data[, offset, scale][, encoding]}: ``data`` is the base64
     of the C-order little-endian bytes after the ``encoding`` steps in order ("delta": first
-    difference along axis 0, wrapping; "shuffle": bytes regrouped by significance;
-    "deflate": zlib stream); a reader undoes them in reverse and then gets
+    difference along axis 0, wrapping, for integer dtypes; "shuffle": bytes regrouped by
+    significance; "deflate": zlib stream); a reader undoes them in reverse and then gets
     ``offset + scale * stored`` per last axis when offset and scale are given."""
     arr = np.ascontiguousarray(values, dtype=np.dtype(dtype).newbyteorder("<"))
+    if "delta" in encoding and arr.dtype.kind == "f":
+        raise ValueError("the delta encoding is for integer dtypes (exact wrapping arithmetic)")
     data = arr
     for step in encoding:
         if step == "delta":

@@ -302,11 +302,11 @@ const SkyGL = (function () {
       gl.uniformMatrix4fv(L.mvp, false, mvp);
       gl.drawArrays(gl.TRIANGLES, 0, batch.n);
     }
-    // premultiplied RGBA of one device pixel (x right, y down), read right after drawing
-    pixel(x, y) {
-      const gl = this.gl, out = new Uint8Array(4);
-      gl.readPixels(Math.floor(x), this.canvas.height - 1 - Math.floor(y), 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, out);
-      return Array.from(out);
+    // the premultiplied RGBA pixels of the canvas (rows bottom up), read right after drawing
+    readAll() {
+      const gl = this.gl, w = this.canvas.width, h = this.canvas.height, out = new Uint8Array(4 * w * h);
+      gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, out);
+      return out;
     }
   }
 

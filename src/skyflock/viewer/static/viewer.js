@@ -401,7 +401,7 @@
         area.appendChild(div);
         Object.assign(p, { div, canvas: c, raster: r, rctx: r.getContext("2d"),
           overlay: o, octx: o.getContext("2d"), label, notes, ended, cam: null, mvp: null, rasterUsed: true,
-          sx: new Float32Array(run.N), sy: new Float32Array(run.N), shown: "arrows", ticks: [] });
+          sx: new Float64Array(run.N), sy: new Float64Array(run.N), shown: "arrows", ticks: [] });
         try {
           p.layer = new SkyGL.Layer(c);
         } catch (err) {
@@ -1524,13 +1524,19 @@
     panels: (r) => runs[r].panels.map((p) => p.name),
     // RGBA at a device pixel of a panel as shown: the page's pixels, the WebGL drawing
     // (premultiplied) over them and the labels over both
-    pixel(r, name, px, py) {
+    pixel(r, name, px, py) { return this.pixels(r, name, [[px, py]])[0]; },
+    // the same at many points, from one frame
+    pixels(r, name, points) {
       render();
-      const p = panelOf(r, name), x = Math.floor(px), y = Math.floor(py);
-      const g = p.layer ? p.layer.pixel(x, y) : [0, 0, 0, 0], ga = g[3] / 255;
-      const b = p.rctx.getImageData(x, y, 1, 1).data;
-      const o = p.octx.getImageData(x, y, 1, 1).data, oa = o[3] / 255;
-      return [0, 1, 2].map((c) => Math.round(o[c] * oa + (g[c] + b[c] * (1 - ga)) * (1 - oa))).concat([255]);
+      const p = panelOf(r, name), W = p.canvas.width, H = p.canvas.height;
+      const g = p.layer ? p.layer.readAll() : new Uint8Array(4 * W * H);
+      const b = p.rctx.getImageData(0, 0, W, H).data, o = p.octx.getImageData(0, 0, W, H).data;
+      return points.map(([px, py]) => {
+        const x = Math.floor(px), y = Math.floor(py);
+        if (!(x >= 0 && x < W && y >= 0 && y < H)) return null;
+        const q = 4 * (y * W + x), qg = 4 * ((H - 1 - y) * W + x), ga = g[qg + 3] / 255, oa = o[q + 3] / 255;
+        return [0, 1, 2].map((c) => Math.round(o[q + c] * oa + (g[qg + c] + b[q + c] * (1 - ga)) * (1 - oa))).concat([255]);
+      });
     },
     gl: (r, name) => { const p = panelOf(r, name); return p.layer ? Object.assign({ webgl2: true, software }, p.layer.info) : null; },
     ticks: (r, name) => panelOf(r, name).ticks.map((t) => ({ axis: t.axis, value: t.value, text: t.text })),
