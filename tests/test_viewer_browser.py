@@ -65,6 +65,13 @@ SCENARIOS = {
     ],
     "clusters": [SHORT, "comms.range=25"],
     "faults": [SHORT, "faults.agents=[0, 3, 5]", "faults.start=3", "faults.multiplicative=0.5"],
+    "lossy": [
+        SHORT,
+        'comms.link="lossy"',
+        "comms.loss_probability=0.7",
+        "comms.loss_range=60",
+        'run.record_links="lists"',
+    ],
     "paper": [
         SHORT,
         "arena.size=5000",
@@ -540,6 +547,25 @@ def test_links_appear_when_switched_on(pages, open_page, lines):
     assert r == g == b < 250  # grey: no cluster colour is the links' colour
     assert view.js("window.skyflock.drawn(0, 'top').links.pixels") == (lines == "pixels")
     assert "disk graph" in view.page.locator("#legend").inner_text()
+    assert view.errors == []
+
+
+def test_delivered_links_are_the_recorded_ones(pages, trajs, open_page):
+    from skyflock.record import links
+
+    view = open_page(pages["lossy"])
+    view.set_range("#slider", 4.0)
+    view.choose("#links", "delivered")
+    traj = trajs["lossy"]
+    counts = traj.links_heard.values
+    who = links.split(counts, traj.links_from.values)[4]
+    receivers = np.repeat(np.arange(12), counts[4])
+    pairs = {(min(i, j), max(i, j)) for i, j in zip(receivers, who, strict=True)}
+    drawn = view.js("window.skyflock.drawn(0, 'top').links")
+    assert drawn["total"] == len(pairs) > 0
+    assert "delivered at the last refresh" in view.page.locator("#legend").inner_text()
+    view.choose("#links", "range")
+    assert view.js("window.skyflock.drawn(0, 'top').links.total") > len(pairs)  # some failed
     assert view.errors == []
 
 

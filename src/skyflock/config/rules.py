@@ -72,6 +72,19 @@ def check_energy(sc: Scenario) -> None:
         raise _CrossError("run.record_energy", True, "false with controller.leader_targets")
 
 
+def check_record_links(sc: Scenario) -> None:
+    """Delivered links are read from the neighbour table, which lossy links keep when a
+    message is held for at least one refresh (sim.comms)."""
+    if sc.comms.link == "disk" and sc.weather.link_loss == 0.0:
+        raise _CrossError("run.record_links", sc.run.record_links, "'none' with disk links "
+                          "(every link within range is delivered: the viewer's 'within range' "
+                          "links are the delivered ones)")  # fmt: skip
+    if sc.comms.max_age < sc.sensing.refresh_period - 1e-9:
+        raise _CrossError("run.record_links", sc.run.record_links, "'none' with comms.max_age < "
+                          f"sensing.refresh_period = {sc.sensing.refresh_period} s (no "
+                          "neighbour table to read them from)")  # fmt: skip
+
+
 def check_obstacles(sc: Scenario) -> None:
     """Obstacles need a controller that avoids them, and centres in the run's dimensions."""
     if not sc.controller.avoids_obstacles:

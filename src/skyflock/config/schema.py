@@ -28,6 +28,7 @@ from skyflock.config.rules import (
     check_informed,
     check_obstacles,
     check_periodic,
+    check_record_links,
     check_route,
     check_waypoint_box,
     check_whole_steps,
@@ -471,6 +472,14 @@ class Run(Section):
         description="Add the Lyapunov energy H(t) = V(q) + 1/2 sum |p_i - p_r|^2 + U_gamma of an "
         "Olfati-Saber flock (olfati_saber, implicit_leaders) to the record, in m^2/s^2.",
     )
+    record_links: Literal["none", "counts", "lists"] = Field(
+        "none",
+        description="Record the links the link model delivered at the last refresh before each "
+        "record (the viewer's 'delivered' links, docs/viewer.md): counts, the senders each "
+        "drone heard (4 bytes per drone and record); lists, also who (4 bytes more per "
+        "delivered link and record). Needs a neighbour table: lossy or sinr links (or "
+        "weather.link_loss > 0) with comms.max_age >= sensing.refresh_period.",
+    )
     mode: Literal["realistic", "classic"] = Field(
         "realistic",
         description="realistic: the full agent model; classic: ideal discrete-time agents "
@@ -626,6 +635,8 @@ class Scenario(Section):
             check_obstacles(self)
         if run.record_energy:
             check_energy(self)
+        if run.record_links != "none":
+            check_record_links(self)
         check_faults(self)  # also without faulty drones: the arrays are built all the same
         half_reach = placement_half_diagonal(self.swarm.placement, self.swarm.extent)
         if self.arena.shape in ("square", "periodic") and self.swarm.extent > self.arena.size:

@@ -26,6 +26,7 @@ import numpy as np
 from skyflock import __version__
 from skyflock.config import Scenario, dump_toml, validate
 from skyflock.errors import FileError
+from skyflock.record import links
 from skyflock.record.atomic import atomic_path, write_atomic
 from skyflock.record.recording import Recording
 
@@ -33,7 +34,8 @@ PARTS = "trajectory.parts"  # the folder's name inside a run folder
 MANIFEST = "run.json"
 CHECKPOINT = "checkpoint.npz"
 # per-record arrays of a part: the Recording's fields (None ones are not written)
-RECORD_FIELDS = ("times", "pos", "vel", "active", "counters", "target", "battery", "estimate")
+RECORD_FIELDS = ("times", "pos", "vel", "active", "counters", "target", "battery", "estimate",
+                 "links_heard")  # fmt: skip
 
 
 class Final(NamedTuple):
@@ -84,6 +86,8 @@ def write_part(folder: Path, first: int, rec: Recording, rows: int) -> Path:
     arrays = {name: getattr(rec, name)[:rows] for name in RECORD_FIELDS
               if getattr(rec, name) is not None}  # fmt: skip
     arrays |= {"off_time": rec.final.off_time, "off_cause": rec.final.off_cause}
+    if rec.links_from is not None:  # the records' senders, flat (links_heard splits them)
+        arrays["links_from"] = np.concatenate(rec.links_from[:rows])
     return _write_npz(folder / part_name(first), arrays)
 
 
@@ -123,6 +127,7 @@ def read_recording(folder: Path) -> Recording:
     sc = scenario(folder)
     total = int(manifest(folder)["records"])
     out: dict[str, np.ndarray] = {}
+    who: list[np.ndarray] | None = None
     final, filled = None, 0
     for first, path in _parts(folder):
         if first != filled:  # a gap: what follows is not part of this run's history
@@ -136,6 +141,8 @@ def read_recording(folder: Path) -> Recording:
                         out[name] = np.empty((total, *block.shape[1:]), block.dtype)
                     out[name][first : first + rows] = block
             final = Final(data["off_time"], data["off_cause"])
+            if "links_from" in data.files:
+                who = (who or []) + links.split(data["links_heard"], data["links_from"])
         filled += rows
     if final is None:
         raise FileError(folder, "the run was stopped before its first records were written")
@@ -143,7 +150,10 @@ def read_recording(folder: Path) -> Recording:
     return Recording(scenario=sc, times=times, pos=out["pos"], vel=out["vel"],
                      active=out["active"], counters=out["counters"], model=None, final=final,
                      target=out.get("target"), battery=out.get("battery"),
-                     estimate=out.get("estimate"), recorded=filled)  # fmt: skip
+                     estimate=out.get("estimate"), recorded=filled,
+                     links_heard=out.get("links_heard"),
+                     links_from=None if who is None else who + [None] * (total - filled),
+                     )  # fmt: skip
 
 
 def remove(folder: Path) -> None:

@@ -42,6 +42,8 @@ class Recording:
     battery: np.ndarray | None = None  # (T, N) J, energy left (with a power model)
     estimate: np.ndarray | None = None  # (T, N, D + 1) fault estimates (with an estimator)
     recorded: int = 1  # records filled so far; all of them unless interrupted
+    links_heard: np.ndarray | None = None  # (T, N) int32 senders heard at the last refresh
+    links_from: list | None = None  # T int32 arrays: who, receiver after receiver (record.links)
 
     @property
     def complete(self) -> bool:
@@ -54,6 +56,8 @@ class Recording:
         target = None if self.target is None else self.target[:r]
         battery = None if self.battery is None else self.battery[:r]
         estimate = None if self.estimate is None else self.estimate[:r]
+        heard = None if self.links_heard is None else self.links_heard[:r]
+        who = None if self.links_from is None else self.links_from[:r]
         return Recording(self.scenario, self.times[:r], self.pos[:r], self.vel[:r],
                          self.active[:r], self.counters[:r], self.model, self.final, target,
-                         battery, estimate, r)  # fmt: skip
+                         battery, estimate, r, heard, who)  # fmt: skip

@@ -119,6 +119,15 @@ def to_trajectory(rec: Recording) -> Trajectory:
                                 {"long_name": "estimated additive fault alpha (m/s^2) per axis, "
                                  "then multiplicative beta; NaN: not identifiable"})  # fmt: skip
         ds = ds.assign_coords(param=[f"alpha_{a}" for a in AXES[:dim]] + ["beta"])
+    if rec.links_heard is not None:
+        ds["links_heard"] = (("time", "agent"), rec.links_heard,
+                             {"long_name": "senders heard at the last refresh before the record "
+                              "(run.record_links)"})  # fmt: skip
+    if rec.links_from is not None:
+        who = np.concatenate(rec.links_from).astype(np.int32)
+        ds["links_from"] = ("link", who, {"long_name": "who was heard (links_heard per record "
+                            "and receiver splits it: record after record, receiver after "
+                            "receiver)"})  # fmt: skip
     seen = rec.final.off_time <= rec.times[-1]  # leaving after the last record is not seen
     ds["off_time"] = (
         "agent",

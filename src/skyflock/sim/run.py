@@ -23,6 +23,7 @@ import numpy as np
 from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
+from skyflock.record import links
 from skyflock.record.recording import ACC_SIZE, Recording
 from skyflock.sim import controllers
 from skyflock.sim.collisions import collision_candidates
@@ -164,6 +165,8 @@ def new_recording(sc: Scenario, model: Model, first: int, count: int) -> Recordi
         battery=None if model.power is None else np.empty((count, n)),
         estimate=None if model.estimator is None else np.empty((count, n, dim + 1)),
         recorded=0,
+        links_heard=None if sc.run.record_links == "none" else np.zeros((count, n), np.int32),
+        links_from=[None] * count if sc.run.record_links == "lists" else None,
     )
 
 
@@ -251,6 +254,14 @@ def record_into(rec: Recording, row: int, snap: Snapshot) -> None:
         rec.battery[row] = st.battery
     if rec.estimate is not None:
         rec.estimate[row] = st.est
+    if rec.links_heard is not None:  # run.record_links: read from the neighbour table
+        ls, sc = snap.checkpoint.link_state, rec.scenario
+        every = round(sc.sensing.refresh_period / sc.run.dt)
+        refresh = links.last_refresh(snap.checkpoint.step, every)
+        counts, senders = links.heard(ls.held_id, ls.held_at, ls.held_count, st.active, refresh)
+        rec.links_heard[row] = counts
+        if rec.links_from is not None:
+            rec.links_from[row] = senders
 
 
 def checkpoint_arrays(cp: Checkpoint) -> dict[str, np.ndarray]:

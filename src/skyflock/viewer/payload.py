@@ -22,7 +22,7 @@ import numpy as np
 from skyflock.errors import ConfigError
 from skyflock.metrics import add_time_series
 from skyflock.metrics.graph import cluster_labels as graph_cluster_labels
-from skyflock.record import Trajectory, scenario_of
+from skyflock.record import Trajectory, links, scenario_of
 from skyflock.sim.energy import BATTERY, CRASH
 
 FORMAT = "skyflock-viewer"
@@ -237,8 +237,10 @@ def encode_run(traj: Trajectory, name: str, every: int | None = 1) -> dict:
     sc = scenario_of(traj)
     total, n, dims = traj.sizes["time"], traj.sizes["agent"], traj.sizes["axis"]
     every = auto_every(total, n, dims) if every is None else every
+    kept = kept_records(total, every)
+    delivered = delivered_links(traj, sc, kept)
     if every > 1:
-        traj = traj.isel(time=kept_records(total, every))
+        traj = traj.isel(time=kept)
     full = traj if "phi_corr" in traj else add_time_series(traj)
     n_t = full.sizes["time"]
     check_size(n_t, n, dims)
@@ -276,7 +278,24 @@ def encode_run(traj: Trajectory, name: str, every: int | None = 1) -> dict:
         "series": series(full),
         "arrays": arrays,
     }
+    if delivered is not None:
+        out["links"] = delivered
     out.update(environment(sc))
+    return out
+
+
+def delivered_links(traj: Trajectory, sc, kept: np.ndarray) -> dict | None:
+    """The recorded delivered links (``run.record_links``) of the kept records, as the
+    page's ``links`` object (docs/viewer.md); None when the run did not record them."""
+    if "links_heard" not in traj:
+        return None
+    counts = traj.links_heard.values
+    out = {"model": sc.comms.link if sc.comms.link != "disk" else "disk with weather loss",
+           "lag": sc.sensing.refresh_period,
+           "counts": blob(np.clip(counts[kept], 0, 65535), "uint16")}  # fmt: skip
+    if "links_from" in traj:
+        per_record = links.split(counts, traj.links_from.values)
+        out["senders"] = blob(np.concatenate([per_record[k] for k in kept]), "int32")
     return out
 
 
