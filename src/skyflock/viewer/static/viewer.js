@@ -192,11 +192,16 @@
     run.k = k; run.f = f; run.kNear = f < 0.5 ? k : Math.min(k + 1, run.T - 1);
     const a = record(run, k), b = useF > 0 ? record(run, k + 1) : a;
     const n3 = run.N * 3, half = run.period / 2, cur = run.cur, cv = run.curVel;
+    const ap = a.pos, bp = b.pos, av = a.vel, bv = b.vel;
     for (let j = 0; j < n3; j++) {
-      const x0 = a.pos[j], dx = b.pos[j] - x0;
-      // a drone that crossed the periodic box's edge jumps instead of sweeping across it
-      cur[j] = half > 0 && (j % 3) < 2 && Math.abs(dx) > half ? (useF < 0.5 ? x0 : x0 + dx) : x0 + useF * dx;
-      cv[j] = a.vel[j] + useF * (b.vel[j] - a.vel[j]);
+      cur[j] = ap[j] + useF * (bp[j] - ap[j]);
+      cv[j] = av[j] + useF * (bv[j] - av[j]);
+    }
+    if (half > 0) { // a drone that crossed the periodic box's edge jumps instead of sweeping across it
+      for (let j = 0; j < n3; j++) {
+        const dx = bp[j] - ap[j];
+        if ((j % 3) < 2 && Math.abs(dx) > half) cur[j] = useF < 0.5 ? ap[j] : bp[j];
+      }
     }
     run.curStatus.set(run.status.subarray(run.kNear * run.N, (run.kNear + 1) * run.N));
     colours(run);
@@ -506,15 +511,28 @@
   }
 
   // every drone's screen position (CSS px) into p.sx, p.sy (NaN: behind the camera)
+  // every drone's screen position (CSS px) into p.sx, p.sy (NaN: behind the camera), and
+  // of the flying ones: how many, how many on screen, their box on screen
   function projectAll(run, p) {
-    const m = p.mvp, cur = run.cur, N = run.N, hw = 0.5 * p.w, hh = 0.5 * p.h;
-    for (let i = 0; i < N; i++) {
-      const x = cur[3 * i], y = cur[3 * i + 1], z = cur[3 * i + 2];
-      const w = m[3] * x + m[7] * y + m[11] * z + m[15];
-      if (w <= 1e-9) { p.sx[i] = NaN; p.sy[i] = NaN; continue; }
-      p.sx[i] = (m[0] * x + m[4] * y + m[8] * z + m[12]) / w * hw + hw;
-      p.sy[i] = hh - (m[1] * x + m[5] * y + m[9] * z + m[13]) / w * hh;
+    const m = p.mvp, cur = run.cur, N = run.N, hw = 0.5 * p.w, hh = 0.5 * p.h, sx = p.sx, sy = p.sy;
+    const status = run.curStatus, W = p.w, H = p.h;
+    const m0 = m[0], m1 = m[1], m3 = m[3], m4 = m[4], m5 = m[5], m7 = m[7], m8 = m[8], m9 = m[9];
+    const m11 = m[11], m12 = m[12], m13 = m[13], m15 = m[15];
+    let flying = 0, visible = 0, xl = Infinity, xh = -Infinity, yl = Infinity, yh = -Infinity;
+    for (let i = 0, o = 0; i < N; i++, o += 3) {
+      const x = cur[o], y = cur[o + 1], z = cur[o + 2];
+      const w = m3 * x + m7 * y + m11 * z + m15;
+      if (w <= 1e-9) { sx[i] = NaN; sy[i] = NaN; continue; }
+      const X = (m0 * x + m4 * y + m8 * z + m12) / w * hw + hw, Y = hh - (m1 * x + m5 * y + m9 * z + m13) / w * hh;
+      sx[i] = X; sy[i] = Y;
+      if (status[i] !== 0) continue;
+      flying++;
+      if (X < xl) xl = X; if (X > xh) xh = X; if (Y < yl) yl = Y; if (Y > yh) yh = Y;
+      if (X >= 0 && X < W && Y >= 0 && Y < H) visible++;
     }
+    p.flying = flying; p.visible = visible;
+    // px between drones on screen: the flying drones' box shared among them
+    p.spacing = flying < 2 ? 100 : Math.sqrt(Math.max(xh - xl, 1) * Math.max(yh - yl, 1) / flying);
   }
 
   // ---- drawing ------------------------------------------------------------------------------------
@@ -830,37 +848,11 @@
 
   function droneSize(spacing) { return Math.min(11, Math.max(6, 0.75 * spacing)); }
 
-  // px between drones on screen, from the flying drones' box at the record shown
-  function spacing(run, p) {
-    const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
-    let n = 0;
-    const cur = run.cur;
-    for (let i = 0; i < run.N; i++) {
-      if (run.curStatus[i] !== 0) continue;
-      n++;
-      for (let a = 0; a < 3; a++) { const v = cur[3 * i + a]; if (v < lo[a]) lo[a] = v; if (v > hi[a]) hi[a] = v; }
-    }
-    if (n < 2) return 100;
-    let xl = Infinity, xh = -Infinity, yl = Infinity, yh = -Infinity;
-    for (let c = 0; c < 8; c++) {
-      const q = project(p, c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]);
-      if (!q) continue;
-      xl = Math.min(xl, q[0]); xh = Math.max(xh, q[0]); yl = Math.min(yl, q[1]); yh = Math.max(yh, q[1]);
-    }
-    if (!isFinite(xl)) return 100;
-    return Math.sqrt(Math.max(xh - xl, 1) * Math.max(yh - yl, 1) / n);
-  }
-
   function drones(run, p) {
     const N = run.N, cur = run.cur, cv = run.curVel, sx = p.sx, sy = p.sy, W = p.w, H = p.h;
-    const gap = spacing(run, p);
-    let visible = 0;
-    for (let i = 0; i < N; i++) if (run.curStatus[i] === 0 && sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H) visible++;
-    const most = software ? ARROWS_MAX_SOFTWARE : ARROWS_MAX;
-    const density = state.drawing === "density" || (state.drawing === "auto" && (gap < DENSITY_SPACING || visible > most));
+    const gap = p.spacing, most = software ? ARROWS_MAX_SOFTWARE : ARROWS_MAX;
+    const density = state.drawing === "density" || (state.drawing === "auto" && (gap < DENSITY_SPACING || p.visible > most));
     p.shown = density ? "density" : "arrows";
-    p.spacing = gap;
-    p.visible = visible;
     const size = droneSize(gap) * dpr, m = 12;
     if (!density) {
       for (let i = 0; i < N; i++) {
@@ -884,7 +876,7 @@
   // colour), drawn by rasterLayer
   function densityCells(run, p) {
     const c = DENSITY_CELL, gw = Math.ceil(p.raster.width / c), gh = Math.ceil(p.raster.height / c), n = gw * gh;
-    if (!p.dens || p.dens.n !== n) p.dens = { n, gw, gh, count: new Float32Array(n), sum: new Float32Array(3 * n) };
+    if (!p.dens || p.dens.n !== n) p.dens = { n, gw, gh, count: new Uint32Array(n), sum: new Uint32Array(3 * n) };
     const d = p.dens, count = d.count, sum = d.sum, rgba = run.rgba, k = dpr / c;
     count.fill(0); sum.fill(0);
     for (let i = 0; i < run.N; i++) {
@@ -930,14 +922,19 @@
       }
     }
     if (density) {
-      const d = p.dens, c = DENSITY_CELL;
+      const d = p.dens, c = DENSITY_CELL, count = d.count, sum = d.sum, gw = d.gw;
       for (let q = 0; q < d.n; q++) {
-        const m = d.count[q];
+        const m = count[q];
         if (m === 0) continue;
-        const a = 1 - 0.55 ** m, f = 1 / m, cx = (q % d.gw) * c, cy = Math.floor(q / d.gw) * c;
-        const col = [d.sum[3 * q] * f, d.sum[3 * q + 1] * f, d.sum[3 * q + 2] * f];
-        for (let y = cy; y < Math.min(cy + c, H); y++) {
-          for (let x = cx, o = y * W + cx; x < Math.min(cx + c, W); x++, o++) img[o] = blend(img[o], col, a);
+        const a = 1 - 0.55 ** m, keep = 1 - a, f = a / m, cx = (q % gw) * c, cy = ((q / gw) | 0) * c;
+        const r = sum[3 * q] * f, g = sum[3 * q + 1] * f, b = sum[3 * q + 2] * f;
+        const y1 = Math.min(cy + c, H), x1 = Math.min(cx + c, W);
+        for (let y = cy; y < y1; y++) {
+          for (let o = y * W + cx, e = y * W + x1; o < e; o++) {
+            const v = img[o];
+            img[o] = ((255 << 24) | ((((v >>> 16) & 255) * keep + b) << 16) | ((((v >>> 8) & 255) * keep + g) << 8) |
+              ((v & 255) * keep + r)) >>> 0;
+          }
         }
       }
     }
@@ -960,14 +957,21 @@
       if (c) { if (p.kind === "ortho") p.cam.c = c; else p.cam.target = c; }
     }
     setMatrix(p);
+    let t0 = performance.now();
+    const lap = (name) => { const t = performance.now(); stage[name] = (stage[name] || 0) + t - t0; t0 = t; };
     projectAll(run, p);
+    lap("project");
     segs.clear(); linkSegs.clear(); tris.clear(); arrows.clear(); crosses.clear();
     stars.clear(); squares.clear(); rings.clear();
     environment(run, p);
     trails(run, p);
+    lap("environment, trails");
     links(run, p);
+    lap("links");
     drones(run, p);
+    lap("drones");
     rasterLayer(run, p);
+    lap("pixel layer");
     if (layer) {
       // the environment and trails, the links, the drones
       layer.begin(false);
@@ -981,6 +985,7 @@
       marks(run, p);
       for (const b of [squares, stars, rings]) layer.glyphs(b, p.mvp, p.vscale);
     }
+    lap("webgl calls");
     overlay(run, p);
   }
 
@@ -1234,13 +1239,18 @@
   const playButton = document.getElementById("play");
   const live = document.getElementById("legend-now");
 
+  const stage = {}; // ms spent per stage of the frames drawn since measure() began
+
   function render() {
     const start = performance.now();
     for (const run of runs) {
       fillFrame(run, state.t);
+      stage.frame = (stage.frame || 0) + performance.now() - start;
       for (const p of run.panels) drawPanel(run, p);
     }
+    const t1 = performance.now();
     drawSeries();
+    stage["labels, series"] = (stage["labels, series"] || 0) + performance.now() - t1;
     slider.value = state.t;
     clock.textContent = "t = " + state.t.toFixed(1) + " s / " + tMax.toFixed(0) + " s";
     legendNow();
@@ -1548,6 +1558,7 @@
     // play for `seconds` of wall time, looping; frames drawn per second and draw times (ms)
     measure(seconds) {
       state.loop = true; state.renders = 0; state.drawMs = [];
+      for (const k of Object.keys(stage)) delete stage[k];
       setPlaying(true);
       const t0 = performance.now();
       return new Promise((resolve) => setTimeout(() => {
@@ -1556,6 +1567,7 @@
         resolve({ frames: state.renders, seconds: wall, fps: state.renders / wall,
           draw_ms_mean: ms.reduce((a, b) => a + b, 0) / Math.max(ms.length, 1),
           draw_ms_p95: ms[Math.floor(0.95 * (ms.length - 1))] || 0,
+          stage_ms: Object.fromEntries(Object.entries(stage).map(([k, v]) => [k, v / Math.max(state.renders, 1)])),
           drawn: runs.map((r) => r.panels.map((p) => ({ panel: p.name, drones: p.shown, links: p.linkInfo }))) });
       }, seconds * 1000));
     },
