@@ -422,7 +422,7 @@ def test_time_series_have_ticks_fixed_ranges_and_one_format(pages, open_page):
     assert rows["phi_vel"]["lo"] == 0
     assert all(len({len(t.partition(".")[2]) for t in r["ticks"]}) == 1 for r in info["rows"])
     view.set_range("#slider", 0.0)
-    values = view.page.locator("#series-box .series-value").all_inner_texts()
+    values = view.page.locator("#series-box .series-values span").all_inner_texts()
     assert "\u2013" not in values  # link success at t = 0: its first interval, not a dash
     assert any("over 0\u20131 s" in v for v in values)
     assert view.page.locator("#series-box .cursor-time").inner_text() == "t = 0.0 s"

@@ -16,6 +16,7 @@
   const FAULT_RGB = [[31, 119, 180], [240, 160, 160], [214, 39, 40]]; // healthy, faulty before onset, faulty
   const LINK_RGB = [70, 70, 70];
   const LINK_ALPHA = 0.17; // opacity of one direction of a link; both directions: 1 - (1 - a)^2
+  const LINK_DENSE = 0.4; // at most this opaque, on average, where links drawn as pixels cross
   const TARGET_RGB = [214, 39, 40];
   const NO_CLUSTER = 65535;
   const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500];
@@ -912,12 +913,19 @@
       for (let o = 0; o < img.length; o++) img[o] = TRAIL_OVER_WHITE[counts[o]];
     } else img.fill(0xffffffff);
     if (p.linkImage) {
+      // each link as opaque as LINK_ALPHA, or less where very many cross, so that the mean
+      // crossed pixel is at most LINK_DENSE opaque (the drones stay visible under them)
       const counts = p.linkCounts;
-      if (!p.trailImage) for (let o = 0; o < img.length; o++) img[o] = LINK_OVER_WHITE[counts[o]];
+      let crossed = 0, total = 0;
+      for (let o = 0; o < counts.length; o++) if (counts[o]) { crossed++; total += counts[o]; }
+      const mean = crossed ? total / crossed : 1, alpha = Math.min(LINK_ALPHA, 1 - (1 - LINK_DENSE) ** (1 / mean));
+      p.linkAlpha = alpha;
+      const lut = alpha === LINK_ALPHA ? LINK_OVER_WHITE : overWhite(LINK_RGB, alpha);
+      if (!p.trailImage) for (let o = 0; o < img.length; o++) img[o] = lut[counts[o]];
       else {
         for (let o = 0; o < img.length; o++) {
           const c = counts[o];
-          if (c) img[o] = blend(img[o], LINK_RGB, 1 - (1 - LINK_ALPHA) ** c);
+          if (c) img[o] = blend(img[o], LINK_RGB, 1 - (1 - alpha) ** c);
         }
       }
     }
@@ -926,7 +934,7 @@
       for (let q = 0; q < d.n; q++) {
         const m = count[q];
         if (m === 0) continue;
-        const a = 1 - 0.55 ** m, keep = 1 - a, f = a / m, cx = (q % gw) * c, cy = ((q / gw) | 0) * c;
+        const a = 1 - 0.35 ** m, keep = 1 - a, f = a / m, cx = (q % gw) * c, cy = ((q / gw) | 0) * c;
         const r = sum[3 * q] * f, g = sum[3 * q + 1] * f, b = sum[3 * q + 2] * f;
         const y1 = Math.min(cy + c, H), x1 = Math.min(cx + c, W);
         for (let y = cy; y < y1; y++) {
@@ -1016,7 +1024,10 @@
   function overlay(run, p) {
     const notes = [];
     if (p.shown === "density") notes.push("density of flying drones (" + p.spacing.toFixed(1) + " px apart: zoom in for arrows)");
-    if (p.linkInfo && p.linkInfo.pixels) notes.push(p.linkInfo.visible.toLocaleString("en") + " links on screen, drawn as pixels");
+    if (p.linkInfo && p.linkInfo.pixels) {
+      notes.push(p.linkInfo.visible.toLocaleString("en") + " links on screen, drawn as pixels" +
+        (p.linkAlpha < LINK_ALPHA - 1e-6 ? " (each " + Math.round(100 * p.linkAlpha) + " % opaque: many cross)" : ""));
+    }
     const title = p.title + "   t = " + state.t.toFixed(1) + " s (record " + run.k + ")";
     if (p.label.textContent !== title) p.label.textContent = title;
     const noteText = notes.join("\n");
@@ -1055,14 +1066,14 @@
       ctx.textAlign = "center";
       for (const t of p.ticks) {
         const q = project(p, ...t.at), o = project(p, ...t.out);
-        if (!q || !o || q[0] < 0 || q[0] > W || q[1] < 0 || q[1] > H) continue;
+        if (!q || !o || q[0] < 14 || q[0] > W - 14 || q[1] < 34 || q[1] > H - 8) continue;
         const dx = o[0] - q[0], dy = o[1] - q[1], l = Math.hypot(dx, dy) || 1;
         ctx.fillText(t.text, q[0] + dx / l * 16, q[1] + dy / l * 10);
       }
       ctx.font = "600 12px system-ui, sans-serif";
       for (const [axis, at] of Object.entries(p.axisEnds || {})) {
         const q = project(p, ...at);
-        if (q) ctx.fillText(axis + (axis === "z" ? " (m)" : ""), q[0], q[1]);
+        if (q && q[0] > 12 && q[0] < W - 12 && q[1] > 34 && q[1] < H - 8) ctx.fillText(axis + " (m)", q[0], q[1]);
       }
     }
   }
@@ -1096,7 +1107,7 @@
       if (fixed[0] !== null && fixed[0] !== undefined) lo = Math.min(lo, fixed[0]);
       if (fixed[1] !== null && fixed[1] !== undefined) hi = Math.max(hi, fixed[1]);
       if (hi - lo < 1e-12) { lo = Math.min(lo, 0); hi = Math.max(hi, 0); if (hi - lo < 1e-12) hi = lo + 1; }
-      const step = niceStep(hi - lo, 3);
+      const step = integer ? Math.max(1, niceStep(hi - lo, 3)) : niceStep(hi - lo, 3);
       const free = (v) => v === null || v === undefined;
       if (free(fixed[1])) hi = Math.ceil(hi / step - 1e-9) * step;
       if (free(fixed[0])) lo = Math.floor(lo / step + 1e-9) * step;
@@ -1116,13 +1127,16 @@
     seriesCanvas.width = Math.round(w * dpr); seriesCanvas.height = Math.round(h * dpr);
     seriesCanvas.cssW = w; seriesCanvas.cssH = h;
     const rowH = seriesKeys.length ? (h - AXIS_H) / seriesKeys.length : 0;
-    for (const row of seriesRows) for (const el of row.dom) if (el) { el.value.remove(); el.dot.remove(); }
+    for (const row of seriesRows) { row.values.remove(); for (const el of row.dom) if (el) el.dot.remove(); }
     seriesRows = seriesInfo.map((s, r) => Object.assign({}, s, { y0: r * rowH + SERIES_TOP, y1: (r + 1) * rowH - SERIES_BOTTOM }));
-    for (const row of seriesRows) {
+    for (const row of seriesRows) { // the values at the cursor, right-aligned in the row's title line
+      row.values = seriesDom.make("series-values");
+      row.values.style.top = row.y0 - 16 + "px"; row.values.style.right = SERIES_RIGHT + "px";
       row.dom = runs.map((run) => {
         if (!run.series.some((q) => q.key === row.key)) return null;
-        const value = seriesDom.make("series-value"), dot = seriesDom.make("series-dot");
-        value.style.top = row.y0 - 16 + "px"; value.style.color = dot.style.background = RUN_COLOURS[run.index];
+        const value = document.createElement("span"), dot = seriesDom.make("series-dot");
+        row.values.appendChild(value);
+        value.style.color = dot.style.background = RUN_COLOURS[run.index];
         return { value, dot };
       });
     }
@@ -1204,19 +1218,16 @@
 
   function drawSeries() {
     if (!seriesKeys.length || !seriesCanvas.width) return;
-    const x = tx(state.t), box = seriesDom;
+    const x = tx(state.t), box = seriesDom, w = seriesCanvas.cssW;
     box.cursor.style.left = Math.round(x) + "px";
     for (const row of seriesRows) {
-      let right = sx1();
-      for (const run of runs.slice().reverse()) {
+      for (const run of runs) {
         const s = run.series.find((q) => q.key === row.key), el = row.dom[run.index];
         if (!s || !el) continue;
         const [v, span] = seriesValue(run, s, state.t);
         let text = row.format(v);
         if (span) text += " over " + span[0].toFixed(span[0] % 1 ? 1 : 0) + "\u2013" + span[1].toFixed(span[1] % 1 ? 1 : 0) + " s";
         if (el.value.textContent !== text) el.value.textContent = text;
-        el.value.style.right = seriesCanvas.cssW - right + "px";
-        right -= el.value.offsetWidth + 10;
         const ok = v !== null && isFinite(v);
         el.dot.hidden = !ok;
         if (ok) { el.dot.style.left = x - 3 + "px"; el.dot.style.top = row.Y(Math.min(row.hi, Math.max(row.lo, v))) - 3 + "px"; }
@@ -1224,8 +1235,9 @@
     }
     const text = "t = " + state.t.toFixed(1) + " s";
     if (box.time.textContent !== text) box.time.textContent = text;
-    const tw = box.time.offsetWidth;
-    box.time.style.left = Math.min(Math.max(x - tw / 2, 0), seriesCanvas.cssW - tw) + "px";
+    // centred on the cursor, kept inside at the ends (no layout read: it would cost a reflow)
+    box.time.style.left = Math.round(x) + "px";
+    box.time.style.transform = x < 40 ? "translateX(-" + Math.round(x) + "px)" : x > w - 40 ? "translateX(calc(-100% + " + Math.round(w - x) + "px))" : "translateX(-50%)";
   }
 
   function tAt(event) {
