@@ -47,7 +47,7 @@ INTERVAL_SERIES = ("link_success",)
 INTEGER_SERIES = ("n_active", "n_clusters")
 MAX_BYTES = 400e6  # refuse pages larger than this (raw arrays, before deflate): use --every
 AUTO_BYTES = 120e6  # --every auto keeps every k-th record so that the raw arrays stay below
-DEFLATE_LEVEL = 6
+DEFLATE_LEVEL = 1  # zlib's fastest: 5x faster than 6 for 3 % more bytes on positions
 
 
 def _shuffle(raw: bytes, itemsize: int) -> bytes:
@@ -126,8 +126,12 @@ def unblob(b: dict) -> np.ndarray:
 
 def quantise(x: np.ndarray, centre: np.ndarray, half: np.ndarray, levels: int = INT16_MAX):
     """int16 of ``(x - centre) / half * levels`` per last axis (NaN -> 0); ``half`` > 0."""
-    q = np.round((np.nan_to_num(x - centre)) / half * levels)
-    return np.clip(q, -levels, levels).astype(np.int16)
+    q = np.subtract(x, centre, dtype=np.float64)
+    q *= levels / np.asarray(half, dtype=np.float64)
+    np.nan_to_num(q, copy=False)
+    np.rint(q, out=q)
+    np.clip(q, -levels, levels, out=q)
+    return q.astype(np.int16)
 
 
 def box(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

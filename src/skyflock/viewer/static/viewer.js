@@ -765,15 +765,15 @@
 
   function trails(run, p) {
     const L = state.trail;
-    p.trailImage = false;
+    p.trailImage = false; p.trailLines = [];
     if (L <= 0 || (run.k === 0 && run.f === 0)) return;
     const N = run.N, k0 = Math.max(0, run.k - L), half = run.period / 2, w = dpr;
     const recs = [];
     for (let k = k0; k <= run.k; k++) recs.push(record(run, k).pos);
     recs.push(run.cur);
     const near = (i) => p.sx[i] > -200 && p.sx[i] < p.w + 200 && p.sy[i] > -200 && p.sy[i] < p.h + 200;
-    if (linesAsPixels(0)) {
-      const counts = countBuffer(p, "trailCounts");
+    if (linesAsPixels(0)) { // their ends on screen, for rasterLayer
+      const out = p.trailLines;
       let prev = null;
       for (let q = 0; q < recs.length; q++) {
         const pos = recs[q], pts = new Float32Array(2 * N);
@@ -782,12 +782,11 @@
           const s = project(p, pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) || [NaN, NaN];
           pts[2 * i] = s[0]; pts[2 * i + 1] = s[1];
           if (prev && !(half > 0 && (Math.abs(pos[3 * i] - recs[q - 1][3 * i]) > half || Math.abs(pos[3 * i + 1] - recs[q - 1][3 * i + 1]) > half))) {
-            countLine(p, counts, prev[2 * i], prev[2 * i + 1], pts[2 * i], pts[2 * i + 1], 1);
+            out.push(prev[2 * i], prev[2 * i + 1], pts[2 * i], pts[2 * i + 1]);
           }
         }
         prev = pts;
       }
-      p.trailImage = true;
       return;
     }
     for (let q = 1; q < recs.length; q++) {
@@ -804,7 +803,7 @@
   // the links shown (disk graph or delivered, at the record nearest the time shown), drawn
   // between the drones' positions on screen
   function links(run, p) {
-    p.linkInfo = null; p.linkImage = false;
+    p.linkInfo = null; p.linkImage = false; p.linkLines = [];
     if (state.links === "off") return;
     const L = linksAt(run, run.kNear), pairs = L.pairs, weight = L.weight, cur = run.cur, P = run.period;
     const sx = p.sx, sy = p.sy, W = p.w, H = p.h;
@@ -829,7 +828,7 @@
       }
       return;
     }
-    const counts = countBuffer(p, "linkCounts");
+    const many = pairs.length / 2 > LINKS_CACHED, counts = many ? countBuffer(p, "linkCounts") : null;
     for (let q = 0; q < pairs.length; q += 2) {
       const i = pairs[q], j = pairs[q + 1], w = weight ? weight[q >> 1] : 2;
       let x1 = sx[j], y1 = sy[j];
@@ -841,8 +840,10 @@
           [x1, y1] = e;
         }
       }
-      countLine(p, counts, sx[i], sy[i], x1, y1, w);
+      if (many) countLine(p, counts, sx[i], sy[i], x1, y1, w);
+      else p.linkLines.push(sx[i], sy[i], x1, y1, w);
     }
+    if (!many) return;
     p.linkImage = true;
     p.linkKey = key; p.linkKeyInfo = p.linkInfo;
   }
@@ -902,9 +903,31 @@
   // half-transparent dots on top of each other)
   function rasterLayer(run, p) {
     const ctx = p.rctx, W = p.raster.width, H = p.raster.height, density = p.shown === "density";
-    if (!p.linkImage && !p.trailImage && !density) {
-      if (p.rasterUsed) { ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, W, H); p.rasterUsed = false; }
+    const trailLines = p.trailLines || [], linkLines = p.linkLines || [];
+    if (!p.linkImage && !density) {
+      // only lines: Canvas 2D paths (anti-aliased), no pixels to build
+      if (!trailLines.length && !linkLines.length) {
+        if (p.rasterUsed) { ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, W, H); p.rasterUsed = false; }
+        return;
+      }
+      ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+      ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, p.w, p.h);
+      ctx.lineWidth = 1;
+      strokeLines(ctx, trailLines, 4, css(TRAIL_RGB, TRAIL_ALPHA));
+      for (const w of [1, 2]) strokeLines(ctx, linkLines, 5, css(LINK_RGB, 1 - (1 - LINK_ALPHA) ** w), w);
+      ctx.setTransform(1, 0, 0, 1, 0, 0);
+      p.rasterUsed = true;
       return;
+    }
+    p.trailImage = trailLines.length > 0;
+    if (p.trailImage) {
+      const counts = countBuffer(p, "trailCounts");
+      for (let q = 0; q < trailLines.length; q += 4) countLine(p, counts, trailLines[q], trailLines[q + 1], trailLines[q + 2], trailLines[q + 3], 1);
+    }
+    if (linkLines.length) {
+      const counts = countBuffer(p, "linkCounts");
+      for (let q = 0; q < linkLines.length; q += 5) countLine(p, counts, linkLines[q], linkLines[q + 1], linkLines[q + 2], linkLines[q + 3], linkLines[q + 4]);
+      p.linkImage = true; p.linkKey = null; // (the counts of a cached many-link view are gone)
     }
     if (!p.img || p.img.width !== W || p.img.height !== H) { p.img = ctx.createImageData(W, H); p.img32 = new Uint32Array(p.img.data.buffer); }
     const img = p.img32;
@@ -948,6 +971,22 @@
     }
     ctx.putImageData(p.img, 0, 0);
     p.rasterUsed = true;
+  }
+
+  // segments (x0, y0, x1, y1[, w] per `stride` numbers, CSS px) as stroked paths; with `w`,
+  // only those of that weight
+  function strokeLines(ctx, list, stride, colour, w) {
+    ctx.strokeStyle = colour;
+    ctx.beginPath();
+    let n = 0;
+    for (let q = 0; q < list.length; q += stride) {
+      if (w !== undefined && list[q + 4] !== w) continue;
+      if (!(list[q] === list[q] && list[q + 2] === list[q + 2])) continue; // behind the camera
+      ctx.moveTo(list[q], list[q + 1]);
+      ctx.lineTo(list[q + 2], list[q + 3]);
+      if (++n % 256 === 0) { ctx.stroke(); ctx.beginPath(); } // long paths cost more than in proportion
+    }
+    ctx.stroke();
   }
 
   // a pixel (uint32 RGBA) with the colour rgb (0-255) of opacity a over it
@@ -1024,7 +1063,7 @@
   function overlay(run, p) {
     const notes = [];
     if (p.shown === "density") notes.push("density of flying drones (" + p.spacing.toFixed(1) + " px apart: zoom in for arrows)");
-    if (p.linkInfo && p.linkInfo.pixels) {
+    if (p.linkInfo && p.linkImage) {
       notes.push(p.linkInfo.visible.toLocaleString("en") + " links on screen, drawn as pixels" +
         (p.linkAlpha < LINK_ALPHA - 1e-6 ? " (each " + Math.round(100 * p.linkAlpha) + " % opaque: many cross)" : ""));
     }
@@ -1114,7 +1153,8 @@
       const ticks = [];
       for (let v = Math.ceil(lo / step - 1e-9) * step; v <= hi + step * 1e-6; v += step) ticks.push(v);
       const d = integer ? 0 : decimals(step) + 1;
-      const format = (v) => v === null || !isFinite(v) ? "\u2013" : Math.abs(v) >= 1e4 ? Math.round(v).toLocaleString("en") : v.toFixed(d);
+      const format = (v) => v === null || !isFinite(v) ? "\u2013" : Math.abs(v) >= 1e4 ? Math.round(v).toLocaleString("en")
+        : (Math.abs(v) < 0.5 * 10 ** -d ? 0 : v).toFixed(d); // no "-0.0"
       return { key, meta, lo, hi, step, ticks, format, tickFormat: (v) => integer || decimals(step) === 0 ? tickText(v, step) : v.toFixed(decimals(step)) };
     });
   }
