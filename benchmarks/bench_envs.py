@@ -30,6 +30,7 @@ from pathlib import Path
 
 from skyflock.config.loader import load_scenario
 from skyflock.envs import BatchedSwarms, FlockingEnv, SwarmVectorEnv
+from skyflock.envs.sb3 import FlockingVecEnv
 
 SIZES = [(1, 100), (64, 100), (1024, 10)]
 
@@ -70,6 +71,41 @@ def vector_api(sc, batch: int, seconds: float, repeat: int) -> float:
 
     def step():
         state["obs"] = env.step(state["obs"][:, :, dim : 2 * dim])[0]
+
+    step()
+    rate = timed(step, seconds, repeat)
+    env.close()
+    return rate
+
+
+def batched_dict_api(sc, batch: int, seconds: float, repeat: int) -> float:
+    """Env steps per second of one ``FlockingEnv(swarms=B)``: B N agents in dicts."""
+    env = FlockingEnv(sc, swarms=batch, threads=2)
+    dim = sc.run.dims
+    state = {"obs": env.reset(seed=0)[0]}
+
+    def step():
+        if not env.agents:
+            state["obs"] = env.reset()[0]
+        else:
+            state["obs"] = env.step({a: o[dim : 2 * dim] for a, o in state["obs"].items()})[0]
+
+    step()
+    rate = timed(step, seconds, repeat)
+    env.close()
+    return rate
+
+
+def sb3_api(sc, batch: int, seconds: float, repeat: int) -> float:
+    """Env steps per second of the SB3 ``FlockingVecEnv`` (B N rows, rewards, autoreset);
+    raw SI units (normalise=False), so the action is the observed own velocity."""
+    env = FlockingVecEnv(sc, batch, threads=2, normalise=False)
+    dim = sc.run.dims
+    state = {"obs": env.reset()}
+
+    def step():
+        env.step_async(state["obs"][:, dim : 2 * dim])
+        state["obs"] = env.step_wait()[0]
 
     step()
     rate = timed(step, seconds, repeat)
@@ -150,9 +186,14 @@ def main() -> None:
             rows.append(row(batch, n, sub, f"arrays, {threads} thread(s)", rate))
         rate = vector_api(sc, batch, a.seconds, a.repeat)
         rows.append(row(batch, n, sub, "Gymnasium VectorEnv, 2 threads, with rewards", rate))
+        rate = sb3_api(sc, batch, a.seconds, a.repeat)
+        rows.append(row(batch, n, sub, "SB3 VecEnv (FlockingVecEnv), 2 threads", rate))
+        rate = batched_dict_api(sc, batch, a.seconds, a.repeat)
+        rows.append(row(batch, n, sub, "PettingZoo dicts, FlockingEnv(swarms=B)", rate))
         rows.append(
-            row(batch, n, sub, "PettingZoo dicts", dict_api(sc, batch, a.seconds, a.repeat))
-        )
+            row(batch, n, sub, "PettingZoo dicts, B FlockingEnvs in turn",
+                dict_api(sc, batch, a.seconds, a.repeat))
+        )  # fmt: skip
         if has_vmas():
             rate = vmas_api(batch, n, a.seconds, a.repeat)
             rows.append(row(batch, n, 5, "VMAS flocking (torch CPU)", rate))

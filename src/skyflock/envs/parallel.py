@@ -91,10 +91,12 @@ class FlockingEnv(ParallelEnv):
         live, names = self._live, self.agents
         active = fl.active.reshape(-1)[live]
         over = np.repeat(fl.dones, fl.n)[live]
-        out = dict(zip(names, obs[live], strict=True))
+        out = dict(zip(names, obs[live] if live.size < rows else obs, strict=True))
         rew = dict(zip(names, rewards[live].tolist(), strict=True))
-        term = dict(zip(names, (~active).tolist(), strict=True))
-        trunc = dict(zip(names, over.tolist(), strict=True))
+        term = dict.fromkeys(names, False) if active.all() else \
+            dict(zip(names, (~active).tolist(), strict=True))  # fmt: skip
+        trunc = dict.fromkeys(names, bool(over[0])) if over.all() or not over.any() else \
+            dict(zip(names, over.tolist(), strict=True))  # fmt: skip
         infos = {a: {} for a in names}
         keep = active & ~over
         if not keep.all():
@@ -107,29 +109,36 @@ class FlockingEnv(ParallelEnv):
         if not isinstance(actions, dict):
             raise ConfigError("actions", type(actions).__name__,
                               "a dict {agent name: action of shape (D,)}")  # fmt: skip
-        index, dim = self._index, self.flock.dim
-        try:
-            rows = [index[a] for a in actions]
-        except (KeyError, TypeError):
-            bad = next(a for a in actions if not isinstance(a, str) or a not in index)
-            last = self.possible_agents[-1]
-            allowed = f"names of possible_agents, drone_0 .. {last}"
-            raise ConfigError("actions", bad, allowed) from None
-        given = np.zeros(len(self.possible_agents), dtype=bool)
-        given[rows] = True
-        if not given[self._live].all():
-            miss = self.possible_agents[self._live[~given[self._live]][0]]
-            raise ConfigError("actions", f"no action for {miss}",
-                              "an action for every agent in env.agents")  # fmt: skip
-        try:
-            values = np.array(list(actions.values()), dtype=np.float64)
+        index, dim, live = self._index, self.flock.dim, self._live
+        keys = list(actions)
+        if keys == self.agents:  # the usual case: the live agents, in order
+            rows = live
+        else:
+            try:
+                rows = np.array([index[a] for a in keys], dtype=np.int64)
+            except (KeyError, TypeError):
+                bad = next(a for a in keys if not isinstance(a, str) or a not in index)
+                allowed = f"names of possible_agents, drone_0 .. {self.possible_agents[-1]}"
+                raise ConfigError("actions", bad, allowed) from None
+            given = np.zeros(len(self.possible_agents), dtype=bool)
+            given[rows] = True
+            if not given[live].all():
+                miss = self.possible_agents[live[~given[live]][0]]
+                raise ConfigError("actions", f"no action for {miss}",
+                                  "an action for every agent in env.agents")  # fmt: skip
+        values = list(actions.values())
+        flat = None
+        try:  # one concatenation when every value has shape (D,)
+            flat = np.concatenate(values).astype(np.float64, copy=False)
+            lengths = np.fromiter(map(len, values), dtype=np.int64, count=len(values))
         except (TypeError, ValueError):
-            values = None
-        if values is None or values.shape != (len(rows), dim) or not np.isfinite(values).all():
+            flat = None
+        if flat is None or flat.shape != (len(values) * dim,) or (lengths != dim).any() or \
+                not np.isfinite(flat).all():  # fmt: skip
             for a, value in actions.items():  # name the first bad one
                 check_action(value, (dim,), f"actions[{a!r}]")
         cmd = np.zeros((len(self.possible_agents), dim))
-        cmd[rows] = values
+        cmd[rows] = flat.reshape(-1, dim)
         return cmd
 
     def state(self) -> np.ndarray:

@@ -30,6 +30,7 @@ from gymnasium import spaces
 
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
+from skyflock.geometry.jit import kernel as compiled
 from skyflock.sim.controllers.policy import NO_WALL, head_size, obs_size, slot_size
 
 ACTIONS = ("velocity", "acceleration")
@@ -97,9 +98,11 @@ class DroneSpaces:
 
     def observe(self, obs: np.ndarray) -> np.ndarray:
         """float32 observations (..., S) from the simulator's (..., S) float64 ones."""
-        if self.normalise:
-            obs = obs / self.obs_scale
-        return np.clip(obs, self.obs_low, self.obs_high).astype(np.float32)
+        flat = np.ascontiguousarray(obs).reshape(-1, self.obs_size)
+        out = np.empty(flat.shape, dtype=np.float32)
+        mul = 1.0 / self.obs_scale if self.normalise else np.ones(self.obs_size)
+        observe_into(flat, mul, self.obs_low, self.obs_high, out)
+        return out.reshape(obs.shape)
 
     def state(self, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """float32 (rows, 2D) from the true positions and velocities (rows, D)."""
@@ -116,6 +119,14 @@ class DroneSpaces:
         if self.normalise:
             return np.clip(act, -1.0, 1.0) * self.limit
         return np.clip(act, -self.limit, self.limit)
+
+
+@compiled(nogil=True)
+def observe_into(obs, mul, low, high, out):
+    """out (M, S) float32 := clip(obs * mul, low, high), one pass (obs (M, S) float64)."""
+    for r in range(obs.shape[0]):
+        for c in range(obs.shape[1]):
+            out[r, c] = min(max(obs[r, c] * mul[c], low[c]), high[c])
 
 
 def drone_spaces(sc: Scenario, neighbours: int, action: str, normalise: bool) -> DroneSpaces:
