@@ -300,7 +300,9 @@ class Policy(ControllerConfig):
 
     name: Literal["policy"] = "policy"
     weights: str | None = Field(
-        None, description="A .npz weights file (w1, b1, w2, b2); None: the default linear law."
+        None,
+        description="A .npz weights file: the equivariant MLP (w1, b1, w2, b2), or any MLP "
+        "exported by skyflock.envs.export_policy (format = 'mlp'); None: the default linear law.",
     )
     neighbours: int = Field(8, ge=1, le=256, description="K, neighbour slots observed (count).")
     v_max: float = Field(6.0, gt=0, le=100, description="Cap on the desired speed, in m/s.")
@@ -323,9 +325,12 @@ class Policy(ControllerConfig):
 
 
 def load_weights(path: str | Path) -> dict[str, np.ndarray]:
-    """The arrays of a weights file, checked (a _CrossError naming controller.weights)."""
+    """The arrays of a weights file, checked (a _CrossError naming controller.weights): the
+    equivariant MLP's w1, b1, w2, b2, or an exported MLP (``format`` = "mlp", ``check_mlp``)."""
     try:
         with np.load(path) as f:
+            if "format" in f.files:
+                return check_mlp({key: np.asarray(f[key]) for key in f.files}, path)
             w = {key: np.asarray(f[key], dtype=np.float64) for key in ("w1", "b1", "w2", "b2")}
     except (OSError, KeyError, ValueError) as exc:
         raise _CrossError("controller.weights", str(path), f"a readable .npz with w1, b1, w2, "
@@ -337,6 +342,57 @@ def load_weights(path: str | Path) -> dict[str, np.ndarray]:
         raise _CrossError("controller.weights", str(path), f"finite arrays of shapes {shapes} "
                           f"with H = len(b1) (wrong: {bad or 'non-finite values'})")  # fmt: skip
     return w
+
+
+MLP_ACTIVATIONS = ("identity", "tanh", "relu")  # the codes of an exported MLP's ``act``
+
+
+def check_mlp(w: dict[str, np.ndarray], path) -> dict[str, np.ndarray]:
+    """An exported MLP (``skyflock.envs.export``), its arrays checked: ``neighbours`` K and
+    ``dims`` D (the observation has S = 3D + 3 + K (2D + 2) floats), the input map
+    x = clip(clip(obs obs_mul, obs_low, obs_high) - obs_mean) / obs_std, +-obs_clip) (S,),
+    ``layers`` L, W{i} (out, in), b{i} (out,), ``act`` (L,) codes of MLP_ACTIVATIONS (after
+    each layer),
+    the action u = clip(y, +-out_clip) out_mul, ``action`` 0 velocity / 1 acceleration."""
+
+    def fail(what: str):
+        raise _CrossError("controller.weights", str(path), f"an MLP file of export_policy ({what})")
+
+    if str(w["format"]) != "mlp":
+        fail(f"format = 'mlp', not {w['format']!s}")
+    try:
+        k, dim, layers = int(w["neighbours"]), int(w["dims"]), int(w["layers"])
+        size = 3 * dim + 3 + k * (2 * dim + 2)
+        out = {"format": "mlp", "neighbours": k, "dims": dim, "layers": layers,
+               "action": int(w["action"]), "act": np.asarray(w["act"], dtype=np.int64)}  # fmt: skip
+        for key in ("obs_mul", "obs_low", "obs_high", "obs_mean", "obs_std", "obs_clip",
+                    "out_clip", "out_mul"):  # fmt: skip
+            out[key] = np.asarray(w[key], dtype=np.float64)
+        for i in range(layers):
+            out[f"W{i}"] = np.asarray(w[f"W{i}"], dtype=np.float64)
+            out[f"b{i}"] = np.asarray(w[f"b{i}"], dtype=np.float64)
+    except (KeyError, TypeError, ValueError) as exc:
+        fail(f"{type(exc).__name__}: {exc}")
+    if dim not in (2, 3) or k < 1 or layers < 1 or out["action"] not in (0, 1):
+        fail("dims 2 or 3, neighbours >= 1, layers >= 1, action 0 or 1")
+    if out["act"].shape != (layers,) or not np.isin(out["act"], [0, 1, 2]).all():
+        fail(f"act: {layers} codes of {MLP_ACTIVATIONS}")
+    n_in = size
+    for i in range(layers):
+        if out[f"W{i}"].ndim != 2 or out[f"W{i}"].shape[1] != n_in or \
+                out[f"b{i}"].shape != (out[f"W{i}"].shape[0],):  # fmt: skip
+            fail(f"W{i} ({out[f'W{i}'].shape[0] if out[f'W{i}'].ndim else '?'}, {n_in}) and "
+                 f"b{i}: layer {i} takes {n_in} inputs")  # fmt: skip
+        n_in = out[f"W{i}"].shape[0]
+    if n_in != dim:
+        fail(f"the last layer has {n_in} outputs, not D = {dim}")
+    for key in ("obs_mul", "obs_low", "obs_high", "obs_mean", "obs_std"):
+        if out[key].shape != (size,):
+            fail(f"{key} of shape ({size},)")
+    if not all(np.isfinite(v).all() for v in out.values() if isinstance(v, np.ndarray)) or \
+            (out["obs_std"] <= 0).any():  # fmt: skip
+        fail("finite arrays, obs_std > 0")
+    return out
 
 
 CONTROLLERS: dict[str, type[ControllerConfig]] = {

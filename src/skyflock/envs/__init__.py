@@ -22,7 +22,8 @@ import importlib
 
 _NAMES = {"FlockingEnv": "parallel", "SwarmEnv": "single", "BatchedSwarms": "batch",
           "Swarm": "core", "RewardWeights": "rewards", "SwarmVectorEnv": "vector",
-          "FlockingVecEnv": "sb3", "supersuit_vec_env": "sb3"}  # fmt: skip
+          "FlockingVecEnv": "sb3", "supersuit_vec_env": "sb3",
+          "export_policy": "export"}  # fmt: skip
 __all__ = list(_NAMES)
 
 IDS = {"skyflock/Flocking-v0": ("skyflock.envs.single:SwarmEnv",

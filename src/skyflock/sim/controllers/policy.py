@@ -21,6 +21,14 @@ Scalars: the norms of the six features and n_heard / K. The weights file is a Nu
 ``.npz`` with ``w1`` (H, 7), ``b1`` (H,), ``w2`` (6, H), ``b2`` (6,); without a file the
 default linear policy ``DEFAULT_B2`` flies.
 
+Or any MLP on the whole observation, as ``skyflock.envs.export_policy`` writes it (``format``
+= "mlp", ``config.controllers.check_mlp``): x = the observation mapped as the training env
+mapped it (scale, clip, then an optional running normalisation), y = W_L-1 g(... g(W_0 x +
+b_0) ...) + b_L-1 with g tanh, ReLU or identity per layer, the action u = clip(y) times its
+scale, as the env takes it: a desired velocity v_d = u (m/s), or with an acceleration policy
+v_d = v_meas + tau u (vehicle.tau). The file's K is the observation's (controller.neighbours
+must then be the same or left out); v_max does not cap it (the env does not either).
+
 Observation of one agent (``obs_size(K, D)`` floats, SI units):
 ``[own_pos (D) m, own_vel (D) m/s, target_known (0/1), target_rel (D) m, wall_dist m,
 n_heard, then K slots of (present 0/1, rel_pos (D) m, vel (D) m/s, age s)]``. Positions
@@ -60,9 +68,12 @@ def obs_size(k_slots: int, dim: int) -> int:
 
 
 def pack_weights(cfg: Params, w: dict[str, np.ndarray] | None = None) -> np.ndarray:
-    """The parameter row: [K, v_max, r_rep, r_wall, H, w1, b1, w2, b2 (flattened)]."""
+    """The parameter row: [K, v_max, r_rep, r_wall, H, w1, b1, w2, b2 (flattened)] (an
+    exported MLP: ``pack_mlp``)."""
     if w is None:
         w = load_weights(cfg.weights) if cfg.weights else default_weights()
+    if is_mlp(w):
+        return pack_mlp(cfg, w)
     head = [cfg.neighbours, cfg.v_max, cfg.r_rep, cfg.r_wall, w["b1"].shape[0]]
     return np.concatenate([np.array(head, dtype=np.float64),
                            *(w[k].ravel() for k in ("w1", "b1", "w2", "b2"))])  # fmt: skip
@@ -88,6 +99,50 @@ def unflatten(theta: np.ndarray, hidden: int) -> dict[str, np.ndarray]:
 
 
 pack = pack_weights
+
+MLP = -1.0  # HIDDEN_AT of an exported MLP's row; its layout after WEIGHTS_AT (``pack_mlp``)
+
+
+def pack_mlp(cfg: Params, w: dict, tau: float = 1.0) -> np.ndarray:
+    """The row of an exported MLP: [K, 0, 0, 0, MLP, S, D, L, accel, tau, out_clip,
+    out_mul, obs_clip, obs_mul, obs_low, obs_high, obs_mean, obs_std (S each), then per
+    layer: n_out, n_in, act (after it), W (n_out n_in), b (n_out)]."""
+    size = w["obs_mul"].shape[0]
+    head = [w["neighbours"], 0.0, 0.0, 0.0, MLP, size, w["dims"], w["layers"], w["action"],
+            tau, float(w["out_clip"]), float(w["out_mul"]), float(w["obs_clip"])]  # fmt: skip
+    parts = [np.array(head, dtype=np.float64)]
+    parts += [w[key] for key in ("obs_mul", "obs_low", "obs_high", "obs_mean", "obs_std")]
+    acts = w["act"].tolist()
+    for i in range(w["layers"]):
+        W = w[f"W{i}"]
+        parts += [np.array([W.shape[0], W.shape[1], acts[i]], dtype=np.float64), W.ravel(),
+                  w[f"b{i}"]]  # fmt: skip
+    return np.concatenate(parts)
+
+
+def is_mlp(w: dict) -> bool:
+    return w.get("format") == "mlp"
+
+
+def pack_agents(sc) -> np.ndarray:
+    """(N, P) rows: the policy's row for every drone (an exported MLP: with the scenario's
+    vehicle.tau, checked against run.dims)."""
+    from skyflock.errors import ConfigError
+
+    cfg = sc.controller
+    w = load_weights(cfg.weights) if cfg.weights else default_weights()
+    if is_mlp(w):
+        if w["dims"] != sc.run.dims:
+            raise ConfigError("controller.weights", cfg.weights,
+                              f"a policy of run.dims = {sc.run.dims} axes (it has "
+                              f"{w['dims']})")  # fmt: skip
+        if "neighbours" in cfg.model_fields_set and cfg.neighbours != w["neighbours"]:
+            allowed = f"{w['neighbours']}, the K of {cfg.weights}, or left out"
+            raise ConfigError("controller.neighbours", cfg.neighbours, allowed)
+        row = pack_mlp(cfg, w, sc.vehicle.tau)
+    else:
+        row = pack_weights(cfg, w)
+    return np.tile(row, (sc.swarm.count, 1))
 
 
 @compiled(inline="always")
@@ -184,8 +239,40 @@ def features(obs, dim, k_slots, r_rep, r_wall, shape, feat):
 
 
 @compiled
+def mlp_act(obs, prm, out):
+    """An exported MLP's desired velocity (D,) in m/s into out (``pack_mlp``'s row)."""
+    size, dim, layers = int(prm[5]), int(prm[6]), int(prm[7])
+    accel, tau, out_clip, out_mul, obs_clip = prm[8], prm[9], prm[10], prm[11], prm[12]
+    at = 13
+    x = np.empty(size)
+    for c in range(size):
+        v = min(max(obs[c] * prm[at + c], prm[at + size + c]), prm[at + 2 * size + c])
+        v = (v - prm[at + 3 * size + c]) / prm[at + 4 * size + c]
+        x[c] = min(max(v, -obs_clip), obs_clip)
+    at += 5 * size
+    for _ in range(layers):
+        n_out, n_in, g = int(prm[at]), int(prm[at + 1]), int(prm[at + 2])
+        w0 = at + 3
+        b0 = w0 + n_out * n_in
+        y = np.empty(n_out)
+        for r in range(n_out):
+            z = prm[b0 + r]
+            for c in range(n_in):
+                z += prm[w0 + r * n_in + c] * x[c]
+            y[r] = np.tanh(z) if g == 1 else (max(z, 0.0) if g == 2 else z)
+        x = y
+        at = b0 + n_out
+    for a in range(dim):
+        u = min(max(x[a], -out_clip), out_clip) * out_mul
+        out[a] = obs[dim + a] + tau * u if accel == 1.0 else u
+
+
+@compiled
 def act(obs, dim, prm, shape, feat, out):
     """The policy's desired velocity (D,) in m/s into out, from one observation."""
+    if prm[HIDDEN_AT] == MLP:
+        mlp_act(obs, prm, out)
+        return
     k_slots = int(prm[K_AT])
     n = features(obs, dim, k_slots, prm[RREP_AT], prm[RWALL_AT], shape, feat)
     hidden = int(prm[HIDDEN_AT])
