@@ -89,9 +89,9 @@ def test_an_exported_policy_flies_in_skyflock_run_as_in_the_env(scenario, tmp_pa
     np.testing.assert_array_equal(sw.st.pos, rec.pos[-1])
     assert np.abs(rec.pos[-1] - rec.pos[0]).max() > 1.0  # it flies
     # from the command line, at another N (per-drone observations: any N)
+    flies = f"controller={{name = 'policy', weights = '{path}'}}"
     result = CliRunner().invoke(app, ["run", "tiny", "--quiet", "--out", str(tmp_path / "r"),
-                                      "--set", "swarm.count=20", "--set",
-                                      f"controller={{name = 'policy', weights = '{path}'}}"])  # fmt: skip
+                                      "--set", "swarm.count=20", "--set", flies])  # fmt: skip
     assert result.exit_code == 0, result.output
     assert (tmp_path / "r" / "trajectory.nc").is_file()
 
