@@ -166,3 +166,20 @@ def test_torchrl_ppo_smoke_training_improves_the_return(scenario):
     collector.shutdown()
     after = deterministic()
     assert after > before + 2.0, (before, after)  # of at most 30
+
+
+def test_train_ppo_example_smoke(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "train_ppo.py"
+    args = ["--minutes", "0.05", "--drones", "6", "--duration", "4", "--swarms", "2",
+            "--test-seeds", "1", "--run-seeds", "1", "--run-set", "swarm.count=8",
+            "--run-set", "run.duration=10", "--out", str(tmp_path)]  # fmt: skip
+    subprocess.run([sys.executable, str(example), *args], check=True, capture_output=True)
+    result = json.loads((tmp_path / "results.json").read_text())
+    assert set(result["runs_mean"]) == {"policy", "vasarhelyi"}
+    assert set(result["rewards"]) >= {"policy (PPO)", "vasarhelyi", "hover (0 m/s)"}
+    assert (tmp_path / "curve.png").is_file() and (tmp_path / "policy.npz").is_file()
