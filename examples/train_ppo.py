@@ -125,10 +125,10 @@ def curve(points: list[tuple[int, float]], path: Path) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--minutes", type=float, default=12.0, help="wall-clock training budget")
-    ap.add_argument("--drones", type=int, default=50)
-    ap.add_argument("--duration", type=float, default=300.0, help="s per training episode")
-    ap.add_argument("--swarms", type=int, default=4)
-    ap.add_argument("--gamma", type=float, default=0.99)
+    ap.add_argument("--drones", type=int, default=20)
+    ap.add_argument("--duration", type=float, default=120.0, help="s per training episode")
+    ap.add_argument("--swarms", type=int, default=8)
+    ap.add_argument("--gamma", type=float, default=0.98)
     ap.add_argument("--test-seeds", type=int, default=5)
     ap.add_argument("--run-seeds", type=int, default=5, help="skyflock run default seeds")
     ap.add_argument("--run-set", action="append", default=[],
