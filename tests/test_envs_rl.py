@@ -151,6 +151,7 @@ def test_torchrl_ppo_smoke_training_improves_the_return(scenario):
 
     before = deterministic()
     collector = Collector(make, actor, frames_per_batch=2 * 64, total_frames=2 * 64 * 30)
+    collector.set_seed(0)  # the training episodes' seeds (else fresh entropy)
     advantage = GAE(gamma=0.95, lmbda=0.9, value_network=value)
     loss = ClipPPOLoss(actor, value, entropy_coeff=0.0)
     opt = torch.optim.Adam(loss.parameters(), 3e-3)
