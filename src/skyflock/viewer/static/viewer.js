@@ -25,8 +25,10 @@
   const ARROWS_MAX_SOFTWARE = 4000; // the same on a software WebGL
   const LINKS_GL_MAX = 200000; // more links than this: written as pixels, even with a GPU
   const LINKS_CACHED = 20000; // more links than this as pixels: counted once per record and camera
+  const LINKS_COARSE = 100000; // more links than this: counted per 2 x 2 device px
   const TRAIL_RGB = [90, 110, 150], TRAIL_ALPHA = 0.3;
   const DENSITY_CELL = 2; // device px per cell of the density layer
+  const DENSITY_KEEP = 0.35; // a cell of m drones lets 0.35^m of what is under it through
   const BIG_RUN = 2000; // trails start switched off above this many drones
   const dpr = window.devicePixelRatio || 1;
 
@@ -125,7 +127,10 @@
         vel[o] = vo + vs * run.velRaw[j];
       }
     }
-    rec = { pos, vel };
+    // speed per drone in steps of the colour map (255: the run's largest speed)
+    const speed = new Float32Array(N), ks = 255 / Math.max(run.speed_max, 1e-9);
+    for (let i = 0; i < N; i++) speed[i] = ks * Math.hypot(vel[3 * i], vel[3 * i + 1], vel[3 * i + 2]);
+    rec = { pos, vel, speed };
     run.cache.set(k, rec);
     const keep = Math.max(8, state.trail + 4);
     while (run.cache.size > keep) run.cache.delete(run.cache.keys().next().value);
@@ -192,12 +197,10 @@
     const useF = state.interpolate ? f : 0;
     run.k = k; run.f = f; run.kNear = f < 0.5 ? k : Math.min(k + 1, run.T - 1);
     const a = record(run, k), b = useF > 0 ? record(run, k + 1) : a;
-    const n3 = run.N * 3, half = run.period / 2, cur = run.cur, cv = run.curVel;
-    const ap = a.pos, bp = b.pos, av = a.vel, bv = b.vel;
-    for (let j = 0; j < n3; j++) {
-      cur[j] = ap[j] + useF * (bp[j] - ap[j]);
-      cv[j] = av[j] + useF * (bv[j] - av[j]);
-    }
+    const n3 = run.N * 3, half = run.period / 2, cur = run.cur;
+    const ap = a.pos, bp = b.pos;
+    for (let j = 0; j < n3; j++) cur[j] = ap[j] + useF * (bp[j] - ap[j]);
+    run.between = [a, b, useF]; run.velFresh = false; // velocities: velocities(run) when needed
     if (half > 0) { // a drone that crossed the periodic box's edge jumps instead of sweeping across it
       for (let j = 0; j < n3; j++) {
         const dx = bp[j] - ap[j];
@@ -208,15 +211,21 @@
     colours(run);
   }
 
+  // the velocities (m/s) at the time shown, interpolated as the positions (for the arrows)
+  function velocities(run) {
+    if (run.velFresh) return run.curVel;
+    const [a, b, f] = run.between, av = a.vel, bv = b.vel, cv = run.curVel;
+    for (let j = 0; j < cv.length; j++) cv[j] = av[j] + f * (bv[j] - av[j]);
+    run.velFresh = true;
+    return cv;
+  }
+
   // ---- colours per drone ------------------------------------------------------------------------
   function colours(run) {
-    const N = run.N, out = run.rgba, mode = state.colorBy, cv = run.curVel;
-    if (mode === "speed") {
-      const k = 255 / Math.max(run.speed_max, 1e-9);
-      for (let i = 0; i < N; i++) {
-        const s = Math.sqrt(cv[3 * i] ** 2 + cv[3 * i + 1] ** 2 + cv[3 * i + 2] ** 2);
-        out[i] = VIRIDIS_LUT[Math.min(255, Math.round(s * k))];
-      }
+    const N = run.N, out = run.rgba, mode = state.colorBy;
+    if (mode === "speed") { // the speeds of the two records, interpolated
+      const [a, b, f] = run.between, sa = a.speed, sb = b.speed;
+      for (let i = 0; i < N; i++) out[i] = VIRIDIS_LUT[Math.min(255, Math.round(sa[i] + f * (sb[i] - sa[i])))];
     } else if (mode === "battery") {
       if (!run.battery) { out.fill(RDYLGN_LUT[255]); return; }
       const base = run.kNear * N, k = 255 * run.batteryScale;
@@ -239,6 +248,7 @@
   function pairsAt(run, k) {
     let got = run.pairs.get(k);
     if (got) return got;
+    const t0 = performance.now();
     const N = run.N, pos = record(run, k).pos, status = run.status.subarray(k * N, (k + 1) * N);
     const r = run.comms_range, r2 = r * r, P = run.period;
     const live = [];
@@ -293,6 +303,7 @@
       }
     }
     got = { pairs: out.slice(0, n), weight: null };
+    stage.pairs = (stage.pairs || 0) + performance.now() - t0;
     run.pairs.set(k, got);
     if (run.pairs.size > 4) run.pairs.delete(run.pairs.keys().next().value);
     return got;
@@ -398,14 +409,16 @@
         // three layers: the page's own pixels (white, the density, many links), WebGL (the
         // environment, trails, links, drones), the labels
         const r = document.createElement("canvas"), c = document.createElement("canvas"), o = document.createElement("canvas");
+        const dc = document.createElement("canvas");
+        dc.className = "density"; dc.hidden = true;
         c.id = "view-" + run.index + "-" + p.name;
         r.className = "raster"; c.className = "gl"; o.className = "overlay";
         o.dataset.run = run.index; o.dataset.panel = p.name;
         const label = document.createElement("div"), notes = document.createElement("div"), ended = document.createElement("div");
         label.className = "label"; notes.className = "notes"; ended.className = "ended"; ended.hidden = true;
-        div.append(r, c, o, label, notes, ended);
+        div.append(r, dc, c, o, label, notes, ended);
         area.appendChild(div);
-        Object.assign(p, { div, canvas: c, raster: r, rctx: r.getContext("2d"),
+        Object.assign(p, { div, canvas: c, raster: r, rctx: r.getContext("2d"), dcanvas: dc, dctx: dc.getContext("2d"),
           overlay: o, octx: o.getContext("2d"), label, notes, ended, cam: null, mvp: null, rasterUsed: true,
           sx: new Float64Array(run.N), sy: new Float64Array(run.N), shown: "arrows", ticks: [] });
         try {
@@ -435,7 +448,7 @@
       for (const p of run.panels) {
         const w = Math.max(60, p.div.clientWidth), h = Math.max(60, p.div.clientHeight);
         p.w = w; p.h = h;
-        p.rasterUsed = true;
+        p.rasterUsed = true; p.rasterKey = null;
         for (const c of [p.raster, p.canvas, p.overlay]) {
           c.style.width = w + "px"; c.style.height = h + "px";
           c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
@@ -601,12 +614,27 @@
     }
   }
 
-  function groundOf(run) { return run.D === 3 ? Math.min(0, run.extent.lo[2]) : 0; }
+  // the 3-D view's vertical range: from its ground grid (z = 0, or, for a flock that goes
+  // below 0, under its lowest flying drone shown) to above its highest, in steps `zs`
+  function verticalRange(run, zs) {
+    let low = Infinity, high = -Infinity;
+    for (let i = 0; i < run.N; i++) {
+      if (run.curStatus[i] !== 0) continue;
+      const z = run.cur[3 * i + 2];
+      if (z < low) low = z; if (z > high) high = z;
+    }
+    if (!isFinite(low)) { low = 0; high = zs; }
+    const g = low >= 0 ? 0 : Math.floor(low / zs) * zs;
+    return [g, Math.max(g + zs, Math.ceil(high / zs) * zs)];
+  }
+  function zStepOf(p) { return niceStep(Math.max(2 * p.cam.dist * Math.tan(p.cam.fov / 2), 1), 6); }
+  function groundOf(run, p) { return run.D === 3 && p.kind === "orbit" ? verticalRange(run, zStepOf(p))[0] : 0; }
 
   // grid, arena, obstacles, the target's path and radius (into segs and tris)
   function environment(run, p) {
-    const D = dpr, orbit = p.kind === "orbit", side = p.name === "side", g = groundOf(run);
-    const zTop = run.D === 3 ? run.extent.hi[2] : 0, zLo = run.D === 3 ? run.extent.lo[2] : 0;
+    const D = dpr, orbit = p.kind === "orbit", side = p.name === "side", g = groundOf(run, p);
+    const zTop = run.D === 3 ? (orbit ? verticalRange(run, zStepOf(p))[1] : run.extent.hi[2]) : 0;
+    const zLo = run.D === 3 ? run.extent.lo[2] : 0;
     // grid
     if (p.kind === "ortho") {
       const ticks = orthoTicks(p);
@@ -690,7 +718,7 @@
     while (Math.max(e.hi[0] - e.lo[0], e.hi[1] - e.lo[1]) / gs > 60) gs *= 2;
     const x0 = Math.floor(e.lo[0] / gs) * gs, x1 = Math.ceil(e.hi[0] / gs) * gs;
     const y0 = Math.floor(e.lo[1] / gs) * gs, y1 = Math.ceil(e.hi[1] / gs) * gs;
-    const zs = niceStep(Math.max(e.hi[2] - g, 1), 5), z1 = Math.ceil(e.hi[2] / zs) * zs;
+    const zs = zStepOf(p), z1 = verticalRange(run, zs)[1];
     const eye = p.cam.eye;
     // axes along the grid edges nearest the camera; z up the corner farthest from it
     const yEdge = Math.abs(eye[1] - y0) < Math.abs(eye[1] - y1) ? y0 : y1;
@@ -739,27 +767,28 @@
     return software || count > LINKS_GL_MAX;
   }
 
-  function countBuffer(p, name) {
-    const n = p.raster.width * p.raster.height;
-    if (!p[name] || p[name].length !== n) p[name] = new Uint8Array(n);
+  // a count per cell of `cell` device px (Uint8ClampedArray: counts stop at 255)
+  function countBuffer(p, name, cell) {
+    const c = cell || 1, gw = Math.ceil(p.raster.width / c), gh = Math.ceil(p.raster.height / c);
+    if (!p[name] || p[name].length !== gw * gh) p[name] = new Uint8ClampedArray(gw * gh);
     p[name].fill(0);
+    p[name].cell = c; p[name].gw = gw; p[name].gh = gh;
     return p[name];
   }
 
-  // add w to the count of every device pixel on the segment (x0, y0)-(x1, y1) (CSS px)
+  // add w to the count of every cell on the segment (x0, y0)-(x1, y1) (CSS px)
   function countLine(p, counts, x0, y0, x1, y1, w) {
-    const W = p.w, H = p.h, Wd = p.raster.width, Hd = p.raster.height;
+    const W = p.w, H = p.h, gw = counts.gw, gh = counts.gh, k = dpr / counts.cell;
     if (!(x0 === x0 && x1 === x1)) return; // behind the camera
     if ((x0 < 0 && x1 < 0) || (x0 >= W && x1 >= W) || (y0 < 0 && y1 < 0) || (y0 >= H && y1 >= H)) return;
-    x0 *= dpr; y0 *= dpr; x1 *= dpr; y1 *= dpr;
+    x0 *= k; y0 *= k; x1 *= k; y1 *= k;
     const n = Math.max(1, Math.ceil(Math.max(Math.abs(x1 - x0), Math.abs(y1 - y0))));
-    if (n > 4 * (Wd + Hd)) return;
+    if (n > 4 * (gw + gh)) return;
     const ux = (x1 - x0) / n, uy = (y1 - y0) / n;
     let x = x0 + 0.5 * ux, y = y0 + 0.5 * uy;
     for (let t = 0; t < n; t++, x += ux, y += uy) {
-      if (x < 0 || y < 0 || x >= Wd || y >= Hd) continue;
-      const o = (y | 0) * Wd + (x | 0), c = counts[o] + w;
-      counts[o] = c > 255 ? 255 : c;
+      if (x < 0 || y < 0 || x >= gw || y >= gh) continue;
+      counts[(y | 0) * gw + (x | 0)] += w;
     }
   }
 
@@ -828,7 +857,9 @@
       }
       return;
     }
-    const many = pairs.length / 2 > LINKS_CACHED, counts = many ? countBuffer(p, "linkCounts") : null;
+    // above LINKS_COARSE links the counts are per 2 x 2 device px: half the steps per line
+    const many = pairs.length / 2 > LINKS_CACHED;
+    const counts = many ? countBuffer(p, "linkCounts", pairs.length / 2 > LINKS_COARSE ? 2 : 1) : null;
     for (let q = 0; q < pairs.length; q += 2) {
       const i = pairs[q], j = pairs[q + 1], w = weight ? weight[q >> 1] : 2;
       let x1 = sx[j], y1 = sy[j];
@@ -851,12 +882,13 @@
   function droneSize(spacing) { return Math.min(11, Math.max(6, 0.75 * spacing)); }
 
   function drones(run, p) {
-    const N = run.N, cur = run.cur, cv = run.curVel, sx = p.sx, sy = p.sy, W = p.w, H = p.h;
+    const N = run.N, cur = run.cur, sx = p.sx, sy = p.sy, W = p.w, H = p.h;
     const gap = p.spacing, most = software ? ARROWS_MAX_SOFTWARE : ARROWS_MAX;
     const density = state.drawing === "density" || (state.drawing === "auto" && (gap < DENSITY_SPACING || p.visible > most));
     p.shown = density ? "density" : "arrows";
     const size = droneSize(gap) * dpr, m = 12;
     if (!density) {
+      const cv = velocities(run);
       for (let i = 0; i < N; i++) {
         if (run.curStatus[i] !== 0 || !(sx[i] > -m && sx[i] < W + m && sy[i] > -m && sy[i] < H + m)) continue;
         arrows.add(cur[3 * i], cur[3 * i + 1], cur[3 * i + 2], cv[3 * i], cv[3 * i + 1], cv[3 * i + 2], size, run.rgba[i]);
@@ -898,14 +930,15 @@
   });
   const LINK_OVER_WHITE = overWhite(LINK_RGB, LINK_ALPHA), TRAIL_OVER_WHITE = overWhite(TRAIL_RGB, TRAIL_ALPHA);
 
-  // the page's own pixels of a panel, under the WebGL canvas: white, the trails' and the
-  // links' counts, the density's cells (each cell's mean colour, as opaque as that many
-  // half-transparent dots on top of each other)
+  // the page's own pixels of a panel, under the WebGL canvas: white, and the trails and links
+  // when WebGL does not draw them (as Canvas 2D paths, or as the counts of their pixels when
+  // very many or under the density)
   function rasterLayer(run, p) {
     const ctx = p.rctx, W = p.raster.width, H = p.raster.height, density = p.shown === "density";
+    densityLayer(p, density);
     const trailLines = p.trailLines || [], linkLines = p.linkLines || [];
-    if (!p.linkImage && !density) {
-      // only lines: Canvas 2D paths (anti-aliased), no pixels to build
+    if (!p.linkImage) {
+      p.rasterKey = null;
       if (!trailLines.length && !linkLines.length) {
         if (p.rasterUsed) { ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, W, H); p.rasterUsed = false; }
         return;
@@ -919,15 +952,14 @@
       p.rasterUsed = true;
       return;
     }
+    // very many links: their counts, with the trails counted too; the same counts as drawn
+    // last frame (same record and view, no trails) need no drawing
     p.trailImage = trailLines.length > 0;
+    if (!p.trailImage && p.linkKey && p.rasterKey === p.linkKey) return;
+    p.rasterKey = p.trailImage ? null : p.linkKey;
     if (p.trailImage) {
       const counts = countBuffer(p, "trailCounts");
       for (let q = 0; q < trailLines.length; q += 4) countLine(p, counts, trailLines[q], trailLines[q + 1], trailLines[q + 2], trailLines[q + 3], 1);
-    }
-    if (linkLines.length) {
-      const counts = countBuffer(p, "linkCounts");
-      for (let q = 0; q < linkLines.length; q += 5) countLine(p, counts, linkLines[q], linkLines[q + 1], linkLines[q + 2], linkLines[q + 3], linkLines[q + 4]);
-      p.linkImage = true; p.linkKey = null; // (the counts of a cached many-link view are gone)
     }
     if (!p.img || p.img.width !== W || p.img.height !== H) { p.img = ctx.createImageData(W, H); p.img32 = new Uint32Array(p.img.data.buffer); }
     const img = p.img32;
@@ -935,42 +967,47 @@
       const counts = p.trailCounts;
       for (let o = 0; o < img.length; o++) img[o] = TRAIL_OVER_WHITE[counts[o]];
     } else img.fill(0xffffffff);
-    if (p.linkImage) {
-      // each link as opaque as LINK_ALPHA, or less where very many cross, so that the mean
-      // crossed pixel is at most LINK_DENSE opaque (the drones stay visible under them)
-      const counts = p.linkCounts;
-      let crossed = 0, total = 0;
-      for (let o = 0; o < counts.length; o++) if (counts[o]) { crossed++; total += counts[o]; }
-      const mean = crossed ? total / crossed : 1, alpha = Math.min(LINK_ALPHA, 1 - (1 - LINK_DENSE) ** (1 / mean));
-      p.linkAlpha = alpha;
-      const lut = alpha === LINK_ALPHA ? LINK_OVER_WHITE : overWhite(LINK_RGB, alpha);
-      if (!p.trailImage) for (let o = 0; o < img.length; o++) img[o] = lut[counts[o]];
-      else {
-        for (let o = 0; o < img.length; o++) {
-          const c = counts[o];
-          if (c) img[o] = blend(img[o], LINK_RGB, 1 - (1 - alpha) ** c);
-        }
-      }
-    }
-    if (density) {
-      const d = p.dens, c = DENSITY_CELL, count = d.count, sum = d.sum, gw = d.gw;
-      for (let q = 0; q < d.n; q++) {
-        const m = count[q];
-        if (m === 0) continue;
-        const a = 1 - 0.35 ** m, keep = 1 - a, f = a / m, cx = (q % gw) * c, cy = ((q / gw) | 0) * c;
-        const r = sum[3 * q] * f, g = sum[3 * q + 1] * f, b = sum[3 * q + 2] * f;
-        const y1 = Math.min(cy + c, H), x1 = Math.min(cx + c, W);
-        for (let y = cy; y < y1; y++) {
-          for (let o = y * W + cx, e = y * W + x1; o < e; o++) {
-            const v = img[o];
-            img[o] = ((255 << 24) | ((((v >>> 16) & 255) * keep + b) << 16) | ((((v >>> 8) & 255) * keep + g) << 8) |
-              ((v & 255) * keep + r)) >>> 0;
-          }
-        }
+    // each link as opaque as LINK_ALPHA, or less where very many cross, so that the mean
+    // crossed pixel is at most LINK_DENSE opaque (the drones stay visible under them)
+    const counts = p.linkCounts, cell = counts.cell, gw = counts.gw;
+    let crossed = 0, total = 0;
+    for (let o = 0; o < counts.length; o++) if (counts[o]) { crossed++; total += counts[o]; }
+    const mean = crossed ? total / crossed : 1, alpha = Math.min(LINK_ALPHA, 1 - (1 - LINK_DENSE) ** (1 / mean));
+    p.linkAlpha = alpha;
+    const lut = alpha === LINK_ALPHA ? LINK_OVER_WHITE : overWhite(LINK_RGB, alpha);
+    for (let y = 0, o = 0; y < H; y++) {
+      const row = Math.floor(y / cell) * gw;
+      for (let x = 0; x < W; x++, o++) {
+        const c = counts[row + (cell === 1 ? x : x >> 1)];
+        if (!c) continue;
+        img[o] = p.trailImage ? blend(img[o], LINK_RGB, 1 - (1 - alpha) ** c) : lut[c];
       }
     }
     ctx.putImageData(p.img, 0, 0);
     p.rasterUsed = true;
+  }
+
+  // the density's cells in a canvas of one pixel per cell, which the browser scales up
+  // (nearest neighbour): each cell's mean colour, as opaque as that many half-transparent
+  // dots on top of each other
+  function densityLayer(p, on) {
+    const c = p.dcanvas;
+    if (!on) { if (!c.hidden) c.hidden = true; return; }
+    const d = p.dens;
+    if (c.width !== d.gw || c.height !== d.gh) {
+      c.width = d.gw; c.height = d.gh;
+      c.style.width = d.gw * DENSITY_CELL / dpr + "px"; c.style.height = d.gh * DENSITY_CELL / dpr + "px";
+      p.dimg = p.dctx.createImageData(d.gw, d.gh); p.dimg32 = new Uint32Array(p.dimg.data.buffer);
+    }
+    const img = p.dimg32, count = d.count, sum = d.sum;
+    for (let q = 0; q < d.n; q++) {
+      const m = count[q];
+      if (m === 0) { img[q] = 0; continue; }
+      const f = 1 / m;
+      img[q] = (((255 * (1 - DENSITY_KEEP ** m)) << 24) | ((sum[3 * q + 2] * f) << 16) | ((sum[3 * q + 1] * f) << 8) | (sum[3 * q] * f)) >>> 0;
+    }
+    p.dctx.putImageData(p.dimg, 0, 0);
+    c.hidden = false;
   }
 
   // segments (x0, y0, x1, y1[, w] per `stride` numbers, CSS px) as stroked paths; with `w`,
@@ -1421,7 +1458,7 @@
       if (state.hover) { state.hover = null; state.dirty = true; }
       return;
     }
-    const v = Math.hypot(run.curVel[3 * best], run.curVel[3 * best + 1], run.curVel[3 * best + 2]);
+    const cv = velocities(run), v = Math.hypot(cv[3 * best], cv[3 * best + 1], cv[3 * best + 2]);
     const lines = ["drone " + best, "speed " + v.toFixed(2) + " m/s",
       neighbours(run, best) + " neighbours within " + run.comms_range + " m", STATUS_NAMES[run.curStatus[best]]];
     if (run.links && run.linkCounts) lines.push("heard " + run.linkCounts[run.kNear * run.N + best] + " at the last refresh");
@@ -1593,11 +1630,17 @@
       const p = panelOf(r, name), W = p.canvas.width, H = p.canvas.height;
       const g = p.layer ? p.layer.readAll() : new Uint8Array(4 * W * H);
       const b = p.rctx.getImageData(0, 0, W, H).data, o = p.octx.getImageData(0, 0, W, H).data;
+      const dens = p.dcanvas.hidden ? null : p.dimg.data, gw = p.dcanvas.width;
       return points.map(([px, py]) => {
         const x = Math.floor(px), y = Math.floor(py);
         if (!(x >= 0 && x < W && y >= 0 && y < H)) return null;
         const q = 4 * (y * W + x), qg = 4 * ((H - 1 - y) * W + x), ga = g[qg + 3] / 255, oa = o[q + 3] / 255;
-        return [0, 1, 2].map((c) => Math.round(o[q + c] * oa + (g[qg + c] + b[q + c] * (1 - ga)) * (1 - oa))).concat([255]);
+        let under = [b[q], b[q + 1], b[q + 2]];
+        if (dens) { // the density's cell over the page's pixels
+          const qd = 4 * (Math.floor(y / DENSITY_CELL) * gw + Math.floor(x / DENSITY_CELL)), da = dens[qd + 3] / 255;
+          under = under.map((v, c) => dens[qd + c] * da + v * (1 - da));
+        }
+        return [0, 1, 2].map((c) => Math.round(o[q + c] * oa + (g[qg + c] + under[c] * (1 - ga)) * (1 - oa))).concat([255]);
       });
     },
     gl: (r, name) => { const p = panelOf(r, name); return p.layer ? Object.assign({ webgl2: true, software }, p.layer.info) : null; },
