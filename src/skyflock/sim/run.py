@@ -22,6 +22,7 @@ import numpy as np
 from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.errors import ConfigError
+from skyflock.record import links
 from skyflock.record.recording import ACC_SIZE, Recording
 from skyflock.sim import controllers
 from skyflock.sim.collisions import collision_candidates
@@ -159,6 +160,8 @@ def new_recording(sc: Scenario, model: Model, first: int, count: int) -> Recordi
         target=None if path is None else path.position(times),
         recorded=0,
         controller=controllers.registry.provenance(sc),
+        links_heard=None if sc.run.record_links == "none" else np.zeros((count, z.N), np.int32),
+        links_from=[None] * count if sc.run.record_links == "lists" else None,
         **arrays,
     )
 
@@ -226,6 +229,14 @@ def record_into(rec: Recording, row: int, snap: Snapshot) -> None:
     for var in recorded(STATE_VARS, rec.model):
         getattr(rec, var.record)[row] = getattr(st, var.name)
     rec.counters[row] = snap.counters
+    if rec.links_heard is not None:  # run.record_links: read from the neighbour table
+        ls, sc = snap.checkpoint.link_state, rec.scenario
+        every = round(sc.sensing.refresh_period / sc.run.dt)
+        refresh = links.last_refresh(snap.checkpoint.step, every)
+        counts, senders = links.heard(ls.held_id, ls.held_at, ls.held_count, st.active, refresh)
+        rec.links_heard[row] = counts
+        if rec.links_from is not None:
+            rec.links_from[row] = senders
 
 
 def checkpoint_arrays(cp: Checkpoint) -> dict[str, np.ndarray]:
