@@ -262,18 +262,18 @@ def test_a_remote_cluster_that_lacks_the_plugin_is_refused_before_any_task(tmp_p
     assert not list((tmp_path / "s").glob("results/*"))  # nothing ran
 
 
-def test_debug_shows_numbas_message_and_keeps_exit_code_2(tmp_path, monkeypatch):
+def test_debug_shows_numbas_message_and_keeps_exit_code_2(tmp_path):
     from typer.testing import CliRunner
 
-    monkeypatch.delenv("SKYFLOCK_DEBUG", raising=False)  # --debug sets it: restored after
     from skyflock.cli import app
 
     path = write(tmp_path, "nonp", GOOD.format(name="nonp", body="np.sqrt(params[0])"))
     args = ["--plugin", str(path), "run", "tiny", "--set", f'controller={{module = "{path}"}}',
             "--quiet", "--out", str(tmp_path / "r")]  # fmt: skip
-    plain = CliRunner().invoke(app, args)
+    clean = {"SKYFLOCK_DEBUG": None}  # --debug sets it: restored after each call
+    plain = CliRunner().invoke(app, args, env=clean)
     assert plain.exit_code == 2 and len(plain.stderr.strip().splitlines()) == 1, plain.stderr
     assert "NameError: name 'np' is not defined" in plain.stderr
-    debug = CliRunner().invoke(app, ["--debug", *args])
+    debug = CliRunner().invoke(app, ["--debug", *args], env=clean)
     assert debug.exit_code == 2, debug.output
     assert "Traceback" in debug.stderr and "nopython" in debug.stderr

@@ -69,11 +69,12 @@ def flaky(tmp_path_factory) -> Path:
 
 
 def run(*args: str, cwd: Path | None = None):
-    """``skyflock ARGS`` in-process (stderr apart), from ``cwd``."""
+    """``skyflock ARGS`` in-process (stderr apart), from ``cwd``; SKYFLOCK_DEBUG (set by
+    --debug) is restored afterwards."""
     here = os.getcwd()
     os.chdir(cwd or here)
     try:
-        return cli.invoke(app, list(args))
+        return cli.invoke(app, list(args), env={"SKYFLOCK_DEBUG": None})
     finally:
         os.chdir(here)
 
@@ -112,8 +113,7 @@ def test_one_bad_drone_is_named_and_nothing_non_finite_is_recorded(flaky):
         simulate(sc)
 
 
-def test_an_exception_in_a_controller_is_one_line_and_exit_2(flaky, tmp_path, monkeypatch):
-    monkeypatch.delenv("SKYFLOCK_DEBUG", raising=False)  # --debug sets it: restored after
+def test_an_exception_in_a_controller_is_one_line_and_exit_2(flaky, tmp_path):
     args = ["run", "tiny", "--set", controller(flaky, fail=2, after=2), "--quiet", "--out"]
     got = run("--plugin", str(flaky), *args, str(tmp_path / "a"))
     assert got.exit_code == 2, got.output

@@ -24,7 +24,7 @@ import hashlib
 import importlib
 import inspect
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import ModuleType
 
@@ -177,7 +177,10 @@ def register(module: ModuleType) -> Controller:
     params = module.Params
     name = params.model_fields["name"].default
     ident = ident_of(name, module)
-    if name in REGISTRY and REGISTRY[name].ident == ident:
+    if name in REGISTRY and REGISTRY[name].ident == ident:  # the same code: the same loop
+        source = getattr(module, "__file__", "") or ""
+        if REGISTRY[name].source != source:  # a copy elsewhere: provenance names this file
+            REGISTRY[name] = replace(REGISTRY[name], source=source)
         return REGISTRY[name]
     if outside:
         probe(module, getattr(module, "pack", default_pack))
