@@ -61,6 +61,12 @@ def kernel(own_pos, own_vel, nb_pos, nb_vel, nb_age, params, arena, mission, ctx
 '''
 
 
+@pytest.fixture(autouse=True)
+def _own_permissions(monkeypatch):
+    """What a test allows (--plugin in-process, plugins.allow) is undone after it."""
+    monkeypatch.setenv(plugins.ENV, os.environ.get(plugins.ENV, ""))
+
+
 @pytest.fixture(scope="module")
 def flaky(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("plugin") / "flaky.py"
@@ -157,7 +163,7 @@ def test_a_plugin_run_is_read_without_the_plugin(flaky, tmp_path):
                 assert done.code in (0, None), (args, done.code)
         out = summary(load_trajectory("copy"))
         assert abs(out["fitness"] - out["fitness"]) == 0  # finite: the recorded preferred speed
-        loaded = [m for m in sys.modules if "flaky" in m or "mine" in m]
+        loaded = [m for m in sys.modules if m.startswith("skyflock_plugin_")]
         assert not loaded, loaded
     """)  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k != plugins.ENV}
@@ -167,7 +173,7 @@ def test_a_plugin_run_is_read_without_the_plugin(flaky, tmp_path):
 
 
 def test_a_resume_refuses_a_changed_plugin(flaky, tmp_path):
-    source = tmp_path / "flaky.py"
+    source = tmp_path / "flaky_copy.py"  # another stem: flaky.py is loaded in this process
     shutil.copy(flaky, source)
     out = tmp_path / "r"
     args = ["--plugin", str(source), "run", "tiny", "--set", controller(source, fail=1, after=60),

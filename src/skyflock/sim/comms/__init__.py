@@ -5,7 +5,7 @@
 - ``table``: the neighbour table that keeps the last message heard from each sender;
 - ``receive``: a receiver's view at a refresh, from the senders it hears and its table;
 
-and ``links``, the link layer's parameters (``Links``) built from a scenario. Whether receiver
+and ``layer``, the link layer's parameters (``Links``) built from a scenario. Whether receiver
 i hears sender j at one refresh is tested on the current true distance r <= comms.range,
 then by the link model. Every draw is counter-based on (stream key, refresh index, receiver
 or sender, ...): one per link (or per drone) per refresh, independent of threads.
@@ -25,7 +25,7 @@ from skyflock.sim.comms.budget import (
     lossy_links,
     mean_power,
 )
-from skyflock.sim.comms.links import Links, params
+from skyflock.sim.comms.layer import Links, params
 from skyflock.sim.comms.medium import (
     ALOHA,
     CSMA,

@@ -18,7 +18,7 @@ from skyflock.geometry.jit import kernel
 from skyflock.sim.comms.medium import SILENT
 
 if TYPE_CHECKING:
-    from skyflock.sim.comms.links import Links
+    from skyflock.sim.comms.layer import Links
 
 INITIAL_CAPACITY = 32  # table entries per receiver before the first growth
 
