@@ -1223,7 +1223,7 @@
   }
   const sx0 = () => SERIES_LEFT, sx1 = () => seriesCanvas.cssW - SERIES_RIGHT;
   const tx = (t) => sx0() + (t - tMin) / tSpan * (sx1() - sx0());
-  const timeStep = () => niceStep(tSpan, Math.max(2, Math.floor((sx1() - sx0()) / 70)));
+  const timeStep = () => niceStep(tSpan, Math.max(2, Math.floor((sx1() - sx0()) / 50)));
 
   function drawSeriesBackground() {
     if (!seriesKeys.length) { seriesCanvas.parentElement.hidden = true; return; }
@@ -1276,7 +1276,11 @@
     ctx.fillStyle = "#666"; ctx.textAlign = "center";
     const yAxis = h - AXIS_H / 2;
     seriesTimeTicks = tticks.map((t) => ({ value: t, text: tickText(t, ts) + (t === tticks[tticks.length - 1] ? "" : ""), px: tx(t) }));
-    for (const t of seriesTimeTicks) ctx.fillText(t.text, t.px, yAxis);
+    for (const t of seriesTimeTicks) { // the last label kept inside
+      const right = t.px + ctx.measureText(t.text).width / 2 > w - 2;
+      ctx.textAlign = right ? "right" : "center";
+      ctx.fillText(t.text, right ? w - 2 : t.px, yAxis);
+    }
     ctx.textAlign = "right";
     ctx.fillText("t (s)", sx0() - 10, yAxis);
   }
