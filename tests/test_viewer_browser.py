@@ -550,6 +550,25 @@ def test_links_appear_when_switched_on(pages, open_page, lines):
     assert view.errors == []
 
 
+def test_links_found_ahead_while_playing_are_the_pairs_within_range(pages, open_page):
+    """While playing, the next record's pairs are found by a worker; they are the pairs of
+    drones within range, as found on the page's own thread."""
+    view = open_page(pages["2d"])
+    view.choose("#links", "range")
+    view.page.select_option("#speed", "1")
+    view.page.click("#play")
+    view.page.wait_for_timeout(2500)
+    view.page.click("#play")  # pause
+    view.settle()
+    k = view.js("window.skyflock.runs[0].kNear")
+    drawn = view.js("window.skyflock.drawn(0, 'top').links")
+    assert drawn["worker"], drawn  # found ahead, off the page's thread
+    pos, r = view.positions(0, k), view.doc["runs"][0]["comms_range"]
+    dist = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    assert drawn["total"] == np.count_nonzero(np.triu(dist < r, 1)) > 0
+    assert view.errors == []
+
+
 def test_delivered_links_are_the_recorded_ones(pages, trajs, open_page):
     from skyflock.record import links
 

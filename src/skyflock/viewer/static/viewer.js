@@ -108,7 +108,7 @@
     for (const a of r.faults.agents) if (a >= 0 && a < N) run.faulty[a] = 1;
     run.hasOff = run.status.some((s) => s !== 0);
     run.k = 0; run.f = 0; run.kNear = 0;
-    run.pairs = new Map(); run.clusters = new Map(); run.delivered = new Map();
+    run.pairs = new Map(); run.pending = new Set(); run.clusters = new Map(); run.delivered = new Map();
     run.end = r.time[run.T - 1];
     run.extent = extentOf(run);
     return run;
@@ -232,6 +232,7 @@
       for (let i = 0; i < N; i++) out[i] = RDYLGN_LUT[Math.min(255, Math.round(run.battery[base + i] * k))];
     } else if (mode === "cluster") {
       const labels = clustersAt(run, run.kNear).labels, pal = CLUSTER_RGB.map((c) => rgbaOf(c));
+      if (state.playing && !run.clusterGiven) prefetchPairs(run, run.kNear + 1);
       for (let i = 0; i < N; i++) out[i] = labels[i] === NO_CLUSTER ? rgbaOf(STATUS_RGB[3]) : pal[labels[i] % pal.length];
     } else if (mode === "status") {
       const pal = STATUS_RGB.map((c) => rgbaOf(c));
@@ -245,12 +246,11 @@
   // ---- links and clusters at a record -------------------------------------------------------------
   // pairs (i < j) of flying drones within comms range at record k, by a cell list over x-y
   // (distances in all axes; minimum image in the periodic box)
-  function pairsAt(run, k) {
-    let got = run.pairs.get(k);
-    if (got) return got;
-    const t0 = performance.now();
-    const N = run.N, pos = record(run, k).pos, status = run.status.subarray(k * N, (k + 1) * N);
-    const r = run.comms_range, r2 = r * r, P = run.period;
+  // pairs (i < j, flat) of flying drones (status 0) within r (m) of each other, by a cell list
+  // over x-y (distances in all axes; minimum image in a periodic box of side P, or 0); pos:
+  // N * 3. Self-contained: the worker below runs its source too
+  function findPairs(pos, status, r, P) {
+    const r2 = r * r, N = status.length;
     const live = [];
     for (let i = 0; i < N; i++) if (status[i] === 0) live.push(i);
     let lox = Infinity, loy = Infinity, hix = -Infinity, hiy = -Infinity;
@@ -302,11 +302,46 @@
         }
       }
     }
-    got = { pairs: out.slice(0, n), weight: null };
-    stage.pairs = (stage.pairs || 0) + performance.now() - t0;
+    return out.slice(0, n);
+  }
+
+  // the worker that finds the next record's pairs while this one is shown (null: none)
+  const pairWorker = (() => {
+    try {
+      const src = findPairs.toString() + "\nonmessage = (e) => { const d = e.data, pairs = findPairs(d.pos, d.status, d.r, d.P); " +
+        "postMessage({ run: d.run, k: d.k, pairs }, [pairs.buffer]); };";
+      const w = new Worker(URL.createObjectURL(new Blob([src], { type: "text/javascript" })));
+      w.onmessage = (e) => {
+        const run = runs[e.data.run], k = e.data.k;
+        run.pending.delete(k);
+        if (!run.pairs.has(k)) keepPairs(run, k, { pairs: e.data.pairs, weight: null, worker: true });
+      };
+      return w;
+    } catch (err) {
+      return null;
+    }
+  })();
+
+  function keepPairs(run, k, got) {
     run.pairs.set(k, got);
     if (run.pairs.size > 4) run.pairs.delete(run.pairs.keys().next().value);
     return got;
+  }
+
+  function prefetchPairs(run, k) {
+    if (!pairWorker || k >= run.T || run.pairs.has(k) || run.pending.has(k)) return;
+    run.pending.add(k);
+    const N = run.N, pos = record(run, k).pos.slice(), status = run.status.slice(k * N, (k + 1) * N);
+    pairWorker.postMessage({ run: run.index, k, pos, status, r: run.comms_range, P: run.period }, [pos.buffer, status.buffer]);
+  }
+
+  function pairsAt(run, k) {
+    const got = run.pairs.get(k);
+    if (got) return got;
+    const t0 = performance.now(), N = run.N;
+    const pairs = findPairs(record(run, k).pos, run.status.subarray(k * N, (k + 1) * N), run.comms_range, run.period);
+    stage.pairs = (stage.pairs || 0) + performance.now() - t0;
+    return keepPairs(run, k, { pairs, weight: null });
   }
 
   // the links the link model delivered at the last refresh before record k (recorded with
@@ -835,6 +870,7 @@
     p.linkInfo = null; p.linkImage = false; p.linkLines = [];
     if (state.links === "off") return;
     const L = linksAt(run, run.kNear), pairs = L.pairs, weight = L.weight, cur = run.cur, P = run.period;
+    if (state.links === "range" && state.playing) prefetchPairs(run, run.kNear + 1);
     const sx = p.sx, sy = p.sy, W = p.w, H = p.h;
     const on = (i) => sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H;
     const pixels = linesAsPixels(pairs.length / 2);
@@ -844,7 +880,7 @@
     if (pixels && pairs.length / 2 > LINKS_CACHED && p.linkKey === key) { p.linkInfo = p.linkKeyInfo; p.linkImage = true; return; }
     let visible = 0;
     for (let q = 0; q < pairs.length; q += 2) if (on(pairs[q]) || on(pairs[q + 1])) visible++;
-    p.linkInfo = { total: pairs.length / 2, visible, pixels };
+    p.linkInfo = { total: pairs.length / 2, visible, pixels, worker: !!L.worker };
     if (!pixels) {
       const cols = [0, rgbaOf(LINK_RGB, LINK_ALPHA), rgbaOf(LINK_RGB, 1 - (1 - LINK_ALPHA) ** 2)];
       for (let q = 0; q < pairs.length; q += 2) {
