@@ -29,6 +29,7 @@
   const TRAIL_RGB = [90, 110, 150], TRAIL_ALPHA = 0.3;
   const DENSITY_CELL = 2; // device px per cell of the density layer
   const DENSITY_KEEP = 0.35; // a cell of m drones lets 0.35^m of what is under it through
+  const DENSITY_ALPHA = Uint32Array.from({ length: 257 }, (_, m) => ((255 * (1 - DENSITY_KEEP ** m)) << 24) >>> 0);
   const BIG_RUN = 2000; // trails start switched off above this many drones
   const dpr = window.devicePixelRatio || 1;
 
@@ -579,7 +580,7 @@
       if (X < xl) xl = X; if (X > xh) xh = X; if (Y < yl) yl = Y; if (Y > yh) yh = Y;
       if (X >= 0 && X < W && Y >= 0 && Y < H) visible++;
     }
-    p.flying = flying; p.visible = visible;
+    p.flying = flying; p.visible = visible; p.box = [xl, xh, yl, yh];
     // px between drones on screen: the flying drones' box shared among them
     p.spacing = flying < 2 ? 100 : Math.sqrt(Math.max(xh - xl, 1) * Math.max(yh - yl, 1) / flying);
   }
@@ -942,20 +943,28 @@
     }
   }
 
-  // the flying drones binned into cells of DENSITY_CELL device px (their count and summed
-  // colour), drawn by rasterLayer
+  // the flying drones binned into cells of DENSITY_CELL device px, two words per cell (the
+  // count + 65536 x the summed green, and the summed red + 65536 x the summed blue; a cell
+  // takes the colours of its first 256 drones), drawn by densityLayer; only the rows of cells
+  // between the flying drones' box on screen now and last frame are cleared and drawn (rows
+  // [d.r0, d.r1): last frame's box; d.drawn: the rows to draw now)
   function densityCells(run, p) {
     const c = DENSITY_CELL, gw = Math.ceil(p.raster.width / c), gh = Math.ceil(p.raster.height / c), n = gw * gh;
-    if (!p.dens || p.dens.n !== n) p.dens = { n, gw, gh, count: new Uint32Array(n), sum: new Uint32Array(3 * n) };
-    const d = p.dens, count = d.count, sum = d.sum, rgba = run.rgba, k = dpr / c;
-    count.fill(0); sum.fill(0);
-    for (let i = 0; i < run.N; i++) {
-      if (run.curStatus[i] !== 0) continue;
-      const x = p.sx[i] * k, y = p.sy[i] * k;
+    if (!p.dens || p.dens.n !== n) p.dens = { n, gw, gh, acc: new Uint32Array(2 * n), r0: 0, r1: gh };
+    const d = p.dens, acc = d.acc, rgba = run.rgba, k = dpr / c, status = run.curStatus;
+    const b = p.box, lo = Math.max(0, Math.min(gh, Math.floor(b[2] * k))), hi = Math.max(0, Math.min(gh, Math.floor(b[3] * k) + 1));
+    const r0 = Math.min(lo, d.r0), r1 = Math.max(hi, d.r1);
+    acc.fill(0, 2 * r0 * gw, 2 * r1 * gw);
+    d.drawn = [r0, r1]; d.r0 = lo < hi ? lo : gh; d.r1 = lo < hi ? hi : 0;
+    const sx = p.sx, sy = p.sy;
+    for (let i = 0, N = run.N; i < N; i++) {
+      if (status[i] !== 0) continue;
+      const x = sx[i] * k, y = sy[i] * k;
       if (!(x >= 0 && x < gw && y >= 0 && y < gh)) continue;
-      const o = (y | 0) * gw + (x | 0), col = rgba[i];
-      count[o]++;
-      sum[3 * o] += col & 255; sum[3 * o + 1] += (col >>> 8) & 255; sum[3 * o + 2] += (col >>> 16) & 255;
+      const o = 2 * ((y | 0) * gw + (x | 0)), col = rgba[i];
+      if ((acc[o] & 0xffff) >= 256) continue;
+      acc[o] += 1 + ((col & 0xff00) << 8);
+      acc[o + 1] += col & 0xff00ff;
     }
   }
 
@@ -1035,14 +1044,14 @@
       c.style.width = d.gw * DENSITY_CELL / dpr + "px"; c.style.height = d.gh * DENSITY_CELL / dpr + "px";
       p.dimg = p.dctx.createImageData(d.gw, d.gh); p.dimg32 = new Uint32Array(p.dimg.data.buffer);
     }
-    const img = p.dimg32, count = d.count, sum = d.sum;
-    for (let q = 0; q < d.n; q++) {
-      const m = count[q];
+    const img = p.dimg32, acc = d.acc, [r0, r1] = d.drawn;
+    for (let q = r0 * d.gw, end = r1 * d.gw; q < end; q++) {
+      const a = acc[2 * q], m = a & 0xffff;
       if (m === 0) { img[q] = 0; continue; }
-      const f = 1 / m;
-      img[q] = (((255 * (1 - DENSITY_KEEP ** m)) << 24) | ((sum[3 * q + 2] * f) << 16) | ((sum[3 * q + 1] * f) << 8) | (sum[3 * q] * f)) >>> 0;
+      const f = 1 / m, rb = acc[2 * q + 1];
+      img[q] = (DENSITY_ALPHA[m] | (((rb >>> 16) * f) << 16) | (((a >>> 16) * f) << 8) | ((rb & 0xffff) * f)) >>> 0;
     }
-    p.dctx.putImageData(p.dimg, 0, 0);
+    if (r1 > r0) p.dctx.putImageData(p.dimg, 0, 0, 0, r0, d.gw, r1 - r0);
     c.hidden = false;
   }
 
