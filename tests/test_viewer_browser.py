@@ -401,6 +401,14 @@ def test_axes_have_tick_labels_in_metres_that_follow_the_zoom(pages, open_page):
         view.pixel(0, "top", [x_px + dx, h - 11 + dy]) for dx in range(-6, 7) for dy in (-2, 0, 2)
     ]
     assert any(sum(p[:3]) < 500 for p in dark)
+    # each y label is above its tick, not beside it (where the tick would read as a minus)
+    for t in ys:
+        y_px = view.screen(0, "top", [0.0, t["value"]])[1]
+        if 44 < y_px < h - 24:
+            above = [view.pixel(0, "top", [x, y_px - dy]) for x in range(3, 20) for dy in (3, 5)]
+            beside = [view.pixel(0, "top", [x, y_px]) for x in range(7, 30)]
+            assert any(sum(p[:3]) < 500 for p in above), t
+            assert all(sum(p[:3]) >= 500 for p in beside), t
     box = view.page.locator("#view-0-top").bounding_box()
     view.page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     view.page.mouse.wheel(0, -1200)

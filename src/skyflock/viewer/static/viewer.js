@@ -1173,11 +1173,13 @@
         ctx.fillText(t.text, t.px, H - 11);
       }
       ctx.textAlign = "left";
+      ctx.textBaseline = "bottom"; // each y label just above its tick (beside it, the tick reads as a minus sign)
       for (const t of p.ticks) {
         if (t.screen !== "y" || t.px < 44 || t.px > H - 24) continue;
         ctx.beginPath(); ctx.moveTo(0, t.px); ctx.lineTo(5, t.px); ctx.stroke();
-        ctx.fillText(t.text, 7, t.px);
+        ctx.fillText(t.text, 2, t.px - 1);
       }
+      ctx.textBaseline = "middle";
       ctx.font = "600 11px system-ui, sans-serif";
       ctx.textAlign = "right";
       ctx.fillText("xyz"[p.ax[0]] + " (m)", W - 6, H - 24);
