@@ -577,6 +577,41 @@ def test_links_found_ahead_while_playing_are_the_pairs_within_range(pages, open_
     assert view.errors == []
 
 
+def test_very_many_links_are_counted_ahead_as_pixels(pages, open_page):
+    """20 000 drones, about 60 000 pairs within range: their lines are counted into pixels,
+    by the worker ahead while playing; every pair is counted and the links are drawn grey
+    where no drone is."""
+    view = open_page(pages["big"])
+    view.choose("#links", "range")
+    view.choose("#drawing", "density")
+    view.js("window.skyflock.runs[0].panels[0].cam.scale *= 8; window.skyflock.state.dirty = true")
+    view.page.select_option("#speed", "1")
+    view.page.click("#play")
+    view.page.wait_for_function("!window.skyflock.frame().playing", timeout=60_000)  # the end
+    view.settle()
+    k = view.js("window.skyflock.runs[0].kNear")
+    drawn = view.js("window.skyflock.drawn(0, 'top').links")
+    pos, r = view.positions(0, k), view.doc["runs"][0]["comms_range"]
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(pos).query_pairs(r, output_type="ndarray")
+    assert drawn["pixels"] and drawn["worker"] and k > 0, drawn
+    assert drawn["total"] == len(pairs) > 20_000
+    points, _ = drone_pixels(view, 0, "top", k)
+    mids = (points[pairs[:, 0]] + points[pairs[:, 1]]) / 2
+    near = cKDTree(points).query(mids)[0]
+    w, h = view.size()
+    on = (mids[:, 0] > 5) & (mids[:, 0] < w - 5) & (mids[:, 1] > 5) & (mids[:, 1] < h - 5)
+    clear = mids[(near > 4) & on][:20].tolist()  # not in a drone's density cell (2 x 2 px)
+    assert clear
+    around = [[x + dx, y + dy] for x, y in clear for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
+    got = view.js("([pts]) => window.skyflock.pixels(0, 'top', pts)", [around])
+    for m in range(len(clear)):  # a line 1 px wide through (or beside) its midpoint
+        near_mid = got[9 * m : 9 * m + 9]
+        assert any(r_ == g == b < 255 for r_, g, b, _ in near_mid), near_mid
+    assert view.errors == []
+
+
 def test_delivered_links_are_the_recorded_ones(pages, trajs, open_page):
     from skyflock.record import links
 

@@ -44,6 +44,7 @@
   const VIRIDIS_LUT = lut(VIRIDIS), RDYLGN_LUT = lut(RDYLGN);
   const css = (c, a) => a === undefined ? "rgb(" + c.join(",") + ")" : "rgba(" + c.join(",") + "," + a + ")";
   const rgbaOf = (c, a) => SkyGL.rgba(c, a);
+  const LINK_COLS = [0, rgbaOf(LINK_RGB, LINK_ALPHA), rgbaOf(LINK_RGB, 1 - (1 - LINK_ALPHA) ** 2)]; // by weight
 
   // ---- decoding ---------------------------------------------------------------------------------
   const TYPES = { int16: Int16Array, uint16: Uint16Array, uint8: Uint8Array, int32: Int32Array,
@@ -306,16 +307,58 @@
     return out.slice(0, n);
   }
 
-  // the worker that finds the next record's pairs while this one is shown (null: none)
+  // very many links as pixels: the count per cell (gw x gh cells of `cell` device px; dpr
+  // device px per CSS px) of the lines between the drones at pos (N * 3, m) seen through the
+  // matrix m in a W x H CSS px panel (pairs: flat i < j; weight: 1 or 2 per pair, or null:
+  // 2 each; to the partner's nearest image in a periodic box of side P, or 0), and the
+  // number of pairs with an end on screen. Self-contained: the worker below runs its source
+  function countLinks(pairs, weight, pos, m, W, H, dpr, cell, gw, gh, P) {
+    const N = pos.length / 3, sx = new Float64Array(N), sy = new Float64Array(N), k = dpr / cell;
+    const counts = new Uint8ClampedArray(gw * gh);
+    for (let i = 0; i < N; i++) {
+      const s = projectPoint(m, W, H, pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
+      sx[i] = s ? s[0] : NaN; sy[i] = s ? s[1] : NaN;
+    }
+    const on = (i) => sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H;
+    let visible = 0;
+    for (let q = 0; q < pairs.length; q += 2) {
+      const i = pairs[q], j = pairs[q + 1], w = weight ? weight[q >> 1] : 2;
+      if (on(i) || on(j)) visible++;
+      let x1 = sx[j], y1 = sy[j];
+      if (P > 0) { // across the periodic box's edge: to the partner's nearest image
+        const dx = pos[3 * j] - pos[3 * i], dy = pos[3 * j + 1] - pos[3 * i + 1];
+        if (Math.abs(dx) > P / 2 || Math.abs(dy) > P / 2) {
+          const e = projectPoint(m, W, H, pos[3 * i] + dx - P * Math.round(dx / P), pos[3 * i + 1] + dy - P * Math.round(dy / P), pos[3 * j + 2]);
+          if (!e) continue;
+          [x1, y1] = e;
+        }
+      }
+      countSegment(counts, gw, gh, k, W, H, sx[i], sy[i], x1, y1, w);
+    }
+    return { counts, visible };
+  }
+
+  // the worker that, while playing, finds the next record's pairs and, for very many links
+  // as pixels, counts their lines (with the camera of now) while this record is shown
+  // (null: no worker)
   const pairWorker = (() => {
     try {
-      const src = findPairs.toString() + "\nonmessage = (e) => { const d = e.data, pairs = findPairs(d.pos, d.status, d.r, d.P); " +
-        "postMessage({ run: d.run, k: d.k, pairs }, [pairs.buffer]); };";
+      const src = [findPairs, projectPoint, countSegment, countLinks].map((f) => f.toString()).join("\n") + `
+        onmessage = (e) => {
+          const d = e.data, found = d.pairs ? null : findPairs(d.pos, d.status, d.r, d.P), pairs = d.pairs || found;
+          const c = d.count ? countLinks(pairs, d.weight, d.pos, d.mvp, d.W, d.H, d.dpr, d.cell, d.gw, d.gh, d.P) : null;
+          postMessage({ run: d.run, k: d.k, panel: d.panel, key: d.key, pairs: found, counts: c && c.counts, visible: c && c.visible },
+            [found, c && c.counts].filter((a) => a).map((a) => a.buffer));
+        };`;
       const w = new Worker(URL.createObjectURL(new Blob([src], { type: "text/javascript" })));
       w.onmessage = (e) => {
-        const run = runs[e.data.run], k = e.data.k;
-        run.pending.delete(k);
-        if (!run.pairs.has(k)) keepPairs(run, k, { pairs: e.data.pairs, weight: null, worker: true });
+        const d = e.data, run = runs[d.run];
+        run.pending.delete(d.k);
+        if (d.pairs && !run.pairs.has(d.k)) keepPairs(run, d.k, { pairs: d.pairs, weight: null, worker: true });
+        if (d.counts) {
+          const p = run.panels.find((q) => q.name === d.panel);
+          p.linkAhead = { key: d.key, counts: d.counts, visible: d.visible }; p.aheadPending = null;
+        }
       };
       return w;
     } catch (err) {
@@ -334,6 +377,28 @@
     run.pending.add(k);
     const N = run.N, pos = record(run, k).pos.slice(), status = run.status.slice(k * N, (k + 1) * N);
     pairWorker.postMessage({ run: run.index, k, pos, status, r: run.comms_range, P: run.period }, [pos.buffer, status.buffer]);
+  }
+
+  // the key of a panel's link counts: record, links shown, cell, panel size and camera
+  function linkKey(run, p, k, cell) {
+    return [k, state.links, cell, p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
+  }
+
+  // the worker counts the lines of record k's links (found there too if not yet) with the
+  // camera of now, as links() would count them at k
+  function countAhead(run, p, k, cell) {
+    if (!pairWorker || k >= run.T) return;
+    const key = linkKey(run, p, k, cell);
+    if (p.aheadPending === key || (p.linkAhead && p.linkAhead.key === key)) return;
+    const given = state.links === "delivered" && run.links ? deliveredAt(run, k) : run.pairs.get(k) || null;
+    if (!given && run.pending.has(k)) return; // its pairs are being found: count when they are
+    p.aheadPending = key;
+    const N = run.N, pos = record(run, k).pos.slice(), status = run.status.slice(k * N, (k + 1) * N);
+    const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
+    if (!given) run.pending.add(k);
+    pairWorker.postMessage({ run: run.index, k, panel: p.name, key, count: true, pos, status, r: run.comms_range, P: run.period,
+      pairs: given && given.pairs.slice(), weight: given && given.weight && given.weight.slice(), mvp: Array.from(p.mvp),
+      W: p.w, H: p.h, dpr, cell, gw, gh }, [pos.buffer, status.buffer]);
   }
 
   function pairsAt(run, k) {
@@ -553,11 +618,14 @@
   }
 
   // a world point (m) -> [x, y] in CSS px of the panel, or null behind the camera
-  function project(p, x, y, z) {
-    const m = p.mvp, w = m[3] * x + m[7] * y + m[11] * z + m[15];
+  function project(p, x, y, z) { return projectPoint(p.mvp, p.w, p.h, x, y, z); }
+
+  // the same through the matrix m (column-major 4 x 4) into a W x H CSS px panel
+  function projectPoint(m, W, H, x, y, z) {
+    const w = m[3] * x + m[7] * y + m[11] * z + m[15];
     if (w <= 1e-9) return null;
-    return [(m[0] * x + m[4] * y + m[8] * z + m[12]) / w * 0.5 * p.w + 0.5 * p.w,
-      0.5 * p.h - (m[1] * x + m[5] * y + m[9] * z + m[13]) / w * 0.5 * p.h];
+    return [(m[0] * x + m[4] * y + m[8] * z + m[12]) / w * 0.5 * W + 0.5 * W,
+      0.5 * H - (m[1] * x + m[5] * y + m[9] * z + m[13]) / w * 0.5 * H];
   }
 
   // every drone's screen position (CSS px) into p.sx, p.sy (NaN: behind the camera)
@@ -814,7 +882,11 @@
 
   // add w to the count of every cell on the segment (x0, y0)-(x1, y1) (CSS px)
   function countLine(p, counts, x0, y0, x1, y1, w) {
-    const W = p.w, H = p.h, gw = counts.gw, gh = counts.gh, k = dpr / counts.cell;
+    countSegment(counts, counts.gw, counts.gh, dpr / counts.cell, p.w, p.h, x0, y0, x1, y1, w);
+  }
+
+  // the same into gw x gh cells of 1 / k CSS px in a W x H CSS px panel
+  function countSegment(counts, gw, gh, k, W, H, x0, y0, x1, y1, w) {
     if (!(x0 === x0 && x1 === x1)) return; // behind the camera
     if ((x0 < 0 && x1 < 0) || (x0 >= W && x1 >= W) || (y0 < 0 && y1 < 0) || (y0 >= H && y1 >= H)) return;
     x0 *= k; y0 *= k; x1 *= k; y1 *= k;
@@ -870,50 +942,55 @@
   function links(run, p) {
     p.linkInfo = null; p.linkImage = false; p.linkLines = [];
     if (state.links === "off") return;
-    const L = linksAt(run, run.kNear), pairs = L.pairs, weight = L.weight, cur = run.cur, P = run.period;
+    const k = run.kNear;
+    if (state.playing && p.linkKeyInfo && p.aheadPending && p.aheadPending === linkKey(run, p, k, p.linkCounts.cell)) {
+      // the worker is counting this record's links (same view): the last ones counted are
+      // shown meanwhile
+      p.linkInfo = p.linkKeyInfo; p.linkImage = true;
+      return;
+    }
+    const L = linksAt(run, k), pairs = L.pairs, weight = L.weight, cur = run.cur, P = run.period;
+    const pixels = linesAsPixels(pairs.length / 2);
+    if (pixels && pairs.length / 2 > LINKS_CACHED) {
+      // very many links as pixels: counted once per record, camera and size (between the
+      // drones' positions at the record; at most a record's motion from where they are
+      // drawn), by the worker ahead while playing; above LINKS_COARSE per 2 x 2 device px
+      const cell = pairs.length / 2 > LINKS_COARSE ? 2 : 1, key = linkKey(run, p, run.kNear, cell);
+      if (state.playing) countAhead(run, p, run.kNear + 1, cell);
+      if (p.linkKey !== key) {
+        const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
+        const ahead = p.linkAhead && p.linkAhead.key === key ? p.linkAhead : null;
+        const c = ahead || countLinks(pairs, weight, record(run, run.kNear).pos, p.mvp, p.w, p.h, dpr, cell, gw, gh, P);
+        p.linkCounts = Object.assign(c.counts, { cell, gw, gh });
+        p.linkKey = key; p.linkKeyInfo = { total: pairs.length / 2, visible: c.visible, pixels, worker: !!ahead };
+      }
+      p.linkInfo = p.linkKeyInfo; p.linkImage = true;
+      return;
+    }
     if (state.links === "range" && state.playing) prefetchPairs(run, run.kNear + 1);
     const sx = p.sx, sy = p.sy, W = p.w, H = p.h;
     const on = (i) => sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H;
-    const pixels = linesAsPixels(pairs.length / 2);
-    // very many links as pixels: counted once per record, camera and size (between the
-    // drones' positions when counted; at most a record's motion from where they are drawn)
-    const key = [run.kNear, state.links, p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
-    if (pixels && pairs.length / 2 > LINKS_CACHED && p.linkKey === key) { p.linkInfo = p.linkKeyInfo; p.linkImage = true; return; }
     let visible = 0;
     for (let q = 0; q < pairs.length; q += 2) if (on(pairs[q]) || on(pairs[q + 1])) visible++;
     p.linkInfo = { total: pairs.length / 2, visible, pixels, worker: !!L.worker };
-    if (!pixels) {
-      const cols = [0, rgbaOf(LINK_RGB, LINK_ALPHA), rgbaOf(LINK_RGB, 1 - (1 - LINK_ALPHA) ** 2)];
-      for (let q = 0; q < pairs.length; q += 2) {
-        const i = pairs[q], j = pairs[q + 1];
-        if (!on(i) && !on(j)) continue;
-        let dx = cur[3 * j] - cur[3 * i], dy = cur[3 * j + 1] - cur[3 * i + 1];
-        if (P > 0) { dx -= P * Math.round(dx / P); dy -= P * Math.round(dy / P); }
-        linkSegs.add(cur[3 * i], cur[3 * i + 1], cur[3 * i + 2], cur[3 * i] + dx, cur[3 * i + 1] + dy, cur[3 * j + 2], dpr,
-          cols[weight ? weight[q >> 1] : 2]);
-      }
-      return;
-    }
-    // above LINKS_COARSE links the counts are per 2 x 2 device px: half the steps per line
-    const many = pairs.length / 2 > LINKS_CACHED;
-    const counts = many ? countBuffer(p, "linkCounts", pairs.length / 2 > LINKS_COARSE ? 2 : 1) : null;
     for (let q = 0; q < pairs.length; q += 2) {
-      const i = pairs[q], j = pairs[q + 1], w = weight ? weight[q >> 1] : 2;
-      let x1 = sx[j], y1 = sy[j];
-      if (P > 0) { // across the periodic box's edge: to the partner's nearest image
-        const dx = cur[3 * j] - cur[3 * i], dy = cur[3 * j + 1] - cur[3 * i + 1];
-        if (Math.abs(dx) > P / 2 || Math.abs(dy) > P / 2) {
-          const e = project(p, cur[3 * i] + dx - P * Math.round(dx / P), cur[3 * i + 1] + dy - P * Math.round(dy / P), cur[3 * j + 2]);
+      const i = pairs[q], j = pairs[q + 1];
+      if (!on(i) && !on(j)) continue;
+      let dx = cur[3 * j] - cur[3 * i], dy = cur[3 * j + 1] - cur[3 * i + 1];
+      if (P > 0) { dx -= P * Math.round(dx / P); dy -= P * Math.round(dy / P); }
+      if (!pixels) {
+        linkSegs.add(cur[3 * i], cur[3 * i + 1], cur[3 * i + 2], cur[3 * i] + dx, cur[3 * i + 1] + dy, cur[3 * j + 2], dpr,
+          LINK_COLS[weight ? weight[q >> 1] : 2]);
+      } else { // a Canvas 2D path, to the partner's nearest image across a periodic box's edge
+        let x1 = sx[j], y1 = sy[j];
+        if (P > 0 && (Math.abs(cur[3 * j] - cur[3 * i]) > P / 2 || Math.abs(cur[3 * j + 1] - cur[3 * i + 1]) > P / 2)) {
+          const e = project(p, cur[3 * i] + dx, cur[3 * i + 1] + dy, cur[3 * j + 2]);
           if (!e) continue;
           [x1, y1] = e;
         }
+        p.linkLines.push(sx[i], sy[i], x1, y1, weight ? weight[q >> 1] : 2);
       }
-      if (many) countLine(p, counts, sx[i], sy[i], x1, y1, w);
-      else p.linkLines.push(sx[i], sy[i], x1, y1, w);
     }
-    if (!many) return;
-    p.linkImage = true;
-    p.linkKey = key; p.linkKeyInfo = p.linkInfo;
   }
 
   function droneSize(spacing) { return Math.min(11, Math.max(6, 0.75 * spacing)); }
