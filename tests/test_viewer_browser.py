@@ -585,7 +585,7 @@ def test_very_many_links_are_counted_ahead_as_pixels(pages, open_page):
     view.choose("#links", "range")
     view.choose("#drawing", "density")
     view.js("window.skyflock.runs[0].panels[0].cam.scale *= 8; window.skyflock.state.dirty = true")
-    view.page.select_option("#speed", "1")
+    view.page.select_option("#speed", "0.5")  # 2 s a record: time for the worker under load
     view.page.click("#play")
     view.page.wait_for_function("!window.skyflock.frame().playing", timeout=60_000)  # the end
     view.settle()

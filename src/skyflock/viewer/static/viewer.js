@@ -347,7 +347,7 @@
         onmessage = (e) => {
           const d = e.data, found = d.pairs ? null : findPairs(d.pos, d.status, d.r, d.P), pairs = d.pairs || found;
           const c = d.count ? countLinks(pairs, d.weight, d.pos, d.mvp, d.W, d.H, d.dpr, d.cell, d.gw, d.gh, d.P) : null;
-          postMessage({ run: d.run, k: d.k, panel: d.panel, key: d.key, pairs: found, counts: c && c.counts, visible: c && c.visible },
+          postMessage({ run: d.run, k: d.k, panel: d.panel, view: d.view, pairs: found, counts: c && c.counts, visible: c && c.visible, total: pairs.length / 2 },
             [found, c && c.counts].filter((a) => a).map((a) => a.buffer));
         };`;
       const w = new Worker(URL.createObjectURL(new Blob([src], { type: "text/javascript" })));
@@ -357,7 +357,7 @@
         if (d.pairs && !run.pairs.has(d.k)) keepPairs(run, d.k, { pairs: d.pairs, weight: null, worker: true });
         if (d.counts) {
           const p = run.panels.find((q) => q.name === d.panel);
-          p.linkAhead = { key: d.key, counts: d.counts, visible: d.visible }; p.aheadPending = null;
+          p.linkAhead = { k: d.k, view: d.view, counts: d.counts, visible: d.visible, total: d.total }; p.aheadPending = null;
         }
       };
       return w;
@@ -379,24 +379,25 @@
     pairWorker.postMessage({ run: run.index, k, pos, status, r: run.comms_range, P: run.period }, [pos.buffer, status.buffer]);
   }
 
-  // the key of a panel's link counts: record, links shown, cell, panel size and camera
-  function linkKey(run, p, k, cell) {
-    return [k, state.links, cell, p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
+  // what a panel's link counts depend on besides the record: the links shown, the cell
+  // (device px), the panel's size and camera
+  function linkView(p, cell) {
+    return [state.links, cell, p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
   }
 
-  // the worker counts the lines of record k's links (found there too if not yet) with the
-  // camera of now, as links() would count them at k
+  // the worker counts the lines of record k's links (finding them too if not yet) with the
+  // view of now, as links() would count them at k; one count at a time per panel
   function countAhead(run, p, k, cell) {
-    if (!pairWorker || k >= run.T) return;
-    const key = linkKey(run, p, k, cell);
-    if (p.aheadPending === key || (p.linkAhead && p.linkAhead.key === key)) return;
+    if (!pairWorker || p.aheadPending || k >= run.T) return;
+    const view = linkView(p, cell);
+    if (p.linkAhead && p.linkAhead.view === view && p.linkAhead.k === k) return;
     const given = state.links === "delivered" && run.links ? deliveredAt(run, k) : run.pairs.get(k) || null;
     if (!given && run.pending.has(k)) return; // its pairs are being found: count when they are
-    p.aheadPending = key;
+    p.aheadPending = { k, view };
     const N = run.N, pos = record(run, k).pos.slice(), status = run.status.slice(k * N, (k + 1) * N);
     const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
     if (!given) run.pending.add(k);
-    pairWorker.postMessage({ run: run.index, k, panel: p.name, key, count: true, pos, status, r: run.comms_range, P: run.period,
+    pairWorker.postMessage({ run: run.index, k, panel: p.name, view, count: true, pos, status, r: run.comms_range, P: run.period,
       pairs: given && given.pairs.slice(), weight: given && given.weight && given.weight.slice(), mvp: Array.from(p.mvp),
       W: p.w, H: p.h, dpr, cell, gw, gh }, [pos.buffer, status.buffer]);
   }
@@ -937,36 +938,52 @@
     }
   }
 
+  // the counts c ({ k, view, counts, visible, total }) of a record's links become the panel's
+  function showCounts(p, c, cell, worker) {
+    const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
+    p.linkCounts = Object.assign(c.counts, { cell, gw, gh });
+    p.linkKey = c.k + "|" + c.view; // rasterLayer draws them again when it changes
+    p.linkShown = { k: c.k, view: c.view, cell, info: { total: c.total, visible: c.visible, pixels: true, worker } };
+  }
+
   // the links shown (disk graph or delivered, at the record nearest the time shown), drawn
   // between the drones' positions on screen
   function links(run, p) {
     p.linkInfo = null; p.linkImage = false; p.linkLines = [];
     if (state.links === "off") return;
-    const k = run.kNear;
-    if (state.playing && p.linkKeyInfo && p.aheadPending && p.aheadPending === linkKey(run, p, k, p.linkCounts.cell)) {
-      // the worker is counting this record's links (same view): the last ones counted are
-      // shown meanwhile
-      p.linkInfo = p.linkKeyInfo; p.linkImage = true;
+    const k = run.kNear, shown = p.linkShown;
+    if (state.playing && shown && shown.view === linkView(p, shown.cell)) {
+      // very many links as pixels while playing, the view unchanged: the worker counts
+      // each record's links; until it has counted this one, the last ones counted stay
+      const a = p.linkAhead;
+      if (shown.k !== k && a && a.view === shown.view && a.k === k) {
+        if (a.total <= LINKS_CACHED) { p.linkShown = null; return links(run, p); } // few enough: drawn as lines
+        showCounts(p, a, shown.cell, true);
+      }
+      if (p.linkShown.k !== k) countAhead(run, p, k, shown.cell);
+      else countAhead(run, p, k + 1, shown.cell);
+      p.linkInfo = p.linkShown.info; p.linkImage = true;
       return;
     }
     const L = linksAt(run, k), pairs = L.pairs, weight = L.weight, cur = run.cur, P = run.period;
     const pixels = linesAsPixels(pairs.length / 2);
     if (pixels && pairs.length / 2 > LINKS_CACHED) {
-      // very many links as pixels: counted once per record, camera and size (between the
-      // drones' positions at the record; at most a record's motion from where they are
-      // drawn), by the worker ahead while playing; above LINKS_COARSE per 2 x 2 device px
-      const cell = pairs.length / 2 > LINKS_COARSE ? 2 : 1, key = linkKey(run, p, run.kNear, cell);
-      if (state.playing) countAhead(run, p, run.kNear + 1, cell);
-      if (p.linkKey !== key) {
+      // very many links as pixels: counted once per record and view (between the drones'
+      // positions at the record; at most a record's motion from where they are drawn);
+      // above LINKS_COARSE per 2 x 2 device px
+      const cell = pairs.length / 2 > LINKS_COARSE ? 2 : 1, view = linkView(p, cell), a = p.linkAhead;
+      if (shown && shown.k === k && shown.view === view) { /* counted already */ }
+      else if (a && a.view === view && a.k === k) showCounts(p, a, cell, true);
+      else {
         const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
-        const ahead = p.linkAhead && p.linkAhead.key === key ? p.linkAhead : null;
-        const c = ahead || countLinks(pairs, weight, record(run, run.kNear).pos, p.mvp, p.w, p.h, dpr, cell, gw, gh, P);
-        p.linkCounts = Object.assign(c.counts, { cell, gw, gh });
-        p.linkKey = key; p.linkKeyInfo = { total: pairs.length / 2, visible: c.visible, pixels, worker: !!ahead };
+        const c = countLinks(pairs, weight, record(run, k).pos, p.mvp, p.w, p.h, dpr, cell, gw, gh, P);
+        showCounts(p, { k, view, counts: c.counts, visible: c.visible, total: pairs.length / 2 }, cell, false);
       }
-      p.linkInfo = p.linkKeyInfo; p.linkImage = true;
+      if (state.playing) countAhead(run, p, k + 1, cell);
+      p.linkInfo = p.linkShown.info; p.linkImage = true;
       return;
     }
+    p.linkShown = null;
     if (state.links === "range" && state.playing) prefetchPairs(run, run.kNear + 1);
     const sx = p.sx, sy = p.sy, W = p.w, H = p.h;
     const on = (i) => sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H;
