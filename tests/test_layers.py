@@ -205,9 +205,11 @@ def test_the_import_reader_sees_lazy_and_reexported_imports():
     """Guard the reader itself: a lazy import inside a function, a name that a package
     re-exports, and a submodule imported by name."""
     runner = {dst for dst, _ in imports("skyflock.runner")}
-    assert "skyflock.viz.overview" in runner  # inside run_and_save
-    assert "skyflock.record.trajectory" in runner  # from skyflock.record import save_trajectory
+    assert "skyflock.metrics.summary" in runner  # inside a method
+    assert "skyflock.viz.drawer" in runner  # from skyflock.viz import drawer
     assert "skyflock.kernel_cache" in runner  # from skyflock import kernel_cache
+    api = {dst for dst, _ in imports("skyflock.api")}
+    assert "skyflock.record.trajectory" in api  # from skyflock.record import to_trajectory
     assert resolve("skyflock", "simulate") == "skyflock.api"
 
 

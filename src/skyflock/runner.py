@@ -8,6 +8,12 @@ A run folder while the run goes (``record.parts``)::
 
 and when it ends: ``trajectory.nc`` (the parts assembled, ``complete = 1``), ``metrics.json``
 and ``overview.png``; the parts folder is removed. Every file is replaced atomically.
+
+The metrics of each part are computed on a thread as the part is written
+(``metrics.summary.RunMetrics``); at the end the parts are read once for the figure's data,
+which a second process draws (``viz.drawer``) while this one writes trajectory.nc with
+h5netcdf part by part (``record.netcdf``): the command loads neither xarray nor matplotlib,
+and never holds the whole trajectory.
 """
 
 from __future__ import annotations
@@ -15,7 +21,11 @@ from __future__ import annotations
 import json
 import sys
 import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+
+import numpy as np
 
 from skyflock.config import Scenario, dump_toml
 from skyflock.errors import FileError
@@ -26,12 +36,16 @@ PART_BYTES = 256 * 2**20  # at most this many bytes of records are held before a
 OUTPUTS = ("trajectory.nc", "metrics.json", "overview.png")
 
 
+Report = Callable[[dict[str, Path], dict[str, float]], None]
+
+
 def run_and_save(
     sc: Scenario,
     out: Path,
     progress: bool = True,
     threads: int | None = None,
     checkpoint_every: float = CHECKPOINT_EVERY,
+    report: Report | None = None,
 ):
     """Simulate ``sc``; write trajectory.nc, metrics.json, scenario.toml and overview.png.
 
@@ -42,7 +56,8 @@ def run_and_save(
     continues it from its last checkpoint.
     Ctrl-C stops the simulation early; what was recorded until then is written as a part
     too, ``metrics.json`` says ``"complete": false`` and the run can be resumed.
-    Returns ({label: path}, steady-state summary).
+    ``report(paths, summary)`` is called as soon as they are known, before the figure is
+    finished. Returns ({label: path}, steady-state summary) once every file is written.
     """
     from skyflock.record import parts
     from skyflock.record.atomic import write_atomic
@@ -54,7 +69,7 @@ def run_and_save(
         (out / name).unlink(missing_ok=True)
     write_atomic(out / "scenario.toml", dump_toml(sc))
     parts.start(out / parts.PARTS, sc, records(sc))
-    return _go(sc, out, None, progress, threads, checkpoint_every)
+    return _go(sc, out, None, progress, threads, checkpoint_every, report)
 
 
 def resume_run(
@@ -62,6 +77,7 @@ def resume_run(
     progress: bool = True,
     threads: int | None = None,
     checkpoint_every: float = CHECKPOINT_EVERY,
+    report: Report | None = None,
 ):
     """Continue the run of folder ``out`` (killed or stopped) from its last checkpoint, and
     write its results as :func:`run_and_save` does; the result is bit-identical to the run
@@ -94,36 +110,83 @@ def resume_run(
     arrays = parts.read_checkpoint(folder)
     start = None if arrays is None else checkpoint_from(sc, arrays)
     parts.drop_from(folder, 0 if start is None else int(arrays["records"]))
-    return _go(sc, out, start, progress, threads, checkpoint_every)
+    return _go(sc, out, start, progress, threads, checkpoint_every, report)
 
 
-def _go(sc: Scenario, out: Path, start, progress: bool, threads, checkpoint_every: float):
+def _go(sc: Scenario, out: Path, start, progress: bool, threads, checkpoint_every: float,
+        report: Report | None):  # fmt: skip
     """Simulate from ``start`` (a ``sim.run.Checkpoint``, None: t = 0), writing parts and
     checkpoints, then the results."""
     from skyflock import kernel_cache
-    from skyflock.record import parts, to_trajectory
+    from skyflock.record import parts
+    from skyflock.viz import drawer as figure
 
     folder = out / parts.PARTS
-    if progress and not kernel_cache.is_warm():
-        print("compiling the simulation kernels (first run only, about 20 s)...", file=sys.stderr)
-    if progress:
-        _with_progress(sc, start, lambda bar: _write_parts(sc, folder, start, bar, threads,
-                                                           checkpoint_every))  # fmt: skip
-    else:
-        _write_parts(sc, folder, start, None, threads, checkpoint_every)
-    rec = parts.read_recording(folder)
-    if not rec.complete:
-        print(f"interrupted at t = {rec.times[rec.recorded - 1]:g} s: the records so far are "
-              f"in {folder}; go on with: skyflock run --resume {out}",
-              file=sys.stderr)  # fmt: skip
-    return _results(to_trajectory(rec), out, folder)
+    drawer = figure.take()  # imports matplotlib in a second process while this one simulates
+    try:
+        stream = _Stream(sc)
+        for _, path in parts.blocks(folder):  # a resumed run: the records made before
+            stream.add(parts.read_part(path))
+        if progress and not kernel_cache.is_warm():
+            print("compiling the simulation kernels (first run only, about 20 s)...",
+                  file=sys.stderr)  # fmt: skip
+        if progress:
+            _with_progress(
+                sc,
+                start,
+                lambda bar: _write_parts(
+                    sc, folder, start, bar, threads, checkpoint_every, stream.add
+                ),
+            )
+        else:
+            _write_parts(sc, folder, start, None, threads, checkpoint_every, stream.add)
+        return _results(sc, out, folder, stream, drawer, report)
+    finally:
+        stream.pool.shutdown(cancel_futures=True)
+        drawer.close()
 
 
-def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoint_every):
+class _Stream:
+    """The summary's metrics (``metrics.summary.RunMetrics``) and the figure's bounds
+    (``viz.figure_data.xy_bounds``) of every record, computed in record order on a thread
+    as the parts are written."""
+
+    def __init__(self, sc: Scenario):
+        from skyflock.metrics.summary import RunMetrics
+        from skyflock.sim.run import records
+
+        self.metrics = RunMetrics(sc, records(sc))
+        self.bounds = np.empty((records(sc), 4))
+        self.pool = ThreadPoolExecutor(max_workers=1)
+        self.jobs = []
+
+    def add(self, part: dict[str, np.ndarray]) -> None:
+        """A part's records (``record.parts.write_part``'s arrays), after the earlier ones."""
+        self.jobs.append(self.pool.submit(self._add, part))
+
+    def _add(self, part: dict[str, np.ndarray]) -> None:
+        from skyflock.viz.figure_data import xy_bounds
+
+        first = self.metrics.recorded
+        self.bounds[first : first + part["pos"].shape[0]] = xy_bounds(part["pos"])
+        self.metrics.add(part["pos"], part["vel"], part["active"], part["counters"],
+                         part.get("battery"), part.get("target"))  # fmt: skip
+
+    def result(self, recorded: int):
+        """(RunMetrics, bounds) of the first ``recorded`` records, once computed."""
+        for job in self.jobs:
+            job.result()
+        if self.metrics.recorded != recorded:
+            raise RuntimeError(f"metrics of {self.metrics.recorded} records for {recorded}")
+        return self.metrics, self.bounds[:recorded]
+
+
+def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoint_every,
+                 on_part: Callable[[dict], None]):  # fmt: skip
     """Run the time loop, writing the records held as a part every ``checkpoint_every`` s of
     wall-clock time (and when PART_BYTES of them are held, and at the end) and, with a part,
-    a checkpoint when :func:`checkpoint_gap` has passed since the last one. Ctrl-C writes
-    the records made so far as a part."""
+    a checkpoint when :func:`checkpoint_gap` has passed since the last one; ``on_part``
+    gets each part's arrays. Ctrl-C writes the records made so far as a part."""
     from skyflock.record import parts
     from skyflock.sim.run import (
         build_model,
@@ -148,7 +211,7 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
             buf.final, rows = snap.checkpoint.state, rows + 1
             if rows < buf.times.shape[0] and time.perf_counter() - last_part < checkpoint_every:
                 continue
-            parts.write_part(folder, first, buf, rows)
+            on_part(parts.write_part(folder, first, buf, rows))
             first, rows, last_part = snap.record + 1, 0, time.perf_counter()
             if last_part - last_checkpoint >= gap and snap.record < n_rec - 1:
                 cp = checkpoint_arrays(snap.checkpoint) | {"records": snap.record + 1}
@@ -158,7 +221,7 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
             buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
     except KeyboardInterrupt:
         if rows:
-            parts.write_part(folder, first, buf, rows)
+            on_part(parts.write_part(folder, first, buf, rows))
 
 
 def checkpoint_gap(checkpoint_every: float, cost: float) -> float:
@@ -168,26 +231,87 @@ def checkpoint_gap(checkpoint_every: float, cost: float) -> float:
     return 0.0 if checkpoint_every == 0 else max(checkpoint_every, cost / CHECKPOINT_SHARE)
 
 
-def _results(traj, out: Path, folder: Path):
-    """Metrics, trajectory.nc (when complete), metrics.json and overview.png of a run."""
-    from skyflock.metrics import add_time_series, summary
-    from skyflock.record import parts, save_trajectory
-    from skyflock.record.atomic import atomic_path, write_atomic
-    from skyflock.viz.overview import overview
+def _results(sc: Scenario, out: Path, folder: Path, stream: _Stream, drawer, report):
+    """metrics.json, overview.png and (when complete) trajectory.nc of a run whose records
+    are in the parts ``folder``: the parts are read once for the figure (drawn by
+    ``drawer``), and once more, one at a time, into trajectory.nc."""
+    from skyflock.record import parts
+    from skyflock.record.atomic import write_atomic
+    from skyflock.record.variables import final_state
+    from skyflock.viz.figure_data import OverviewParts
 
-    complete = bool(traj.attrs["complete"])
-    traj = add_time_series(traj)
-    summ = summary(traj)
-    paths = {"trajectory": folder}
+    blocks = parts.blocks(folder)
+    if not blocks:
+        raise FileError(folder, "the run was stopped before its first records were written")
+    cache = {} if len(blocks) > 1 else {blocks[0][1]: parts.read_part(blocks[0][1])}
+
+    def read(path):
+        return cache[path] if path in cache else parts.read_part(path)
+
+    last = read(blocks[-1][1])
+    recorded = blocks[-1][0] + last["times"].shape[0]
+    metrics, bounds = stream.result(recorded)
+    complete = recorded == metrics.times.shape[0]
+    if not complete:
+        print(f"interrupted at t = {metrics.times[recorded - 1]:g} s: the records so far are "
+              f"in {folder}; go on with: skyflock run --resume {out}",
+              file=sys.stderr)  # fmt: skip
+    metrics.finish(*final_state(metrics.times[:recorded], last["off_time"], last["off_cause"]))
+    series = {k: metrics.column(k) for k in ("phi_corr", "phi_vel", "min_distance", "nn_mean",
+                                             "n_active")}  # fmt: skip
+    figure = OverviewParts(sc, recorded, series, bounds)
+    for _, path in blocks:
+        part = read(path)
+        figure.add(part["pos"], part["vel"], part["active"], part.get("battery"),
+                   part.get("target"))  # fmt: skip
+    paths = {"trajectory": folder, "metrics": out / "metrics.json", "plot": out / "overview.png"}
+    drawer.draw(figure.data(), paths["plot"])
+    summ = metrics.summary()
     if complete:
-        paths["trajectory"] = save_trajectory(traj, out / "trajectory.nc")
+        paths["trajectory"] = _write_netcdf(out / "trajectory.nc", metrics, blocks, read)
         parts.remove(folder)
-    record = {"summary": summ, "seed": int(traj.attrs["seed"]), "complete": complete}
-    paths["metrics"] = write_atomic(out / "metrics.json", json.dumps(record, indent=2))
-    paths["plot"] = out / "overview.png"
-    with atomic_path(paths["plot"], keep_suffix=True) as tmp:
-        overview(traj, tmp)
+    record = {"summary": summ, "seed": sc.run.seed, "complete": complete}
+    write_atomic(paths["metrics"], json.dumps(record, indent=2))
+    if report is not None:
+        report(paths, summ)
+    drawer.wait()
     return paths, summ
+
+
+def _write_netcdf(path: Path, metrics, blocks, read) -> Path:
+    """trajectory.nc of a complete run, the records copied part by part from the parts
+    folder's ``blocks`` (read by ``read``) and the series from ``metrics``; the file
+    ``save_trajectory(add_time_series(load_trajectory(folder)))`` would write."""
+    from skyflock.metrics.series import SERIES
+    from skyflock.record import netcdf
+    from skyflock.record.atomic import atomic_path
+    from skyflock.record.variables import Blank, for_file, global_attrs, record_variables
+
+    sc, n_t = metrics.sc, metrics.recorded
+    first = read(blocks[0][1])
+    blank = {
+        name: Blank((n_t, *first[name].shape[1:]), first[name].dtype)
+        for name in ("pos", "vel", "active", "battery", "estimate")
+        if name in first
+    }
+    variables = record_variables(sc, metrics.times, metrics.counters, metrics.column("n_active"),
+                                 blank["pos"], blank["vel"], blank["active"],
+                                 metrics.off_time, metrics.off_cause, metrics.target_rows,
+                                 blank.get("battery"), blank.get("estimate"))  # fmt: skip
+    variables += [netcdf.Variable(name, ("time",), metrics.column(name), attrs)
+                  for name, attrs in SERIES if name in metrics.cols]  # fmt: skip
+    variables = for_file(variables)
+    netcdf.check_space(path.parent, netcdf.nbytes(variables))
+    names = {"pos": "pos", "vel": "vel", "active": "active", "battery": "battery",
+             "estimate": "fault_estimate"}  # fmt: skip
+    with atomic_path(path) as tmp, netcdf.Writer(tmp, variables, global_attrs(sc, True)) as out:
+        for start, part_path in blocks:
+            part = read(part_path)
+            rows = slice(start, start + part["times"].shape[0])
+            for name in blank:
+                data = part[name]
+                out.fill(names[name], rows, data.astype(np.int8) if data.dtype == bool else data)
+    return path
 
 
 def _with_progress(sc: Scenario, start, work):

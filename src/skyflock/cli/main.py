@@ -114,22 +114,28 @@ def run(
 ) -> None:
     """Run one scenario; write trajectory.nc, metrics.json and overview.png (as it goes:
     a killed run keeps its records so far and continues with --resume)."""
+    from skyflock.viz.drawer import prestart
+
+    prestart()  # the figure's process imports matplotlib while this one starts
     from skyflock.config import load_scenario
     from skyflock.runner import CHECKPOINT_EVERY, resume_run, run_and_save
 
     every = CHECKPOINT_EVERY if checkpoint_every is None else checkpoint_every
+
+    def report(paths, summary) -> None:  # printed while the figure is still being drawn
+        _print_summary(summary)
+        for label, path in paths.items():
+            typer.echo(f"{label:>10}: {path}")
+
     if resume is not None:
         if set_ or out is not None:
             raise ConfigError("--resume", str(resume), "no --set or --out with it: the run "
                               "goes on with its own scenario in its own folder")  # fmt: skip
-        paths, summary = resume_run(resume, not quiet, checkpoint_every=every)
+        paths, _ = resume_run(resume, not quiet, checkpoint_every=every, report=report)
     else:
         sc = load_scenario(scenario, set_ or [])
         out = files.output_dir(out or default_out_dir(scenario, sc.run.seed))
-        paths, summary = run_and_save(sc, out, not quiet, checkpoint_every=every)
-    _print_summary(summary)
-    for label, path in paths.items():
-        typer.echo(f"{label:>10}: {path}")
+        paths, _ = run_and_save(sc, out, not quiet, checkpoint_every=every, report=report)
     if view:
         from skyflock.cli.view import view as view_run
 

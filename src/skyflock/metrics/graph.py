@@ -11,13 +11,21 @@ from __future__ import annotations
 
 import itertools
 from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from skyflock.geometry.jit import kernel
 from skyflock.geometry.neighbors import build_grid, scan_range, wrap_delta
-from skyflock.record import Trajectory, scenario_of
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from skyflock.record import Trajectory
+
+# the per-time variables of graph_metrics: counts (int64), then floats
+INT_METRICS = ("n_clusters", "min_cluster_size", "largest_cluster", "n_disconnected")
+FLOAT_METRICS = ("phi_corr_cluster", "min_distance", "nn_mean", "nn_max")
 
 
 @kernel
@@ -226,6 +234,19 @@ def _snapshots(pos, vel, active, radius, period, out_i, out_f):
 THREADED_MIN_AGENTS = 2000  # records go to threads from this many agents (one per thread)
 
 
+def threads_for(n: int, records: int, threads: int | None = None) -> int:
+    """Threads for metrics of ``records`` records of ``n`` agents: ``threads`` (None: one
+    below THREADED_MIN_AGENTS, else $SKYFLOCK_THREADS or the usable cores), at most one per
+    record."""
+    if threads is None:
+        if n < THREADED_MIN_AGENTS:
+            return 1
+        from skyflock.sim.run import default_threads
+
+        threads = default_threads()
+    return max(1, min(threads, records))
+
+
 def graph_metrics(
     traj: Trajectory,
     radius: float | None = None,
@@ -244,6 +265,10 @@ def graph_metrics(
     records are split over ``threads`` threads (default: $SKYFLOCK_THREADS or the usable
     cores); each record is computed alone, so the numbers do not depend on it.
     """
+    import xarray as xr
+
+    from skyflock.record import scenario_of
+
     if radius is None:
         radius = scenario_of(traj).comms.range
     if period is None:
@@ -254,11 +279,7 @@ def graph_metrics(
     n_t = pos.shape[0]
     out_i = np.zeros((n_t, 4), np.int64)
     out_f = np.full((n_t, 4), np.nan)
-    if threads is None and pos.shape[1] >= THREADED_MIN_AGENTS and n_t > 1:
-        from skyflock.sim.run import default_threads
-
-        threads = default_threads()
-    blocks = np.linspace(0, n_t, min(threads or 1, n_t) + 1).astype(np.int64)
+    blocks = np.linspace(0, n_t, threads_for(pos.shape[1], n_t, threads) + 1).astype(np.int64)
     args = (float(radius), float(period))
     if len(blocks) == 2:
         _snapshots(pos, vel, active, *args, out_i, out_f)
@@ -269,10 +290,8 @@ def graph_metrics(
                     for a, b in itertools.pairwise(blocks)]  # fmt: skip
             for job in jobs:
                 job.result()
-    ints = ("n_clusters", "min_cluster_size", "largest_cluster", "n_disconnected")
-    floats = ("phi_corr_cluster", "min_distance", "nn_mean", "nn_max")
-    data = {k: ("time", out_i[:, c]) for c, k in enumerate(ints)}
-    data.update({k: ("time", out_f[:, c]) for c, k in enumerate(floats)})
+    data = {k: ("time", out_i[:, c]) for c, k in enumerate(INT_METRICS)}
+    data.update({k: ("time", out_f[:, c]) for c, k in enumerate(FLOAT_METRICS)})
     ds = xr.Dataset(data, coords={"time": traj.time})
     for k in ("min_distance", "nn_mean", "nn_max"):
         ds[k].attrs["units"] = "m"

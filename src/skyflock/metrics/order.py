@@ -7,11 +7,16 @@ stated in the docstring and in docs/model.md.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import xarray as xr
 
 from skyflock.geometry.jit import kernel
-from skyflock.record import Trajectory, scenario_of
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from skyflock.record import Trajectory
 
 
 @kernel(nogil=True)
@@ -55,12 +60,35 @@ def _active_count(traj: Trajectory) -> np.ndarray:
     return traj.active.values.sum(axis=1)
 
 
+def _over_time(traj: Trajectory, values: np.ndarray, **attrs) -> xr.DataArray:
+    import xarray as xr
+
+    return xr.DataArray(values, coords={"time": traj.time}, attrs=attrs)
+
+
+def mean_speed(count: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """phi_vel (T,) in m/s from ``heading_sums``' active counts and summed speeds."""
+    with np.errstate(invalid="ignore"):
+        return speed / count
+
+
+def vicsek_of(count: np.ndarray, unit: np.ndarray) -> np.ndarray:
+    """v_a (T,) from the active counts and the summed unit velocities (T, D)."""
+    with np.errstate(invalid="ignore"):
+        return np.sqrt((unit**2).sum(axis=-1)) / count
+
+
+def corr_of(moving: np.ndarray, unit: np.ndarray) -> np.ndarray:
+    """phi_corr (T,) from the counts of moving agents and the summed unit velocities."""
+    s2 = (unit**2).sum(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(moving > 1, (s2 - moving) / (moving * (moving - 1)), np.nan)
+
+
 def phi_vel(traj: Trajectory) -> xr.DataArray:
     """Mean speed of the active agents, in m/s."""
     count, _, speed, _ = _headings(traj)
-    with np.errstate(invalid="ignore"):
-        val = speed / count
-    return xr.DataArray(val, coords={"time": traj.time}, attrs={"units": "m/s"})
+    return _over_time(traj, mean_speed(count, speed), units="m/s")
 
 
 def vicsek_order(traj: Trajectory) -> xr.DataArray:
@@ -70,9 +98,7 @@ def vicsek_order(traj: Trajectory) -> xr.DataArray:
     headings in 2-D (dimensionless). Agents without a heading count in N.
     """
     count, _, _, unit = _headings(traj)
-    with np.errstate(invalid="ignore"):
-        val = np.sqrt((unit**2).sum(axis=-1)) / count
-    return xr.DataArray(val, coords={"time": traj.time})
+    return _over_time(traj, vicsek_of(count, unit))
 
 
 def phi_corr(traj: Trajectory) -> xr.DataArray:
@@ -82,10 +108,7 @@ def phi_corr(traj: Trajectory) -> xr.DataArray:
     N counts the active agents that move (a zero velocity has no direction).
     """
     _, n, _, unit = _headings(traj)
-    s2 = (unit**2).sum(axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        val = np.where(n > 1, (s2 - n) / (n * (n - 1)), np.nan)
-    return xr.DataArray(val, coords={"time": traj.time})
+    return _over_time(traj, corr_of(n, unit))
 
 
 SHAPES = {"square": 1, "circle": 2}  # arena shapes with an outside (0: none, periodic)
@@ -114,15 +137,33 @@ def outside_sums(pos, active, shape, half):
     return out
 
 
+def wall_of(total: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """phi_wall (T,) in m from ``outside_sums`` and the active counts."""
+    with np.errstate(invalid="ignore"):
+        return total / count
+
+
 def phi_wall(traj: Trajectory) -> xr.DataArray:
     """Mean distance of the active agents outside the arena, in m (0 without an arena)."""
+    from skyflock.record import scenario_of
+
     arena = scenario_of(traj).arena
     total = outside_sums(np.ascontiguousarray(traj.pos.values),
                          np.ascontiguousarray(traj.active.values),
                          SHAPES.get(arena.shape, 0), 0.5 * arena.size)  # fmt: skip
-    with np.errstate(invalid="ignore"):
-        val = total / _active_count(traj)
-    return xr.DataArray(val, coords={"time": traj.time}, attrs={"units": "m"})
+    return _over_time(traj, wall_of(total, _active_count(traj)), units="m")
+
+
+def clearance_of(sc, pos: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """Smallest distance (T,) in m of an active agent to an obstacle surface, of records
+    pos (T, N, D), active (T, N); NaN without obstacles."""
+    from skyflock.sim.init import obstacle_clearance as clearance
+
+    val = np.full(pos.shape[0], np.nan)
+    if sc.arena.obstacles:
+        gap = clearance(sc, pos).min(axis=-1)
+        val = np.where(active, gap, np.inf).min(axis=1)
+    return val
 
 
 def obstacle_clearance(traj: Trajectory) -> xr.DataArray:
@@ -130,14 +171,21 @@ def obstacle_clearance(traj: Trajectory) -> xr.DataArray:
 
     Negative when some agent is inside an obstacle; NaN without obstacles.
     """
-    from skyflock.sim.init import obstacle_clearance as clearance
+    from skyflock.record import scenario_of
 
-    sc = scenario_of(traj)
-    val = np.full(traj.sizes["time"], np.nan)
-    if sc.arena.obstacles:
-        gap = clearance(sc, traj.pos.values).min(axis=-1)
-        val = np.where(traj.active.values, gap, np.inf).min(axis=1)
-    return xr.DataArray(val, coords={"time": traj.time}, attrs={"units": "m"})
+    val = clearance_of(scenario_of(traj), traj.pos.values, traj.active.values)
+    return _over_time(traj, val, units="m")
+
+
+def coll_ratio(collision_steps: np.ndarray, count: np.ndarray, steps: int,
+               first: int = 0) -> np.ndarray:  # fmt: skip
+    """phi_coll (T,) of records first.. from their colliding pair-steps and active counts,
+    ``steps`` steps per record interval; 0 at record 0 (no interval ends there)."""
+    n = count.astype(float)
+    val = collision_steps / (steps * np.maximum(n * (n - 1) / 2, 1.0))
+    if first == 0 and val.size:
+        val[0] = 0.0
+    return val
 
 
 def phi_coll(traj: Trajectory) -> xr.DataArray:
@@ -147,8 +195,6 @@ def phi_coll(traj: Trajectory) -> xr.DataArray:
     N is the active count at the record; when fewer than two drones are left (all landed, or
     the last pair crashed) the pair count is taken as 1, so the ratio stays finite.
     """
-    n = _active_count(traj).astype(float)
-    steps = traj.attrs["steps_per_record"]
-    val = traj.collision_steps.values / (steps * np.maximum(n * (n - 1) / 2, 1.0))
-    val[0] = 0.0
-    return xr.DataArray(val, coords={"time": traj.time})
+    val = coll_ratio(traj.collision_steps.values, _active_count(traj),
+                     traj.attrs["steps_per_record"])  # fmt: skip
+    return _over_time(traj, val)

@@ -78,13 +78,17 @@ def part_name(first: int) -> str:
     return f"{first:06d}.npz"
 
 
-def write_part(folder: Path, first: int, rec: Recording, rows: int) -> Path:
+def write_part(folder: Path, first: int, rec: Recording, rows: int) -> dict[str, np.ndarray]:
     """Write records first .. first + rows - 1, held in rows 0 .. rows - 1 of ``rec`` (a
-    buffer), with ``rec.final``'s off_time and off_cause."""
+    buffer), with ``rec.final``'s off_time and off_cause. Returns the part's per-record
+    arrays (views of the buffer's rows)."""
     arrays = {name: getattr(rec, name)[:rows] for name in RECORD_FIELDS
               if getattr(rec, name) is not None}  # fmt: skip
-    arrays |= {"off_time": rec.final.off_time, "off_cause": rec.final.off_cause}
-    return _write_npz(folder / part_name(first), arrays)
+    _write_npz(
+        folder / part_name(first),
+        arrays | {"off_time": rec.final.off_time, "off_cause": rec.final.off_cause},
+    )
+    return arrays
 
 
 def write_checkpoint(folder: Path, arrays: dict[str, np.ndarray]) -> Path:
@@ -113,6 +117,25 @@ def drop_from(folder: Path, first: int) -> None:
             path.unlink()
 
 
+def blocks(folder: Path) -> list[tuple[int, Path]]:
+    """(first record, path) of the parts that hold the records contiguous from record 0
+    (a gap ends them: what follows it is not part of this run's history)."""
+    out, filled = [], 0
+    for first, path in _parts(Path(folder)):
+        if first != filled:
+            break
+        with np.load(path, allow_pickle=False) as data:
+            filled += data["times"].shape[0]
+        out.append((first, path))
+    return out
+
+
+def read_part(path: Path) -> dict[str, np.ndarray]:
+    """Every array of one part (RECORD_FIELDS that it holds, off_time and off_cause)."""
+    with np.load(path, allow_pickle=False) as data:
+        return {name: data[name] for name in data.files}
+
+
 def read_recording(folder: Path) -> Recording:
     """The records of a parts folder, contiguous from record 0, as a Recording.
 
@@ -124,18 +147,16 @@ def read_recording(folder: Path) -> Recording:
     total = int(manifest(folder)["records"])
     out: dict[str, np.ndarray] = {}
     final, filled = None, 0
-    for first, path in _parts(folder):
-        if first != filled:  # a gap: what follows is not part of this run's history
-            break
-        with np.load(path, allow_pickle=False) as data:
-            rows = data["times"].shape[0]
-            for name in RECORD_FIELDS:
-                if name in data.files:
-                    block = data[name]
-                    if name not in out:  # room for every record of the run (pages on use)
-                        out[name] = np.empty((total, *block.shape[1:]), block.dtype)
-                    out[name][first : first + rows] = block
-            final = Final(data["off_time"], data["off_cause"])
+    for first, path in blocks(folder):
+        data = read_part(path)
+        rows = data["times"].shape[0]
+        for name in RECORD_FIELDS:
+            if name in data:
+                block = data[name]
+                if name not in out:  # room for every record of the run (pages on use)
+                    out[name] = np.empty((total, *block.shape[1:]), block.dtype)
+                out[name][first : first + rows] = block
+        final = Final(data["off_time"], data["off_cause"])
         filled += rows
     if final is None:
         raise FileError(folder, "the run was stopped before its first records were written")

@@ -1,13 +1,15 @@
 """The run overview figure: trajectories coloured by time, order parameters, distances.
 
 Above viz.sample.MAX_TRAJECTORIES drones the trajectories are a sample over a density image
-of all drones (the rule is in ``skyflock.viz.sample``), and a caption says so.
+of all drones (the rule is in ``skyflock.viz.sample``), and a caption says so. The figure is
+drawn from an ``OverviewData`` (``viz.figure_data``), which ``skyflock run`` gathers as it
+writes the trajectory and draws in a second process (``viz.drawer``).
 """
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -16,55 +18,53 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.collections import LineCollection
 
-from skyflock.metrics import add_time_series
-from skyflock.record import Trajectory, scenario_of
-from skyflock.viz.sample import (
-    DENSITY_BINS,
-    DENSITY_RECORDS,
-    TRAJECTORY_RECORDS,
-    count_text,
-    density,
-    evenly_spaced,
-    sample_note,
-)
+from skyflock.viz.figure_data import OverviewData, overview_data
+from skyflock.viz.sample import DENSITY_BINS, count_text, sample_note
 from skyflock.viz.style import styled
+
+if TYPE_CHECKING:
+    from skyflock.record import Trajectory
+
+
+def overview(traj: Trajectory, path: str | Path | None = None):
+    """Draw the overview of a trajectory; save it to ``path`` when given. Returns the
+    figure."""
+    return draw_overview(overview_data(traj), path)
 
 
 @styled
-def overview(traj: Trajectory, path: str | Path | None = None):
-    """Draw the overview; save it to ``path`` when given. Returns the figure."""
-    if "phi_corr" not in traj:
-        traj = add_time_series(traj)
-    sc = scenario_of(traj)
+def draw_overview(data: OverviewData, path: str | Path | None = None):
+    """Draw the overview from its data; save it to ``path`` when given. Returns the figure."""
+    sc = data.sc
     fig = plt.figure(figsize=(13, 8.5), layout="constrained")
     grid = fig.add_gridspec(3, 2, width_ratios=[1.15, 1])
     ax_xy = fig.add_subplot(grid[:, 0])
-    _trajectories(ax_xy, traj, sc)
+    _trajectories(ax_xy, data, sc)
     ax_order = fig.add_subplot(grid[0, 1])
-    t = traj.time.values
-    ax_order.plot(t, traj.phi_corr, label=r"$\varphi_{corr}$ (velocity correlation)")
+    t = data.times
+    ax_order.plot(t, data.phi_corr, label=r"$\varphi_{corr}$ (velocity correlation)")
     ax_order.set_ylabel(r"$\varphi_{corr}$")
     ax_speed = ax_order.twinx()
-    ax_speed.plot(t, traj.phi_vel, color="tab:orange", label=r"$\varphi_{vel}$ (mean speed)")
+    ax_speed.plot(t, data.phi_vel, color="tab:orange", label=r"$\varphi_{vel}$ (mean speed)")
     ax_speed.set_ylabel(r"$\varphi_{vel}$ (m/s)")
     lines = ax_order.get_lines() + ax_speed.get_lines()
-    ax_speed.set_ylim(0, 1.35 * max(float(np.nanmax(traj.phi_vel.values)), 1e-9))
+    ax_speed.set_ylim(0, 1.35 * max(float(np.nanmax(data.phi_vel)), 1e-9))
     ax_order.set_ylim(-0.05, 1.35)
     ax_order.legend(lines, [ln.get_label() for ln in lines], loc="upper left", ncols=2,
                     fontsize=9)  # fmt: skip
     ax_order.set_title("Order parameters")
     ax_order.grid(alpha=0.3)
     ax_dist = fig.add_subplot(grid[1, 1], sharex=ax_order)
-    ax_dist.plot(t, traj.min_distance, label="minimum pair")
-    ax_dist.plot(t, traj.nn_mean, label="mean nearest neighbour")
+    ax_dist.plot(t, data.min_distance, label="minimum pair")
+    ax_dist.plot(t, data.nn_mean, label="mean nearest neighbour")
     ax_dist.axhline(sc.vehicle.collision_distance, color="red", ls="--",
                     label=f"collision ({sc.vehicle.collision_distance:g} m)")  # fmt: skip
     ax_dist.set_ylabel("distance (m)")
-    top = np.nanmax(traj.nn_mean.values) if np.isfinite(traj.nn_mean.values).any() else 10.0
+    top = np.nanmax(data.nn_mean) if np.isfinite(data.nn_mean).any() else 10.0
     ax_dist.set_ylim(0, 1.8 * max(top, sc.vehicle.collision_distance))  # room for the legend
     ax_dist.legend(loc="upper right", ncols=2, fontsize=9)
     ax_dist.grid(alpha=0.3)
-    _fleet(fig.add_subplot(grid[2, 1], sharex=ax_order), traj)
+    _fleet(fig.add_subplot(grid[2, 1], sharex=ax_order), data)
     fig.suptitle(
         f"skyflock: {count_text(sc.swarm.count)} drones, {sc.controller.name}, "
         f"delay {sc.comms.delay:g} s, range {sc.comms.range:g} m, seed {sc.run.seed}"
@@ -75,21 +75,17 @@ def overview(traj: Trajectory, path: str | Path | None = None):
     return fig
 
 
-def _fleet(ax, traj: Trajectory) -> None:
+def _fleet(ax, data: OverviewData) -> None:
     """Active drones over time, and the mean battery energy left when there is a battery."""
-    t = traj.time.values
-    ax.plot(t, traj.active.values.sum(axis=1), color="tab:green", label="active drones")
-    ax.set_ylim(0, 1.1 * traj.sizes["agent"])
+    t = data.times
+    ax.plot(t, data.n_active, color="tab:green", label="active drones")
+    ax.set_ylim(0, 1.1 * data.agents)
     ax.set_ylabel("active drones")
     ax.set_xlabel("time (s)")
     lines = ax.get_lines()
-    if "battery" in traj:
+    if data.battery_kj is not None:
         ax_energy = ax.twinx()
-        left = np.where(traj.active.values, traj.battery.values, np.nan)
-        with warnings.catch_warnings():  # records after the last landing have no value
-            warnings.simplefilter("ignore", RuntimeWarning)
-            mean = np.nanmean(left, axis=1) / 1e3
-        ax_energy.plot(t, mean, color="tab:purple", label="mean energy left (active)")
+        ax_energy.plot(t, data.battery_kj, color="tab:purple", label="mean energy left (active)")
         ax_energy.set_ylabel("energy (kJ)")
         ax_energy.set_ylim(bottom=0)
         lines += ax_energy.get_lines()
@@ -112,31 +108,28 @@ def draw_environment(ax, sc) -> None:
                                 label="obstacle" if k == 0 else None))  # fmt: skip
 
 
-def _trajectories(ax, traj: Trajectory, sc) -> None:
+def _trajectories(ax, data: OverviewData, sc) -> None:
     """Trajectories coloured by time and final velocities of every drone, or above
     viz.sample.MAX_TRAJECTORIES of its evenly spaced sample over the density of all drones,
     with a caption that says so. A trajectory runs straight between at most
     TRAJECTORY_RECORDS evenly spaced records."""
-    n = traj.sizes["agent"]
-    shown = evenly_spaced(n)
-    t = traj.time.values
+    t = data.times
     norm = plt.Normalize(t[0], t[-1])
-    if shown.size < n:
-        _density(ax, traj)
-    through = evenly_spaced(t.size, TRAJECTORY_RECORDS)  # straight segments between these
-    pos = traj.pos.values[through][:, shown, :2]
+    if data.density is not None:
+        _density(ax, *data.density)
+    pos = data.paths  # straight segments between these records
     # one collection, drone after drone: the same drawing as one per drone, at a third the cost
     seg = np.stack([pos[:-1], pos[1:]], axis=2).transpose(1, 0, 2, 3).reshape(-1, 2, 2)
     lc = LineCollection(seg, cmap="viridis", norm=norm, linewidths=0.5, alpha=0.5)
-    lc.set_array(np.tile(t[through][1:], pos.shape[1]))
+    lc.set_array(np.tile(data.path_times[1:], pos.shape[1]))
     ax.add_collection(lc)
-    last, vel = traj.pos.values[-1, shown, :2], traj.vel.values[-1, shown, :2]
+    last, vel = data.last_pos, data.last_vel
     ax.quiver(last[:, 0], last[:, 1], vel[:, 0], vel[:, 1], color="black", zorder=3,
               angles="xy", scale_units="inches", scale=25, width=0.003,
               label="final position and velocity")  # fmt: skip
     draw_environment(ax, sc)
-    if "target" in traj and sc.mission.kind != "target":
-        path = traj["target"].values
+    if data.target is not None and sc.mission.kind != "target":
+        path = data.target
         ax.plot(path[:, 0], path[:, 1], color="red", lw=1.5, ls="--", label="target path")
         ax.plot(*path[-1, :2], marker="*", ms=14, color="red", ls="", label="target at the end")
     elif sc.mission.kind == "target":
@@ -148,7 +141,7 @@ def _trajectories(ax, traj: Trajectory, sc) -> None:
     ax.set_title("Trajectories (colour: time)")
     ax.legend(loc="upper right", fontsize=9)
     plt.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, label="time (s)")
-    note = sample_note(n, shown.size, "trajectories and final velocities")
+    note = sample_note(data.agents, data.shown, "trajectories and final velocities")
     if note:
         caption(ax, note)
 
@@ -167,15 +160,10 @@ def density_image(ax, counts: np.ndarray, lo: np.ndarray, hi: np.ndarray):
                      vmin=0, vmax=max(int(counts.max()), 1))  # fmt: skip
 
 
-def _density(ax, traj: Trajectory) -> None:
-    """The density of every drone over (at most DENSITY_RECORDS of) the records, with its
-    colour bar; a record at a time, so no copy of the whole trajectory is made."""
-    pos = traj.pos.values
-    records = evenly_spaced(pos.shape[0], DENSITY_RECORDS)
-    lo = np.min([pos[k, :, :2].min(axis=0) for k in records], axis=0)
-    hi = np.max([pos[k, :, :2].max(axis=0) for k in records], axis=0)
-    counts = sum(density(pos[k, :, :2], lo, hi) for k in records)
+def _density(ax, counts: np.ndarray, lo: np.ndarray, hi: np.ndarray, records: int) -> None:
+    """The density of every drone summed over ``records`` records (``viz.figure_data``),
+    with its colour bar."""
     image = density_image(ax, counts, lo, hi)
     side = (hi - lo) / DENSITY_BINS
     plt.colorbar(image, ax=ax, label=f"drones per {side[0]:.3g} m x {side[1]:.3g} m bin, "
-                 f"summed over {records.size} records")  # fmt: skip
+                 f"summed over {records} records")  # fmt: skip
