@@ -62,16 +62,22 @@ def command(tree: Path, preset: str, overrides: list[str], out: Path) -> dict:
            *sets]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(tree / "src")}
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    err = proc.stderr.read().decode()
-    proc.stderr.close()
+    with tempfile.TemporaryFile() as err_file:
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=err_file, text=True)
+        table = None
+        for line in proc.stdout:  # the report's last line: the table has been printed
+            if line.strip().startswith("plot:"):
+                table = time.perf_counter() - t0
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        proc.stdout.close()
+        err_file.seek(0)
+        err = err_file.read().decode()
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed in {tree}:\n{err}")
     shutil.rmtree(out, ignore_errors=True)
-    return {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime,
+    return {"wall_s": wall, "table_s": table, "cpu_s": usage.ru_utime + usage.ru_stime,
             "peak_rss_mib": usage.ru_maxrss / 1024}  # fmt: skip
 
 
@@ -128,6 +134,7 @@ ROWS = [
     ("whole `skyflock run default`", "default", None, 0, ROBOTSIM["default"],
      "≤ 0.5 of robotsim"),
     ("warm `skyflock run tiny`", "tiny", None, 0, None, "≤ 1.0 s"),
+    ("warm `skyflock run tiny`: until its table is printed", "tiny:table_s", None, 0, None, ""),
     ("N = 10⁶, 10 s, whole `skyflock run`", "big", None, 10**9, None, "≤ 100 s, ≤ 2 GiB"),
 ]  # fmt: skip
 
@@ -138,9 +145,10 @@ def table(result: dict, cases: list[str]) -> str:
     lines = ["| case | base | this tree | this / base | this / robotsim | goal |",
              "|---|---:|---:|---:|---:|---|"]  # fmt: skip
     for label, long, short, steps, ref, goal in ROWS:
+        long, _, key = long.partition(":")
         if long not in cases or (short is not None and short not in cases):
             continue
-        b, h = ((marginal(side, long, short) if short else median(side[long]))
+        b, h = ((marginal(side, long, short) if short else median(side[long], key or "wall_s"))
                 for side in (base, head))  # fmt: skip
         rate = f" ({steps / h / 1e6:.1f} M agent-steps/s)" if steps else ""
         ratio = f"{h / ref:.3f}" if ref else ""
