@@ -28,6 +28,8 @@ SCENARIOS = {
                       "faults.additive=[0.3, 0.0]", 'faults.estimator="rls"',
                       'mission.kind="waypoints"', "mission.waypoints=[[50.0, 0.0], [0.0, 50.0]]",
                       "run.duration=8"]),
+    # the links delivered (run.record_links): a per-record int32 array and a "link" dimension
+    "links": ("tiny", ["run.duration=3", 'comms.link="lossy"', 'run.record_links="lists"']),
 }  # fmt: skip
 NCDUMP = shutil.which("ncdump")
 

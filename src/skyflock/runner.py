@@ -159,9 +159,12 @@ class _Stream:
         self.bounds = np.empty((records(sc), 4))
         self.pool = ThreadPoolExecutor(max_workers=1)
         self.jobs = []
+        self.links = 0  # senders recorded so far (run.record_links = "lists")
 
     def add(self, part: dict[str, np.ndarray]) -> None:
         """A part's records (``record.parts.write_part``'s arrays), after the earlier ones."""
+        if "links_from" in part:
+            self.links += part["links_from"].shape[0]
         self.jobs.append(self.pool.submit(self._add, part))
 
     def _add(self, part: dict[str, np.ndarray]) -> None:
@@ -268,7 +271,8 @@ def _results(sc: Scenario, out: Path, folder: Path, stream: _Stream, drawer, rep
     drawer.draw(figure.data(), paths["plot"])
     summ = metrics.summary()
     if complete:
-        paths["trajectory"] = _write_netcdf(out / "trajectory.nc", metrics, blocks, read)
+        paths["trajectory"] = _write_netcdf(out / "trajectory.nc", metrics, stream.links, blocks,
+                                            read)  # fmt: skip
         parts.remove(folder)
     record = {"summary": summ, "seed": sc.run.seed, "complete": complete}
     write_atomic(paths["metrics"], json.dumps(record, indent=2))
@@ -278,9 +282,10 @@ def _results(sc: Scenario, out: Path, folder: Path, stream: _Stream, drawer, rep
     return paths, summ
 
 
-def _write_netcdf(path: Path, metrics, blocks, read) -> Path:
+def _write_netcdf(path: Path, metrics, n_links: int, blocks, read) -> Path:
     """trajectory.nc of a complete run, the records copied part by part from the parts
-    folder's ``blocks`` (read by ``read``) and the series from ``metrics``; the file
+    folder's ``blocks`` (read by ``read``), the series from ``metrics`` and, with
+    ``run.record_links = "lists"``, the ``n_links`` senders part by part too; the file
     ``save_trajectory(add_time_series(load_trajectory(folder)))`` would write."""
     from skyflock.metrics.series import SERIES
     from skyflock.record import netcdf
@@ -291,26 +296,33 @@ def _write_netcdf(path: Path, metrics, blocks, read) -> Path:
     first = read(blocks[0][1])
     blank = {
         name: Blank((n_t, *first[name].shape[1:]), first[name].dtype)
-        for name in ("pos", "vel", "active", "battery", "estimate")
+        for name in ("pos", "vel", "active", "battery", "estimate", "links_heard")
         if name in first
     }
+    who = Blank((n_links,), np.dtype(np.int32)) if "links_from" in first else None
     variables = record_variables(sc, metrics.times, metrics.counters, metrics.column("n_active"),
                                  blank["pos"], blank["vel"], blank["active"],
                                  metrics.off_time, metrics.off_cause, metrics.target_rows,
-                                 blank.get("battery"), blank.get("estimate"))  # fmt: skip
+                                 blank.get("battery"), blank.get("estimate"),
+                                 blank.get("links_heard"), who)  # fmt: skip
     variables += [netcdf.Variable(name, ("time",), metrics.column(name), attrs)
                   for name, attrs in SERIES if name in metrics.cols]  # fmt: skip
     variables = for_file(variables)
     netcdf.check_space(path.parent, netcdf.nbytes(variables))
     names = {"pos": "pos", "vel": "vel", "active": "active", "battery": "battery",
-             "estimate": "fault_estimate"}  # fmt: skip
+             "estimate": "fault_estimate", "links_heard": "links_heard"}  # fmt: skip
     with atomic_path(path) as tmp, netcdf.Writer(tmp, variables, global_attrs(sc, True)) as out:
+        filled = 0
         for start, part_path in blocks:
             part = read(part_path)
             rows = slice(start, start + part["times"].shape[0])
             for name in blank:
                 data = part[name]
                 out.fill(names[name], rows, data.astype(np.int8) if data.dtype == bool else data)
+            if who is not None and part["links_from"].shape[0]:
+                size = part["links_from"].shape[0]
+                out.fill("links_from", slice(filled, filled + size), part["links_from"])
+                filled += size
     return path
 
 

@@ -26,6 +26,7 @@ import numpy as np
 from skyflock import __version__
 from skyflock.config import Scenario, dump_toml, validate
 from skyflock.errors import FileError
+from skyflock.record import links
 from skyflock.record.atomic import atomic_path, write_atomic
 from skyflock.record.recording import Recording
 
@@ -33,7 +34,8 @@ PARTS = "trajectory.parts"  # the folder's name inside a run folder
 MANIFEST = "run.json"
 CHECKPOINT = "checkpoint.npz"
 # per-record arrays of a part: the Recording's fields (None ones are not written)
-RECORD_FIELDS = ("times", "pos", "vel", "active", "counters", "target", "battery", "estimate")
+RECORD_FIELDS = ("times", "pos", "vel", "active", "counters", "target", "battery", "estimate",
+                 "links_heard")  # fmt: skip
 
 
 class Final(NamedTuple):
@@ -84,10 +86,11 @@ def write_part(folder: Path, first: int, rec: Recording, rows: int) -> dict[str,
     arrays (views of the buffer's rows)."""
     arrays = {name: getattr(rec, name)[:rows] for name in RECORD_FIELDS
               if getattr(rec, name) is not None}  # fmt: skip
-    _write_npz(
-        folder / part_name(first),
-        arrays | {"off_time": rec.final.off_time, "off_cause": rec.final.off_cause},
-    )
+    stored = arrays | {"off_time": rec.final.off_time, "off_cause": rec.final.off_cause}
+    if rec.links_from is not None:  # the records' senders, flat (links_heard splits them)
+        arrays["links_from"] = np.concatenate(rec.links_from[:rows]).astype(np.int32)
+        stored["links_from"] = arrays["links_from"]
+    _write_npz(folder / part_name(first), stored)
     return arrays
 
 
@@ -146,6 +149,7 @@ def read_recording(folder: Path) -> Recording:
     sc = scenario(folder)
     total = int(manifest(folder)["records"])
     out: dict[str, np.ndarray] = {}
+    who: list[np.ndarray] | None = None
     final, filled = None, 0
     for first, path in blocks(folder):
         data = read_part(path)
@@ -157,6 +161,8 @@ def read_recording(folder: Path) -> Recording:
                     out[name] = np.empty((total, *block.shape[1:]), block.dtype)
                 out[name][first : first + rows] = block
         final = Final(data["off_time"], data["off_cause"])
+        if "links_from" in data:
+            who = (who or []) + links.split(data["links_heard"], data["links_from"])
         filled += rows
     if final is None:
         raise FileError(folder, "the run was stopped before its first records were written")
@@ -164,7 +170,10 @@ def read_recording(folder: Path) -> Recording:
     return Recording(scenario=sc, times=times, pos=out["pos"], vel=out["vel"],
                      active=out["active"], counters=out["counters"], model=None, final=final,
                      target=out.get("target"), battery=out.get("battery"),
-                     estimate=out.get("estimate"), recorded=filled)  # fmt: skip
+                     estimate=out.get("estimate"), recorded=filled,
+                     links_heard=out.get("links_heard"),
+                     links_from=None if who is None else who + [None] * (total - filled),
+                     )  # fmt: skip
 
 
 def remove(folder: Path) -> None:

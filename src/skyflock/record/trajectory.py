@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import xarray as xr
 
 from skyflock.config import Scenario, validate
@@ -41,7 +42,9 @@ def to_trajectory(rec: Recording) -> Trajectory:
     variables = record_variables(rec.scenario, rec.times, rec.counters,
                                  rec.active.sum(axis=1), rec.pos, rec.vel, rec.active,
                                  off_time, off_cause, rec.target, rec.battery,
-                                 rec.estimate)  # fmt: skip
+                                 rec.estimate, rec.links_heard,
+                                 None if rec.links_from is None
+                                 else np.concatenate(rec.links_from))  # fmt: skip
     return dataset(variables, global_attrs(rec.scenario, complete))
 
 

@@ -93,13 +93,17 @@ def record_variables(
     target: np.ndarray | None = None,
     battery=None,
     estimate=None,
+    links_heard=None,
+    links_from=None,
 ) -> list[Variable]:
     """The recorded variables of a trajectory of T records, N drones, D axes, in order.
 
     pos, vel (T, N, D) in m and m/s, active (T, N), battery (T, N) in J, estimate
     (T, N, D + 1): arrays or :class:`Blank`; times (T,) s; counters (T, ACC_SIZE); n_active
     (T,); off_time (N,) s (NaN: still flying at the last record), off_cause (N,); target
-    (T, D) m. ``battery``, ``estimate`` and ``target`` are left out when None.
+    (T, D) m; links_heard (T, N) int32 and links_from (M,) int32 (``run.record_links``:
+    the senders heard, record after record, receiver after receiver; an array or
+    :class:`Blank`). Those of them that are None are left out.
     """
     n, dim = pos.shape[1], pos.shape[2]
     rec = ("time", "agent")
@@ -123,6 +127,16 @@ def record_variables(
                          "multiplicative beta; NaN: not identifiable"}))  # fmt: skip
         out.append(_var("param", ("param",),
                         np.array([f"alpha_{a}" for a in AXES[:dim]] + ["beta"])))  # fmt: skip
+    if links_heard is not None:
+        out.append(_var("links_heard", rec, links_heard,
+                        {"long_name": "senders heard at the last refresh before the record "
+                         "(run.record_links)"}))  # fmt: skip
+    if links_from is not None:
+        if not isinstance(links_from, Blank):
+            links_from = np.asarray(links_from).astype(np.int32)
+        out.append(_var("links_from", ("link",), links_from,
+                        {"long_name": "who was heard (links_heard per record and receiver "
+                         "splits it: record after record, receiver after receiver)"}))  # fmt: skip
     out.append(
         _var(
             "off_time",

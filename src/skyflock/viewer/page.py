@@ -1,7 +1,7 @@
 """The viewer page: the template with its script, style and data inlined, in one HTML file.
 
-The static files (``static/template.html``, ``viewer.css``, ``viewer.js``) are package data;
-the page needs no network and no build step.
+The static files (``static/template.html``, ``viewer.css``, ``gl.js``, ``viewer.js``) are
+package data; the page needs no network and no build step.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from skyflock.viewer.payload import document, encode_run
 
 TRAJECTORY = "trajectory.nc"
 DATA_OPEN = '<script id="skyflock-data" type="application/json">'
+SCRIPTS = ("gl.js", "viewer.js")  # inlined in this order
 
 
 def static_text(name: str) -> str:
@@ -36,7 +37,7 @@ def render(doc: dict, title: str) -> str:
     values = {
         "title": escape(title),
         "style": _script_safe(static_text("viewer.css")),
-        "script": _script_safe(static_text("viewer.js")),
+        "script": _script_safe("\n".join(static_text(name) for name in SCRIPTS)),
         "data": _script_safe(json.dumps(doc, separators=(",", ":"), allow_nan=False)),
     }
     # one pass, so that nothing inlined is searched for placeholders again
@@ -79,7 +80,7 @@ def load(path: str | Path):
         raise FileError(path, "no such run folder or trajectory file") from None
 
 
-def write_page(runs: list[tuple[object, str]], out: str | Path, every: int = 1) -> Path:
+def write_page(runs: list[tuple[object, str]], out: str | Path, every: int | None = None) -> Path:
     """Write the viewer of one or two (trajectory, name) pairs to ``out``; returns the path."""
     if not 1 <= len(runs) <= 2:
         raise ConfigError("view", len(runs), "one or two runs")
@@ -90,10 +91,13 @@ def write_page(runs: list[tuple[object, str]], out: str | Path, every: int = 1) 
     return write_atomic(out, render(doc, f"skyflock: {title}"))
 
 
-def write_viewer(paths: list[str | Path], out: str | Path | None = None, every: int = 1) -> Path:
+def write_viewer(
+    paths: list[str | Path], out: str | Path | None = None, every: int | None = None
+) -> Path:
     """Write the viewer of one or two runs (folders or trajectory files); returns its path.
 
-    ``out`` defaults to :func:`default_output`; ``every``: keep every k-th record.
+    ``out`` defaults to :func:`default_output`; ``every``: keep every k-th record and the
+    last (None: all of them unless the page would be large, ``payload.auto_every``).
     """
     paths = [Path(p) for p in paths]
     if not 1 <= len(paths) <= 2:
