@@ -102,17 +102,24 @@ def test_out_cannot_be_written(tmp_path, monkeypatch):
 
 
 def test_full_disk_while_writing(tmp_path, monkeypatch):
-    """ENOSPC while the results are written (as PIL raises it: no file name) names the output
-    folder; the simulation itself ran."""
-    import skyflock.viz.overview
+    """ENOSPC while the results are written (as PIL raises it: no file name, here in the
+    process that draws overview.png, ``viz.drawer``) names the output folder; the
+    simulation itself ran."""
+    from skyflock.viz import drawer
 
-    def full(*args, **kwargs):
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-
-    monkeypatch.setattr(skyflock.viz.overview, "overview", full)
+    child = ("import errno, os, sys\n"
+             "import skyflock.viz.overview as o\n"
+             "def full(*args, **kwargs):\n"
+             "    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))\n"
+             "o.draw_overview.__wrapped__ = full\n"
+             "from skyflock.viz.drawer import main\n"
+             "main()\n")  # fmt: skip
+    monkeypatch.setattr(drawer, "CHILD", ["-c", child])
+    monkeypatch.setattr(drawer, "_READY", None)
     out = tmp_path / "out"
     assert_user_error(["run", "tiny", "--quiet", "--out", str(out)], str(out),
                       "No space left on device")  # fmt: skip
+    assert (out / "metrics.json").is_file()
 
 
 def test_no_room_for_the_trajectory(tmp_path, monkeypatch):
@@ -135,19 +142,19 @@ def test_no_room_for_the_trajectory(tmp_path, monkeypatch):
 def test_a_bug_keeps_its_traceback(tmp_path, monkeypatch):
     """An exception inside the simulator, or an OSError on a path the user did not give,
     is not a user error: exit code 1 and the exception itself."""
-    import skyflock.metrics
+    from skyflock.metrics.summary import RunMetrics  # the summary `skyflock run` computes
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr(skyflock.metrics, "summary", broken)
+    monkeypatch.setattr(RunMetrics, "summary", broken)
     result = invoke("run", "tiny", "--quiet", "--out", str(tmp_path / "a"))
     assert result.exit_code == 1 and isinstance(result.exception, ZeroDivisionError)
 
     def missing(*args, **kwargs):
         raise FileNotFoundError(errno.ENOENT, "No such file", "/elsewhere/kernel.cache")
 
-    monkeypatch.setattr(skyflock.metrics, "summary", missing)
+    monkeypatch.setattr(RunMetrics, "summary", missing)
     result = invoke("run", "tiny", "--quiet", "--out", str(tmp_path / "b"))
     assert result.exit_code == 1 and isinstance(result.exception, FileNotFoundError)
 

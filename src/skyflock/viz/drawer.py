@@ -23,6 +23,10 @@ from types import SimpleNamespace
 
 import skyflock
 
+CHILD = ["-m", "skyflock.viz.drawer"]  # the drawing process's arguments to python
+OS_ERROR = 3  # its exit code when writing failed with an OSError (a full disk); its last
+# line on stderr is then "errno strerror"
+
 
 def scene(sc) -> dict:
     """The scenario as plain data (nested dicts and lists), for the drawing process."""
@@ -44,7 +48,7 @@ class Drawer:
         src = str(Path(skyflock.__file__).resolve().parents[1])  # the same skyflock
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(
             [src, *filter(None, [os.environ.get("PYTHONPATH")])])}  # fmt: skip
-        self.proc = subprocess.Popen([sys.executable, "-m", "skyflock.viz.drawer"], env=env,
+        self.proc = subprocess.Popen([sys.executable, *CHILD], env=env,
                                      stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.PIPE)  # fmt: skip
         self.sent = False
@@ -66,11 +70,17 @@ class Drawer:
             pass
 
     def wait(self) -> None:
-        """Wait for the file; RuntimeError with the child's message if drawing failed."""
+        """Wait for the file. The child's OSError (a full disk: the user's to fix) is raised
+        again here, as an OSError with its errno; any other failure is a RuntimeError with
+        the child's message."""
         self.writer.join()
         err = self.proc.stderr.read().decode(errors="replace")
         self.proc.stderr.close()
-        if self.proc.wait() != 0:
+        code = self.proc.wait()
+        if code == OS_ERROR:
+            number, _, message = err.rstrip().splitlines()[-1].partition(" ")
+            raise OSError(int(number), message)
+        if code != 0:
             raise RuntimeError(f"drawing the overview failed:\n{err}")
 
     def close(self) -> None:
@@ -112,9 +122,15 @@ def main() -> None:  # pragma: no cover (run in the child process)
     if not payload:
         return
     data, path = pickle.loads(payload)
-    with atomic_path(path, keep_suffix=True) as tmp, matplotlib.rc_context(FONTS):
-        # the figure is drawn once, by savefig (``styled`` would draw it again for its caller)
-        draw_overview.__wrapped__(data._replace(sc=_namespace(data.sc)), tmp)
+    try:
+        with atomic_path(path, keep_suffix=True) as tmp, matplotlib.rc_context(FONTS):
+            # drawn once, by savefig (``styled`` would draw it again for its caller)
+            draw_overview.__wrapped__(data._replace(sc=_namespace(data.sc)), tmp)
+    except OSError as exc:
+        if not exc.errno:
+            raise
+        print(f"{exc.errno} {exc.strerror}", file=sys.stderr)  # for Drawer.wait
+        sys.exit(OS_ERROR)
 
 
 if __name__ == "__main__":  # pragma: no cover
