@@ -401,6 +401,14 @@ def test_axes_have_tick_labels_in_metres_that_follow_the_zoom(pages, open_page):
         view.pixel(0, "top", [x_px + dx, h - 11 + dy]) for dx in range(-6, 7) for dy in (-2, 0, 2)
     ]
     assert any(sum(p[:3]) < 500 for p in dark)
+    # each y label is above its tick, not beside it (where the tick would read as a minus)
+    for t in ys:
+        y_px = view.screen(0, "top", [0.0, t["value"]])[1]
+        if 44 < y_px < h - 24:
+            above = [view.pixel(0, "top", [x, y_px - dy]) for x in range(3, 20) for dy in (3, 5)]
+            beside = [view.pixel(0, "top", [x, y_px]) for x in range(7, 30)]
+            assert any(sum(p[:3]) < 500 for p in above), t
+            assert all(sum(p[:3]) >= 500 for p in beside), t
     box = view.page.locator("#view-0-top").bounding_box()
     view.page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     view.page.mouse.wheel(0, -1200)
@@ -547,6 +555,60 @@ def test_links_appear_when_switched_on(pages, open_page, lines):
     assert r == g == b < 250  # grey: no cluster colour is the links' colour
     assert view.js("window.skyflock.drawn(0, 'top').links.pixels") == (lines == "pixels")
     assert "disk graph" in view.page.locator("#legend").inner_text()
+    assert view.errors == []
+
+
+def test_links_found_ahead_while_playing_are_the_pairs_within_range(pages, open_page):
+    """While playing, the next record's pairs are found by a worker; they are the pairs of
+    drones within range, as found on the page's own thread."""
+    view = open_page(pages["2d"])
+    view.choose("#links", "range")
+    view.page.select_option("#speed", "1")
+    view.page.click("#play")
+    view.page.wait_for_timeout(2500)
+    view.page.click("#play")  # pause
+    view.settle()
+    k = view.js("window.skyflock.runs[0].kNear")
+    drawn = view.js("window.skyflock.drawn(0, 'top').links")
+    assert drawn["worker"], drawn  # found ahead, off the page's thread
+    pos, r = view.positions(0, k), view.doc["runs"][0]["comms_range"]
+    dist = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    assert drawn["total"] == np.count_nonzero(np.triu(dist < r, 1)) > 0
+    assert view.errors == []
+
+
+def test_very_many_links_are_counted_ahead_as_pixels(pages, open_page):
+    """20 000 drones, about 60 000 pairs within range: their lines are counted into pixels,
+    by the worker ahead while playing; every pair is counted and the links are drawn grey
+    where no drone is."""
+    view = open_page(pages["big"])
+    view.choose("#links", "range")
+    view.choose("#drawing", "density")
+    view.js("window.skyflock.runs[0].panels[0].cam.scale *= 8; window.skyflock.state.dirty = true")
+    view.page.select_option("#speed", "1")
+    view.page.click("#play")
+    view.page.wait_for_function("!window.skyflock.frame().playing", timeout=60_000)  # the end
+    view.settle()
+    k = view.js("window.skyflock.runs[0].kNear")
+    drawn = view.js("window.skyflock.drawn(0, 'top').links")
+    pos, r = view.positions(0, k), view.doc["runs"][0]["comms_range"]
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(pos).query_pairs(r, output_type="ndarray")
+    assert drawn["pixels"] and drawn["worker"] and k > 0, drawn
+    assert drawn["total"] == len(pairs) > 20_000
+    points, _ = drone_pixels(view, 0, "top", k)
+    mids = (points[pairs[:, 0]] + points[pairs[:, 1]]) / 2
+    near = cKDTree(points).query(mids)[0]
+    w, h = view.size()
+    on = (mids[:, 0] > 5) & (mids[:, 0] < w - 5) & (mids[:, 1] > 5) & (mids[:, 1] < h - 5)
+    clear = mids[(near > 4) & on][:20].tolist()  # not in a drone's density cell (2 x 2 px)
+    assert clear
+    around = [[x + dx, y + dy] for x, y in clear for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
+    got = view.js("([pts]) => window.skyflock.pixels(0, 'top', pts)", [around])
+    for m in range(len(clear)):  # a line 1 px wide through (or beside) its midpoint
+        near_mid = got[9 * m : 9 * m + 9]
+        assert any(r_ == g == b < 255 for r_, g, b, _ in near_mid), near_mid
     assert view.errors == []
 
 
