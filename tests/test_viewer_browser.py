@@ -558,6 +558,30 @@ def test_links_appear_when_switched_on(pages, open_page, lines):
     assert view.errors == []
 
 
+@pytest.mark.parametrize("lines", ["gl", "pixels"])
+def test_trails_are_drawn_where_the_drones_were(pages, open_page, lines):
+    view = open_page(pages["2d"])
+    view.js(f"window.skyflock.state.lines = '{lines}'")
+    view.page.uncheck("#grid")
+    view.set_range("#trail", 5)
+    view.set_range("#slider", 5.0)
+    now, _ = drone_pixels(view, 0, "top", 5)
+    then = np.array([view.screen(0, "top", x) for x in view.positions(0, 3)])
+    before = np.array([view.screen(0, "top", x) for x in view.positions(0, 2)])
+    mids = (then + before) / 2  # on each drone's trail from record 2 to 3
+    clear = [m.tolist() for m in mids if np.min(np.hypot(*(now - m).T)) > 12]
+    assert clear
+    around = [[x + dx, y + dy] for x, y in clear for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
+    got = view.js("([pts]) => window.skyflock.pixels(0, 'top', pts)", [around])
+    for m in range(len(clear)):
+        near_mid = got[9 * m : 9 * m + 9]
+        assert any(p[2] > p[0] and p != WHITE for p in near_mid), near_mid  # bluish grey
+    view.set_range("#trail", 0)
+    got = view.js("([pts]) => window.skyflock.pixels(0, 'top', pts)", [[clear[0]]])
+    assert got == [WHITE]
+    assert view.errors == []
+
+
 def test_links_found_ahead_while_playing_are_the_pairs_within_range(pages, open_page):
     """While playing, the next record's pairs are found by a worker; they are the pairs of
     drones within range, as found on the page's own thread."""

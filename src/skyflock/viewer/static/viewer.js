@@ -911,20 +911,37 @@
     recs.push(run.cur);
     const near = (i) => p.sx[i] > -200 && p.sx[i] < p.w + 200 && p.sy[i] > -200 && p.sy[i] < p.h + 200;
     if (linesAsPixels(0)) { // their ends on screen, for rasterLayer
-      const out = p.trailLines;
-      let prev = null;
-      for (let q = 0; q < recs.length; q++) {
-        const pos = recs[q], pts = new Float32Array(2 * N);
+      // each record's points on screen kept while the view stays (the last: the drones now)
+      const view = [p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
+      if (p.trailView !== view) { p.trailView = view; p.trailPts = new Map(); }
+      const ptsOf = (k) => {
+        let pts = p.trailPts.get(k);
+        if (pts) return pts;
+        const pos = recs[k - k0], m = p.mvp;
+        pts = new Float32Array(2 * N);
+        for (let i = 0; i < N; i++) {
+          const s = projectPoint(m, p.w, p.h, pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
+          pts[2 * i] = s ? s[0] : NaN; pts[2 * i + 1] = s ? s[1] : NaN;
+        }
+        p.trailPts.set(k, pts);
+        if (p.trailPts.size > L + 3) p.trailPts.delete(p.trailPts.keys().next().value);
+        return pts;
+      };
+      const size = 4 * N * (recs.length - 1);
+      if (!p.trailBuf || p.trailBuf.length < size) p.trailBuf = new Float32Array(size);
+      const out = p.trailBuf;
+      let n = 0;
+      for (let q = 1; q < recs.length; q++) {
+        const a = ptsOf(k0 + q - 1), last = q === recs.length - 1, b = last ? null : ptsOf(k0 + q);
+        const pa = recs[q - 1], pb = recs[q];
         for (let i = 0; i < N; i++) {
           if (run.curStatus[i] !== 0 || !near(i)) continue;
-          const s = project(p, pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) || [NaN, NaN];
-          pts[2 * i] = s[0]; pts[2 * i + 1] = s[1];
-          if (prev && !(half > 0 && (Math.abs(pos[3 * i] - recs[q - 1][3 * i]) > half || Math.abs(pos[3 * i + 1] - recs[q - 1][3 * i + 1]) > half))) {
-            out.push(prev[2 * i], prev[2 * i + 1], pts[2 * i], pts[2 * i + 1]);
-          }
+          if (half > 0 && (Math.abs(pb[3 * i] - pa[3 * i]) > half || Math.abs(pb[3 * i + 1] - pa[3 * i + 1]) > half)) continue;
+          out[n++] = a[2 * i]; out[n++] = a[2 * i + 1];
+          out[n++] = last ? p.sx[i] : b[2 * i]; out[n++] = last ? p.sy[i] : b[2 * i + 1];
         }
-        prev = pts;
       }
+      p.trailLines = out.subarray(0, n);
       return;
     }
     for (let q = 1; q < recs.length; q++) {
@@ -1114,12 +1131,13 @@
     const mean = crossed ? total / crossed : 1, alpha = Math.min(LINK_ALPHA, 1 - (1 - LINK_DENSE) ** (1 / mean));
     p.linkAlpha = alpha;
     const lut = alpha === LINK_ALPHA ? LINK_OVER_WHITE : overWhite(LINK_RGB, alpha);
+    const over = p.trailImage ? Float32Array.from({ length: 256 }, (_, c) => 1 - (1 - alpha) ** c) : null;
     for (let y = 0, o = 0; y < H; y++) {
       const row = Math.floor(y / cell) * gw;
       for (let x = 0; x < W; x++, o++) {
         const c = counts[row + (cell === 1 ? x : x >> 1)];
         if (!c) continue;
-        img[o] = p.trailImage ? blend(img[o], LINK_RGB, 1 - (1 - alpha) ** c) : lut[c];
+        img[o] = over ? blend(img[o], LINK_RGB, over[c]) : lut[c];
       }
     }
     ctx.putImageData(p.img, 0, 0);
