@@ -223,9 +223,20 @@
   }
 
   // ---- colours per drone ------------------------------------------------------------------------
+  // (the same colours as last frame are not written again: they change with the record,
+  // and by speed between records only up to BIG_RUN drones; above, a record's speeds colour
+  // the drones until the next record is the nearest)
   function colours(run) {
     const N = run.N, out = run.rgba, mode = state.colorBy;
-    if (mode === "speed") { // the speeds of the two records, interpolated
+    if (mode === "cluster" && state.playing && !run.clusterGiven) prefetchPairs(run, run.kNear + 1);
+    const key = [mode, run.kNear, mode === "fault" && state.t >= run.faults.start,
+      mode === "speed" && N <= BIG_RUN && run.between[2], mode === "speed" && N <= BIG_RUN && run.k].join("|");
+    if (run.rgbaKey === key) return;
+    run.rgbaKey = key;
+    if (mode === "speed" && N > BIG_RUN) { // the speeds of the nearest record
+      const sa = record(run, run.kNear).speed;
+      for (let i = 0; i < N; i++) out[i] = VIRIDIS_LUT[Math.min(255, Math.round(sa[i]))];
+    } else if (mode === "speed") { // the speeds of the two records, interpolated
       const [a, b, f] = run.between, sa = a.speed, sb = b.speed;
       for (let i = 0; i < N; i++) out[i] = VIRIDIS_LUT[Math.min(255, Math.round(sa[i] + f * (sb[i] - sa[i])))];
     } else if (mode === "battery") {
@@ -234,7 +245,6 @@
       for (let i = 0; i < N; i++) out[i] = RDYLGN_LUT[Math.min(255, Math.round(run.battery[base + i] * k))];
     } else if (mode === "cluster") {
       const labels = clustersAt(run, run.kNear).labels, pal = CLUSTER_RGB.map((c) => rgbaOf(c));
-      if (state.playing && !run.clusterGiven) prefetchPairs(run, run.kNear + 1);
       for (let i = 0; i < N; i++) out[i] = labels[i] === NO_CLUSTER ? rgbaOf(STATUS_RGB[3]) : pal[labels[i] % pal.length];
     } else if (mode === "status") {
       const pal = STATUS_RGB.map((c) => rgbaOf(c));
