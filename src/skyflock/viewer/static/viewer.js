@@ -347,7 +347,7 @@
         onmessage = (e) => {
           const d = e.data, found = d.pairs ? null : findPairs(d.pos, d.status, d.r, d.P), pairs = d.pairs || found;
           const c = d.count ? countLinks(pairs, d.weight, d.pos, d.mvp, d.W, d.H, d.dpr, d.cell, d.gw, d.gh, d.P) : null;
-          postMessage({ run: d.run, k: d.k, panel: d.panel, key: d.key, pairs: found, counts: c && c.counts, visible: c && c.visible },
+          postMessage({ run: d.run, k: d.k, panel: d.panel, view: d.view, pairs: found, counts: c && c.counts, visible: c && c.visible, total: pairs.length / 2 },
             [found, c && c.counts].filter((a) => a).map((a) => a.buffer));
         };`;
       const w = new Worker(URL.createObjectURL(new Blob([src], { type: "text/javascript" })));
@@ -357,7 +357,7 @@
         if (d.pairs && !run.pairs.has(d.k)) keepPairs(run, d.k, { pairs: d.pairs, weight: null, worker: true });
         if (d.counts) {
           const p = run.panels.find((q) => q.name === d.panel);
-          p.linkAhead = { key: d.key, counts: d.counts, visible: d.visible }; p.aheadPending = null;
+          p.linkAhead = { k: d.k, view: d.view, counts: d.counts, visible: d.visible, total: d.total }; p.aheadPending = null;
         }
       };
       return w;
@@ -379,24 +379,25 @@
     pairWorker.postMessage({ run: run.index, k, pos, status, r: run.comms_range, P: run.period }, [pos.buffer, status.buffer]);
   }
 
-  // the key of a panel's link counts: record, links shown, cell, panel size and camera
-  function linkKey(run, p, k, cell) {
-    return [k, state.links, cell, p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
+  // what a panel's link counts depend on besides the record: the links shown, the cell
+  // (device px), the panel's size and camera
+  function linkView(p, cell) {
+    return [state.links, cell, p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
   }
 
-  // the worker counts the lines of record k's links (found there too if not yet) with the
-  // camera of now, as links() would count them at k
+  // the worker counts the lines of record k's links (finding them too if not yet) with the
+  // view of now, as links() would count them at k; one count at a time per panel
   function countAhead(run, p, k, cell) {
-    if (!pairWorker || k >= run.T) return;
-    const key = linkKey(run, p, k, cell);
-    if (p.aheadPending === key || (p.linkAhead && p.linkAhead.key === key)) return;
+    if (!pairWorker || p.aheadPending || k >= run.T) return;
+    const view = linkView(p, cell);
+    if (p.linkAhead && p.linkAhead.view === view && p.linkAhead.k === k) return;
     const given = state.links === "delivered" && run.links ? deliveredAt(run, k) : run.pairs.get(k) || null;
     if (!given && run.pending.has(k)) return; // its pairs are being found: count when they are
-    p.aheadPending = key;
+    p.aheadPending = { k, view };
     const N = run.N, pos = record(run, k).pos.slice(), status = run.status.slice(k * N, (k + 1) * N);
     const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
     if (!given) run.pending.add(k);
-    pairWorker.postMessage({ run: run.index, k, panel: p.name, key, count: true, pos, status, r: run.comms_range, P: run.period,
+    pairWorker.postMessage({ run: run.index, k, panel: p.name, view, count: true, pos, status, r: run.comms_range, P: run.period,
       pairs: given && given.pairs.slice(), weight: given && given.weight && given.weight.slice(), mvp: Array.from(p.mvp),
       W: p.w, H: p.h, dpr, cell, gw, gh }, [pos.buffer, status.buffer]);
   }
@@ -910,20 +911,37 @@
     recs.push(run.cur);
     const near = (i) => p.sx[i] > -200 && p.sx[i] < p.w + 200 && p.sy[i] > -200 && p.sy[i] < p.h + 200;
     if (linesAsPixels(0)) { // their ends on screen, for rasterLayer
-      const out = p.trailLines;
-      let prev = null;
-      for (let q = 0; q < recs.length; q++) {
-        const pos = recs[q], pts = new Float32Array(2 * N);
+      // each record's points on screen kept while the view stays (the last: the drones now)
+      const view = [p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
+      if (p.trailView !== view) { p.trailView = view; p.trailPts = new Map(); }
+      const ptsOf = (k) => {
+        let pts = p.trailPts.get(k);
+        if (pts) return pts;
+        const pos = recs[k - k0], m = p.mvp;
+        pts = new Float32Array(2 * N);
+        for (let i = 0; i < N; i++) {
+          const s = projectPoint(m, p.w, p.h, pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
+          pts[2 * i] = s ? s[0] : NaN; pts[2 * i + 1] = s ? s[1] : NaN;
+        }
+        p.trailPts.set(k, pts);
+        if (p.trailPts.size > L + 3) p.trailPts.delete(p.trailPts.keys().next().value);
+        return pts;
+      };
+      const size = 4 * N * (recs.length - 1);
+      if (!p.trailBuf || p.trailBuf.length < size) p.trailBuf = new Float32Array(size);
+      const out = p.trailBuf;
+      let n = 0;
+      for (let q = 1; q < recs.length; q++) {
+        const a = ptsOf(k0 + q - 1), last = q === recs.length - 1, b = last ? null : ptsOf(k0 + q);
+        const pa = recs[q - 1], pb = recs[q];
         for (let i = 0; i < N; i++) {
           if (run.curStatus[i] !== 0 || !near(i)) continue;
-          const s = project(p, pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) || [NaN, NaN];
-          pts[2 * i] = s[0]; pts[2 * i + 1] = s[1];
-          if (prev && !(half > 0 && (Math.abs(pos[3 * i] - recs[q - 1][3 * i]) > half || Math.abs(pos[3 * i + 1] - recs[q - 1][3 * i + 1]) > half))) {
-            out.push(prev[2 * i], prev[2 * i + 1], pts[2 * i], pts[2 * i + 1]);
-          }
+          if (half > 0 && (Math.abs(pb[3 * i] - pa[3 * i]) > half || Math.abs(pb[3 * i + 1] - pa[3 * i + 1]) > half)) continue;
+          out[n++] = a[2 * i]; out[n++] = a[2 * i + 1];
+          out[n++] = last ? p.sx[i] : b[2 * i]; out[n++] = last ? p.sy[i] : b[2 * i + 1];
         }
-        prev = pts;
       }
+      p.trailLines = out.subarray(0, n);
       return;
     }
     for (let q = 1; q < recs.length; q++) {
@@ -937,36 +955,52 @@
     }
   }
 
+  // the counts c ({ k, view, counts, visible, total }) of a record's links become the panel's
+  function showCounts(p, c, cell, worker) {
+    const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
+    p.linkCounts = Object.assign(c.counts, { cell, gw, gh });
+    p.linkKey = c.k + "|" + c.view; // rasterLayer draws them again when it changes
+    p.linkShown = { k: c.k, view: c.view, cell, info: { total: c.total, visible: c.visible, pixels: true, worker } };
+  }
+
   // the links shown (disk graph or delivered, at the record nearest the time shown), drawn
   // between the drones' positions on screen
   function links(run, p) {
     p.linkInfo = null; p.linkImage = false; p.linkLines = [];
     if (state.links === "off") return;
-    const k = run.kNear;
-    if (state.playing && p.linkKeyInfo && p.aheadPending && p.aheadPending === linkKey(run, p, k, p.linkCounts.cell)) {
-      // the worker is counting this record's links (same view): the last ones counted are
-      // shown meanwhile
-      p.linkInfo = p.linkKeyInfo; p.linkImage = true;
+    const k = run.kNear, shown = p.linkShown;
+    if (state.playing && shown && shown.view === linkView(p, shown.cell)) {
+      // very many links as pixels while playing, the view unchanged: the worker counts
+      // each record's links; until it has counted this one, the last ones counted stay
+      const a = p.linkAhead;
+      if (shown.k !== k && a && a.view === shown.view && a.k === k) {
+        if (a.total <= LINKS_CACHED) { p.linkShown = null; return links(run, p); } // few enough: drawn as lines
+        showCounts(p, a, shown.cell, true);
+      }
+      if (p.linkShown.k !== k) countAhead(run, p, k, shown.cell);
+      else countAhead(run, p, k + 1, shown.cell);
+      p.linkInfo = p.linkShown.info; p.linkImage = true;
       return;
     }
     const L = linksAt(run, k), pairs = L.pairs, weight = L.weight, cur = run.cur, P = run.period;
     const pixels = linesAsPixels(pairs.length / 2);
     if (pixels && pairs.length / 2 > LINKS_CACHED) {
-      // very many links as pixels: counted once per record, camera and size (between the
-      // drones' positions at the record; at most a record's motion from where they are
-      // drawn), by the worker ahead while playing; above LINKS_COARSE per 2 x 2 device px
-      const cell = pairs.length / 2 > LINKS_COARSE ? 2 : 1, key = linkKey(run, p, run.kNear, cell);
-      if (state.playing) countAhead(run, p, run.kNear + 1, cell);
-      if (p.linkKey !== key) {
+      // very many links as pixels: counted once per record and view (between the drones'
+      // positions at the record; at most a record's motion from where they are drawn);
+      // above LINKS_COARSE per 2 x 2 device px
+      const cell = pairs.length / 2 > LINKS_COARSE ? 2 : 1, view = linkView(p, cell), a = p.linkAhead;
+      if (shown && shown.k === k && shown.view === view) { /* counted already */ }
+      else if (a && a.view === view && a.k === k) showCounts(p, a, cell, true);
+      else {
         const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
-        const ahead = p.linkAhead && p.linkAhead.key === key ? p.linkAhead : null;
-        const c = ahead || countLinks(pairs, weight, record(run, run.kNear).pos, p.mvp, p.w, p.h, dpr, cell, gw, gh, P);
-        p.linkCounts = Object.assign(c.counts, { cell, gw, gh });
-        p.linkKey = key; p.linkKeyInfo = { total: pairs.length / 2, visible: c.visible, pixels, worker: !!ahead };
+        const c = countLinks(pairs, weight, record(run, k).pos, p.mvp, p.w, p.h, dpr, cell, gw, gh, P);
+        showCounts(p, { k, view, counts: c.counts, visible: c.visible, total: pairs.length / 2 }, cell, false);
       }
-      p.linkInfo = p.linkKeyInfo; p.linkImage = true;
+      if (state.playing) countAhead(run, p, k + 1, cell);
+      p.linkInfo = p.linkShown.info; p.linkImage = true;
       return;
     }
+    p.linkShown = null;
     if (state.links === "range" && state.playing) prefetchPairs(run, run.kNear + 1);
     const sx = p.sx, sy = p.sy, W = p.w, H = p.h;
     const on = (i) => sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H;
@@ -1097,12 +1131,13 @@
     const mean = crossed ? total / crossed : 1, alpha = Math.min(LINK_ALPHA, 1 - (1 - LINK_DENSE) ** (1 / mean));
     p.linkAlpha = alpha;
     const lut = alpha === LINK_ALPHA ? LINK_OVER_WHITE : overWhite(LINK_RGB, alpha);
+    const over = p.trailImage ? Float32Array.from({ length: 256 }, (_, c) => 1 - (1 - alpha) ** c) : null;
     for (let y = 0, o = 0; y < H; y++) {
       const row = Math.floor(y / cell) * gw;
       for (let x = 0; x < W; x++, o++) {
         const c = counts[row + (cell === 1 ? x : x >> 1)];
         if (!c) continue;
-        img[o] = p.trailImage ? blend(img[o], LINK_RGB, 1 - (1 - alpha) ** c) : lut[c];
+        img[o] = over ? blend(img[o], LINK_RGB, over[c]) : lut[c];
       }
     }
     ctx.putImageData(p.img, 0, 0);
