@@ -437,10 +437,11 @@ def test_thread_count_does_not_change_the_numbers():
                                    "run.duration=2", 'comms.link="lossy"'])  # fmt: skip
     assert sc.swarm.count >= run.PARALLEL_MIN_AGENTS
     a = simulate(sc, metrics=False, threads=1)
-    b = simulate(sc, metrics=False, threads=3)
-    assert np.array_equal(a.pos.values, b.pos.values)
-    assert np.array_equal(a.vel.values, b.vel.values)
-    assert np.array_equal(a.neighbors_heard.values[1:], b.neighbors_heard.values[1:])
+    for threads in (2, 3):  # both cores of a small machine, and blocks that do not split evenly
+        b = simulate(sc, metrics=False, threads=threads)
+        assert np.array_equal(a.pos.values, b.pos.values)
+        assert np.array_equal(a.vel.values, b.vel.values)
+        assert np.array_equal(a.neighbors_heard.values[1:], b.neighbors_heard.values[1:])
 
 
 def test_interrupted_run_keeps_what_was_recorded(monkeypatch):
