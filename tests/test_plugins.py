@@ -277,3 +277,26 @@ def test_debug_shows_numbas_message_and_keeps_exit_code_2(tmp_path):
     debug = CliRunner().invoke(app, ["--debug", *args], env=clean)
     assert debug.exit_code == 2, debug.output
     assert "Traceback" in debug.stderr and "nopython" in debug.stderr
+
+
+def test_skyflock_controllers_lists_every_controller_and_one_s_parameters(tmp_path):
+    from typer.testing import CliRunner
+
+    from skyflock.cli import app
+    from skyflock.config.controllers import CONTROLLERS
+
+    path = write(tmp_path, "listed", GOOD.format(name="listed", body="params[0]"))
+    clean = {"SKYFLOCK_DEBUG": None, plugins.ENV: None}  # restored after each call
+    every = CliRunner().invoke(app, ["--plugin", str(path), "controllers"], env=clean)
+    assert every.exit_code == 0, every.output
+    names = {line.split()[0] for line in every.stdout.splitlines()[1:] if line.strip()}
+    assert names == {*CONTROLLERS, "listed"}, every.stdout
+    one = CliRunner().invoke(app, ["controllers", "vasarhelyi"], env=clean)
+    assert one.exit_code == 0, one.output
+    row = next(line for line in one.stdout.splitlines() if "controller.v_flock" in line)
+    assert "4.0" in row and "> 0, ≤ 100" in row and "in m/s" in row, row
+    assert "preferred speed (fitness): 4 m/s" in one.stdout
+    mine = CliRunner().invoke(app, ["--plugin", str(path), "controllers", "listed"], env=clean)
+    assert mine.exit_code == 0 and "controller.speed" in mine.stdout, mine.output
+    unknown = CliRunner().invoke(app, ["controllers", "nope"], env=clean)
+    assert unknown.exit_code == 2 and "vasarhelyi" in unknown.stderr, unknown.output

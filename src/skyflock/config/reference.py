@@ -178,7 +178,8 @@ def table(prefix: str, model: type[BaseModel]) -> str:
 
 
 def _doc(model: type[BaseModel]) -> str:
-    return (model.__doc__ or "").strip().splitlines()[0]
+    lines = (model.__doc__ or "").strip().splitlines()  # an outside model may have none
+    return lines[0] if lines else "(no docstring)"
 
 
 def markdown() -> str:
