@@ -285,3 +285,12 @@ def test_sweep_out_cannot_be_created(tmp_path):
     out = taken / "sweep"
     assert_user_error(["sweep", "tiny", "--grid", "comms.delay=0,1", "--out", str(out)],
                       str(taken), os.strerror(errno.ENOTDIR))  # fmt: skip
+
+
+def test_a_pso_budget_below_three_generations_is_refused(tmp_path):
+    """The default PSO population is 40: a budget of 40 would only draw random particles."""
+    base = ["optimize", "tiny", "--param", "controller.v_flock=1:8", "--optimizer", "pso",
+            "--out", str(tmp_path / "opt")]  # fmt: skip
+    assert_user_error([*base, "--budget", "40"], "--budget", "3 generations of 40")
+    assert_user_error([*base, "--budget", "20", "--population", "1"], "--population", ">= 2")
+    assert not (tmp_path / "opt").exists()

@@ -8,11 +8,13 @@ import pytest
 
 from skyflock.errors import ConfigError
 from skyflock.optimize import (
-    OPTIMIZERS,
+    MIN_GENERATIONS,
     Problem,
+    check_budget,
     check_fitness,
     optimize,
     parse_param,
+    population,
     resume,
 )
 
@@ -29,7 +31,7 @@ SPEED_AND_ENERGY = "-(phi_vel - 3)**2 - ((energy_used_mean_J - 3000) / 400)**2"
 
 def _problem(name: str, budget: int) -> Problem:
     return Problem("tiny", ("run.duration=10",), (parse_param("controller.v_flock=1:8"),),
-                   SPEED, name, budget, 1, 3, 2)  # fmt: skip
+                   SPEED, name, budget, 1, 3, 2, 4 if name == "pso" else None)  # fmt: skip
 
 
 def _fitness(directory) -> list[float]:
@@ -48,13 +50,11 @@ def test_optimizers_improve_the_fitness_over_their_budget(tmp_path, name):
     assert (tmp_path / "convergence.png").stat().st_size > 0
 
 
-def test_cma_beats_random_search_with_the_same_budget(tmp_path, monkeypatch):
+def test_cma_beats_random_search_with_the_same_budget(tmp_path):
     """CMA-ES against nevergrad's RandomSearch with the same 24 evaluations and the same seed
     tree (the problem's seed seeds the parametrisation and the replicate runs). On this
     problem CMA-ES found the better maximum for every seed 0-11 tried when this test was
-    written. PSO is not compared: nevergrad's PSO draws its first 40 particles at random, so
-    at a budget a test can afford it is a random search."""
-    monkeypatch.setitem(OPTIMIZERS, "random", "RandomSearch")
+    written."""
     params = (parse_param("controller.v_flock=1:8"), parse_param("vehicle.profile_power=20:200"))
     best = {}
     for name in ("cma", "random"):
@@ -94,3 +94,39 @@ def test_unknown_parameter_path_is_a_config_error(tmp_path):
     problem = Problem("tiny", (), (parse_param("controller.speediness=1:2"),))
     with pytest.raises(ConfigError, match="speediness"):
         optimize(problem, tmp_path)
+
+
+def test_a_budget_of_fewer_than_a_few_generations_is_refused(tmp_path):
+    """nevergrad's PSO evaluates its 40 random initial particles first: a budget of 40 (the
+    old ``weights`` experiment) never moved a particle. Such a budget is refused in one line
+    naming --budget; a population that fits is accepted, and random search has none."""
+    params = (parse_param("controller.v_flock=1:8"), parse_param("controller.p_rep=0.05:0.5"))
+    pso = Problem("tiny", (), params, SPEED, "pso", 40, 1, 0, 2)
+    assert population(pso) == 40
+    with pytest.raises(ConfigError) as info:
+        optimize(pso, tmp_path / "pso")
+    assert info.value.field == "--budget" and "generations of 40" in str(info.value)
+    assert not (tmp_path / "pso").exists()  # refused before anything is written
+    check_budget(Problem("tiny", (), params, SPEED, "pso", 40, 1, 0, 2, 8))  # 5 generations
+    assert population(Problem("tiny", (), params, SPEED, "cma", 20)) == 4  # 4 + floor(ln 2)
+    with pytest.raises(ConfigError, match="--budget"):
+        check_budget(Problem("tiny", (), params, SPEED, "cma", MIN_GENERATIONS * 4 - 1))
+    check_budget(Problem("tiny", (), params[:1], SPEED, "cma", 2))  # 1-D: a (1+1) search
+    optimize(Problem("tiny", ("run.duration=2",), params, SPEED, "cma", 6, 1, 0, 1, 2),
+             tmp_path / "cma", workers=1)  # a resized CMA-ES runs  # fmt: skip
+    assert len(list((tmp_path / "cma" / "evaluations").iterdir())) == 6
+    check_budget(Problem("tiny", (), params, SPEED, "random", 4))
+    with pytest.raises(ConfigError, match="--population"):
+        check_budget(Problem("tiny", (), params, SPEED, "pso", 40, population=1))
+
+
+def test_pso_moves_its_particles_after_the_first_generation(tmp_path):
+    """With 4 particles and 16 evaluations the later generations sit nearer the best point
+    than the random first one (the particles converge), which a random search would not."""
+    optimize(_problem("pso", 16), tmp_path, workers=1)
+    files = sorted((tmp_path / "evaluations").glob("*.json"))
+    v = [json.loads(f.read_text())["params"]["controller.v_flock"] for f in files]
+    best = v[max(range(16), key=lambda k: _fitness(tmp_path)[k])]
+    first = sum(abs(x - best) for x in v[:4]) / 4
+    last = sum(abs(x - best) for x in v[-4:]) / 4
+    assert last < 0.5 * first

@@ -1,5 +1,11 @@
-"""Parameter optimisation: PSO (as the paper) or CMA-ES (as Vásárhelyi et al. 2018) from
-nevergrad, evaluated in parallel through the sweep executor, resumable.
+"""Parameter optimisation: PSO (as the paper), CMA-ES (as Vásárhelyi et al. 2018) or random
+search (the baseline either must beat) from nevergrad, evaluated in parallel through the sweep
+executor, resumable.
+
+PSO and CMA-ES work in generations of ``population`` candidates (``population()``: PSO
+defaults to nevergrad's 40 particles). A budget of fewer than ``MIN_GENERATIONS``
+generations is refused: PSO's first ``population`` evaluations are its random initial
+particles, so such a run is a random search under another name.
 
 Each evaluation runs ``replicates`` simulations of the candidate. The replicate seeds are
 the same for every candidate (common random numbers: differences between candidates are
@@ -31,7 +37,8 @@ from skyflock.errors import ConfigError
 from skyflock.sweep.execute import connect, execute
 from skyflock.sweep.spec import Sweep, Task, task_seed
 
-OPTIMIZERS = {"pso": "PSO", "cma": "CMA"}
+OPTIMIZERS = {"pso": "PSO", "cma": "CMA", "random": "RandomSearch"}
+MIN_GENERATIONS = 3  # PSO and CMA-ES: the budget must hold this many populations
 FUNCTIONS = {"abs": abs, "min": min, "max": max, "sqrt": math.sqrt, "log": math.log,
              "exp": math.exp}  # fmt: skip
 FAILED = -1e9  # fitness told for an evaluation whose simulation raised
@@ -75,6 +82,7 @@ class Problem:
     replicates: int = 1
     seed: int = 0
     parallel: int = 2  # candidates asked (and evaluated) at once
+    population: int | None = None  # PSO particles / CMA-ES offspring (None: the default)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self) | {"params": [asdict(p) for p in self.params]}
@@ -134,14 +142,55 @@ def _parametrization(problem: Problem):
     return param
 
 
+def population(problem: Problem) -> int | None:
+    """Candidates per generation: the problem's ``population``, or nevergrad's default (PSO:
+    max(40, parallel) particles; CMA-ES, which nevergrad runs as its bounded variant on
+    skyflock's bounded parameters: max(4 + floor(ln dimension), parallel + 1)); None for
+    random search and for a one-parameter CMA-ES, which nevergrad flies as a (1+1) search."""
+    if problem.optimizer == "random":
+        return None
+    if problem.optimizer == "pso":
+        return max(problem.population or 40, problem.parallel)
+    if problem.population is not None:
+        return max(problem.population, problem.parallel + 1)
+    if len(problem.params) == 1:
+        return None
+    return max(4 + int(math.log(len(problem.params))), problem.parallel + 1)
+
+
+def check_budget(problem: Problem) -> None:
+    """Refuse a PSO or CMA-ES budget below MIN_GENERATIONS generations, in one line."""
+    if problem.optimizer not in OPTIMIZERS:
+        raise ConfigError("--optimizer", problem.optimizer, f"one of {', '.join(OPTIMIZERS)}")
+    if problem.population is not None and problem.population < 2:
+        raise ConfigError("--population", problem.population, ">= 2")
+    if problem.population is not None and problem.optimizer == "cma" and len(problem.params) < 2:
+        raise ConfigError("--population", problem.population,
+                          "CMA-ES with at least two parameters (one is a (1+1) search)")
+    size = population(problem)
+    if size is not None and problem.budget < MIN_GENERATIONS * size:
+        raise ConfigError(
+            "--budget", problem.budget,
+            f">= {MIN_GENERATIONS} generations of {size} = {MIN_GENERATIONS * size} for "
+            f"{problem.optimizer} (fewer are little more than its random first generation); "
+            "raise --budget or lower --population",
+        )  # fmt: skip
+
+
 def _optimizer(problem: Problem):
     import nevergrad as ng
 
-    if problem.optimizer not in OPTIMIZERS:
-        raise ConfigError("--optimizer", problem.optimizer, f"one of {', '.join(OPTIMIZERS)}")
-    cls = getattr(ng.optimizers, OPTIMIZERS[problem.optimizer])
-    return cls(parametrization=_parametrization(problem), budget=problem.budget,
-               num_workers=problem.parallel)  # fmt: skip
+    check_budget(problem)
+    if problem.optimizer == "pso":
+        family = ng.optimizers.ConfPSO(popsize=population(problem))
+    elif problem.optimizer == "cma" and problem.population is not None:
+        # nevergrad's CMAbounded (what its CMA picks for bounded parameters), resized
+        family = ng.optimizers.ParametrizedCMA(scale=1.5884, popsize=problem.population,
+                                               elitist=True, diagonal=True)  # fmt: skip
+    else:
+        family = getattr(ng.optimizers, OPTIMIZERS[problem.optimizer])
+    return family(parametrization=_parametrization(problem), budget=problem.budget,
+                  num_workers=problem.parallel)  # fmt: skip
 
 
 def _record_path(directory: Path, index: int) -> Path:
@@ -155,6 +204,7 @@ def optimize(problem: Problem, directory: str | Path, workers: int | None = None
 
     directory = Path(directory)
     check_fitness(problem.fitness)
+    check_budget(problem)
     load_scenario(
         problem.base, [*problem.overrides, *(f"{p.path}={p.low}" for p in problem.params)]
     )  # fmt: skip  (bad paths fail here)

@@ -223,7 +223,12 @@ def optimize(
     fitness: Annotated[
         str, typer.Option(help="'vasarhelyi' or an expression over summary metrics, maximised.")
     ] = "vasarhelyi",
-    optimizer: Annotated[str, typer.Option(help="pso or cma.")] = "cma",
+    optimizer: Annotated[str, typer.Option(help="pso, cma or random (search).")] = "cma",
+    population: Annotated[
+        int | None,
+        typer.Option(help="PSO particles / CMA-ES offspring per generation (default: "
+                     "nevergrad's, 40 for PSO); the budget must hold 3 generations."),
+    ] = None,
     budget: Annotated[
         int | None,
         typer.Option(help="Number of evaluations (default 20; with --resume: raise it)."),
@@ -238,7 +243,7 @@ def optimize(
         str | None, typer.Option(help="tcp://HOST:PORT of a Dask scheduler.")
     ] = None,
 ) -> None:
-    """Tune controller parameters with PSO or CMA-ES (nevergrad); resumable."""
+    """Tune controller parameters with PSO, CMA-ES or random search (nevergrad); resumable."""
     from skyflock import optimize as opt
 
     def show(done: int, total: int, best: float) -> None:
@@ -254,7 +259,7 @@ def optimize(
         params = [opt.parse_param(p) for p in param or []]
         params += [opt.parse_param(p, log=True) for p in log_param or []]
         problem = opt.Problem(scenario, tuple(set_ or []), tuple(params), fitness, optimizer,
-                              budget or 20, replicates, seed, parallel)  # fmt: skip
+                              budget or 20, replicates, seed, parallel, population)  # fmt: skip
         best = opt.optimize(problem, out, workers, scheduler, show)
         directory = out
     typer.echo(f"best: {best['params']} fitness {best['fitness']:.6g}")
