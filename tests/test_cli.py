@@ -308,3 +308,25 @@ def test_animation_view_takes_in_a_nearby_arena_but_not_a_far_one():
     assert not arena_in_view(far, lo, hi)
     none = SimpleNamespace(arena=SimpleNamespace(shape="none", size=100.0))
     assert not arena_in_view(none, *view_box(pos, None, none))
+
+
+@pytest.mark.slow
+def test_the_paper_preset_reaches_its_target_as_one_flock_within_its_battery(tmp_path):
+    """`skyflock run paper` as shipped: the flock arrives (a finite arrival time is printed),
+    without a collision, as one cluster, with every drone still flying and some energy left
+    above the landing reserve (docs/paper-mapping.md)."""
+    result = runner.invoke(app, ["run", "paper", "--quiet", "--out", str(tmp_path / "p")])
+    assert result.exit_code == 0, result.output
+    rows = {}
+    for line in result.output.splitlines():
+        cells = [c.strip() for c in line.split("│") if c.strip()]
+        if len(cells) == 2:
+            rows[cells[0]] = cells[1]
+    arrival = float(rows["arrival: centroid within R + d (s; nan: never)"])
+    assert np.isfinite(arrival) and arrival < load_scenario("paper").run.duration
+    assert rows["collisions in the run"] == "0" and float(rows["clusters (mean)"]) == 1.0
+    assert rows["drones flying at the end"] == "100"
+    assert float(rows["energy left above the reserve per drone (J)"]) > 0
+    metrics = json.loads((tmp_path / "p" / "metrics.json").read_text())
+    assert metrics["summary"]["centroid_arrival_s"] == arrival
+    assert metrics["summary"]["landed"] == 0 and metrics["complete"]

@@ -29,7 +29,7 @@ FAULTS = ["faults.agents=[0, 3, 7]", "faults.additive=[0.4, -0.3]", "faults.mult
 # name: (preset, overrides, threads)
 SCENARIOS = {
     "default": ("default", [], 1),
-    "paper": ("paper", ["run.duration=300"], 1),
+    "paper": ("paper", ["run.duration=300", "mission.target=[1500.0, 1000.0]"], 1),  # old target
     "olfati2006": ("olfati2006", ["run.duration=20"], 1),
     "vicsek1995": ("vicsek1995", ["run.duration=300"], 1),
     "viragh2014": ("viragh2014", ["run.duration=120"], 1),

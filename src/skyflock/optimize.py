@@ -165,8 +165,11 @@ def check_budget(problem: Problem) -> None:
     if problem.population is not None and problem.population < 2:
         raise ConfigError("--population", problem.population, ">= 2")
     if problem.population is not None and problem.optimizer == "cma" and len(problem.params) < 2:
-        raise ConfigError("--population", problem.population,
-                          "CMA-ES with at least two parameters (one is a (1+1) search)")
+        raise ConfigError(
+            "--population",
+            problem.population,
+            "CMA-ES with at least two parameters (one is a (1+1) search)",
+        )
     size = population(problem)
     if size is not None and problem.budget < MIN_GENERATIONS * size:
         raise ConfigError(

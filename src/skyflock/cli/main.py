@@ -226,8 +226,10 @@ def optimize(
     optimizer: Annotated[str, typer.Option(help="pso, cma or random (search).")] = "cma",
     population: Annotated[
         int | None,
-        typer.Option(help="PSO particles / CMA-ES offspring per generation (default: "
-                     "nevergrad's, 40 for PSO); the budget must hold 3 generations."),
+        typer.Option(
+            help="PSO particles / CMA-ES offspring per generation (default: "
+            "nevergrad's, 40 for PSO); the budget must hold 3 generations."
+        ),
     ] = None,
     budget: Annotated[
         int | None,
@@ -400,6 +402,7 @@ def _print_summary(summary: dict[str, float]) -> None:
         rows += [
             ("drones landed (battery)", "landed", "{:d}"),
             ("energy used per drone (J)", "energy_used_mean_J", "{:.4g}"),
+            ("energy left above the reserve per drone (J)", "energy_left_mean_J", "{:.4g}"),
             ("first landing (s; nan: none)", "first_landing_s", "{:.1f}"),
             ("last landing (s; nan: none)", "last_landing_s", "{:.1f}"),
         ]
@@ -414,7 +417,8 @@ def _print_summary(summary: dict[str, float]) -> None:
                      "{:.2f}"))  # fmt: skip
     if "time_to_target_s" in summary:
         rows += [
-            ("time to target (s; nan: not reached)", "time_to_target_s", "{:.1f}"),
+            ("arrival: centroid within R + d (s; nan: never)", "centroid_arrival_s", "{:.1f}"),
+            ("90 % of drones within R + d (s; nan: never)", "time_to_target_s", "{:.1f}"),
             ("centroid to target at the end (m)", "centroid_distance_end_m", "{:.1f}"),
             ("mean path length (m)", "path_length_mean_m", "{:.0f}"),
         ]

@@ -152,7 +152,8 @@ def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
 
 
 def fleet_summary(traj: Trajectory) -> dict[str, float]:
-    """Drones left at the end, who landed or crashed and when, and the energy used (J)."""
+    """Drones left at the end, who landed or crashed and when, the energy used and the usable
+    energy left above the landing reserve (J, mean over all drones)."""
     n = traj.sizes["agent"]
     cause = traj.off_cause.values if "off_cause" in traj else np.zeros(n, np.int64)
     when = traj.off_time.values if "off_time" in traj else np.full(n, np.nan)
@@ -164,6 +165,9 @@ def fleet_summary(traj: Trajectory) -> dict[str, float]:
     if "battery" in traj:
         used = traj.battery.values[0] - traj.battery.values[-1]
         out["energy_used_mean_J"] = float(used.mean())
+        reserve = scenario_of(traj).vehicle.battery_reserve
+        left = np.maximum(traj.battery.values[-1] - reserve, 0.0)
+        out["energy_left_mean_J"] = float(left.mean())  # above the reserve: 0 once landed
         landed = when[cause == BATTERY]
         out["first_landing_s"] = float(landed.min()) if landed.size else float("nan")
         out["last_landing_s"] = float(landed.max()) if landed.size else float("nan")
