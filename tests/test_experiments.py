@@ -179,14 +179,17 @@ def test_lyapunov_experiment(tmp_path):
 
     result = REGISTRY["lyapunov"].run(tmp_path, quick=True)
     energy = pd.read_csv(result.data["energy"]).set_index("case")
+    assert energy.groupby("case").seed.nunique().eq(2).all()  # replicates of every case
     ideal = energy.loc["ideal"]
-    assert ideal.non_increasing  # Olfati-Saber 2006, Theorem 2
-    assert ideal.stacked_pairs_end == 0 and ideal.min_distance_steady_m > 5.0
-    assert ideal.state == "lattice" and energy.loc["delay 0.5 s", "state"] != "lattice"
-    assert not energy.loc["outer noise 0.05 m²/s³", "non_increasing"]
+    assert ideal.non_increasing.all()  # Olfati-Saber 2006, Theorem 2
+    assert (ideal.stacked_pairs_end == 0).all() and (ideal.min_distance_steady_m > 5.0).all()
+    assert (ideal.state == "lattice").all()
+    assert (energy.loc["delay 0.5 s", "state"] != "lattice").all()
+    assert not energy.loc["outer noise 0.05 m²/s³", "non_increasing"].any()
     preset = energy.loc["ideal, preset c1 = 0.2 s⁻²"]
-    assert preset.non_increasing and preset.stacked_pairs_end > 0  # H falls, pairs merge
-    assert preset.state == "collapsed"
+    assert preset.non_increasing.all() and (preset.stacked_pairs_end > 0).all()  # pairs merge
+    assert (preset.state == "collapsed").all()
+    assert "ideal (c1 = 0.05 s⁻², 2 seeds): H never rises" in result.finding
     lyap = pd.read_csv(result.data["lyapunov_equation"]).set_index("case")
     flock = lyap.loc["flock lattice"]
     assert flock.verdict == "stable" and flock.equilibrium_residual < 1e-8
@@ -255,12 +258,14 @@ def test_table1_maps_every_entry(tmp_path):
 
 
 @pytest.mark.slow
-def test_fig3_active_drones_fall_to_zero_at_the_battery_endurance(tmp_path):
+def test_fig3_reads_d_both_ways_and_counts_flocking_drones_while_they_fly(tmp_path):
     from skyflock.config.sections import VEHICLE_PRESETS
+    from skyflock.experiments import fig3
     from skyflock.sim.energy import rotor_power
 
     result = REGISTRY["fig3"].run(tmp_path, quick=True, workers=WORKERS)
-    data = pd.read_csv(result.data["active"])
+    data = pd.read_csv(result.data["flight"])
+    runs = pd.read_csv(result.data["runs"])
     q = VEHICLE_PRESETS["quad_1kg"]
     parasite = 0.5 * q["fuselage_drag_ratio"] * q["air_density"] * q["rotor_solidity"] * q[
         "rotor_area"]  # fmt: skip
@@ -270,51 +275,87 @@ def test_fig3_active_drones_fall_to_zero_at_the_battery_endurance(tmp_path):
                         q["hover_induced_velocity"], parasite)  # fmt: skip
         return 25000 * q["efficiency"] / p
 
+    assert set(data.reading) == set(runs.reading) == {"transition width", "spacing"}
     assert set(data["mode"]) == {"static target", "random directions"}
-    for _, part in data.groupby(["mode", "d_m", "c_r_m", "replicate"]):
-        active = part.sort_values("time_s")
-        assert (np.diff(active["active"]) <= 0).all()  # never increases
-        gone = active.time_s[active.active == 0].min()
-        assert endurance(0.0) - 3 <= gone <= endurance(6.0) + 3  # hover ... 6 m/s airspeed
+    for _, part in data.groupby(["reading", "mode", "d_m", "c_r_m", "replicate"]):
+        flight = part.sort_values("time_s")
+        assert (np.diff(flight.active) <= 0).all()  # never increases
+        assert (flight.flocking <= flight.active).all()  # a cluster of airborne drones
+        gone = flight.time_s[flight.active == 0].min()
+        assert gone <= endurance(6.0) + 3  # the battery ends every flight
+    landed = runs[runs.landed > 0]
+    assert (landed.first_landing_s >= endurance(0.0) - 3).all()  # not before hovering allows
+    # measured while flying: the window ends before the first landing, with drones up
+    assert (runs.flight_end_s < runs.first_landing_s.fillna(np.inf)).all()
+    assert (runs.flocking_flight_end > 0).any() and (runs.active_flight_end > 0).all()
+    spacing = runs[runs.reading == "spacing"]
+    assert set(spacing.c_r_m) == set(fig3.QUICK["c_r"]["spacing"])  # c_r as the radio range
+    for reading in fig3.READINGS:
+        assert f"{reading} reading" in result.finding
+    assert any(w in result.finding for w in ("reproduced", "refuted", "not shown"))
+
+
+def test_fig3_judges_the_difference_by_the_declared_rule():
+    from skyflock.analysis.stats import Estimate
+    from skyflock.experiments.fig3 import EQUIVALENCE, judge
+
+    assert judge(Estimate(-30, -50, -10, 8, "t")) == "reproduced"
+    assert judge(Estimate(0, -1, 1, 8, "t")) == "refuted"  # no decrease
+    assert judge(Estimate(10, 2, 18, 8, "t")) == "refuted"  # the other way
+    assert judge(Estimate(-4, -2 * EQUIVALENCE, 1, 8, "t")) == "not shown"
+    assert judge(Estimate(-4, np.nan, np.nan, 2, "none")) == "not testable"
 
 
 @pytest.mark.slow
-def test_fig2_counts_only_flocks_and_radios_that_carry_them(tmp_path):
+def test_fig2_counts_only_flocks_and_reads_arrival_as_censored(tmp_path):
+    from skyflock.experiments import fig2
     from skyflock.metrics.quality import STATUSES, is_flock
 
     result = REGISTRY["fig2"].run(tmp_path, quick=True, workers=WORKERS)
     data = pd.read_csv(result.data["runs"])
     assert set(data.status) <= set(STATUSES)
+    assert (data.arrived == data.arrival_s.notna()).all()
     flock = data[is_flock(data.status)]
     # no flock arrives faster than its cruise speed beta v0 = c1/c2 = 2 m/s (10 % margin for
     # noise): 500 m to go, arrival counted R + d = 34 m out
     assert (flock.arrival_s.dropna() >= (500.0 - 34.0) / 2.2).all()
     quiet = data[(data.panel == "noise") & (data.outer_noise == 0)]
-    ours = quiet[quiet.algorithm == "viragh_ctt"].set_index("delay_s")
+    ours = quiet[quiet.algorithm == "viragh_ctt"]
     assert is_flock(ours.status).all()
-    assert ours.arrival_s[2.0] > ours.arrival_s[0.0] + 30  # the delay costs time
-    radio = data[data.panel.isin(["sinr", "aloha"])].groupby(["algorithm", "mac"])
-    share = radio.link_success.mean().unstack("mac")
-    assert (share.tdma > 0.5).all()  # the default MAC carries the flock ...
-    assert (share.aloha < 0.1).all()  # ... one shared slot per refresh does not
-    tdma = data[(data.mac == "tdma") & (data.algorithm == "viragh_ctt")]
+    slow, fast = (ours[ours.delay_s == d].arrival_s.mean() for d in (2.0, 0.0))
+    assert slow > fast + 30  # the delay costs time
+    radio = data[data.panel.isin(["sinr", "shared"])]
+    free = radio[radio.slots == fig2.FREE_SLOTS]
+    shared = radio[(radio.slots == fig2.SHARED_SLOTS) & (radio.N > fig2.SHARED_SLOTS)]
+    assert free.link_success.min() > 0.9  # a slot per drone: no interference
+    assert shared.link_success.max() < free.link_success.min() - 0.2  # shared slots interfere
+    tdma = free[free.algorithm == "viragh_ctt"]
     assert is_flock(tdma.status).all() and (tdma.n_clusters == 1).all()
+    for text in ("noise x delay interaction", "95 % CI"):
+        assert text in result.finding
     again = REGISTRY["fig2"].run(tmp_path, quick=True, workers=WORKERS)  # resumes, runs nothing new
     pd.testing.assert_frame_equal(pd.read_csv(again.data["runs"]), data)
+    assert again.finding == result.finding
 
 
-def test_fig2_means_and_verdicts_leave_out_runs_without_a_flock():
-    from skyflock.experiments.fig2 import _means, _verdict
+def test_fig2_effects_leave_out_runs_without_a_flock_and_never_average_a_cap():
+    from skyflock.experiments.fig2 import effect, rise, shown
 
-    status = ["ok", "collisions", "ok", "collapsed", "fragmented"]
-    data = pd.DataFrame({"panel": "noise", "algorithm": "viragh_ctt", "outer_noise": 0.0,
-                         "delay_s": [0.0, 0.0, 1.0, 1.0, 2.0],
-                         "arrival_s": [250.0, 260.0, 300.0, 10.0, 20.0],
-                         "status": status})  # fmt: skip
-    curve = _means(data, "noise", "delay_s", 600.0)["viragh_ctt"]
-    assert curve.to_dict() == {0.0: 255.0, 1.0: 300.0}  # the collapsed 10 s run is not in
-    text = _verdict({"viragh_ctt": curve}, (0.0, 1.0, 2.0), "claim", lambda c: True)
-    assert "not judged for viragh_ctt (no flock at 2)" in text
+    status = ["ok", "collisions", "ok", "ok", "colliding", "ok", "fragmented", "ok"]
+    data = pd.DataFrame({"delay_s": [0.0, 0.0, 1.0, 1.0, 1.0, 2.0, 2.0, 2.0],
+                         "arrival_s": [250.0, 260.0, 300.0, 310.0, 10.0, np.nan, 20.0, 400.0],
+                         "duration_s": 600.0, "status": status})  # fmt: skip
+    data["arrived"] = data.arrival_s.notna()
+    assert shown(data, "delay_s") == [0.0, 1.0, 2.0]  # 2 flock runs at each delay
+    est, span, falls = rise(data.iloc[:4], "delay_s")  # every flock run arrived: the mean
+    assert span == (0.0, 1.0) and est.value == pytest.approx(50.0) and est.method == "t"
+    assert not falls
+    at2 = effect([data[data.delay_s == 0.0], data[data.delay_s == 2.0]], [-1.0, 1.0])
+    # one of the two flock runs at 2 s never arrived: a KM median over (400, >600), which is
+    # 400 s (S falls to 1/2 there), never an average with 600 s; the colliding 10 s and the
+    # fragmented 20 s runs are not in
+    assert at2.method == "bootstrap" and at2.value == pytest.approx(400.0 - 255.0)
+    assert shown(data.assign(status="collapsed"), "delay_s") == []
 
 
 @pytest.mark.slow
@@ -324,26 +365,48 @@ def test_fig4_compares_the_schemes_under_the_same_conditions(tmp_path):
 
     result = REGISTRY["fig4"].run(tmp_path, quick=True, workers=WORKERS)
     data = pd.read_csv(result.data["runs"])
-    assert set(data.scheme) == set(fig4.schemes(1.0))
+    assert set(data.scheme) == set(fig4.schemes({"10 %": 1.0, "all": 1.0}))
     assert set(data.status) <= set(STATUSES)
+    assert data.groupby(["scheme", "N"]).replicate.nunique().min() == fig4.QUICK["replicates"]
     np.testing.assert_allclose(data.traffic_intensity, data.N * 100.0**2 / 2000.0**2)
     assert (data.off_target_share.between(0, 1)).all()
     ours = data[data.scheme == "viragh_ctt (proposed), all"]
     assert is_flock(ours.status).all() and (ours.n_clusters == 1).all()
     assert (ours.collision_events == 0).all()
-    trials = pd.read_csv(result.data["baseline"])  # the documented choice of the baseline
-    flock = trials[is_flock(trials.status)]
-    rule = (flock.loc[flock.tracking_error_m.idxmin()] if len(flock)
-            else trials.loc[trials.collision_events.idxmin()])  # fmt: skip
-    assert f"a = b = {rule.a_m_s2:g} m/s²" in result.finding
+    trials = pd.read_csv(result.data["baseline"])  # the stated choice, per share, on seeds
+    assert set(trials.share) == set(fig4.SHARES)
+    assert trials.groupby(["share", "a_m_s2"]).seed_index.nunique().min() == 2
+    chosen = fig4.choose_stiffness(trials)
+    for share, a in chosen.items():
+        assert f"{share}: a = b = {a:g} m/s²" in result.finding
+        used = data[data.scheme == f"implicit leaders, {share}"].stiffness_m_s2
+        assert (used == a).all()
+    for criterion in fig4.CRITERIA:
+        assert criterion in result.finding
     paths = pd.read_csv(result.data["trajectories"])
     assert paths.target_path_m.nunique() == 1  # each run's own target: the same path
 
 
+def test_fig4_stiffness_rule_prefers_flocks_then_integrity_then_error():
+    from skyflock.experiments.fig4 import choose_stiffness
+
+    rows = [("all", 0.1, "collapsed", 5.0, 900), ("all", 0.1, "ok", 4.0, 0),
+            ("all", 0.5, "ok", 30.0, 0), ("all", 0.5, "collisions", 20.0, 3),
+            ("all", 1.0, "ok", 50.0, 0), ("all", 1.0, "ok", 60.0, 0),
+            ("10 %", 0.1, "fragmented", 90.0, 0), ("10 %", 0.1, "fragmented", 80.0, 0),
+            ("10 %", 0.5, "lost", 300.0, 0), ("10 %", 0.5, "fragmented", 70.0, 0)]  # fmt: skip
+    trial = pd.DataFrame(rows, columns=["share", "a_m_s2", "status", "tracking_error_m",
+                                        "collision_events"])  # fmt: skip
+    # all: 0.5 and 1.0 keep two flocks each, 0.5 tracks closer; 10 %: no flock, 0.5 more intact
+    assert choose_stiffness(trial) == {"all": 0.5, "10 %": 0.5}
+
+
 def test_faults_experiment(tmp_path):
     result = REGISTRY["faults"].run(tmp_path, quick=True)
-    errors = pd.read_csv(result.data["errors"]).set_index(["estimator", "compensated"])
-    assert (errors.filter(like="|Δ") < 0.15).all().all()
+    per_seed = pd.read_csv(result.data["errors"])
+    assert per_seed.seed.nunique() == 2 and len(per_seed) == 8  # replicates of every variant
+    assert (per_seed.filter(like="|Δ") < 0.15).all().all()
+    errors = per_seed.groupby(["estimator", "compensated"]).mean(numeric_only=True)
     dev, healthy = errors["deviation (m/s)"], errors["healthy (m/s)"]
     # without compensation the estimate does not act: batch and rls fly the same flight
     assert dev[("batch", False)] == pytest.approx(dev[("rls", False)], rel=1e-12)
@@ -353,13 +416,16 @@ def test_faults_experiment(tmp_path):
         assert dev[(est, True)] < 1.3 * healthy[(est, True)]  # compensated: nearly healthy
     # the healthy reference is each run's own: its last quarter of the series
     series = pd.read_csv(result.data["series"])
-    for (est, comp), part in series.groupby(["estimator", "compensate"]):
+    for (est, comp, seed), part in series.groupby(["estimator", "compensate", "seed"]):
         late = part[part.time_s >= 0.75 * part.time_s.max()]
-        assert healthy[(est, comp)] == pytest.approx(late.healthy_spread_m_s.mean())
-    assert (errors["outer noise (m²/s³)"] == 0.01).all()
-    assert (errors["GPS σ (m²/s²)"] == 0.005).all()
+        row = per_seed[(per_seed.estimator == est) & (per_seed.compensated == comp)
+                       & (per_seed.seed == seed)]  # fmt: skip
+        assert row["healthy (m/s)"].item() == pytest.approx(late.healthy_spread_m_s.mean())
+    assert (per_seed["outer noise (m²/s³)"] == 0.01).all()
+    assert (per_seed["GPS σ (m²/s²)"] == 0.005).all()
     assert "outer noise 0.01 m²/s³" in result.finding and "σ_gps = 0.005 m²/s²" in result.finding
-    assert (errors.collisions == 0).all() and (errors.clusters == 1).all()
+    assert "batch, not compensated" in result.finding and "the fault shows" in result.finding
+    assert (per_seed.collisions == 0).all() and (per_seed.clusters == 1).all()
 
 
 def test_experiment_sweeps_resume_and_replace_stale_definitions(tmp_path):
@@ -417,19 +483,68 @@ def test_results_page_lists_command_figure_data_finding_and_small_tables(tmp_pat
 
 
 @pytest.mark.slow
-def test_weights_experiment_optimises_alpha_beta_and_resumes(tmp_path):
+def test_weights_experiment_iterates_against_random_search_and_re_evaluates(tmp_path):
     from skyflock.experiments import weights
 
     result = REGISTRY["weights"].run(tmp_path, quick=True, workers=WORKERS)
     table = pd.read_csv(result.data["evaluations"])
-    assert len(table) == weights.QUICK["budget"]
+    q = weights.QUICK
+    assert table.groupby("search").size().to_dict() == {s: q["budget"] for s in weights.SEARCHES}
+    pso = table[table.search == "pso"]
+    assert pso.generation.nunique() == q["budget"] // q["population"] >= 3  # it iterates
     assert table.alpha.between(0, 1).all() and table.beta.between(0, 1).all()
-    best = table.loc[table.fitness.idxmax()]
-    assert f"alpha = {best.alpha:.2f}, beta = {best.beta:.2f}" in result.finding
-    paper = pd.read_csv(result.data["paper_point"]).iloc[0]
-    assert paper.fitness < 600 and f"against {paper.fitness:.0f} s" in result.finding
-    files = sorted((tmp_path / "sweeps" / "weights_quick" / "evaluations").glob("*.json"))
+    best = pso.loc[pso.fitness.idxmax()]
+    assert f"best alpha = {best.alpha:.2f}, beta = {best.beta:.2f}" in result.finding
+    fresh = pd.read_csv(result.data["fresh"])
+    assert fresh.groupby("point").seed_index.nunique().eq(q["fresh"]).all()
+    assert set(fresh.point) == {
+        "paper (0.5, 0.5)",
+        "paper (0.5, 0.5), v_max = v0",
+        "best of pso",
+        "best of random",
+        "best of pso, v_max = v0",
+    }
+    capped = fresh[fresh.point.str.contains("v_max = v0")]
+    assert (capped.v_max_m_s == 2.0).all() and (fresh.fitness < 600).all()
+    assert "best of pso minus paper (0.5, 0.5)" in result.finding
+    files = sorted((tmp_path / "sweeps").rglob("*.json"))
     stamps = [p.stat().st_mtime_ns for p in files]
     again = REGISTRY["weights"].run(tmp_path, quick=True, workers=WORKERS)  # resumes: nothing new
     assert [p.stat().st_mtime_ns for p in files] == stamps
     pd.testing.assert_frame_equal(pd.read_csv(again.data["evaluations"]), table)
+    assert again.finding == result.finding
+
+
+def test_the_committed_results_page_rebuilds_from_its_csv_tables_byte_for_byte():
+    """`skyflock experiment report docs/results` states the findings from the committed CSV
+    tables alone (no simulation) and gives the committed docs/results.md byte for byte: the
+    page cannot say what its data do not."""
+    from pathlib import Path
+
+    from skyflock.experiments.report import ordered, page
+
+    root = Path(__file__).resolve().parents[1]
+    results = [REGISTRY[name].report(root / "docs" / "results", False) for name in ordered()]
+    committed = (root / "docs" / "results.md").read_text()
+    assert page(results, root / "docs" / "results.md", quick=False) == committed
+
+
+def test_experiment_report_cli_rebuilds_a_page_and_names_a_missing_table(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from skyflock.cli import app
+
+    root = Path(__file__).resolve().parents[1] / "docs" / "results"
+    data = tmp_path / "results"
+    shutil.copytree(root, data, ignore=shutil.ignore_patterns("sweeps"))
+    runner = CliRunner()
+    done = runner.invoke(app, ["experiment", "report", str(data)])
+    assert done.exit_code == 0, done.output
+    text = (data / "results.md").read_text()
+    assert text.count("## ") == len(REGISTRY) and "Made by `skyflock experiment run all`" in text
+    (data / "fig2_runs.csv").unlink()
+    failed = runner.invoke(app, ["experiment", "report", str(data)])
+    assert failed.exit_code == 2 and "fig2_runs.csv" in failed.output

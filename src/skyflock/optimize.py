@@ -324,3 +324,43 @@ def resume(directory: str | Path, budget: int | None = None, workers: int | None
     if budget is not None:
         problem = Problem.from_dict(problem.to_dict() | {"budget": budget})
     return optimize(problem, directory, workers, scheduler, progress)
+
+
+def evaluate_points(problem: Problem, points: dict[str, dict[str, float]], seeds: list[int],
+                    directory: str | Path, workers: int | None = None,
+                    scheduler: str | None = None,
+                    keep: tuple[str, ...] = ()) -> list[dict[str, Any]]:  # fmt: skip
+    """Re-evaluate named parameter sets ``points`` (label -> {path: value}) of ``problem`` on
+    the explicit run ``seeds`` (the same for every point: paired comparisons), one record per
+    point and seed in ``directory`` (``<label>-<k>.json``: the fitness and the summary metrics
+    ``keep``), written as each run finishes; recorded runs are not run again. Returns every
+    record (label, seed index, seed, params, fitness, metrics, error)."""
+    import hashlib
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    sweep = Sweep(problem.base, problem.overrides)
+    records, tasks, labels = [], [], {}
+    for label, params in points.items():
+        for k, seed in enumerate(seeds):
+            ident = hashlib.sha1(json.dumps([label, params, seed]).encode()).hexdigest()[:12]
+            path = directory / f"{ident}.json"
+            if path.exists():
+                records.append(json.loads(path.read_text()))
+            else:
+                tasks.append(Task({p: float(v) for p, v in params.items()}, k, seed, ident))
+                labels[ident] = label
+
+    def on_result(task: Task, outcome: dict) -> None:
+        row = outcome.get("row", {})
+        rec = {"label": labels[task.task_id], "seed_index": task.replicate, "seed": task.seed,
+               "params": task.params,
+               "fitness": score(problem.fitness, row) if row else FAILED,
+               "metrics": {k: row.get(k) for k in keep}, "error": outcome.get("error")}  # fmt: skip
+        (directory / f"{task.task_id}.json").write_text(json.dumps(rec))
+        records.append(rec)
+
+    if tasks:
+        with connect(scheduler, workers) as client:
+            execute(sweep, tasks, client, on_result, batch=1)
+    return sorted(records, key=lambda r: (list(points).index(r["label"]), r["seed_index"]))

@@ -7,8 +7,9 @@ Every effect the experiments state carries a 95 % interval computed here:
   groups of seeds: the contrast sum_k w_k mean_k with Welch's standard error
   sqrt(sum_k w_k^2 s_k^2 / n_k) and Welch-Satterthwaite degrees of freedom (Student t);
 - a time that some runs never reach (arrival, censored at the run's duration): the
-  Kaplan-Meier median, and a percentile bootstrap interval over the runs for a difference of
-  such medians. A censored run is never averaged in as its cap.
+  Kaplan-Meier median, and a percentile bootstrap interval over the runs for a contrast of
+  such medians (``censored_contrast``). A censored run is never averaged in as its cap;
+- a difference of two shares: Newcombe's hybrid score interval.
 
 All functions are pure; the bootstrap takes its generator from a fixed seed, so a page built
 twice from the same data reads the same.
@@ -23,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 LEVEL = 0.95
-BOOTSTRAP = 2000  # resamples for a difference of Kaplan-Meier medians
+BOOTSTRAP = 2000  # resamples for a contrast of Kaplan-Meier medians
 BOOTSTRAP_SEED = 20
 
 
@@ -134,25 +135,59 @@ def km_median(times: Sequence[float], arrived: Sequence[bool]) -> float:
     return float(events[below[0]]) if below.size else math.nan
 
 
-def median_difference(a_times, a_arrived, b_times, b_arrived, level: float = LEVEL) -> Estimate:
-    """KM median of b minus KM median of a, with a percentile bootstrap interval over the runs
-    of each group (resamples where a median is not reached are dropped and make the interval
-    NaN if they are more than 2.5 % of them)."""
-    a_t, a_e = np.asarray(a_times, float), np.asarray(a_arrived, bool)
-    b_t, b_e = np.asarray(b_times, float), np.asarray(b_arrived, bool)
-    value = km_median(b_t, b_e) - km_median(a_t, a_e)
-    n = a_t.size + b_t.size
-    if a_t.size < 2 or b_t.size < 2:
+def censored_contrast(groups: Sequence[tuple[Sequence[float], Sequence[bool]]],
+                      weights: Sequence[float], level: float = LEVEL) -> Estimate:  # fmt: skip
+    """sum_k w_k T_k over groups of runs that may not all arrive: ``groups`` are (times,
+    arrived) pairs as for ``kaplan_meier``.
+
+    When every run of every weighted group arrived, T_k is the mean arrival time and the
+    interval Welch's (``contrast``); otherwise T_k is the Kaplan-Meier median and the interval a
+    percentile bootstrap over the runs of each group (NaN when more than 2.5 % of the
+    resamples leave a median beyond the censoring time, or a group has fewer than two runs).
+    """
+    pairs = [(np.asarray(t, float), np.asarray(e, bool)) for t, e in groups]
+    used = [(t, e) for (t, e), w in zip(pairs, weights, strict=True) if w]
+    if all(e.all() for _, e in used):
+        return contrast([t for t, _ in pairs], weights, level)
+    w = [x for x in weights if x]
+    value = float(sum(x * km_median(t, e) for (t, e), x in zip(used, w, strict=True)))
+    n = int(sum(t.size for t, _ in used))
+    if any(t.size < 2 for t, _ in used):
         return Estimate(value, math.nan, math.nan, n, "none")
     gen = np.random.default_rng(BOOTSTRAP_SEED)
-    draws = []
-    for _ in range(BOOTSTRAP):
-        i = gen.integers(0, a_t.size, a_t.size)
-        j = gen.integers(0, b_t.size, b_t.size)
-        draws.append(km_median(b_t[j], b_e[j]) - km_median(a_t[i], a_e[i]))
-    draws = np.array(draws)
+    draws = np.empty(BOOTSTRAP)
+    for b in range(BOOTSTRAP):
+        total = 0.0
+        for (t, e), x in zip(used, w, strict=True):
+            k = gen.integers(0, t.size, t.size)
+            total += x * km_median(t[k], e[k])
+        draws[b] = total
     finite = draws[np.isfinite(draws)]
     if finite.size < (1 - (1 - level) / 2) * BOOTSTRAP:
         return Estimate(value, math.nan, math.nan, n, "bootstrap")
     lo, hi = np.quantile(finite, [(1 - level) / 2, (1 + level) / 2])
     return Estimate(value, float(lo), float(hi), n, "bootstrap")
+
+
+def newcombe(k1: int, n1: int, k2: int, n2: int, level: float = LEVEL) -> Estimate:
+    """k2/n2 - k1/n1 with Newcombe's hybrid score interval (from the two Wilson intervals)."""
+    a, b = wilson(k1, n1, level), wilson(k2, n2, level)
+    if not (n1 and n2):
+        return Estimate(math.nan, math.nan, math.nan, n1 + n2, "newcombe")
+    d = b.value - a.value
+    lo = d - math.sqrt((b.value - b.lo) ** 2 + (a.hi - a.value) ** 2)
+    hi = d + math.sqrt((b.hi - b.value) ** 2 + (a.value - a.lo) ** 2)
+    return Estimate(d, lo, hi, n1 + n2, "newcombe")
+
+
+def verdict(est: Estimate, sign: float = 1.0) -> str:
+    """What an effect says about a claim that it has the sign ``sign``: "reproduced" (the
+    interval excludes 0 on the claimed side), "refuted" (it excludes 0 on the other side),
+    "not shown" (it includes 0), "not testable" (no estimate or no interval)."""
+    if not (math.isfinite(est.value) and math.isfinite(est.lo) and math.isfinite(est.hi)):
+        return "not testable"
+    if (est.lo > 0 and sign > 0) or (est.hi < 0 and sign < 0):
+        return "reproduced"
+    if est.shown:
+        return "refuted"
+    return "not shown"

@@ -319,6 +319,30 @@ def experiment_run(
             typer.echo(f"  {path}")
 
 
+@experiment_app.command("report")
+@_user_errors
+def experiment_report(
+    directory: Annotated[Path, typer.Argument(help="Folder of the experiments' CSV tables.")],
+    quick: Annotated[bool, typer.Option(help="The tables are of the quick sizes.")] = False,
+    page: Annotated[
+        Path | None,
+        typer.Option(
+            help="Page to write (default: docs/results.md for docs/results, else DIR/results.md)."
+        ),
+    ] = None,
+) -> None:
+    """Rebuild the results page from the CSV tables in DIR alone (no simulation)."""
+    from skyflock.experiments.report import report_all
+
+    if not directory.is_dir():
+        raise ConfigError("experiment report", str(directory), "a folder of experiment tables")
+    if page is None:
+        page = directory.parent / "results.md" if directory == Path("docs/results") else (
+            directory / "results.md")  # fmt: skip
+    report_all(directory, quick, page)
+    typer.echo(f"results: {page}")
+
+
 @app.command()
 @_user_errors
 def validate(

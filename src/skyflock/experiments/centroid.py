@@ -20,7 +20,15 @@ import pandas as pd
 from skyflock import rng
 from skyflock.analysis.centroid import geometric_median
 from skyflock.config import load_scenario
-from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import (
+    Result,
+    experiment,
+    figure,
+    read_tables,
+    reporter,
+    save_figure,
+    save_table,
+)
 from skyflock.sim.init import placement
 
 
@@ -71,6 +79,13 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     ax.grid(alpha=0.3, which="both")
     ax.legend()
     save_figure(result, out, fig)
+    return report(out, quick)
+
+
+@reporter("centroid")
+def report(out: Path, quick: bool = False) -> Result:
+    result, tables = read_tables(out, "centroid", ("errors",))
+    table = tables["errors"]
     clean = table[table.outlier_fraction == 0]
     dirty = table[table.outlier_fraction == 0.1]
     c0, m0 = clean.centroid_error_m.iloc[0], clean.median_error_m.iloc[0]

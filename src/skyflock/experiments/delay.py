@@ -40,7 +40,15 @@ from skyflock.analysis.delay import (
 )
 from skyflock.api import simulate
 from skyflock.config import load_scenario
-from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import (
+    Result,
+    experiment,
+    figure,
+    read_tables,
+    reporter,
+    save_figure,
+    save_table,
+)
 from skyflock.metrics.swarmlab import laplacian
 from skyflock.sim.controllers.olfati_saber import link_gains
 from skyflock.sim.init import placement
@@ -130,16 +138,28 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
         ax.legend()
     fig.tight_layout()
     save_figure(result, out, fig)
-    runs = pd.concat([consensus, pair], ignore_index=True)
+    return report(out, quick)
+
+
+@reporter("delay_margin")
+def report(out: Path, quick: bool = False) -> Result:
+    result, tables = read_tables(out, "delay_margin", ("margins", "runs"))
+    margins = tables["margins"].set_index(["model", "placement"])["margin_s"]
+    runs = tables["runs"]
+    consensus = runs[runs.model == "first-order consensus"]
+    pair = runs[runs.model == "agent pair, second order"]
+    k_p, k_v = pair.k_p.iloc[0], pair.k_v.iloc[0]
+    margin = consensus.margin_s.iloc[0]
     verdict = "; ".join(f"{r.model} ({r.placement}) {'converges' if r.converges else 'diverges'}"
                         f" at {r.tau_over_margin:.2f} τ*" for r in runs.itertuples())  # fmt: skip
     result.finding = (
         f"First-order consensus with a whole-state delay: λ_max = "
-        f"{consensus.lambda_max[0]:.1f}, τ* = π/(2 λ_max) = {margin * 1e3:.2f} ms. The "
+        f"{consensus.lambda_max.iloc[0]:.1f}, τ* = π/(2 λ_max) = {margin * 1e3:.2f} ms. The "
         f"Olfati-Saber pair (k_p = {k_p:.2f} s⁻², k_v = {k_v:.3f} s⁻¹) has τ* = "
-        f"{pair_margin_s * 1e3:.1f} ms with skyflock's neighbour-only delay, "
-        f"{whole_state_margin(k_p, k_v, 2.0) * 1e3:.1f} ms with a whole-state delay. "
-        f"Simulated: {verdict}."
+        f"{margins['agent pair, second order', 'neighbour-only'] * 1e3:.1f} ms with skyflock's "
+        f"neighbour-only delay, "
+        f"{margins['agent pair, second order', 'whole-state'] * 1e3:.1f} ms with a whole-state "
+        f"delay. Simulated: {verdict}."
     )
     return result
 

@@ -1,5 +1,6 @@
 """``fig2``: time to reach the target against the time delay (the paper's Fig. 2), for several
-outer-noise levels and swarm sizes; and against the swarm size with SINR links.
+outer-noise levels and swarm sizes; and against the swarm size with SINR links, with and
+without shared radio slots.
 
 Two tracking algorithms fly the same conditions, those of the ``paper`` preset (1 kg
 quadcopters, t_s = 0.2 s, GPS error, 100 m range, the same start and a static target 500 m
@@ -12,30 +13,42 @@ away), collisions counted rather than fatal so that every run keeps its N drones
   gamma-term with c1 = 1, c2 = 0.5 (it cruises at c1 / c2 = 2 m/s = v0), alpha = beta = 0.5.
 
 "Time to reach the target" is the first record at which the flock's centroid (Eq. 6) is within
-R + d = 34 m of the target (``metrics.mission.centroid_arrival``). Every run gets a status
-(``metrics.quality``): only runs that kept a flock (``ok``, ``collisions``) enter the curves and
-the verdicts; collapsed, fragmented or deaf runs are drawn as grey crosses and counted in the
-finding. Swarm sizes keep the initial density of N = 100 (the start square grows as sqrt(N)),
-so a larger swarm has more interferers, not closer ones. The SINR links use log-distance path
-loss and Rayleigh fading under the default medium access (``comms.mac``, TDMA), and, for
-contrast, slotted ALOHA with a transmit probability of 0.1 (one shared slot per refresh).
+R + d = 34 m of the target (``metrics.mission.centroid_arrival``). A run that never gets there
+is censored at its duration: arrival is reported as the share of runs that arrived and the
+Kaplan-Meier median, never as an average with the cap (``analysis.stats``). Every run gets a
+status (``metrics.quality``): only runs that kept a flock (``ok``, ``collisions``) enter the
+curves and the effects; the others are drawn as grey crosses and counted in the finding.
+
+Swarm sizes keep the initial density of N = 100 (the start square grows as sqrt(N)), so a
+larger swarm has more interferers, not closer ones. The SINR links use log-distance path loss
+and Rayleigh fading under TDMA (``comms.mac``) in two settings: 400 slots, a slot per drone up
+to N = 400, so nobody shares a slot and there is no interference (the SINR is the SNR); and 100
+slots, so from N = 200 on 2-4 drones share each slot and interfere, at thresholds 0 and 10 dB.
+
+Each effect is a difference of arrival times between two points of a curve (the first and the
+last point that has at least ``MIN_FLOCK_RUNS`` flock runs: the range shown), with a 95 %
+interval over the seeds; the noise x delay interaction is a difference of differences.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from skyflock.analysis.stats import Estimate, censored_contrast, km_median, verdict
 from skyflock.experiments.framework import (
     Result,
     experiment,
     figure,
+    read_tables,
+    reporter,
     save_figure,
-    save_table,
     sweep_table,
+    write_table,
 )
 from skyflock.metrics.quality import add_status, is_flock, tally
 from skyflock.sweep import Sweep
@@ -47,16 +60,18 @@ TARGET = ("mission.target=[400.0, 300.0]", "mission.radius=30", "mission.slowdow
 OLFATI = ('controller={name = "olfati_saber", gamma = "bounded", c1 = 1.0, c2 = 0.5, '
           "alignment_weight = 0.5, tracking_weight = 0.5, d = 25.0, r = 30.0}")  # fmt: skip
 ALGORITHMS = {"viragh_ctt": (), "olfati_saber": (OLFATI,)}  # name -> overrides of ``paper``
-LABELS = {"viragh_ctt": "viragh_ctt (proposed)", "olfati_saber": "olfati_saber (2nd tracking)"}
 EXTENT = 200.0  # m, the paper preset's start square of 100 drones
-SINR = ("comms.link=sinr", "comms.path_loss=log_distance")
-ALOHA = ("comms.mac=aloha", "comms.tx_probability=0.1", "comms.sinr_threshold='0 dB'")
+SINR = ("comms.link=sinr", "comms.path_loss=log_distance", 'comms.mac="tdma"')
+FREE_SLOTS, SHARED_SLOTS = 400, 100  # TDMA slots: one per drone up to N = 400; shared
+MIN_FLOCK_RUNS = 2  # a point of a curve is shown (enters an effect) with this many flock runs
 FULL = {"delays": (0.0, 0.25, 0.5, 1.0, 1.5, 2.0), "noises": (0.0, 0.5, 1.0),
         "counts": (25, 50, 100, 200, 400), "thresholds": ("0 dB", "10 dB"),
-        "replicates": 3, "duration": 600.0, "sinr_delay": 1.0}  # fmt: skip
-QUICK = {"delays": (0.0, 2.0), "noises": (0.0, 1.0), "counts": (25, 100),
-         "thresholds": ("0 dB", "10 dB"), "replicates": 1, "duration": 500.0,
-         "sinr_delay": 1.0}  # fmt: skip
+        "replicates": {"noise": 5, "size": 3, "sinr": 3, "shared": 3},
+        "duration": 600.0, "sinr_delay": 1.0}  # fmt: skip
+QUICK = {"delays": (0.0, 2.0), "noises": (0.0, 1.0), "counts": (25, 200),
+         "thresholds": ("0 dB", "10 dB"),
+         "replicates": {"noise": 2, "size": 1, "sinr": 1, "shared": 1},
+         "duration": 500.0, "sinr_delay": 1.0}  # fmt: skip
 STYLE = {"viragh_ctt": ("-", "o"), "olfati_saber": ("--", "s")}
 
 
@@ -66,24 +81,25 @@ def sizes(counts) -> tuple[Axis, Axis]:
     return Axis("swarm.count", "list", tuple(counts)), Axis("swarm.extent", "list", extents)
 
 
-def nearest_delay(s: dict) -> float:
-    """The delay of the size sweep closest to the SINR runs' (their disk-link comparison)."""
-    return min(s["delays"], key=lambda d: abs(d - s["sinr_delay"]))
-
-
 def sweeps(name: str, s: dict) -> dict[str, Sweep]:
-    """The four sweeps of one algorithm: delay x noise, delay x size, size x SINR threshold
-    under the default MAC, and size under ALOHA."""
+    """The four sweeps of one algorithm: delay x noise (N = 100), delay x size (noise 1), size
+    under TDMA with a slot per drone (0 dB), size x threshold under TDMA with shared slots."""
     fixed = (*TARGET, *ALGORITHMS[name], f"run.duration={s['duration']}")
     delay = Axis("comms.delay", "grid", s["delays"])
     reps = s["replicates"]
     radio = (*fixed, *SINR, "noise.outer=1.0", f"comms.delay={s['sinr_delay']}")
+    low = min(s["thresholds"], key=lambda t: float(t.split()[0]))
     return {
-        "noise": Sweep("paper", fixed, (delay, Axis("noise.outer", "grid", s["noises"])), reps, 2),
-        "size": Sweep("paper", (*fixed, "noise.outer=1.0"), (delay, *sizes(s["counts"])), reps, 2),
-        "sinr": Sweep("paper", radio, (Axis("comms.sinr_threshold", "grid", s["thresholds"]),
-                                       *sizes(s["counts"])), reps, 2),
-        "aloha": Sweep("paper", (*radio, *ALOHA), sizes(s["counts"]), reps, 2),
+        "noise": Sweep("paper", fixed, (delay, Axis("noise.outer", "grid", s["noises"])),
+                       reps["noise"], 2),
+        "size": Sweep("paper", (*fixed, "noise.outer=1.0"), (delay, *sizes(s["counts"])),
+                      reps["size"], 2),
+        "sinr": Sweep("paper", (*radio, f"comms.slots={FREE_SLOTS}",
+                                f"comms.sinr_threshold='{low}'"), sizes(s["counts"]),
+                      reps["sinr"], 2),
+        "shared": Sweep("paper", (*radio, f"comms.slots={SHARED_SLOTS}"),
+                        (Axis("comms.sinr_threshold", "grid", s["thresholds"]),
+                         *sizes(s["counts"])), reps["shared"], 2),
     }  # fmt: skip
 
 
@@ -95,9 +111,9 @@ KEEP = {"comms.delay": "delay_s", "noise.outer": "outer_noise", "swarm.count": "
 
 
 def collect(out: Path, quick: bool, workers, scheduler) -> pd.DataFrame:
-    """One row per run: algorithm, panel, MAC, delay, noise, N, threshold, arrival time (NaN
-    if never), link success and data age, collision events, clusters, closest approach and
-    the run's status."""
+    """One row per run: algorithm, panel, MAC and slots, delay, noise, N, threshold, duration,
+    arrival time (NaN if never) and whether it arrived, link success and data age, collision
+    events, clusters, closest approach and the run's status."""
     s = QUICK if quick else FULL
     parts = []
     for name in ALGORITHMS:
@@ -105,187 +121,336 @@ def collect(out: Path, quick: bool, workers, scheduler) -> pd.DataFrame:
             rows = sweep_table(out, f"fig2_{name}_{panel}", sweep, quick, workers, scheduler)
             rows = rows.rename(columns=KEEP)
             rows = rows[[c for c in KEEP.values() if c in rows]]
-            mac = "aloha" if panel == "aloha" else "tdma" if panel == "sinr" else "disk"
-            parts.append(rows.assign(algorithm=name, panel=panel, mac=mac))
+            radio = panel in ("sinr", "shared")
+            slots = FREE_SLOTS if panel == "sinr" else SHARED_SLOTS if radio else np.nan
+            parts.append(rows.assign(algorithm=name, panel=panel,
+                                     mac="tdma" if radio else "disk", slots=slots))  # fmt: skip
     data = pd.concat(parts, ignore_index=True)
+    low = min(s["thresholds"], key=lambda t: float(t.split()[0]))
+    data.loc[data.panel == "sinr", "sinr_threshold"] = low
     defaults = {"delay_s": s["sinr_delay"], "outer_noise": 1.0, "N": 100}
     data = data.fillna({k: v for k, v in defaults.items() if k in data})
-    data.loc[data.panel == "aloha", "sinr_threshold"] = "0 dB"
     data["sinr_threshold"] = data["sinr_threshold"].fillna("disk")
-    return add_status(data, data["N"].astype(int))
+    data["duration_s"] = s["duration"]
+    data["arrived"] = data.arrival_s.notna()
+    columns = ["algorithm", "panel", "mac", "slots", "delay_s", "outer_noise", "N",
+               "sinr_threshold", "replicate", "duration_s", "arrival_s", "arrived",
+               "link_success", "link_age_s", "collision_events", "n_clusters",
+               "min_distance_m"]  # fmt: skip
+    return add_status(data[columns], data["N"].astype(int))
 
 
-def _curve(ax, part: pd.DataFrame, x: str, duration: float, label: str, style, color) -> None:
-    """Mean arrival time over the flock runs against ``x`` (runs that never arrive count as
-    the run's duration, marked with a cross); runs without a flock as grey crosses."""
+def condition(row) -> str:
+    """The radio condition of a SINR run, as a label."""
+    shared = "shared slots" if row.slots == SHARED_SLOTS else "a slot per drone"
+    return f"TDMA, {int(row.slots)} slots ({shared}), θ = {row.sinr_threshold}"
+
+
+# ---------------------------------------------------------------- arrival statistics
+
+
+def arrival(part: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(times, arrived) of the runs of ``part``: a run that never arrived is censored at its
+    duration."""
+    return (part.arrival_s.fillna(part.duration_s).to_numpy(float),
+            part.arrived.to_numpy(bool))  # fmt: skip
+
+
+def point(part: pd.DataFrame) -> dict:
+    """One point of a curve: flock runs, how many arrived, and the Kaplan-Meier median
+    arrival (NaN if more than half never arrived)."""
     flock = part[is_flock(part.status)]
-    times = flock.assign(arrival_s=flock.arrival_s.fillna(duration))
-    mean = times.groupby(x)["arrival_s"].mean()
-    ax.plot(mean.index, mean.values, linestyle=style[0], marker=style[1], color=color,
-            label=label)  # fmt: skip
-    missed = flock[flock.arrival_s.isna()][x].unique()
-    ax.plot(missed, np.full(len(missed), duration), "x", color=color, markersize=10, mew=2)
+    times, arrived = arrival(flock)
+    return {"flock": len(flock), "arrived": int(arrived.sum()), "runs": len(part),
+            "median_s": km_median(times, arrived) if len(flock) else math.nan}  # fmt: skip
+
+
+def curve(part: pd.DataFrame, x: str) -> pd.DataFrame:
+    """``point`` for every value of ``x`` (sorted)."""
+    rows = [{x: value, **point(group)} for value, group in part.groupby(x)]
+    return pd.DataFrame(rows).set_index(x) if rows else pd.DataFrame()
+
+
+def shown(part: pd.DataFrame, x: str) -> list:
+    """The values of ``x`` from the first on, up to the last before the first value without
+    ``MIN_FLOCK_RUNS`` flock runs: the range a curve shows and its effects are computed over."""
+    values = []
+    for value, group in part.groupby(x):
+        if is_flock(group.status).sum() < MIN_FLOCK_RUNS:
+            break
+        values.append(value)
+    return values
+
+
+def effect(cells: list[pd.DataFrame], weights: list[float]) -> Estimate:
+    """The contrast sum w_k T_k of the arrival times of the flock runs of ``cells``."""
+    return censored_contrast([arrival(c[is_flock(c.status)]) for c in cells], weights)
+
+
+def rise(part: pd.DataFrame, x: str) -> tuple[Estimate, tuple, list[str]]:
+    """The change of the arrival time from the first to the last shown value of ``x``, that
+    range, and the steps between shown neighbours whose interval lies below 0 (falls)."""
+    values = shown(part, x)
+    if len(values) < 2:
+        return Estimate(math.nan, math.nan, math.nan, 0, "none"), tuple(values), []
+    at = {v: part[part[x] == v] for v in values}
+    falls = []
+    for a, b in itertools.pairwise(values):
+        step = effect([at[a], at[b]], [-1.0, 1.0])
+        if step.hi < 0:
+            falls.append(f"{a:g} to {b:g} ({step.text()} s)")
+    return effect([at[values[0]], at[values[-1]]], [-1.0, 1.0]), (values[0], values[-1]), falls
+
+
+# ---------------------------------------------------------------- figure
+
+
+def _draw(ax, part: pd.DataFrame, x: str, duration: float, label: str, style, color) -> None:
+    """Kaplan-Meier median arrival of the flock runs against ``x``; a point where more than
+    half never arrived as an open marker at the duration; runs without a flock as grey
+    crosses (at their arrival time, or at the duration)."""
+    c = curve(part, x)
+    if len(c):
+        c = c[c.flock > 0]
+        ax.plot(c.index, c.median_s, linestyle=style[0], marker=style[1], color=color,
+                label=label)  # fmt: skip
+        over = c[c.median_s.isna()]
+        ax.plot(over.index, np.full(len(over), duration), style[1], color=color, mfc="none",
+                ms=9, linestyle="none")  # fmt: skip
     broken = part[~is_flock(part.status)]
     ax.plot(broken[x], broken.arrival_s.fillna(duration), "X", color="0.55", markersize=7,
             linestyle="none")  # fmt: skip
 
 
+def _legend(ax, data: pd.DataFrame) -> None:
+    """Only the entries that are drawn, below the axes (never over the data)."""
+    from matplotlib.lines import Line2D
+
+    handles, labels = ax.get_legend_handles_labels()
+    if (~is_flock(data.status)).any():
+        handles.append(Line2D([], [], color="0.55", marker="X", linestyle="none"))
+        labels.append("run without a flock (not in the curves)")
+    lines = [ln for ln in ax.lines if ln.get_mfc() == "none" and len(ln.get_xdata())]
+    if lines:
+        handles.append(Line2D([], [], color="k", marker="o", mfc="none", linestyle="none"))
+        labels.append("more than half never arrived (median beyond the run)")
+    ax.legend(handles, labels, fontsize=6.5, ncol=2, loc="upper center",
+              bbox_to_anchor=(0.5, -0.16), frameon=False)  # fmt: skip
+
+
 @styled
-def plot(data: pd.DataFrame, duration: float):
-    fig, axes = figure(12.0, 9.0, 2, 2)
-    colors = {v: f"C{k}" for k, v in enumerate(sorted(set(data.outer_noise) | set(data.N)))}
+def plot(data: pd.DataFrame):
+    duration = float(data.duration_s.iloc[0])
+    fig, axes = figure(13.0, 12.5, 2, 2)
+    values = sorted(set(data.outer_noise) | set(data.N))
+    colors = {v: f"C{k}" for k, v in enumerate(values)}
     panels = [("noise", "outer_noise", "σ_out = {:g} m²/s³"), ("size", "N", "N = {:g}")]
     for ax, (panel, key, fmt) in zip(axes[0], panels, strict=True):
-        for (name, value), part in data[data.panel == panel].groupby(["algorithm", key]):
-            _curve(ax, part, "delay_s", duration, f"{name}, {fmt.format(value)}",
-                   STYLE[name], colors[value])  # fmt: skip
+        part = data[data.panel == panel]
+        for (name, value), group in part.groupby(["algorithm", key]):
+            _draw(ax, group, "delay_s", duration, f"{name}, {fmt.format(value)}", STYLE[name],
+                  colors[value])  # fmt: skip
         ax.set_xlabel("time delay t_del (s)")
         ax.set_title("N = 100" if panel == "noise" else "σ_out = 1 m²/s³, constant density")
-    radio = data[data.panel.isin(["sinr", "aloha"])]
-    kinds = sorted(radio.groupby(["mac", "sinr_threshold"]).groups)
-    for (name, mac, thr), part in radio.groupby(["algorithm", "mac", "sinr_threshold"]):
-        color = f"C{kinds.index((mac, thr)) + 6}"
-        label = f"{name}, {mac.upper()}, θ = {thr}"
-        _curve(axes[1][0], part, "N", duration, label, STYLE[name], color)
+        _legend(ax, part)
+    radio = data[data.panel.isin(["sinr", "shared"])]
+    radio = radio.assign(condition=[condition(r) for r in radio.itertuples()])
+    kinds = sorted(radio.condition.unique())
+    for (name, kind), part in radio.groupby(["algorithm", "condition"]):
+        color = f"C{kinds.index(kind) + 6}"
+        _draw(axes[1][0], part, "N", duration, f"{name}, {kind}", STYLE[name], color)
         share = part.groupby("N")["link_success"].mean()
         line, marker = STYLE[name]
         axes[1][1].semilogy(share.index, share.values, linestyle=line, marker=marker,
-                            color=color, label=label)  # fmt: skip
-    delay = radio.delay_s.iloc[0]
-    sizes_panel = data[data.panel == "size"]
-    near = min(sizes_panel.delay_s.unique(), key=lambda d: abs(d - delay))
-    for name, part in sizes_panel[sizes_panel.delay_s == near].groupby("algorithm"):
-        _curve(axes[1][0], part, "N", duration, f"{name}, disk links (t_del = {near:g} s)",
-               STYLE[name], "k")  # fmt: skip
+                            color=color, label=f"{name}, {kind}")  # fmt: skip
+    delay = float(radio.delay_s.iloc[0]) if len(radio) else 1.0
+    sized = data[data.panel == "size"]
+    near = min(sized.delay_s.unique(), key=lambda d: abs(d - delay))
+    disk = sized[sized.delay_s == near]
+    for name, part in disk.groupby("algorithm"):
+        _draw(axes[1][0], part, "N", duration, f"{name}, disk links (t_del = {near:g} s)",
+              STYLE[name], "k")  # fmt: skip
     axes[1][0].set_title(f"SINR links, t_del = {delay:g} s, σ_out = 1 m²/s³")
+    _legend(axes[1][0], pd.concat([radio, disk]))
     axes[1][1].set_title("SINR links: share of in-range links that deliver")
     axes[1][1].set_ylabel("link success (in range)")
+    axes[1][1].legend(fontsize=6.5, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+                      frameon=False)  # fmt: skip
     for ax in axes[1]:
         ax.set_xlabel("swarm size N")
         ax.set_xscale("log")
-        ax.set_xticks(sorted(radio.N.unique()), [f"{n:g}" for n in sorted(radio.N.unique())])
+        ticks = sorted(data.N.unique())
+        ax.set_xticks(ticks, [f"{n:g}" for n in ticks])
         ax.minorticks_off()
     for ax in (*axes[0], axes[1][0]):
-        ax.set_ylabel("time to reach the target (s)")
-        ax.plot([], [], "X", color="0.55", label="run without a flock (not in the means)")
+        ax.set_ylabel("time to reach the target, KM median (s)")
+        ax.axhline(duration, color="0.8", lw=1, zorder=0)
     for ax in axes.flat:
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7, ncol=2)
     fig.suptitle(f"Time to reach a target 500 m away (viragh_ctt proposed, olfati_saber 2nd "
-                 f"tracking; v0 = 2 m/s, 1 kg); × = not reached in {duration:g} s")  # fmt: skip
+                 f"tracking; v0 = 2 m/s, 1 kg); runs last {duration:g} s (grey line)")  # fmt: skip
     fig.tight_layout()
     return fig
 
 
-def _means(data: pd.DataFrame, panel: str, x: str, duration: float,
-           **where) -> dict[str, pd.Series]:  # fmt: skip
-    """Per algorithm: mean arrival time (s; never arrived counts as ``duration``) over the
-    flock runs against x; x values without a flock run are missing from the series."""
-    part = data[(data.panel == panel) & is_flock(data.status)]
-    for key, value in where.items():
+@experiment("fig2", "Time to reach the target against delay, noise and swarm size (Fig. 2)")
+def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
+    path = write_table(out, "fig2", "runs", collect(out, quick, workers, scheduler))
+    save_figure(Result("fig2"), out, plot(pd.read_csv(path)))
+    return report(out, quick)
+
+
+# ---------------------------------------------------------------- finding
+
+
+def _where(part: pd.DataFrame, **values) -> pd.DataFrame:
+    for key, value in values.items():
         part = part[part[key] == value]
-    part = part.assign(arrival_s=part.arrival_s.fillna(duration))
-    return {name: rows.groupby(x)["arrival_s"].mean() for name, rows in part.groupby("algorithm")}
+    return part
 
 
-def _verdict(curves: dict[str, pd.Series], full: tuple, claim: str, holds) -> str:
-    """'claim: reproduced for A; not for B; not judged for C (no flock at x = ...)'."""
-    parts = []
-    for name in ALGORITHMS:
-        c = curves.get(name, pd.Series(dtype=float))
-        lost = [x for x in full if x not in c.index]
-        if lost:
-            parts.append(f"not judged for {name} (no flock at {', '.join(f'{x:g}' for x in lost)})")
+def _claim(text: str, est: Estimate, sign: float | None = 1.0) -> str:
+    """'text +113 (95 % CI +90 to +136) s: reproduced' against a claimed sign, or with
+    ``sign`` None a plain reading (slower / faster / no difference shown)."""
+    if sign is None:
+        plain = {"reproduced": "slower", "refuted": "faster", "not shown": "no difference shown"}
+        word = plain.get(verdict(est, 1.0), verdict(est, 1.0))
+    else:
+        word = verdict(est, sign)
+    return f"{text} {est.text()} s: {word}"
+
+
+def _delay_claims(data: pd.DataFrame, name: str) -> list[str]:
+    """Delay (no noise), noise at the two ends of the delay range, their interaction."""
+    part = _where(data, panel="noise", algorithm=name)
+    quiet = part[part.outer_noise == part.outer_noise.min()]
+    est, span, falls = rise(quiet, "delay_s")
+    if len(span) < 2:
+        return [f"delay: not testable (flock runs at {len(span)} delays without noise)"]
+    claims = [
+        _claim(f"delay (no outer noise) from {span[0]:g} to {span[1]:g} s:", est)
+        + (f", though it falls from {'; '.join(falls)}" if falls else "")
+    ]
+    loud = part[part.outer_noise == part.outer_noise.max()]
+    both = [d for d in shown(quiet, "delay_s") if d in shown(loud, "delay_s")]
+    s0, s1 = part.outer_noise.min(), part.outer_noise.max()
+    if len(both) < 2:
+        claims.append(f"noise x delay: not testable (both noise levels keep a flock at "
+                      f"{len(both)} delays)")  # fmt: skip
+        return claims
+    d0, d1 = both[0], both[-1]
+    cell = {(d, s): _where(part, delay_s=d, outer_noise=s) for d in (d0, d1) for s in (s0, s1)}
+    for d in (d0, d1):
+        claims.append(_claim(f"noise σ_out {s0:g} → {s1:g} m²/s³ at t_del = {d:g} s:",
+                             effect([cell[d, s0], cell[d, s1]], [-1.0, 1.0])))  # fmt: skip
+    inter = effect([cell[d0, s0], cell[d0, s1], cell[d1, s0], cell[d1, s1]], [1, -1, -1, 1])
+    claims.append(_claim(f"noise x delay interaction (the noise effect at {d1:g} s minus at "
+                         f"{d0:g} s; the paper: noise increases the delay's effect, > 0):",
+                         inter))  # fmt: skip
+    return claims
+
+
+def _size_claims(data: pd.DataFrame, name: str) -> list[str]:
+    """N with disk links at the smallest and largest delay where both ends keep a flock, and
+    the N x delay interaction."""
+    part = _where(data, panel="size", algorithm=name)
+    claims = []
+    delays = sorted(part.delay_s.unique())
+    spans = {d: rise(part[part.delay_s == d], "N") for d in delays}
+    good = [d for d in delays if len(spans[d][1]) == 2]
+    if not good:
+        return ["N (disk links): not testable (no delay keeps a flock at two sizes)"]
+    for d in (good[0], good[-1]) if len(good) > 1 else (good[0],):
+        est, span, _ = spans[d]
+        claims.append(_claim(f"N = {span[0]:g} → {span[1]:g} with disk links at t_del = "
+                             f"{d:g} s:", est))  # fmt: skip
+    if len(good) > 1:
+        d0, d1 = good[0], good[-1]
+        n0 = max(spans[d0][1][0], spans[d1][1][0])
+        n1 = min(spans[d0][1][1], spans[d1][1][1])
+        if n1 > n0:
+            cells = [_where(part, delay_s=d, N=n) for d in (d0, d1) for n in (n0, n1)]
+            inter = effect(cells, [1, -1, -1, 1])
+            claims.append(_claim(f"N x delay interaction (the N = {n0:g} → {n1:g} effect at "
+                                 f"{d1:g} s minus at {d0:g} s; the paper: larger with delay):",
+                                 inter))  # fmt: skip
+    return claims
+
+
+def _radio_claims(data: pd.DataFrame, name: str) -> list[str]:
+    """N under each radio condition, the interference (shared against own slots) and the
+    threshold at the largest size both shown, with the link success of each condition."""
+    radio = _where(data[data.panel.isin(["sinr", "shared"])], algorithm=name)
+    radio = radio.assign(condition=[condition(r) for r in radio.itertuples()])
+    claims = []
+    for kind, part in radio.groupby("condition", sort=False):
+        est, span, _ = rise(part, "N")
+        links = (f"links delivered {100 * part.link_success.min():.1f}-"
+                 f"{100 * part.link_success.max():.1f} %")  # fmt: skip
+        if len(span) < 2:
+            claims.append(f"N under {kind} ({links}): not testable")
         else:
-            parts.append(f"{'reproduced' if holds(c) else 'not reproduced'} for {name}")
-    return f"{claim}: " + "; ".join(parts)
-
-
-def _change(curves: dict[str, pd.Series]) -> str:
-    return ", ".join(f"{k} {c.iloc[-1] - c.iloc[0]:+.0f} s" for k, c in sorted(curves.items())
-                     if len(c) > 1) or "no flock runs to compare"  # fmt: skip
+            claims.append(_claim(f"N = {span[0]:g} → {span[1]:g} under {kind} ({links}):", est))
+    free = radio[radio.slots == FREE_SLOTS]
+    shared = radio[radio.slots == SHARED_SLOTS]
+    if len(free) and len(shared):
+        low = free.sinr_threshold.iloc[0]
+        own = shown(free, "N")
+        same = [n for n in shown(shared[shared.sinr_threshold == low], "N") if n in own]
+        if same:
+            n = same[-1]
+            est = effect([_where(free, N=n), _where(shared, N=n, sinr_threshold=low)], [-1, 1])
+            claims.append(_claim(f"interference at N = {n:g}, θ = {low} (shared slots minus a "
+                                 "slot per drone):", est, None))  # fmt: skip
+        thresholds = sorted(shared.sinr_threshold.unique(), key=lambda t: float(t.split()[0]))
+        if len(thresholds) > 1:
+            t0, t1 = thresholds[0], thresholds[-1]
+            both = [n for n in shown(shared[shared.sinr_threshold == t0], "N")
+                    if n in shown(shared[shared.sinr_threshold == t1], "N")]  # fmt: skip
+            if both:
+                n = both[-1]
+                est = effect([_where(shared, N=n, sinr_threshold=t0),
+                              _where(shared, N=n, sinr_threshold=t1)], [-1, 1])  # fmt: skip
+                claims.append(_claim(f"threshold {t0} → {t1} with shared slots at N = {n:g}:",
+                                     est, None))  # fmt: skip
+    return claims
 
 
 def _status_text(data: pd.DataFrame) -> str:
     texts = []
     for name, part in data.groupby("algorithm"):
-        bad = part[~is_flock(part.status)]
-        where = ""
-        if len(bad):
-            delays = sorted(bad[bad.panel.isin(["noise", "size"])].delay_s.unique())
-            radio = bad[bad.panel.isin(["sinr", "aloha"])]
-            where = f" (delays {', '.join(f'{d:g}' for d in delays)} s" if delays else " ("
-            where += f"{'; ' if delays else ''}{len(radio)} SINR runs" if len(radio) else ""
-            where += ")"
-        events = part[is_flock(part.status)].collision_events
-        texts.append(f"{name}: {tally(part.status)}{where}; the flock runs had "
-                     f"{int(events.min()) if len(events) else 0}-"
-                     f"{int(events.max()) if len(events) else 0} collision events")  # fmt: skip
+        panels = "; ".join(f"{panel}: {tally(rows.status)}"
+                           for panel, rows in part.groupby("panel", sort=False))  # fmt: skip
+        flock = part[is_flock(part.status)]
+        events = flock.collision_events
+        texts.append(f"{name} ({panels}; the flock runs had {int(events.min())}-"
+                     f"{int(events.max())} collision events, {flock.n_clusters.max():.2f} "
+                     f"clusters at most, and {int((~flock.arrived).sum())} of them never "
+                     f"arrived)" if len(flock) else f"{name} ({panels}; no flock run)")  # fmt: skip
     return "; ".join(texts)
 
 
-def _links_text(data: pd.DataFrame) -> str:
-    radio = data[data.panel.isin(["sinr", "aloha"])]
-    texts = []
-    for (mac, name), part in radio.groupby(["mac", "algorithm"]):
-        age = part.link_age_s if "link_age_s" in part else pd.Series(dtype=float)
-        age_text = f", data {age.mean():.2f} s old on average" if age.notna().any() else ""
-        texts.append(f"{mac.upper()} {name}: {100 * part.link_success.min():.1f}-"
-                     f"{100 * part.link_success.max():.1f} % of in-range links delivered"
-                     f"{age_text} ({tally(part.status)})")  # fmt: skip
-    return "; ".join(texts)
-
-
-def finding(data: pd.DataFrame, s: dict) -> str:
-    dur, d0, d1 = s["duration"], s["delays"][0], s["delays"][-1]
-    slack = 2.0  # s: the record interval, the resolution of the arrival time
-    delay = _means(data, "noise", "delay_s", dur, outer_noise=0.0)
-    noisy = {d: _means(data, "noise", "outer_noise", dur, delay_s=d) for d in (d0, d1)}
-    low = min(s["thresholds"], key=lambda t: float(t.split()[0]))
-    sinr = _means(data, "sinr", "N", dur, sinr_threshold=low)
-    near = nearest_delay(s)
-    disk = _means(data, "size", "N", dur, delay_s=near)
-
-    def rises(c: pd.Series) -> bool:
-        return bool(c.iloc[-1] > c.iloc[0] + slack)
-
-    def steady(c: pd.Series) -> bool:
-        return rises(c) and bool((c.diff().dropna() >= -slack).all())
-
-    claims = [
-        _verdict(delay, s["delays"], "the time rises steadily with the delay", steady),
-        _verdict(noisy[d1], s["noises"], "noise adds to it under delay", rises),
-        _verdict(sinr, s["counts"], f"the time rises steadily with N at θ = {low}", steady),
-    ]
-    noise_change = {d: _change(c) for d, c in noisy.items()}
-
-    def rise(c: pd.Series) -> float:
-        return float(c.iloc[-1] - c.iloc[0]) if len(c) > 1 else float("nan")
-
-    same = [k for k in sorted(sinr) if k in disk and rise(disk[k]) >= 0.5 * rise(sinr[k])]
-    interference = (f" (for {' and '.join(same)} at least half of that rise is there without "
-                    "interference, so N slows the flock mostly through its size)"
-                    if same else "")  # fmt: skip
-    return (
-        f"Runs by status: {_status_text(data)}. Only flock runs are counted below. From "
-        f"t_del = {d0:g} to {d1:g} s (no outer noise) the arrival time changes by "
-        f"{_change(delay)}; raising σ_out from {s['noises'][0]:g} to {s['noises'][-1]:g} "
-        f"changes it by {noise_change[d0]} at t_del = {d0:g} s and by {noise_change[d1]} at "
-        f"{d1:g} s. With SINR links (t_del = {s['sinr_delay']:g} s): {_links_text(data)}; "
-        f"under TDMA at θ = {low}, N = {s['counts'][0]} to {s['counts'][-1]} changes the "
-        f"arrival time by {_change(sinr)}, with disk links (t_del = {near:g} s) by "
-        f"{_change(disk)}{interference}. "
-        f"{int(data[is_flock(data.status)].arrival_s.isna().sum())} flock runs never reached "
-        "the target. Against the paper's claims: " + "; ".join(claims) + "."
+def finding(data: pd.DataFrame) -> str:
+    duration = float(data.duration_s.iloc[0])
+    reps = data.groupby("panel", sort=False).replicate.max() + 1
+    seeds = ", ".join(f"{panel} {int(n)}" for panel, n in reps.items())
+    text = (
+        f"Seeds per point: {seeds}. Runs by status: {_status_text(data)}. Only flock runs "
+        f"enter the effects; arrival is censored at {duration:g} s (Kaplan-Meier median where "
+        "a run never arrived, the mean otherwise), and each effect (change of the arrival "
+        "time, s) is stated over the range of the curve that has at least "
+        f"{MIN_FLOCK_RUNS} flock runs per point, with its 95 % interval over the seeds; "
+        "reproduced / refuted means the interval lies on the paper's / the other side of 0, "
+        "not shown that it includes 0."
     )
+    for name in ALGORITHMS:
+        claims = _delay_claims(data, name) + _size_claims(data, name) + _radio_claims(data, name)
+        text += f" {name}: " + "; ".join(claims) + "."
+    return text
 
 
-@experiment("fig2", "Time to reach the target against delay, noise and swarm size (Fig. 2)")
-def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
-    s = QUICK if quick else FULL
-    result = Result("fig2")
-    data = collect(out, quick, workers, scheduler)
-    save_table(result, out, "runs", data)
-    save_figure(result, out, plot(data, s["duration"]))
-    result.finding = finding(data, s)
+@reporter("fig2")
+def report(out: Path, quick: bool = False) -> Result:
+    result, tables = read_tables(out, "fig2", ("runs",))
+    result.finding = finding(tables["runs"])
     return result

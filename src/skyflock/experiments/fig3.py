@@ -1,13 +1,37 @@
-"""The paper's Fig. 3: active drones against time.
+"""The paper's Fig. 3: drones in flocking flight against time, for d in {2, 4, 6} m and several
+c_r, with battery drain and crash mode on, under both readings of d the paper's text allows.
 
-``fig3`` runs the ``paper`` preset (``viragh_ctt``, the proposed collective target tracking) for
-d in {2, 4, 6} m (the transition width of the tracking term's cut-off) and several target
-sizes c_r, with battery drain and crash mode on, as a sweep, in two flights: to a static
-target 500 m away (the preset's is 1.8 km, 900 s at v0 = 2 m/s, beyond the battery's
-endurance of about 720 s; d only acts near the target, so the flock has to get there; the
-radii c_r = 50, 200, 400 m stay below 500 m so that the flock starts outside the target
-area), and after a target that "randomly changes direction" (the paper's words for its
-battery runs: a random-waypoint target starting at the flock, 0.5-2 m/s, in a 3 km square).
+The paper uses d twice: Table 1 calls it the "characteristic size of the transition area" (the
+width of the Eq. 8 cut-off), while Sec. 4 says "the distance between drones is d meters" and the
+notation "R_ij and d are sensing range and desired distance". Fig. 3's text reads c_r as a
+communication range ("with small c_r values, each UAV-node updates information from
+neighboring UAVs independently"). ``fig3`` flies ``viragh_ctt`` (the ``paper`` preset, outer
+noise N(0, 1)) under each reading (column ``reading``):
+
+- ``transition width``: d is ``mission.slowdown`` (the ramp of the tracking term from 0 at the
+  target radius R to full speed at R + d) and c_r the target radius ``mission.radius`` in
+  {50, 200, 400} m (below the 500 m to the target, so the flock starts outside it); the preset's
+  collision distance of 3 m;
+- ``spacing``: d is the flock's preferred inter-drone distance, the equilibrium distance of the
+  proposed scheme (its repulsion range ``controller.r0_rep``), and the drones start on a grid of
+  spacing d; c_r is the communication range ``comms.range`` in {20, 50, 100} m; the collision
+  distance is 1 m (a 1 kg quadcopter spans about 0.5 m; the preset's 3 m would put the d = 2 m
+  grid in collision at t = 0).
+
+Each in two flights: to a static target 500 m away, and after a target that "randomly changes
+direction" (the paper's words for its battery runs: a random-waypoint target starting at the
+flock, 0.5-2 m/s, in a 3 km square). Runs last 800 s, past the battery's endurance (about
+710 s).
+
+"Drones in flocking flight" at a record is the size of the largest cluster of airborne drones
+(clusters: connected components within the communication range, ``metrics.graph``); it is
+read over the flight, before the first battery landing, not after. The claim ("the number of
+drones in flocking flight drastically decreases as d decreases") is judged per reading and
+flight on the drones in flocking flight at the last record before the first landing: the
+difference d = 2 m minus d = 6 m over the runs (all c_r pooled), with its 95 % interval.
+Declared before the runs: reproduced if the interval lies below 0; refuted if it lies above 0
+or within +-EQUIVALENCE drones (no decrease); not shown otherwise; not testable if a reading
+has no flight to measure.
 """
 
 from __future__ import annotations
@@ -17,15 +41,19 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from skyflock.analysis.stats import Estimate, difference, mean_interval
 from skyflock.experiments.framework import (
     Result,
     experiment,
     figure,
+    read_tables,
+    reporter,
     save_figure,
-    save_table,
     sweep_dir,
     sweep_table,
+    write_table,
 )
+from skyflock.metrics.graph import graph_metrics
 from skyflock.record import load_trajectory
 from skyflock.sweep import Sweep
 from skyflock.sweep.spec import Axis
@@ -38,103 +66,198 @@ MODES = {  # Fig. 3's flights: to a static target, and "randomly changed the dir
                           "mission.region_high=[1500.0, 1500.0]", "mission.speed_min=0.5",
                           "mission.speed_max=2.0"),
 }  # fmt: skip
+D_VALUES = (2.0, 4.0, 6.0)  # m
+READINGS = {  # reading -> (c_r values, config path of c_r, collision distance in m)
+    "transition width": ((50.0, 200.0, 400.0), "mission.radius", 3.0),
+    "spacing": ((20.0, 50.0, 100.0), "comms.range", 1.0),
+}
+EQUIVALENCE = 5.0  # drones: a difference whose interval lies within +-this is "no decrease"
+FULL = {"d": D_VALUES, "c_r": {k: v[0] for k, v in READINGS.items()}, "replicates": 4,
+        "duration": 800.0, "battery": ()}  # fmt: skip
+QUICK = {"d": (2.0, 6.0), "c_r": {"transition width": (50.0,), "spacing": (20.0,)},
+         "replicates": 2, "duration": 300.0,
+         "battery": ("vehicle.battery_energy=25000", "vehicle.battery_reserve=0")}  # fmt: skip
 D_STYLES = {2.0: "-", 4.0: "--", 6.0: ":"}
 
 
+def d_axes(reading: str, d_values) -> tuple[Axis, ...]:
+    """The axes that set d under a reading (zipped list axes for the spacing reading: the
+    grid's side 10 d holds the 100 drones at spacing d)."""
+    if reading == "transition width":
+        return (Axis("mission.slowdown", "grid", tuple(d_values)),)
+    return (Axis("controller.r0_rep", "list", tuple(d_values)),
+            Axis("swarm.min_separation", "list", tuple(d_values)),
+            Axis("swarm.extent", "list", tuple(10.0 * d for d in d_values)))  # fmt: skip
+
+
+def sweep(reading: str, mode: str, s: dict) -> Sweep:
+    _, path, collision = READINGS[reading]
+    fixed = (*MODES[mode], *s["battery"], f"run.duration={s['duration']}",
+             f"vehicle.collision_distance={collision}")  # fmt: skip
+    if reading == "spacing":
+        fixed = (*fixed, 'swarm.placement="grid"')
+    axes = (*d_axes(reading, s["d"]), Axis(path, "grid", tuple(s["c_r"][reading])))
+    seed = 3 + list(MODES).index(mode) + 10 * list(READINGS).index(reading)
+    return Sweep("paper", fixed, axes, s["replicates"], seed, trajectories=True)
+
+
+def d_column(reading: str) -> str:
+    return "mission.slowdown" if reading == "transition width" else "controller.r0_rep"
+
+
+def flight(traj) -> pd.DataFrame:
+    """Per record: airborne drones and drones in flocking flight (the largest cluster of
+    airborne drones within the communication range)."""
+    graph = graph_metrics(traj)
+    active = traj.active.values.sum(axis=1)
+    flocking = np.where(active > 0, graph.largest_cluster.values, 0)
+    return pd.DataFrame({"time_s": traj.time.values, "active": active, "flocking": flocking})
+
+
+def run_row(curve: pd.DataFrame, row) -> dict:
+    """The per-run columns: crashes and landings, the flight window (before the first battery
+    landing) and the drones in flocking flight at its end and on average over it."""
+    first = row.first_landing_s if np.isfinite(row.first_landing_s) else np.inf
+    window = curve[curve.time_s < first]
+    return {"crashed": row.crashed, "landed": row.landed, "first_landing_s": row.first_landing_s,
+            "last_landing_s": row.last_landing_s, "collision_events": row.collision_events_total,
+            "flight_end_s": float(window.time_s.iloc[-1]) if len(window) else np.nan,
+            "active_flight_end": int(window.active.iloc[-1]) if len(window) else 0,
+            "flocking_flight_end": int(window.flocking.iloc[-1]) if len(window) else 0,
+            "flocking_flight_mean": float(window.flocking.mean()) if len(window) else np.nan,
+            "min_distance_m": row.min_distance_run}  # fmt: skip
+
+
+@experiment("fig3", "Drones in flocking flight against time for d in {2, 4, 6} m and several c_r "
+                    "under both readings of d (Fig. 3)")  # fmt: skip
+def fig3(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
+    s = QUICK if quick else FULL
+    runs, curves = [], []
+    for k, (reading, mode) in enumerate((r, m) for r in READINGS for m in MODES):
+        key = f"fig3_{k}"
+        rows = sweep_table(out, key, sweep(reading, mode, s), quick, workers, scheduler)
+        directory = sweep_dir(out, key, quick)
+        path = READINGS[reading][1]
+        for row in rows.itertuples():
+            curve = flight(load_trajectory(directory / "trajectories" / f"{row.task_id}.nc"))
+            ident = {
+                "reading": reading,
+                "mode": mode,
+                "d_m": rows[d_column(reading)][row.Index],
+                "c_r_m": rows[path][row.Index],
+                "replicate": row.replicate,
+            }
+            curves.append(curve.assign(**ident))
+            runs.append(ident | run_row(curve, row))
+    data = pd.concat(curves, ignore_index=True)
+    columns = ["reading", "mode", "d_m", "c_r_m", "replicate", "time_s", "active", "flocking"]
+    flights = write_table(out, "fig3", "flight", data[columns])
+    table = write_table(out, "fig3", "runs", pd.DataFrame(runs))
+    save_figure(Result("fig3"), out, plot(pd.read_csv(flights), pd.read_csv(table), quick))
+    return report(out, quick)
+
+
 @styled
-def plot_fig3(data: pd.DataFrame, rows: pd.DataFrame, quick: bool):
-    """Active drones over time (mean over runs; inset: the battery landings) for each flight
-    mode, and the crashed drones per run against d for each c_r and mode."""
-    fig, axes = figure(19.0, 5.0, 1, 3)
-    for ax, mode in zip(axes[0][:2], MODES, strict=True):
-        zoom = ax.inset_axes([0.08, 0.12, 0.38, 0.45])
-        part = data[data["mode"] == mode]
-        means = part.groupby(["d_m", "c_r_m", "time_s"], as_index=False)["active"].mean()
-        for (d, c_r), curve in means.groupby(["d_m", "c_r_m"]):
-            for target in (ax, zoom):
-                target.plot(curve["time_s"], curve["active"], D_STYLES[d],
-                            label=f"d = {d:g} m, c_r = {c_r:g} m")  # fmt: skip
-        half = means[means.active < 0.5 * means.active.max()].time_s
-        if len(half):
-            zoom.set_xlim(half.min() - 20, half.min() + 20)
-        zoom.set_title("battery landings", fontsize=9)
-        zoom.tick_params(labelsize=8)
-        zoom.grid(alpha=0.3)
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("active drones (mean over runs)")
-        ax.set_title(f"viragh_ctt, {mode}" + (" (quick: small battery)" if quick else ""))
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="center right")
-    bars = axes[0][2]
-    crashes = rows.groupby(["mode", "mission.radius", "mission.slowdown"])["crashed"].mean()
-    crashes = crashes.unstack([0, 1])
-    width = 0.8 / max(len(crashes.columns), 1)
-    for k, (mode, c_r) in enumerate(crashes.columns):
-        bars.bar(np.arange(len(crashes)) + (k - (len(crashes.columns) - 1) / 2) * width,
-                 crashes[(mode, c_r)], width, label=f"{mode}, c_r = {c_r:g} m")  # fmt: skip
-    bars.set_xticks(np.arange(len(crashes)), [f"d = {d:g} m" for d in crashes.index])
-    bars.set_ylabel("crashed drones per run (mean)")
-    bars.set_title(f"{int(rows.crashed.sum())} crashed drones in {len(rows)} runs")
-    bars.grid(alpha=0.3)
-    bars.legend(fontsize=7)
+def plot(data: pd.DataFrame, runs: pd.DataFrame, quick: bool):
+    """Per reading (rows): airborne (thin) and flocking (thick) drones over time, mean over
+    runs, for each flight; and the drones in flocking flight at the end of the flight per d
+    and c_r (mean with 95 % interval)."""
+    fig, axes = figure(19.0, 10.0, 2, 3)
+    for r, reading in enumerate(READINGS):
+        for ax, mode in zip(axes[r][:2], MODES, strict=True):
+            part = data[(data.reading == reading) & (data["mode"] == mode)]
+            means = part.groupby(["d_m", "c_r_m", "time_s"], as_index=False)[
+                ["active", "flocking"]].mean()  # fmt: skip
+            for k, ((d, c_r), c) in enumerate(means.groupby(["d_m", "c_r_m"])):
+                color = f"C{k}"
+                ax.plot(c.time_s, c.flocking, D_STYLES.get(d, "-"), color=color, lw=2,
+                        label=f"d = {d:g} m, c_r = {c_r:g} m")  # fmt: skip
+                ax.plot(c.time_s, c.active, D_STYLES.get(d, "-"), color=color, lw=0.7)
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel("drones (mean over runs)")
+            ax.set_title(f"{reading} reading, {mode}" + (" (quick: small battery)" if quick
+                                                          else ""), fontsize=10)  # fmt: skip
+            ax.grid(alpha=0.3)
+            if len(means):
+                ax.plot([], [], "k-", lw=2, label="thick: in flocking flight (largest cluster)")
+                ax.plot([], [], "k-", lw=0.7, label="thin: airborne")
+                ax.legend(fontsize=6.5, loc="lower left")
+        bars = axes[r][2]
+        part = runs[runs.reading == reading]
+        groups = list(part.groupby(["mode", "c_r_m"]))
+        d_values = sorted(part.d_m.unique())
+        width = 0.8 / max(len(groups), 1)
+        for k, ((mode, c_r), g) in enumerate(groups):
+            est = [mean_interval(g[g.d_m == d].flocking_flight_end) for d in d_values]
+            mean = [e.value for e in est]
+            err = [e.hi - e.value if np.isfinite(e.hi) else 0.0 for e in est]
+            bars.bar(np.arange(len(d_values)) + (k - (len(groups) - 1) / 2) * width, mean, width,
+                     yerr=err, capsize=2, label=f"{mode}, c_r = {c_r:g} m")  # fmt: skip
+        bars.set_xticks(np.arange(len(d_values)), [f"d = {d:g} m" for d in d_values])
+        bars.set_ylabel("in flocking flight before the first landing")
+        bars.set_ylim(0, 135)
+        bars.set_title(f"{reading}: {int(part.crashed.sum())} crashed of "
+                       f"{100 * len(part)} drones in {len(part)} runs", fontsize=10)  # fmt: skip
+        bars.grid(alpha=0.3)
+        bars.legend(fontsize=6.5, ncol=2, loc="upper left")
     fig.tight_layout()
     return fig
 
 
-@experiment("fig3", "Active drones against time for d in {2, 4, 6} m and several c_r (Fig. 3)")
-def fig3(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
-    radii = (50.0, 400.0) if quick else (50.0, 200.0, 400.0)  # m; the start stays outside
-    small = ("run.duration=300", "vehicle.battery_energy=25000", "vehicle.battery_reserve=0")
-    common = small if quick else ("run.duration=1200",)
-    axes = (Axis("mission.slowdown", "grid", (2.0, 4.0, 6.0)),
-            Axis("mission.radius", "grid", radii))  # fmt: skip
-    result = Result("fig3")
-    tables, curves = [], []
-    for k, (mode, extra) in enumerate(MODES.items()):
-        sweep = Sweep("paper", (*extra, *common), axes, 1 if quick else 3, 3 + k,
-                      trajectories=True)  # fmt: skip
-        rows = sweep_table(out, f"fig3_{k}", sweep, quick, workers, scheduler)
-        directory = sweep_dir(out, f"fig3_{k}", quick)
-        for _, row in rows.iterrows():
-            traj = load_trajectory(directory / "trajectories" / f"{row.task_id}.nc")
-            curves.append(pd.DataFrame({"mode": mode, "d_m": row["mission.slowdown"],
-                                        "c_r_m": row["mission.radius"],
-                                        "replicate": row.replicate, "time_s": traj.time.values,
-                                        "active": traj.active.values.sum(axis=1)}))  # fmt: skip
-        tables.append(rows.assign(mode=mode))
-    rows = pd.concat(tables, ignore_index=True)
-    data = pd.concat(curves, ignore_index=True)
-    save_table(result, out, "active", data)
-    keep = ["mode", "mission.slowdown", "mission.radius", "replicate", "crashed", "landed",
-            "active_end", "last_landing_s", "collision_events_total", "n_clusters",
-            "min_distance_run", "tracking_error_m"]  # fmt: skip
-    save_table(result, out, "runs", rows[[c for c in keep if c in rows]])
-    save_figure(result, out, plot_fig3(data, rows, quick))
-    result.finding = fig3_finding(rows)
-    return result
+def judge(est: Estimate) -> str:
+    """The declared rule (module docstring) for the difference d = 2 m minus d = 6 m."""
+    if not (np.isfinite(est.lo) and np.isfinite(est.hi)):
+        return "not testable"
+    if est.hi < 0:
+        return "reproduced"
+    if est.lo > 0 or (est.lo >= -EQUIVALENCE and est.hi <= EQUIVALENCE):
+        return "refuted"
+    return "not shown"
 
 
-def fig3_finding(rows: pd.DataFrame) -> str:
-    """What d is expected to change, and what the crash and landing columns show."""
-    by_d = rows.groupby("mission.slowdown")["crashed"].sum()
-    by_mode = rows.groupby("mode")["crashed"].sum()
-    by_size = rows.groupby("mission.radius")["crashed"].sum()
-    drones = int(rows.active_end.sum() + rows.landed.sum() + rows.crashed.sum())
-    d_effect = by_d.get(2.0, 0) > by_d.get(6.0, 0) + len(rows) / 3
+def _reading_text(runs: pd.DataFrame, reading: str) -> str:
+    part = runs[runs.reading == reading]
+    if not len(part):
+        return f"{reading}: not testable (no runs)"
+    lo_d, hi_d = part.d_m.min(), part.d_m.max()
+    texts = []
+    for mode, rows in part.groupby("mode", sort=False):
+        by_d = ", ".join(f"{rows[rows.d_m == d].flocking_flight_end.mean():.0f}"
+                         for d in sorted(rows.d_m.unique()))  # fmt: skip
+        crashed = ", ".join(f"{int(rows[rows.d_m == d].crashed.sum())}"
+                            for d in sorted(rows.d_m.unique()))  # fmt: skip
+        est = difference(rows[rows.d_m == hi_d].flocking_flight_end,
+                         rows[rows.d_m == lo_d].flocking_flight_end)  # fmt: skip
+        cr = sorted(rows.c_r_m.unique())
+        by_cr = ", ".join(f"{rows[rows.c_r_m == c].flocking_flight_end.mean():.0f}" for c in cr)
+        texts.append(
+            f"{mode}: in flocking flight at the end of the flight (before the first landing, "
+            f"{rows.flight_end_s.min():.0f}-{rows.flight_end_s.max():.0f} s) "
+            f"{by_d} drones for d = {', '.join(f'{d:g}' for d in sorted(rows.d_m.unique()))} m "
+            f"(crashed in all runs: {crashed}), d = {lo_d:g} m minus d = {hi_d:g} m "
+            f"{est.text('{:+.1f}', 'drones')}: {judge(est)}; by c_r = "
+            f"{', '.join(f'{c:g}' for c in cr)} m: {by_cr}; landings "
+            f"{rows.first_landing_s.min():.0f}-{rows.last_landing_s.max():.0f} s"
+        )
+    return f"{reading} reading ({part.replicate.max() + 1} seeds per point): " + "; ".join(texts)
+
+
+def finding(runs: pd.DataFrame) -> str:
     return (
-        "Under our reading d is the width of the band where the tracking term ramps from 0 (at "
-        "the target radius c_r = R) to its full speed, so d in {2, 4, 6} m only changes how "
-        "sharply a flock about 100 m across brakes at the edge of the target area: we expect "
-        "at most a few crashes more for the sharpest stop and no change in endurance, which the "
-        "hover power sets. Measured: "
-        f"{int(rows.crashed.sum())} of {drones} drones crashed in {len(rows)} runs: "
-        f"{', '.join(f'{int(by_d.get(d, 0))}' for d in (2.0, 4.0, 6.0))} for d = 2, 4, 6 m; "
-        f"{', '.join(f'{int(v)}' for v in by_size.values)} for c_r = "
-        f"{', '.join(f'{r:g}' for r in by_size.index)} m; "
-        f"{', '.join(f'{int(by_mode.get(m, 0))} with {m}' for m in MODES)}. The last drone "
-        f"lands between {rows.last_landing_s.min():.0f} and {rows.last_landing_s.max():.0f} s "
-        "(the battery). The paper reports that the number of flying drones falls drastically "
-        "as d decreases; "
-        + ("we see that." if d_effect else
-           "we do not see that: crashes are rare, and the battery, not d, ends the flight.")
-    )  # fmt: skip
+        "The paper: the number of drones in flocking flight drastically decreases as d "
+        "decreases. Declared test (module docstring): d = 2 m minus d = 6 m in the drones in "
+        "flocking flight before the first battery landing, reproduced if its 95 % interval "
+        f"is below 0, refuted if above 0 or within ±{EQUIVALENCE:g} drones. Under the "
+        "transition-width reading d only changes how sharply the flock brakes at the edge of "
+        "the target area, so we expected no effect; under the spacing reading the drones fly "
+        "d apart with the paper's noise. "
+        + ". ".join(_reading_text(runs, reading) for reading in READINGS)
+        + "."
+    )
+
+
+@reporter("fig3")
+def report(out: Path, quick: bool = False) -> Result:
+    result, tables = read_tables(out, "fig3", ("flight", "runs"))
+    result.finding = finding(tables["runs"])
+    return result

@@ -1,6 +1,7 @@
 """``fig4``: the proposed tracking scheme against multiple implicit leaders (Su, Wang and Lin
 2009, the paper's ref. [32]) on the same random-waypoint target (the paper's Fig. 4), and the
-"path measurement and error rate" against traffic intensity.
+"path measurement and error rate" against traffic intensity, judged on criteria declared
+before the runs.
 
 Every scheme flies the ``paper`` preset's conditions (1 kg quadcopters, t_s = 0.2 s, 1 s
 delay, GPS error, outer noise 1 m^2/s^3, 100 m disk links, the same random start) after a
@@ -13,13 +14,14 @@ same target path (the target has its own random stream). Two informed shares:
 - full share, every drone informed: ``viragh_ctt`` against ``implicit_leaders`` with
   informed_fraction = 1 (Olfati-Saber's tracking algorithm).
 
-The baseline's parameters are chosen by a documented method, not by hand: its lattice has the
+The baseline's parameters are chosen by a stated rule, not by hand: its lattice has the
 spacing of the proposed flock (d = 25 m, r = 1.2 d), the bounded gamma-term cruises at
-c1 / c2 = 2 m/s = beta v0, alpha = 1 (the most damping), and its stiffness a = b is picked
-from ``STIFFNESS`` by running each value at full share (N = 100, seed 0): the value with the
-smallest tracking error among runs that keep a flock (``metrics.quality``), or, if none does,
-the one with the fewest collision events. Softer lattices have larger delay margins
-(docs/stability.md) but weaker spacing forces.
+c1 / c2 = 2 m/s = beta v0, alpha = 1 (the most damping), and its stiffness a = b is picked from
+``STIFFNESS`` at each informed share by running every value on ``TRIAL_SEEDS`` seeds (N = 100):
+the value with (1) the most runs that keep a flock (``metrics.quality``), then (2) the most runs
+whose formation held (not collapsed, colliding or fragmented), then (3) the smallest mean
+tracking error of its flock runs, then (4) the fewest collision events on average. Softer
+lattices have larger delay margins (docs/stability.md) but weaker spacing forces.
 
 Traffic intensity is our reading (docs/model.md, mission metrics): the dimensionless
 N c_r^2 / A, the expected number of drones in a c_r x c_r square if the N drones were spread
@@ -28,6 +30,24 @@ c_r, the size of the target area). It is varied through N, the start square keep
 density of N = 100. Path measurement: each drone's path length over the target's. Error: the
 centroid's distance to the target over the steady window (the last third of the run), and
 the error rate, the share of that window the centroid is farther than R + d = 20 m from it.
+
+Criteria, declared before the runs (docs/results.md repeats them): at each informed share the
+two schemes are compared at low traffic (intensity below ``LOW_TRAFFIC`` = 0.15, the paper's
+"x < 0.15": N = 25, 50) and at high traffic (the rest: N = 100, 200, 400), all runs of a
+traffic level pooled, on
+
+1. flock integrity: the share of runs whose formation did not hold (collapsed, colliding or
+   fragmented), each with its Wilson interval, compared by Newcombe's interval of the
+   difference;
+2. collision events per drone over the run (every run);
+3. tracking error (m) among the runs that kept a flock;
+4. off-target share (the error rate) among the runs whose formation held;
+
+each a difference proposed minus baseline with its 95 % interval (Welch for 2-4): the proposed
+scheme is better on a criterion if the interval lies below 0, worse if above, no difference
+shown if it includes 0, not testable if a side has fewer than two runs. The paper's claim
+("similar trends" at low traffic, the proposed scheme "better flocking behaviour" as traffic
+grows) holds on a criterion if it shows no difference at low traffic and is better at high.
 """
 
 from __future__ import annotations
@@ -39,18 +59,20 @@ import numpy as np
 import pandas as pd
 
 from skyflock import simulate
+from skyflock.analysis.stats import Estimate, difference, newcombe, wilson
 from skyflock.config import load_scenario
 from skyflock.experiments.framework import (
     Result,
     experiment,
     figure,
+    read_tables,
+    reporter,
     save_figure,
-    save_table,
     sweep_table,
+    write_table,
 )
-from skyflock.metrics import summary
 from skyflock.metrics.mission import path_length, target_path_length, target_positions
-from skyflock.metrics.quality import add_status, is_flock, run_status, tally
+from skyflock.metrics.quality import add_status, is_flock, is_intact, tally
 from skyflock.sweep import Sweep
 from skyflock.sweep.spec import Axis
 from skyflock.viz.style import styled
@@ -63,10 +85,13 @@ COMMON = ('mission.kind="random_waypoint"', "mission.region_low=[-1000.0, -1000.
 FEW = ('mission.known_by="informed"', "mission.informed_fraction=0.1")
 STIFFNESS = (0.1, 0.2, 0.5, 1.0, 5.0)  # m/s^2, the baseline's a = b candidates
 SHARES = {"10 %": 0.1, "all": 1.0}
-FULL = {"counts": (25, 50, 100, 200, 400), "replicates": 3, "duration": 600.0,
-        "stiffness": STIFFNESS}  # fmt: skip
-QUICK = {"counts": (25, 100), "replicates": 1, "duration": 400.0, "stiffness": (0.2, 5.0)}
+LOW_TRAFFIC = 0.15
+FULL = {"counts": (25, 50, 100, 200, 400), "replicates": 5, "duration": 600.0,
+        "stiffness": STIFFNESS, "trial_seeds": 3}  # fmt: skip
+QUICK = {"counts": (25, 200), "replicates": 2, "duration": 300.0, "stiffness": (0.2, 5.0),
+         "trial_seeds": 2}  # fmt: skip
 EXTENT = 200.0  # m, the paper preset's start square of 100 drones
+CRITERIA = ("integrity", "collisions", "tracking error", "off target")
 
 
 def leaders(stiffness: float, share: float) -> str:
@@ -76,12 +101,12 @@ def leaders(stiffness: float, share: float) -> str:
             f'd = 25.0, r = 30.0, informed_fraction = {share}, selection = "random"}}')  # fmt: skip
 
 
-def schemes(stiffness: float) -> dict[str, tuple[str, ...]]:
-    """Scheme label -> overrides of ``paper``."""
+def schemes(stiffness: dict[str, float]) -> dict[str, tuple[str, ...]]:
+    """Scheme label -> overrides of ``paper``; ``stiffness``: the baseline's a = b per share."""
     return {"viragh_ctt (proposed), 10 %": FEW,
-            "implicit leaders, 10 %": (leaders(stiffness, 0.1),),
+            "implicit leaders, 10 %": (leaders(stiffness["10 %"], 0.1),),
             "viragh_ctt (proposed), all": (),
-            "implicit leaders, all": (leaders(stiffness, 1.0),)}  # fmt: skip
+            "implicit leaders, all": (leaders(stiffness["all"], 1.0),)}  # fmt: skip
 
 
 def share_of(scheme: str) -> str:
@@ -95,20 +120,43 @@ def traffic_intensity(n: int) -> float:
     return n * sc.comms.range**2 / area
 
 
-def choose_stiffness(s: dict) -> tuple[float, pd.DataFrame]:
-    """The baseline's a = b by the rule of the module docstring, and the trial table."""
-    rows = []
-    for a in s["stiffness"]:
-        m = summary(simulate("paper", [*COMMON, leaders(a, 1.0), f"run.duration={s['duration']}",
-                                       "run.seed=0"]))  # fmt: skip
-        rows.append({"a_m_s2": a, "tracking_error_m": m["tracking_error_m"],
-                     "collision_events": m["collision_events_total"],
-                     "n_clusters": m["n_clusters"], "status": run_status(m, 100)})  # fmt: skip
-    trials = pd.DataFrame(rows)
-    flock = trials[is_flock(trials.status)]
-    best = (flock.loc[flock.tracking_error_m.idxmin()] if len(flock)
-            else trials.loc[trials.collision_events.idxmin()])  # fmt: skip
-    return float(best.a_m_s2), trials
+def trial_sweep(share: str, s: dict) -> Sweep:
+    """Every candidate stiffness at one share, N = 100, on ``trial_seeds`` seeds."""
+    values = tuple(s["stiffness"])
+    return Sweep("paper", (*COMMON, leaders(values[0], SHARES[share]),
+                           f"run.duration={s['duration']}"),
+                 (Axis("controller.a", "list", values), Axis("controller.b", "list", values)),
+                 s["trial_seeds"], 7)  # fmt: skip
+
+
+def trials(out: Path, quick: bool, s: dict, workers, scheduler) -> pd.DataFrame:
+    parts = []
+    for share in SHARES:
+        rows = sweep_table(out, f"fig4_trial_{share.replace(' %', '')}", trial_sweep(share, s),
+                           quick, workers, scheduler)  # fmt: skip
+        parts.append(pd.DataFrame({
+            "share": share, "a_m_s2": rows["controller.a"], "seed_index": rows["replicate"],
+            "tracking_error_m": rows["tracking_error_m"],
+            "off_target_share": rows["off_target_share"],
+            "collision_events": rows["collision_events_total"],
+            "n_clusters": rows["n_clusters"]}))  # fmt: skip
+    table = pd.concat(parts, ignore_index=True)
+    return add_status(table, 100).sort_values(["share", "a_m_s2", "seed_index"],
+                                              ignore_index=True)  # fmt: skip
+
+
+def choose_stiffness(trial: pd.DataFrame) -> dict[str, float]:
+    """The baseline's a = b per share by the rule of the module docstring."""
+    chosen = {}
+    for share, part in trial.groupby("share"):
+        keys = []
+        for a, rows in part.groupby("a_m_s2"):
+            flock = rows[is_flock(rows.status)]
+            error = flock.tracking_error_m.mean() if len(flock) else math.inf
+            keys.append((-len(flock), -int(is_intact(rows.status).sum()), error,
+                         rows.collision_events.mean(), a))  # fmt: skip
+        chosen[share] = float(min(keys)[-1])
+    return chosen
 
 
 def sweep(overrides: tuple[str, ...], s: dict) -> Sweep:
@@ -119,7 +167,7 @@ def sweep(overrides: tuple[str, ...], s: dict) -> Sweep:
                  s["replicates"], 4)  # fmt: skip
 
 
-def trajectories(s: dict, stiffness: float) -> dict:
+def trajectories(s: dict, stiffness: dict[str, float]) -> dict:
     """Every scheme at N = 100 on seed 4."""
     return {name: simulate("paper", [*COMMON, *extra, f"run.duration={s['duration']}",
                                       "run.seed=4"], metrics=False)
@@ -134,7 +182,11 @@ STYLES = {"viragh_ctt (proposed), 10 %": ("C0", "o", "-"),
 
 @styled
 def plot(runs: dict, data: pd.DataFrame):
-    fig, axes = figure(18.0, 9.0, 2, 4)
+    """Top: the trajectories of one seed. Bottom, against traffic intensity: the share of runs
+    whose formation did not hold (Wilson intervals), collision events per drone, and the
+    tracking error and error rate of the runs that kept a flock (a point only where there is
+    one). Legends name only what is drawn."""
+    fig, axes = figure(18.0, 9.5, 2, 4)
     for ax, (name, traj) in zip(axes[0], runs.items(), strict=True):
         pos, target = traj.pos.values, target_positions(traj)
         for i in range(pos.shape[1]):
@@ -146,41 +198,49 @@ def plot(runs: dict, data: pd.DataFrame):
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.legend(fontsize=7)
-    flock = data[is_flock(data.status)]
-    means = flock.groupby(["scheme", "traffic_intensity"], as_index=False).mean(numeric_only=True)
-    every = data.groupby(["scheme", "traffic_intensity"], as_index=False).mean(numeric_only=True)
+    broken_ax, coll_ax, err_ax, rate_ax = axes[1]
     for name in STYLES:
+        part = data[data.scheme == name]
+        if not len(part):
+            continue
         color, marker, line = STYLES[name]
         style = dict(color=color, marker=marker, linestyle=line, label=name)
-        part = means[means.scheme == name]
-        axes[1][0].plot(part.traffic_intensity, part.path_ratio, **style)
-        axes[1][1].plot(part.traffic_intensity, part.tracking_error_m, **style)
-        for x, y, rate in zip(part.traffic_intensity, part.tracking_error_m, part.off_target_share,
-                              strict=True):  # fmt: skip
-            axes[1][1].annotate(f"{100 * rate:.0f} %", (x, y), textcoords="offset points",
-                                xytext=(4, 4), fontsize=7)  # fmt: skip
-        whole = every[every.scheme == name]
-        axes[1][2].plot(whole.traffic_intensity, whole.n_clusters, **style)
-        axes[1][3].plot(whole.traffic_intensity, whole.collision_events + 1, **style)
-    broken = data[~is_flock(data.status)]
-    for ax, key in ((axes[1][0], "path_ratio"), (axes[1][1], "tracking_error_m")):
-        ax.plot(broken.traffic_intensity, broken[key], "X", color="0.55", linestyle="none",
-                label="run without a flock (not in the means)")  # fmt: skip
-    axes[1][0].set_ylabel("path length / target path length")
-    axes[1][0].set_title("path measurement (flock runs)")
-    axes[1][1].set_ylabel("centroid to target, last third (m)")
-    axes[1][1].set_title("tracking error (labels: error rate, share > R + d)")
-    axes[1][1].set_yscale("log")
-    axes[1][2].set_ylabel("clusters (mean over the last third)")
-    axes[1][2].set_title("clusters (every run)")
-    axes[1][2].set_yscale("log")
-    axes[1][3].set_ylabel("collision events + 1")
-    axes[1][3].set_title("collisions (every run)")
-    axes[1][3].set_yscale("log")
+        x, lost, lo, hi = [], [], [], []
+        for xi, rows in part.groupby("traffic_intensity"):
+            w = wilson(int((~is_intact(rows.status)).sum()), len(rows))
+            x.append(xi)
+            lost.append(w.value)
+            lo.append(w.value - w.lo)
+            hi.append(w.hi - w.value)
+        broken_ax.errorbar(x, lost, yerr=[lo, hi], capsize=2, **style)
+        per = part.groupby("traffic_intensity").events_per_drone.mean()
+        coll_ax.plot(per.index, per.values + 1e-3, **style)
+        flock = part[is_flock(part.status)]
+        if len(flock):
+            means = flock.groupby("traffic_intensity")[["tracking_error_m"]].mean()
+            err_ax.plot(means.index, means.tracking_error_m, **style)
+        held = part[is_intact(part.status)]
+        if len(held):
+            rate = held.groupby("traffic_intensity").off_target_share.mean()
+            rate_ax.plot(rate.index, 100 * rate.values, **style)
+    broken_ax.set_ylabel("share of runs collapsed, colliding or fragmented")
+    broken_ax.set_ylim(-0.05, 1.05)
+    broken_ax.set_title("flock integrity (bars: Wilson 95 %)")
+    coll_ax.set_ylabel("collision events per drone (+ 0.001)")
+    coll_ax.set_yscale("log")
+    coll_ax.set_title("collisions (every run)")
+    err_ax.set_ylabel("centroid to target, last third (m)")
+    err_ax.set_yscale("log")
+    err_ax.set_title("tracking error (runs that kept a flock)")
+    rate_ax.set_ylabel("error rate: % of the last third > R + d")
+    rate_ax.set_ylim(-5, 105)
+    rate_ax.set_title("error rate (runs whose formation held)")
     for ax in axes[1]:
         ax.set_xlabel("traffic intensity N c_r² / A")
         ax.set_xscale("log")
-        ax.legend(fontsize=6)
+        ax.axvline(LOW_TRAFFIC, color="0.7", lw=1, ls=":")
+        if ax.lines:
+            ax.legend(fontsize=6)
     for ax in axes.flat:
         ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
@@ -190,9 +250,9 @@ def plot(runs: dict, data: pd.DataFrame):
 @experiment("fig4", "Tracking against implicit leaders on a random-waypoint target (Fig. 4)")
 def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     s = QUICK if quick else FULL
-    result = Result("fig4")
-    stiffness, trials = choose_stiffness(s)
-    save_table(result, out, "baseline", trials)
+    trial = trials(out, quick, s, workers, scheduler)
+    write_table(out, "fig4", "baseline", trial)
+    stiffness = choose_stiffness(trial)
     parts = []
     for k, (name, extra) in enumerate(schemes(stiffness).items()):
         rows = sweep_table(out, f"fig4_{k}", sweep(extra, s), quick, workers, scheduler)
@@ -200,71 +260,118 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
             "scheme": name, "share": share_of(name), "N": rows["swarm.count"],
             "replicate": rows["replicate"],
             "traffic_intensity": rows["swarm.count"].map(traffic_intensity),
+            "stiffness_m_s2": np.nan if name.startswith("viragh") else stiffness[share_of(name)],
             "path_length_mean_m": rows["path_length_mean_m"],
             "path_ratio": rows["path_length_mean_m"] / rows["target_path_m"],
             "tracking_error_m": rows["tracking_error_m"],
             "off_target_share": rows["off_target_share"],
             "n_clusters": rows["n_clusters"], "collision_events": rows["collision_events_total"],
+            "events_per_drone": rows["collision_events_total"] / rows["swarm.count"],
             "min_distance_m": rows["min_distance_run"]}))  # fmt: skip
     data = pd.concat(parts, ignore_index=True)
-    data = add_status(data, data["N"].astype(int))
-    save_table(result, out, "runs", data)
+    path = write_table(out, "fig4", "runs", add_status(data, data["N"].astype(int)))
     runs = trajectories(s, stiffness)
-    save_table(result, out, "trajectories", pd.DataFrame(
+    write_table(out, "fig4", "trajectories", pd.DataFrame(
         [{"scheme": name, "path_length_mean_m": float(path_length(traj).mean()),
           "target_path_m": target_path_length(traj)} for name, traj in runs.items()]))  # fmt: skip
-    save_figure(result, out, plot(runs, data))
-    result.finding = finding(data, stiffness, trials)
-    return result
+    save_figure(Result("fig4"), out, plot(runs, pd.read_csv(path)))
+    return report(out, quick)
 
 
-def _compare(data: pd.DataFrame, share: str) -> str:
-    """The paper's claim at one informed share, judged only where both schemes kept a flock."""
-    ours, theirs = f"viragh_ctt (proposed), {share}", f"implicit leaders, {share}"
-    flock = data[is_flock(data.status) & (data.share == share)]
-    err = flock.groupby(["scheme", "traffic_intensity"])["tracking_error_m"].mean().unstack(0)
-    rate = flock.groupby(["scheme", "traffic_intensity"])["off_target_share"].mean().unstack(0)
-    both = err.dropna().index if {ours, theirs} <= set(err.columns) else []
-    tallies = "; ".join(f"{name}: {tally(part.status)}, clusters "
-                        f"{part.n_clusters.min():.1f}-{part.n_clusters.max():.1f}, "
-                        f"{int(part.collision_events.sum())} collision events"
-                        for name, part in data[data.share == share].groupby("scheme"))  # fmt: skip
-    if len(both) < 2:
-        kept = ", ".join(f"{name} at {int(err[name].notna().sum()) if name in err else 0}"
-                         for name in (ours, theirs))  # fmt: skip
-        return (
-            f"{share} informed ({tallies}): not judged, since the two kept a flock at "
-            f"fewer than two common traffic intensities (of "
-            f"{data.traffic_intensity.nunique()}: {kept})"
+def compare(data: pd.DataFrame, share: str, low: bool) -> dict[str, tuple[Estimate, str]]:
+    """Per criterion: the difference proposed minus baseline at one share and traffic level,
+    and the reading ("better", "worse", "no difference shown", "not testable")."""
+    part = data[(data.share == share) & ((data.traffic_intensity < LOW_TRAFFIC) == low)]
+    ours = part[part.scheme.str.startswith("viragh")]
+    theirs = part[~part.scheme.str.startswith("viragh")]
+    out = {}
+    broken = [int((~is_intact(p.status)).sum()) for p in (ours, theirs)]
+    out["integrity"] = newcombe(broken[1], len(theirs), broken[0], len(ours))
+    out["collisions"] = difference(theirs.events_per_drone, ours.events_per_drone)
+    flock = [p[is_flock(p.status)] for p in (ours, theirs)]
+    out["tracking error"] = difference(flock[1].tracking_error_m, flock[0].tracking_error_m)
+    held = [p[is_intact(p.status)] for p in (ours, theirs)]
+    out["off target"] = difference(held[1].off_target_share, held[0].off_target_share)
+    readings = {}
+    for key, est in out.items():
+        if not (np.isfinite(est.lo) and np.isfinite(est.hi)):
+            word = "not testable"
+        elif est.hi < 0:
+            word = "proposed better"
+        elif est.lo > 0:
+            word = "baseline better"
+        else:
+            word = "no difference shown"
+        readings[key] = (est, word)
+    return readings
+
+
+FORMATS = {"integrity": ("{:+.2f}", "(share)"), "collisions": ("{:+.3g}", "events/drone"),
+           "tracking error": ("{:+.0f}", "m"), "off target": ("{:+.2f}", "(share)")}  # fmt: skip
+
+
+def _level_text(data: pd.DataFrame, share: str, low: bool) -> tuple[str, dict[str, str]]:
+    part = data[(data.share == share) & ((data.traffic_intensity < LOW_TRAFFIC) == low)]
+    sides = []
+    for name, rows in part.groupby("scheme", sort=False):
+        w = wilson(int((~is_intact(rows.status)).sum()), len(rows))
+        flock = rows[is_flock(rows.status)]
+        err = (
+            f"tracking error {flock.tracking_error_m.min():.0f}-"
+            f"{flock.tracking_error_m.max():.0f} m"
+            if len(flock)
+            else "no flock run"
         )
-    low, high = min(both), max(both)
-
-    def at(x: float) -> str:
-        return (
-            f"{err.loc[x, ours]:.1f} m against {err.loc[x, theirs]:.1f} m (error rate "
-            f"{100 * rate.loc[x, ours]:.0f} % against {100 * rate.loc[x, theirs]:.0f} %)"
-        )
-
-    similar = abs(err.loc[low, ours] - err.loc[low, theirs]) <= 0.25 * err.loc[low].max()
-    better = err.loc[high, ours] < err.loc[high, theirs]
-    verdict = ("reproduced" if similar and better else
-               "partly reproduced" if similar or better else "not reproduced")  # fmt: skip
-    return (f"{share} informed ({tallies}): tracking error, proposed against implicit leaders, "
-            f"{at(low)} at traffic intensity {low:.3g}; {at(high)} at {high:.3g}; the claim is "
-            f"{verdict} (the two are {'similar' if similar else 'not similar'} at the lowest "
-            f"intensity both kept a flock, the proposed scheme "
-            f"{'better' if better else 'not better'} at the highest)")  # fmt: skip
+        sides.append(f"{name}: {tally(rows.status)}; formation lost in {100 * w.value:.0f} % "
+                     f"(95 % CI {100 * w.lo:.0f}-{100 * w.hi:.0f} %); collision events "
+                     f"{int(rows.collision_events.min())}-{int(rows.collision_events.max())}; "
+                     f"clusters {rows.n_clusters.min():.1f}-{rows.n_clusters.max():.1f}; {err}; "
+                     f"off target {100 * rows.off_target_share.min():.0f}-"
+                     f"{100 * rows.off_target_share.max():.0f} %")  # fmt: skip
+    readings = compare(data, share, low)
+    diffs = "; ".join(f"{key} {est.text(*FORMATS[key])}: {word}"
+                      for key, (est, word) in readings.items())  # fmt: skip
+    level = "low traffic (< 0.15)" if low else "high traffic (≥ 0.15)"
+    counts = ", ".join(f"{n:g}" for n in sorted(part.N.unique()))
+    text = f"{level}, N = {counts}: {' | '.join(sides)}. Proposed minus baseline: {diffs}"
+    return text, {k: w for k, (_, w) in readings.items()}
 
 
-def finding(data: pd.DataFrame, stiffness: float, trials: pd.DataFrame) -> str:
-    trial_text = ", ".join(f"a = {r.a_m_s2:g}: {r.status}, {r.tracking_error_m:.0f} m"
-                           for r in trials.itertuples())  # fmt: skip
+def _share_text(data: pd.DataFrame, share: str) -> str:
+    low_text, low = _level_text(data, share, True)
+    high_text, high = _level_text(data, share, False)
+    holds = [
+        k for k in CRITERIA if low[k] == "no difference shown" and high[k] == "proposed better"
+    ]
+    against = [k for k in CRITERIA if high[k] == "baseline better"]
+    summary = (f"the claim holds on {', '.join(holds) if holds else 'no criterion'}"
+               + (f"; the baseline is better at high traffic on {', '.join(against)}"
+                  if against else ""))  # fmt: skip
+    return f"{share} informed: {low_text}. {high_text}. Verdict at {share}: {summary}"
+
+
+def finding(data: pd.DataFrame, trial: pd.DataFrame) -> str:
+    chosen = choose_stiffness(trial)
+    trial_text = []
+    for share, part in trial.groupby("share", sort=False):
+        per = "; ".join(f"a = {a:g}: {tally(rows.status)}" for a, rows in part.groupby("a_m_s2"))
+        trial_text.append(f"{share}: a = b = {chosen[share]:g} m/s² ({per})")
+    seeds = data.groupby("scheme").replicate.nunique().min()
     return (
-        f"Baseline stiffness a = b = {stiffness:g} m/s² ({trial_text}). By design the proposed "
-        "scheme stops pulling its centre estimate within R = 10 m of the target (the cut-off), "
-        "so it trails a moving target by at least R, while the baseline's gamma-term pulls its "
-        "centroid onto the target. The paper's claim "
-        "(similar at low traffic, the proposed scheme better as traffic grows), by share: "
-        + "; ".join(_compare(data, share) for share in SHARES)
-        + "."
+        f"Baseline stiffness by the stated rule on {trial.seed_index.nunique()} seeds per "
+        f"value and share (N = 100): {'; '.join(trial_text)}. {seeds} seeds per scheme and "
+        "traffic intensity. By design the proposed scheme stops pulling its centre estimate "
+        "within R = 10 m of the target (the cut-off), so it trails a moving target by at least "
+        "R, while the baseline's gamma-term pulls its centroid onto the target. Declared "
+        "criteria (module docstring and above): integrity, collision events per drone, "
+        "tracking error of the flock runs, off-target share of the intact runs; each a "
+        "difference proposed minus baseline with its 95 % interval. "
+        + " ".join(_share_text(data, share) + "." for share in SHARES)
     )
+
+
+@reporter("fig4")
+def report(out: Path, quick: bool = False) -> Result:
+    result, tables = read_tables(out, "fig4", ("baseline", "runs", "trajectories"))
+    result.finding = finding(tables["runs"], tables["baseline"])
+    return result

@@ -3,6 +3,11 @@
 Each experiment is registered with a name and a one-line description, and has a quick form
 (about a minute on a 2-core machine) and the full size. The CLI and the tests call the same
 function.
+
+An experiment is two functions: ``run`` simulates and writes its CSV tables and figures, then
+returns ``report(out, quick)``; ``report`` reads only those CSV tables and states the finding
+(no simulation), so ``skyflock experiment report DIR`` rebuilds docs/results.md from the data
+alone, and the page cannot say what its tables do not.
 """
 
 from __future__ import annotations
@@ -27,11 +32,12 @@ class Result:
     finding: str = ""
 
 
-@dataclass(frozen=True)
+@dataclass
 class Experiment:
     name: str
     description: str
     run: Callable[..., Result]  # run(out: Path, quick: bool, workers, scheduler) -> Result
+    report: Callable[[Path, bool], Result] | None = None  # report(out, quick): CSVs only
 
 
 REGISTRY: dict[str, Experiment] = {}
@@ -48,11 +54,58 @@ def experiment(name: str, description: str):
     return wrap
 
 
+def reporter(name: str):
+    """Register ``func(out, quick=False) -> Result`` as the report of experiment ``name``: the
+    finding from the experiment's CSV tables in ``out`` (read with ``read_tables``)."""
+
+    def wrap(func: Callable[..., Result]) -> Callable[..., Result]:
+        REGISTRY[name].report = func
+        return func
+
+    return wrap
+
+
+def table_path(out: Path, name: str, key: str) -> Path:
+    return Path(out) / f"{name}_{key}.csv"
+
+
 def save_table(result: Result, out: Path, key: str, table: pd.DataFrame) -> Path:
-    path = Path(out) / f"{result.name}_{key}.csv"
+    path = table_path(out, result.name, key)
     table.to_csv(path, index=False)
     result.data[key] = path
     return path
+
+
+def write_table(out: Path, name: str, key: str, table: pd.DataFrame) -> Path:
+    """Write one CSV table of experiment ``name`` (read back by ``read_tables``)."""
+    path = table_path(out, name, key)
+    table.to_csv(path, index=False)
+    return path
+
+
+Tables = dict[str, pd.DataFrame]
+
+
+def read_tables(out: Path, name: str, keys: tuple[str, ...],
+                figures: tuple[str, ...] = ("",)) -> tuple[Result, Tables]:  # fmt: skip
+    """The tables ``keys`` of experiment ``name`` in ``out`` and a Result listing them and its
+    figures (``figures``: PNG/SVG stems after ``name_``; "" is ``name`` itself) that exist.
+    A missing table is a one-line error naming it."""
+    from skyflock.errors import ConfigError
+
+    result, tables = Result(name), {}
+    for key in keys:
+        path = table_path(out, name, key)
+        if not path.is_file():
+            raise ConfigError("experiment report", str(path),
+                              f"the CSV tables of `skyflock experiment run {name}`")  # fmt: skip
+        tables[key] = pd.read_csv(path)
+        result.data[key] = path
+    for stem in figures:
+        base = Path(out) / (f"{name}_{stem}" if stem else name)
+        result.figures += [p for p in (base.with_suffix(".png"), base.with_suffix(".svg"))
+                           if p.exists()]  # fmt: skip
+    return result, tables
 
 
 def sweep_dir(out: Path, key: str, quick: bool) -> Path:

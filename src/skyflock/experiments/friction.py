@@ -29,7 +29,15 @@ import numpy as np
 import pandas as pd
 
 from skyflock.analysis import stability
-from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import (
+    Result,
+    experiment,
+    figure,
+    read_tables,
+    reporter,
+    save_figure,
+    save_table,
+)
 
 FRICTIONS = (0.0, 0.25, 0.5, 1.0, 2.0)  # c, dimensionless
 FACTORS = (0.8, 1.2)  # spring / k*: just inside, just outside
@@ -181,7 +189,13 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     save_table(result, out, "chart", table)
     save_table(result, out, "runs", runs)
     save_figure(result, out, plot(table, runs, sky_curves, inertia))
-    result.finding = finding(summary, table, runs, inertia)
+    return report(out, quick)
+
+
+@reporter("friction_margin")
+def report(out: Path, quick: bool = False) -> Result:
+    result, tables = read_tables(out, "friction_margin", ("margins", "chart", "runs"))
+    result.finding = finding(tables["margins"], tables["chart"], tables["runs"], vehicle_inertia())
     return result
 
 

@@ -27,7 +27,15 @@ from skyflock.analysis.lyapunov import (
 from skyflock.api import simulate
 from skyflock.config import load_scenario
 from skyflock.config.controllers import OlfatiSaber
-from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import (
+    Result,
+    experiment,
+    figure,
+    read_tables,
+    reporter,
+    save_figure,
+    save_table,
+)
 from skyflock.geometry.neighbors import pairs_within
 from skyflock.metrics import summary
 
@@ -74,6 +82,9 @@ def lattice_state(row: dict, collision_distance: float) -> str:
     return " and ".join(broken) or "lattice"
 
 
+SEEDS = {"full": (0, 1, 2, 3, 4), "quick": (0, 1)}  # replicates of every case
+
+
 @experiment("lyapunov", "Olfati-Saber energy H(t) with and without delay/noise; Lyapunov equation")
 def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     duration = 45 if quick else 120  # noise lifts H once the flock holds (~36 s)
@@ -81,29 +92,39 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     result = Result("lyapunov")
     rows, curves = [], {}
     for label, extra in CASES.items():
-        traj = simulate(PRESET, [*base, *extra])
-        s = summary(traj)
-        energy = traj.energy.values
-        curves[label] = (traj.time.values, energy)
-        rise = float(np.maximum(np.diff(energy), 0).max())
         sc = load_scenario(PRESET, extra)
-        rows.append({"case": label, "c1": sc.controller.c1,
-                     "H_start": energy[0], "H_end": energy[-1], "largest_rise": rise,
-                     "non_increasing": rise <= 1e-6 * energy[0],
-                     "collision_events": s["collision_events_total"],
-                     "min_distance_steady_m": s["min_distance"],
-                     "clusters_steady": s["n_clusters"],
-                     "stacked_pairs_end": _stacked_pairs(traj)})  # fmt: skip
-        rows[-1]["state"] = lattice_state(rows[-1], sc.vehicle.collision_distance)
-        if label == "ideal":
-            final = traj.pos.values[-1]
+        for seed in SEEDS["quick" if quick else "full"]:
+            traj = simulate(PRESET, [*base, *extra, f"run.seed={seed}"])
+            s = summary(traj)
+            energy = traj.energy.values
+            if seed == 0:
+                curves[label] = (traj.time.values, energy)
+            rise = float(np.maximum(np.diff(energy), 0).max())
+            rows.append({"case": label, "seed": seed, "c1": sc.controller.c1,
+                         "H_start": energy[0], "H_end": energy[-1], "largest_rise": rise,
+                         "non_increasing": rise <= 1e-6 * energy[0],
+                         "collision_events": s["collision_events_total"],
+                         "min_distance_steady_m": s["min_distance"],
+                         "clusters_steady": s["n_clusters"],
+                         "stacked_pairs_end": _stacked_pairs(traj)})  # fmt: skip
+            rows[-1]["state"] = lattice_state(rows[-1], sc.vehicle.collision_distance)
+            if label == "ideal" and seed == 0:
+                final = traj.pos.values[-1]
     table = pd.DataFrame(rows)
     save_table(result, out, "energy", table)
     sc = load_scenario(PRESET, [ANCHOR])
     lyap, spectra = stability_table(sc.controller, final)
     save_table(result, out, "lyapunov_equation", lyap)
-    save_figure(result, out, plot(curves, spectra, table.set_index("case").state))
-    result.finding = finding(table.set_index("case"), lyap.set_index("case"),
+    first = table[table.seed == 0].set_index("case").state
+    save_figure(result, out, plot(curves, spectra, first))
+    return report(out, quick)
+
+
+@reporter("lyapunov")
+def report(out: Path, quick: bool = False) -> Result:
+    result, tables = read_tables(out, "lyapunov", ("energy", "lyapunov_equation"))
+    sc = load_scenario(PRESET, [ANCHOR])
+    result.finding = finding(tables["energy"], tables["lyapunov_equation"].set_index("case"),
                              stacked_pair_rate(sc.controller))  # fmt: skip
     return result
 
@@ -140,22 +161,38 @@ def plot(curves: dict, spectra: dict, states: pd.Series):
     return fig
 
 
+def _span(values: pd.Series, fmt: str) -> str:
+    low, high = values.min(), values.max()
+    return fmt.format(low) if fmt.format(low) == fmt.format(high) else (
+        f"{fmt.format(low)}-{fmt.format(high)}")  # fmt: skip
+
+
 def finding(energy: pd.DataFrame, lyap: pd.DataFrame, pair_rate: float) -> str:
-    """The sentence for docs/results.md, from every column of both tables."""
+    """The sentence for docs/results.md, from every column of both tables (each energy case
+    over its replicate seeds)."""
     parts = []
-    for label, row in energy.iterrows():
-        rise = ("never rises" if row.non_increasing else
-                f"rises by up to {row.largest_rise:.3g} m²/s² between records")  # fmt: skip
-        parts.append(f"{label} (c1 = {row.c1:g} s⁻²): H {rise} ({row.H_start:.3g} to "
-                     f"{row.H_end:.3g} m²/s²); {row.state}: collision events "
-                     f"{row.collision_events}, over the last third {row.clusters_steady:.3g} "
-                     f"cluster(s) and minimum distance {row.min_distance_steady_m:.2f} m, pairs "
-                     f"at one point at the end {row.stacked_pairs_end}")  # fmt: skip
+    for label, rows in energy.groupby("case", sort=False):
+        n = len(rows)
+        kept = int((rows.state == "lattice").sum())
+        states = ", ".join(f"{k} {state}" for state, k in rows.state.value_counts().items())
+        never = int(rows.non_increasing.sum())
+        rise = ("H never rises" if never == n else
+                f"H never rises in {never} of {n}; it rises by up to "
+                f"{rows.largest_rise.max():.3g} m²/s² between records")  # fmt: skip
+        parts.append(
+            f"{label} (c1 = {rows.c1.iloc[0]:g} s⁻², {n} seeds): {rise} (from "
+            f"{_span(rows.H_start, '{:.3g}')} to {_span(rows.H_end, '{:.3g}')} m²/s²); "
+            f"{states}: collision events {_span(rows.collision_events, '{:d}')}, over "
+            f"the last third {_span(rows.clusters_steady, '{:.3g}')} cluster(s) and "
+            f"minimum distance {_span(rows.min_distance_steady_m, '{:.2f}')} m, pairs "
+            f"at one point at the end {_span(rows.stacked_pairs_end, '{:d}')}"
+            + ("" if kept in (0, n) else f" (the lattice held in {kept} of {n})")
+        )
     text = "Energy: " + "; ".join(parts) + "."
     merged = energy[energy.non_increasing & (energy.stacked_pairs_end > 0)]
     if len(merged):
-        text += (f" In {', '.join(merged.index)} H never rises, yet agents end on top of each "
-                 "other: a non-increasing H does not make a lattice.")  # fmt: skip
+        text += (f" In {', '.join(merged.case.unique())} H never rises, yet agents end on top of "
+                 "each other: a non-increasing H does not make a lattice.")  # fmt: skip
     lines = []
     for case, row in lyap.iterrows():
         p_range = ("no unique P" if row.verdict == "marginal" else
@@ -171,7 +208,7 @@ def finding(energy: pd.DataFrame, lyap: pd.DataFrame, pair_rate: float) -> str:
         " Lyapunov equation in relative coordinates (Algorithm 1: no gamma term, whose c1 and "
         "c2 stiffen and damp every mode; translation, common velocity and rotation removed): "
         f"{checks}. "
-        "The flock lattice is the ideal run's final lattice relaxed to the alpha-equilibrium "
-        f"(agents moved by up to {moved:.2f} m). Closed form for the stacked pair: "
-        f"{pair_rate:.3g} 1/s."
+        "The flock lattice is the ideal run's final lattice (seed 0) relaxed to the "
+        f"alpha-equilibrium (agents moved by up to {moved:.2f} m). Closed form for the stacked "
+        f"pair: {pair_rate:.3g} 1/s."
     )

@@ -17,7 +17,15 @@ from skyflock.analysis.poisson import (
     uniform_counts,
     waypoint_counts,
 )
-from skyflock.experiments.framework import Result, experiment, figure, save_figure, save_table
+from skyflock.experiments.framework import (
+    Result,
+    experiment,
+    figure,
+    read_tables,
+    reporter,
+    save_figure,
+    save_table,
+)
 
 
 @experiment("poisson", "Neighbours in range: Poisson model (Eq. 1), exact with borders, RWP")
@@ -52,10 +60,17 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     ax.set_title(f"{n} drones in a {SIDE:.0f} m square")
     ax.legend()
     save_figure(result, out, fig)
+    return report(out, quick)
+
+
+@reporter("poisson")
+def report(out: Path, quick: bool = False) -> Result:
+    result, tables = read_tables(out, "poisson", ("distribution", "means"))
+    v = tables["means"].set_index("quantity")["value"]
     result.finding = (
-        f"Eq. 1 predicts a mean of {lam:.2f} neighbours; the border lowers the "
-        f"exact mean to {exact:.2f}, and uniform placement measures "
-        f"{uniform.mean():.2f}. Random waypoint motion is not uniform (denser in "
-        f"the centre): {moving.mean():.2f}."
+        f"Eq. 1 predicts a mean of {v['Eq. 1 mean rho pi r^2']:.2f} neighbours; the border lowers "
+        f"the exact mean to {v['exact mean with borders']:.2f}, and uniform placement measures "
+        f"{v['measured, uniform']:.2f}. Random waypoint motion is not uniform (denser in "
+        f"the centre): {v['measured, random waypoint']:.2f}."
     )
     return result

@@ -1,4 +1,5 @@
-"""``skyflock experiment run all``: every experiment, and docs/results.md from their outputs."""
+"""``skyflock experiment run all``: every experiment, and docs/results.md from their outputs;
+``skyflock experiment report DIR``: the page again from the CSV tables in DIR alone."""
 
 from __future__ import annotations
 
@@ -22,20 +23,37 @@ def ordered() -> list[str]:
 def run_all(out: Path, quick: bool, workers=None, scheduler=None,
             results_md: Path | None = None) -> list[Result]:  # fmt: skip
     """Run every registered experiment into ``out`` and write the results page
-    (``out``/results.md unless ``results_md`` is given)."""
+    (``out``/results.md unless ``results_md`` is given) from their tables."""
     out.mkdir(parents=True, exist_ok=True)
-    results = [REGISTRY[name].run(out, quick=quick, workers=workers, scheduler=scheduler)
-               for name in ordered()]  # fmt: skip
-    write_results(results, results_md or out / "results.md", quick)
+    for name in ordered():
+        REGISTRY[name].run(out, quick=quick, workers=workers, scheduler=scheduler)
+    return report_all(out, quick, results_md)
+
+
+def report_all(out: Path, quick: bool, results_md: Path | None = None) -> list[Result]:
+    """Every experiment's finding from the CSV tables in ``out`` (no simulation), written as
+    the results page (``out``/results.md unless ``results_md`` is given)."""
+    results = [REGISTRY[name].report(out, quick) for name in ordered()]
+    write_results(results, results_md or Path(out) / "results.md", quick)
     return results
 
 
 def write_results(results: list[Result], path: Path, quick: bool) -> Path:
-    """A Markdown page: per experiment the command, the figure, the data and the finding."""
+    """Write ``page(results, path, quick)`` to ``path``."""
+    path.write_text(page(results, path, quick))
+    return path
+
+
+def page(results: list[Result], path: Path, quick: bool) -> str:
+    """A Markdown page: per experiment the command, the figure, the data and the finding
+    (links relative to where the page will be, ``path``)."""
     flag = " --quick" if quick else ""
     intro = (
         f"Made by `skyflock experiment run all{flag}`; every figure comes from the runs "
-        "listed with it. Regenerate one experiment with the command under its title."
+        "listed with it. Regenerate one experiment with the command under its title; "
+        f"`skyflock experiment report DIR{flag}`, with DIR the folder of the data, rebuilds "
+        "this page from the CSV tables alone (no simulation; for docs/results this is tested "
+        "to give the page byte for byte)."
     )
     lines = ["# Results", "", intro, ""]
     for r in results:
@@ -52,8 +70,7 @@ def write_results(results: list[Result], path: Path, quick: bool) -> Path:
             if len(table) <= INLINE_ROWS and table.shape[1] <= INLINE_COLUMNS:
                 lines += [markdown_table(table), ""]
         lines += [r.finding, ""]
-    path.write_text("\n".join(lines))
-    return path
+    return "\n".join(lines)
 
 
 INLINE_ROWS, INLINE_COLUMNS = 12, 8  # data tables this small are also shown on the page

@@ -1,15 +1,16 @@
 """The paper's Table 1: each entry next to the value the ``paper`` preset uses and how it is
-read."""
+read, and the preset as shipped flown once (does it complete its mission?)."""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from skyflock.config import load_scenario
-from skyflock.experiments.framework import Result, experiment, save_table
+from skyflock.experiments.framework import Result, experiment, read_tables, reporter, write_table
 
 TABLE1 = [
     ("N", "Number of drones", "100", "swarm.count", "as given"),
@@ -51,10 +52,45 @@ def table1(out: Path, quick: bool = False, workers=None, scheduler=None) -> Resu
                  "paper": "0.5", "skyflock key": "vehicle.battery_energy",
                  "skyflock value": f"{sc.vehicle.battery_energy:.0f}",
                  "interpretation": f"reserve {sc.vehicle.battery_reserve:.0f} J"})  # fmt: skip
-    result = Result("table1")
-    save_table(result, out, "parameters", pd.DataFrame(rows))
+    write_table(out, "table1", "parameters", pd.DataFrame(rows))
+    write_table(out, "table1", "mission", mission(sc))
+    return report(out, quick)
+
+
+def mission(sc) -> pd.DataFrame:
+    """The ``paper`` preset as shipped (seed 0): does Table 1's system complete its mission?
+    Arrival of the centroid within R + d, the centroid's mean speed until then (m/s), and
+    every column that says whether the flock held (collisions, clusters, drones flying,
+    energy left above the reserve)."""
+    from skyflock import simulate
+    from skyflock.metrics import summary
+
+    m = summary(simulate(sc))
+    reach = float(np.hypot(*sc.mission.target)) - sc.mission.radius - sc.mission.slowdown
+    return pd.DataFrame([{
+        "target_distance_m": float(np.hypot(*sc.mission.target)), "duration_s": sc.run.duration,
+        "arrival_s": m["centroid_arrival_s"], "centroid_speed_m_s": reach / m["centroid_arrival_s"],
+        "collision_events": m["collision_events_total"], "n_clusters": m["n_clusters"],
+        "active_end": m["active_end"], "landed": m["landed"],
+        "energy_left_J": m["energy_left_mean_J"]}])  # fmt: skip
+
+
+@reporter("table1")
+def report(out: Path, quick: bool = False) -> Result:
+    result, tables = read_tables(out, "table1", ("parameters", "mission"), figures=())
+    m = tables["mission"].iloc[0]
+    flew = (
+        f"`skyflock run paper` (seed 0) reaches its target {m.target_distance_m:.0f} m away "
+        f"after {m.arrival_s:.0f} s (the centroid at {m.centroid_speed_m_s:.2f} m/s on "
+        f"average, against v0 = 2 m/s: the delayed neighbours drag, docs/model.md section "
+        f"9e) with {m.collision_events} collision events, {m.n_clusters:.2f} clusters over "
+        f"the last third, {m.active_end} of 100 drones flying at {m.duration_s:.0f} s and "
+        f"{m.energy_left_J:.0f} J per drone left above the reserve"
+    )
+    if not (np.isfinite(m.arrival_s) and m.collision_events == 0 and m.n_clusters == 1):
+        flew += " - the mission is NOT completed as one collision-free flock"
     result.finding = (
         "Every Table 1 entry maps to one configuration key; B_d and the unit of "
-        "E cannot be used as printed (see the interpretation column)."
+        f"E cannot be used as printed (see the interpretation column). {flew}."
     )
     return result

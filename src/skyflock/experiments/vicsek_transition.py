@@ -12,6 +12,8 @@ from skyflock.experiments.framework import (
     Result,
     experiment,
     figure,
+    read_tables,
+    reporter,
     save_figure,
     save_table,
     sweep_table,
@@ -51,7 +53,9 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
         tables.append(rows[["N", "controller.eta", "replicate", "v_a"]])
     data = pd.concat(tables, ignore_index=True).rename(columns={"controller.eta": "eta"})
     means = data.groupby(["N", "eta"], as_index=False)["v_a"].agg(
-        v_a="mean", sem=lambda v: v.std(ddof=1) / math.sqrt(len(v)) if len(v) > 1 else 0.0
+        v_a="mean",
+        sem=lambda v: v.std(ddof=1) / math.sqrt(len(v)) if len(v) > 1 else 0.0,
+        replicates="count",
     )
     save_table(result, out, "order", means)
     fig, ax = figure()
@@ -67,6 +71,13 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     ax.grid(alpha=0.3)
     ax.legend()
     save_figure(result, out, fig)
+    return report(out, quick)
+
+
+@reporter("vicsek_transition")
+def report(out: Path, quick: bool = False) -> Result:
+    result, tables = read_tables(out, "vicsek_transition", ("order",))
+    means = tables["order"]
     low, high = means.groupby("N")["v_a"].max().min(), means.groupby("N")["v_a"].min().max()
     rises = {n: rise(part) for n, part in means.groupby("N")}
     real = [n for n, (size, noise) in rises.items() if size > 0 and size > 2 * noise]
@@ -77,9 +88,14 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
         trend += (f" (rises of at most {max(rises[n][0] for n in within):.3f} for N = "
                   f"{', '.join(map(str, within))} lie within two standard errors of the "
                   "replicates)")  # fmt: skip
+    sizes = "; ".join(f"N = {n}: {part.replicates.min()}"
+                      f"{'' if part.replicates.nunique() == 1 else f'-{part.replicates.max()}'} "
+                      f"replicates at {len(part)} values of η from {part.eta.min():g} to "
+                      f"{part.eta.max():g} rad" for n, part in means.groupby("N"))  # fmt: skip
     result.finding = (
         f"v_a {trend}, from at least {low:.2f} at the lowest η to at most "
-        f"{high:.2f} at the highest (compare Vicsek et al. 1995, Fig. 2a)."
+        f"{high:.2f} at the highest (compare Vicsek et al. 1995, Fig. 2a). Sizes: {sizes} "
+        "(the largest swarm costs a minute per run, hence its coarser grid)."
     )
     return result
 

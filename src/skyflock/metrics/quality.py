@@ -1,17 +1,21 @@
-"""Did the flock hold together? The status that every experiment reads before it counts a run.
+"""Did the flock hold together, and did it track? The status that every experiment reads
+before it counts a run.
 
 A run is evidence for or against a claim about a flock (its arrival time, its tracking error)
-only if there was a flock. Each run gets one status, the first that applies:
+only if there was a flock. Each run gets one status, the first that applies (E = collision
+events over the run, N drones):
 
-- ``collapsed``: at least one collision event per drone (``collision_events_total >= N``): the
-  formation broke down into repeated contacts (an Olfati-Saber lattice far past its delay
-  margin reaches 10^4-10^5 events);
+- ``collapsed``: E >= N, at least one collision event per drone: the formation broke down into
+  repeated contacts (an Olfati-Saber lattice far past its delay margin reaches 10^4-10^5);
+- ``colliding``: E >= 0.1 N, one event per ten drones or more: too many contacts to call the
+  run a flock, though it did not collapse;
 - ``fragmented``: more than 1.5 clusters on average over the steady window (the flock split;
   clusters are the connected components of the graph of pairs within the communication range);
 - ``deaf``: fewer than 20 % of the in-range links delivered (``link_success < 0.2``): the
   drones flew nearly blind, whatever the geometry says;
-- ``collisions``: some collision events, fewer than one per drone: a flock, with contacts that
-  the finding must report;
+- ``lost`` (tracking runs, those that report ``off_target_share``): the centroid was farther
+  than R + d from the target at every record of the steady window: a flock that does not track;
+- ``collisions``: 0 < E < 0.1 N: a flock, with contacts that the finding must report;
 - ``ok``: none of these.
 
 Only ``ok`` and ``collisions`` runs count as a flock (``is_flock``). The thresholds are choices,
@@ -26,9 +30,11 @@ from collections.abc import Mapping
 import pandas as pd
 
 COLLAPSE_EVENTS_PER_DRONE = 1.0
+COLLIDING_EVENTS_PER_DRONE = 0.1
 FRAGMENT_CLUSTERS = 1.5
 DEAF_LINK_SUCCESS = 0.2
-STATUSES = ("ok", "collisions", "deaf", "fragmented", "collapsed")
+LOST_OFF_TARGET = 1.0  # share of the steady window off target
+STATUSES = ("ok", "collisions", "lost", "deaf", "fragmented", "colliding", "collapsed")
 FLOCK = ("ok", "collisions")
 
 
@@ -36,7 +42,8 @@ def run_status(row: Mapping, n: int) -> str:
     """The status of one run from its summary metrics (``row``) and its number of drones.
 
     ``row`` must hold ``collision_events_total`` (or ``collision_events``) and ``n_clusters``;
-    ``link_success`` is optional (without it no run is called deaf).
+    ``link_success`` and ``off_target_share`` are optional (without them no run is called
+    deaf, or lost).
     """
     key = "collision_events_total" if "collision_events_total" in row else "collision_events"
     if key not in row or "n_clusters" not in row:
@@ -47,12 +54,17 @@ def run_status(row: Mapping, n: int) -> str:
     events = float(row[key])
     clusters = float(row["n_clusters"])
     links = float(row.get("link_success", float("nan")))
+    off = float(row.get("off_target_share", float("nan")))
     if events >= COLLAPSE_EVENTS_PER_DRONE * n:
         return "collapsed"
+    if events >= COLLIDING_EVENTS_PER_DRONE * n:
+        return "colliding"
     if math.isfinite(clusters) and clusters > FRAGMENT_CLUSTERS:
         return "fragmented"
     if math.isfinite(links) and links < DEAF_LINK_SUCCESS:
         return "deaf"
+    if math.isfinite(off) and off >= LOST_OFF_TARGET:
+        return "lost"
     if events > 0:
         return "collisions"
     return "ok"
@@ -74,3 +86,9 @@ def tally(status: pd.Series) -> str:
     """'12 ok, 3 collapsed' in the order of ``STATUSES`` (only those that occur)."""
     counts = status.value_counts()
     return ", ".join(f"{int(counts[s])} {s}" for s in STATUSES if s in counts)
+
+
+def is_intact(status: pd.Series) -> pd.Series:
+    """True where the formation held (not collapsed, colliding or fragmented), whether or not
+    it heard its neighbours or tracked its target: the flock-integrity criterion of fig4."""
+    return ~status.isin(("collapsed", "colliding", "fragmented"))
