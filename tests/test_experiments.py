@@ -351,10 +351,10 @@ def test_fig2_effects_leave_out_runs_without_a_flock_and_never_average_a_cap():
     assert span == (0.0, 1.0) and est.value == pytest.approx(50.0) and est.method == "t"
     assert not falls
     at2 = effect([data[data.delay_s == 0.0], data[data.delay_s == 2.0]], [-1.0, 1.0])
-    # one of the two flock runs at 2 s never arrived: a KM median over (400, >600), which is
-    # 400 s (S falls to 1/2 there), never an average with 600 s; the colliding 10 s and the
-    # fragmented 20 s runs are not in
-    assert at2.method == "bootstrap" and at2.value == pytest.approx(400.0 - 255.0)
+    # one of the two flock runs at 2 s never arrived: KM medians, over (400, >600) 400 s (S
+    # falls to 1/2 there) and over (250, 260) 250 s, never an average with 600 s; the
+    # colliding 10 s and the fragmented 20 s runs are not in
+    assert at2.method == "bootstrap" and at2.value == pytest.approx(400.0 - 250.0)
     assert shown(data.assign(status="collapsed"), "delay_s") == []
 
 

@@ -96,12 +96,56 @@ def test_animation_last_frame_image(tiny_target, tmp_path):
     check_image(tmp_path / "last_frame.png", "animation_last_frame")
 
 
+def legend_labels(fig) -> set[str]:
+    return {t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().texts}
+
+
 def test_fig2_image(tmp_path):
     from skyflock.experiments import fig2
 
-    fig = fig2.plot(pd.read_csv(DATA / "fig2_runs.csv"), fig2.QUICK["duration"])
+    fig = fig2.plot(pd.read_csv(DATA / "fig2_runs.csv"))
     assert labelled(fig)
     check_image(save(fig, tmp_path, "fig2"), "fig2")
+
+
+def test_fig2_legends_name_only_what_is_drawn():
+    """A legend entry for runs without a flock, or for medians beyond the run, appears only
+    when the data have such runs (the old figure listed ALOHA curves that had no points)."""
+    from skyflock.experiments import fig2
+
+    data = pd.read_csv(DATA / "fig2_runs.csv")
+    flock = data.assign(status="ok", arrival_s=data.arrival_s.fillna(300.0), arrived=True)
+    labels = legend_labels(fig2.plot(flock))
+    assert not any("without a flock" in t or "never arrived" in t for t in labels)
+    broken = flock.copy()
+    broken.loc[broken.index[0], "status"] = "collapsed"
+    assert any("without a flock" in t for t in legend_labels(fig2.plot(broken)))
+    lost = data.assign(status=["collapsed" if a == "olfati_saber" else "ok"
+                               for a in data.algorithm])  # fmt: skip
+    for ax in fig2.plot(lost).axes:  # a curve with no flock run gets no legend entry
+        named = [ln for ln in ax.lines if not ln.get_label().startswith("_")]
+        assert all(len(ln.get_xdata()) for ln in named)
+        assert not any("olfati_saber" in ln.get_label() for ln in named if ax.get_title()
+                       .startswith(("N = 100", "σ_out")))  # fmt: skip
+    plt.close("all")
+
+
+def test_fig3_image(tmp_path):
+    from skyflock.experiments import fig3
+
+    fig = fig3.plot(pd.read_csv(DATA / "fig3_flight.csv"), pd.read_csv(DATA / "fig3_runs.csv"),
+                    True)  # fmt: skip
+    assert labelled(fig)
+    check_image(save(fig, tmp_path, "fig3"), "fig3")
+
+
+def test_weights_image(tmp_path):
+    from skyflock.experiments import weights
+
+    fig = weights.plot(pd.read_csv(DATA / "weights_evaluations.csv"),
+                       pd.read_csv(DATA / "weights_fresh.csv"))  # fmt: skip
+    assert labelled(fig)
+    check_image(save(fig, tmp_path, "weights"), "weights")
 
 
 def test_faults_image(tmp_path):
@@ -117,7 +161,7 @@ def test_fig4_image(tmp_path):
 
     runs = {name: simulate("paper", [*fig4.COMMON, *extra, "swarm.count=16", "swarm.extent=80",
                                      "run.duration=60", "run.seed=4"], metrics=False)
-            for name, extra in fig4.schemes(0.2).items()}  # fmt: skip
+            for name, extra in fig4.schemes({"10 %": 0.2, "all": 0.5}).items()}  # fmt: skip
     fig = fig4.plot(runs, pd.read_csv(DATA / "fig4_runs.csv"))
     assert labelled(fig)
     check_image(save(fig, tmp_path, "fig4"), "fig4")

@@ -247,7 +247,8 @@ def test_reading_trajectories_loads_neither_numba_nor_the_simulator(code):
 def test_help_of_every_command_loads_nothing_heavy():
     """The CLI is thin: ``skyflock [COMMAND] --help`` loads no numba, xarray or matplotlib."""
     commands = ["", "run", "presets", "sweep", "optimize", "experiment", "experiment list",
-                "experiment run", "validate", "plot", "animate", "view"]  # fmt: skip
+                "experiment run", "experiment report", "validate", "plot", "animate",
+                "view"]  # fmt: skip
     code = (
         "from skyflock.cli import app\n"
         f"for command in {commands!r}:\n"

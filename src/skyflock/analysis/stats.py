@@ -8,7 +8,8 @@ Every effect the experiments state carries a 95 % interval computed here:
   sqrt(sum_k w_k^2 s_k^2 / n_k) and Welch-Satterthwaite degrees of freedom (Student t);
 - a time that some runs never reach (arrival, censored at the run's duration): the
   Kaplan-Meier median, and a percentile bootstrap interval over the runs for a contrast of
-  such medians (``censored_contrast``). A censored run is never averaged in as its cap;
+  such medians (``censored_contrast``; a median beyond the run counts as the run's duration,
+  a bound, and is marked so). A censored run is never averaged in as its cap;
 - a difference of two shares: Newcombe's hybrid score interval.
 
 All functions are pure; the bootstrap takes its generator from a fixed seed, so a page built
@@ -49,8 +50,9 @@ class Estimate:
         unit = f" {unit}" if unit else ""
         if not (math.isfinite(self.lo) and math.isfinite(self.hi)):
             return f"{fmt.format(self.value)}{unit} (no interval: {self.n} runs)"
+        bound = "; a median beyond the run counted at its end" if "bound" in self.method else ""
         return (f"{fmt.format(self.value)}{unit} (95 % CI {fmt.format(self.lo)} to "
-                f"{fmt.format(self.hi)})")  # fmt: skip
+                f"{fmt.format(self.hi)}{bound})")  # fmt: skip
 
 
 def wilson(k: int, n: int, level: float = LEVEL) -> Estimate:
@@ -127,46 +129,54 @@ def kaplan_meier(times: Sequence[float], arrived: Sequence[bool]) -> tuple[np.nd
     return events, np.array(survival)
 
 
-def km_median(times: Sequence[float], arrived: Sequence[bool]) -> float:
-    """The Kaplan-Meier median: the first event time with S <= 1/2; NaN when more than half
-    of the runs never arrive (the median is then beyond the censoring time)."""
+def km_median(times: Sequence[float], arrived: Sequence[bool], cap: float | None = None) -> float:
+    """The Kaplan-Meier median: the first event time with S <= 1/2. When more than half of
+    the runs never arrive the median lies beyond the censoring time: NaN, or ``cap`` if given
+    (a lower bound of the median)."""
     events, survival = kaplan_meier(times, arrived)
     below = np.flatnonzero(survival <= 0.5 + 1e-12)
-    return float(events[below[0]]) if below.size else math.nan
+    if below.size:
+        return float(events[below[0]])
+    return math.nan if cap is None else float(cap)
 
 
 def censored_contrast(groups: Sequence[tuple[Sequence[float], Sequence[bool]]],
                       weights: Sequence[float], level: float = LEVEL) -> Estimate:  # fmt: skip
     """sum_k w_k T_k over groups of runs that may not all arrive: ``groups`` are (times,
-    arrived) pairs as for ``kaplan_meier``.
+    arrived) pairs as for ``kaplan_meier``, a run that never arrived carrying its duration.
 
     When every run of every weighted group arrived, T_k is the mean arrival time and the
-    interval Welch's (``contrast``); otherwise T_k is the Kaplan-Meier median and the interval a
-    percentile bootstrap over the runs of each group (NaN when more than 2.5 % of the
-    resamples leave a median beyond the censoring time, or a group has fewer than two runs).
+    interval Welch's (``contrast``). Otherwise T_k is the Kaplan-Meier median and the interval
+    a percentile bootstrap over the runs of each group; a median beyond the run (more than half
+    of a group or a resample never arrived) counts as the run's duration, a lower bound, and
+    the estimate's method then says "bound" (NaN interval with fewer than two runs in a group).
     """
     pairs = [(np.asarray(t, float), np.asarray(e, bool)) for t, e in groups]
     used = [(t, e) for (t, e), w in zip(pairs, weights, strict=True) if w]
+    if any(t.size == 0 for t, _ in used):
+        return Estimate(math.nan, math.nan, math.nan, int(sum(t.size for t, _ in used)), "none")
     if all(e.all() for _, e in used):
         return contrast([t for t, _ in pairs], weights, level)
     w = [x for x in weights if x]
-    value = float(sum(x * km_median(t, e) for (t, e), x in zip(used, w, strict=True)))
+    caps = [float(t.max()) for t, _ in used]
+    medians = [km_median(t, e) for t, e in used]
+    bound = any(math.isnan(m) for m in medians)
+    value = float(sum(x * (c if math.isnan(m) else m)
+                      for m, c, x in zip(medians, caps, w, strict=True)))  # fmt: skip
     n = int(sum(t.size for t, _ in used))
+    method = "bootstrap, bound" if bound else "bootstrap"
     if any(t.size < 2 for t, _ in used):
         return Estimate(value, math.nan, math.nan, n, "none")
     gen = np.random.default_rng(BOOTSTRAP_SEED)
     draws = np.empty(BOOTSTRAP)
     for b in range(BOOTSTRAP):
         total = 0.0
-        for (t, e), x in zip(used, w, strict=True):
+        for (t, e), x, c in zip(used, w, caps, strict=True):
             k = gen.integers(0, t.size, t.size)
-            total += x * km_median(t[k], e[k])
+            total += x * km_median(t[k], e[k], cap=c)
         draws[b] = total
-    finite = draws[np.isfinite(draws)]
-    if finite.size < (1 - (1 - level) / 2) * BOOTSTRAP:
-        return Estimate(value, math.nan, math.nan, n, "bootstrap")
-    lo, hi = np.quantile(finite, [(1 - level) / 2, (1 + level) / 2])
-    return Estimate(value, float(lo), float(hi), n, "bootstrap")
+    lo, hi = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
+    return Estimate(value, float(lo), float(hi), n, method)
 
 
 def newcombe(k1: int, n1: int, k2: int, n2: int, level: float = LEVEL) -> Estimate:

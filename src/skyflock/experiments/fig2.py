@@ -210,8 +210,8 @@ def _draw(ax, part: pd.DataFrame, x: str, duration: float, label: str, style, co
     half never arrived as an open marker at the duration; runs without a flock as grey
     crosses (at their arrival time, or at the duration)."""
     c = curve(part, x)
-    if len(c):
-        c = c[c.flock > 0]
+    c = c[c.flock > 0] if len(c) else c
+    if len(c):  # a curve without any flock run is not drawn, nor named in the legend
         ax.plot(c.index, c.median_s, linestyle=style[0], marker=style[1], color=color,
                 label=label)  # fmt: skip
         over = c[c.median_s.isna()]

@@ -83,8 +83,8 @@ def report(out: Path, quick: bool = False) -> Result:
         f"`skyflock run paper` (seed 0) reaches its target {m.target_distance_m:.0f} m away "
         f"after {m.arrival_s:.0f} s (the centroid at {m.centroid_speed_m_s:.2f} m/s on "
         f"average, against v0 = 2 m/s: the delayed neighbours drag, docs/model.md section "
-        f"9e) with {m.collision_events} collision events, {m.n_clusters:.2f} clusters over "
-        f"the last third, {m.active_end} of 100 drones flying at {m.duration_s:.0f} s and "
+        f"9e) with {int(m.collision_events)} collision events, {m.n_clusters:.2f} clusters over "
+        f"the last third, {int(m.active_end)} of 100 drones flying at {m.duration_s:.0f} s and "
         f"{m.energy_left_J:.0f} J per drone left above the reserve"
     )
     if not (np.isfinite(m.arrival_s) and m.collision_events == 0 and m.n_clusters == 1):
