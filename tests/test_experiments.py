@@ -287,7 +287,8 @@ def test_fig3_reads_d_both_ways_and_counts_flocking_drones_while_they_fly(tmp_pa
     assert (landed.first_landing_s >= endurance(0.0) - 3).all()  # not before hovering allows
     # measured while flying: the window ends before the first landing, with drones up
     assert (runs.flight_end_s < runs.first_landing_s.fillna(np.inf)).all()
-    assert (runs.flocking_flight_end > 0).any() and (runs.active_flight_end > 0).all()
+    assert (runs.flocking_flight_end <= runs.active_flight_end).all()
+    assert (runs[runs.reading == "transition width"].flocking_flight_end > 0).all()
     spacing = runs[runs.reading == "spacing"]
     assert set(spacing.c_r_m) == set(fig3.QUICK["c_r"]["spacing"])  # c_r as the radio range
     for reading in fig3.READINGS:
@@ -308,7 +309,6 @@ def test_fig3_judges_the_difference_by_the_declared_rule():
 
 @pytest.mark.slow
 def test_fig2_counts_only_flocks_and_reads_arrival_as_censored(tmp_path):
-    from skyflock.experiments import fig2
     from skyflock.metrics.quality import STATUSES, is_flock
 
     result = REGISTRY["fig2"].run(tmp_path, quick=True, workers=WORKERS)
@@ -325,8 +325,9 @@ def test_fig2_counts_only_flocks_and_reads_arrival_as_censored(tmp_path):
     slow, fast = (ours[ours.delay_s == d].arrival_s.mean() for d in (2.0, 0.0))
     assert slow > fast + 30  # the delay costs time
     radio = data[data.panel.isin(["sinr", "shared"])]
-    free = radio[radio.slots == fig2.FREE_SLOTS]
-    shared = radio[(radio.slots == fig2.SHARED_SLOTS) & (radio.N > fig2.SHARED_SLOTS)]
+    free = radio[radio.panel == "sinr"]
+    shared = radio[(radio.panel == "shared") & (radio.slots < radio.N)]
+    assert len(shared) and (free.slots >= free.N).all()
     assert free.link_success.min() > 0.9  # a slot per drone: no interference
     assert shared.link_success.max() < free.link_success.min() - 0.2  # shared slots interfere
     tdma = free[free.algorithm == "viragh_ctt"]

@@ -85,16 +85,15 @@ def test_censored_contrast_uses_means_without_censoring_and_medians_with_it():
     all_in = censored_contrast([([300.0, 310.0], [True, True]), ([400.0, 420.0], [True, True])],
                                [-1.0, 1.0])  # fmt: skip
     assert all_in.method == "t" and all_in.value == pytest.approx(105.0)
-    some_out = censored_contrast([([300.0, 310.0, 305.0], [True] * 3),
-                                  ([400.0, 420.0, 600.0], [True, True, False])], [-1.0, 1.0])  # fmt: skip
+    fast, slow = ([300.0, 310.0, 305.0], [True] * 3), ([400.0, 420.0, 600.0], [True, True, False])
+    some_out = censored_contrast([fast, slow], [-1.0, 1.0])
     assert some_out.method == "bootstrap"
     assert some_out.value == pytest.approx(420.0 - 305.0)  # medians, the cap not averaged
     assert some_out.lo <= some_out.value <= some_out.hi
-    again = censored_contrast([([300.0, 310.0, 305.0], [True] * 3),
-                               ([400.0, 420.0, 600.0], [True, True, False])], [-1.0, 1.0])  # fmt: skip
+    again = censored_contrast([fast, slow], [-1.0, 1.0])
     assert again == some_out  # a fixed bootstrap seed: the page reads the same twice
-    beyond = censored_contrast([([300.0, 310.0], [True] * 2),
-                                ([400.0, 600.0, 600.0], [True, False, False])], [-1.0, 1.0])  # fmt: skip
+    lost = ([400.0, 600.0, 600.0], [True, False, False])
+    beyond = censored_contrast([([300.0, 310.0], [True] * 2), lost], [-1.0, 1.0])
     assert beyond.method == "bootstrap, bound" and beyond.value == pytest.approx(600.0 - 300.0)
     assert "beyond the run" in beyond.text()
 

@@ -23,7 +23,8 @@ Swarm sizes keep the initial density of N = 100 (the start square grows as sqrt(
 larger swarm has more interferers, not closer ones. The SINR links use log-distance path loss
 and Rayleigh fading under TDMA (``comms.mac``) in two settings: 400 slots, a slot per drone up
 to N = 400, so nobody shares a slot and there is no interference (the SINR is the SNR); and 100
-slots, so from N = 200 on 2-4 drones share each slot and interfere, at thresholds 0 and 10 dB.
+slots, so from N = 200 on 2-4 drones share each slot and interfere, at thresholds 0 and 10 dB
+(the quick form: 25 slots, shared at N = 100).
 
 Each effect is a difference of arrival times between two points of a curve (the first and the
 last point that has at least ``MIN_FLOCK_RUNS`` flock runs: the range shown), with a 95 %
@@ -62,16 +63,16 @@ OLFATI = ('controller={name = "olfati_saber", gamma = "bounded", c1 = 1.0, c2 = 
 ALGORITHMS = {"viragh_ctt": (), "olfati_saber": (OLFATI,)}  # name -> overrides of ``paper``
 EXTENT = 200.0  # m, the paper preset's start square of 100 drones
 SINR = ("comms.link=sinr", "comms.path_loss=log_distance", 'comms.mac="tdma"')
-FREE_SLOTS, SHARED_SLOTS = 400, 100  # TDMA slots: one per drone up to N = 400; shared
 MIN_FLOCK_RUNS = 2  # a point of a curve is shown (enters an effect) with this many flock runs
 FULL = {"delays": (0.0, 0.25, 0.5, 1.0, 1.5, 2.0), "noises": (0.0, 0.5, 1.0),
         "counts": (25, 50, 100, 200, 400), "thresholds": ("0 dB", "10 dB"),
         "replicates": {"noise": 5, "size": 3, "sinr": 3, "shared": 3},
+        "slots": {"sinr": 400, "shared": 100},  # TDMA slots: one per drone up to N = 400; shared
         "duration": 600.0, "sinr_delay": 1.0}  # fmt: skip
-QUICK = {"delays": (0.0, 2.0), "noises": (0.0, 1.0), "counts": (25, 200),
+QUICK = {"delays": (0.0, 2.0), "noises": (0.0, 1.0), "counts": (25, 100),
          "thresholds": ("0 dB", "10 dB"),
          "replicates": {"noise": 2, "size": 1, "sinr": 1, "shared": 1},
-         "duration": 500.0, "sinr_delay": 1.0}  # fmt: skip
+         "slots": {"sinr": 400, "shared": 25}, "duration": 500.0, "sinr_delay": 1.0}  # fmt: skip
 STYLE = {"viragh_ctt": ("-", "o"), "olfati_saber": ("--", "s")}
 
 
@@ -94,10 +95,10 @@ def sweeps(name: str, s: dict) -> dict[str, Sweep]:
                        reps["noise"], 2),
         "size": Sweep("paper", (*fixed, "noise.outer=1.0"), (delay, *sizes(s["counts"])),
                       reps["size"], 2),
-        "sinr": Sweep("paper", (*radio, f"comms.slots={FREE_SLOTS}",
+        "sinr": Sweep("paper", (*radio, f"comms.slots={s['slots']['sinr']}",
                                 f"comms.sinr_threshold='{low}'"), sizes(s["counts"]),
                       reps["sinr"], 2),
-        "shared": Sweep("paper", (*radio, f"comms.slots={SHARED_SLOTS}"),
+        "shared": Sweep("paper", (*radio, f"comms.slots={s['slots']['shared']}"),
                         (Axis("comms.sinr_threshold", "grid", s["thresholds"]),
                          *sizes(s["counts"])), reps["shared"], 2),
     }  # fmt: skip
@@ -122,7 +123,7 @@ def collect(out: Path, quick: bool, workers, scheduler) -> pd.DataFrame:
             rows = rows.rename(columns=KEEP)
             rows = rows[[c for c in KEEP.values() if c in rows]]
             radio = panel in ("sinr", "shared")
-            slots = FREE_SLOTS if panel == "sinr" else SHARED_SLOTS if radio else np.nan
+            slots = s["slots"][panel] if radio else np.nan
             parts.append(rows.assign(algorithm=name, panel=panel,
                                      mac="tdma" if radio else "disk", slots=slots))  # fmt: skip
     data = pd.concat(parts, ignore_index=True)
@@ -142,7 +143,7 @@ def collect(out: Path, quick: bool, workers, scheduler) -> pd.DataFrame:
 
 def condition(row) -> str:
     """The radio condition of a SINR run, as a label."""
-    shared = "shared slots" if row.slots == SHARED_SLOTS else "a slot per drone"
+    shared = "shared from N > slots" if row.panel == "shared" else "a slot per drone"
     return f"TDMA, {int(row.slots)} slots ({shared}), θ = {row.sinr_threshold}"
 
 
@@ -391,8 +392,8 @@ def _radio_claims(data: pd.DataFrame, name: str) -> list[str]:
             claims.append(f"N under {kind} ({links}): not testable")
         else:
             claims.append(_claim(f"N = {span[0]:g} → {span[1]:g} under {kind} ({links}):", est))
-    free = radio[radio.slots == FREE_SLOTS]
-    shared = radio[radio.slots == SHARED_SLOTS]
+    free = radio[radio.panel == "sinr"]
+    shared = radio[radio.panel == "shared"]
     if len(free) and len(shared):
         low = free.sinr_threshold.iloc[0]
         own = shown(free, "N")

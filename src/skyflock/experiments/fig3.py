@@ -162,7 +162,7 @@ def plot(data: pd.DataFrame, runs: pd.DataFrame, quick: bool):
     """Per reading (rows): airborne (thin) and flocking (thick) drones over time, mean over
     runs, for each flight; and the drones in flocking flight at the end of the flight per d
     and c_r (mean with 95 % interval)."""
-    fig, axes = figure(19.0, 10.0, 2, 3)
+    fig, axes = figure(19.0, 13.0, 2, 3)
     for r, reading in enumerate(READINGS):
         for ax, mode in zip(axes[r][:2], MODES, strict=True):
             part = data[(data.reading == reading) & (data["mode"] == mode)]
@@ -178,10 +178,11 @@ def plot(data: pd.DataFrame, runs: pd.DataFrame, quick: bool):
             ax.set_title(f"{reading} reading, {mode}" + (" (quick: small battery)" if quick
                                                           else ""), fontsize=10)  # fmt: skip
             ax.grid(alpha=0.3)
-            if len(means):
+            if len(means):  # below the axes, never over the curves
                 ax.plot([], [], "k-", lw=2, label="thick: in flocking flight (largest cluster)")
                 ax.plot([], [], "k-", lw=0.7, label="thin: airborne")
-                ax.legend(fontsize=6.5, loc="lower left")
+                ax.legend(fontsize=6.5, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.14),
+                          frameon=False)  # fmt: skip
         bars = axes[r][2]
         part = runs[runs.reading == reading]
         groups = list(part.groupby(["mode", "c_r_m"]))

@@ -40,8 +40,8 @@ traffic level pooled, on
    fragmented), each with its Wilson interval, compared by Newcombe's interval of the
    difference;
 2. collision events per drone over the run (every run);
-3. tracking error (m) among the runs that kept a flock;
-4. off-target share (the error rate) among the runs whose formation held;
+3. tracking error (m) among the survivors, the runs whose formation held;
+4. off-target share (the error rate) among the same runs;
 
 each a difference proposed minus baseline with its 95 % interval (Welch for 2-4): the proposed
 scheme is better on a criterion if the interval lies below 0, worse if above, no difference
@@ -184,8 +184,8 @@ STYLES = {"viragh_ctt (proposed), 10 %": ("C0", "o", "-"),
 def plot(runs: dict, data: pd.DataFrame):
     """Top: the trajectories of one seed. Bottom, against traffic intensity: the share of runs
     whose formation did not hold (Wilson intervals), collision events per drone, and the
-    tracking error and error rate of the runs that kept a flock (a point only where there is
-    one). Legends name only what is drawn."""
+    tracking error and error rate of the runs whose formation held (a point only where
+    there is one). Legends name only what is drawn."""
     fig, axes = figure(18.0, 9.5, 2, 4)
     for ax, (name, traj) in zip(axes[0], runs.items(), strict=True):
         pos, target = traj.pos.values, target_positions(traj)
@@ -215,12 +215,10 @@ def plot(runs: dict, data: pd.DataFrame):
         broken_ax.errorbar(x, lost, yerr=[lo, hi], capsize=2, **style)
         per = part.groupby("traffic_intensity").events_per_drone.mean()
         coll_ax.plot(per.index, per.values + 1e-3, **style)
-        flock = part[is_flock(part.status)]
-        if len(flock):
-            means = flock.groupby("traffic_intensity")[["tracking_error_m"]].mean()
-            err_ax.plot(means.index, means.tracking_error_m, **style)
         held = part[is_intact(part.status)]
         if len(held):
+            means = held.groupby("traffic_intensity")[["tracking_error_m"]].mean()
+            err_ax.plot(means.index, means.tracking_error_m, **style)
             rate = held.groupby("traffic_intensity").off_target_share.mean()
             rate_ax.plot(rate.index, 100 * rate.values, **style)
     broken_ax.set_ylabel("share of runs collapsed, colliding or fragmented")
@@ -231,7 +229,7 @@ def plot(runs: dict, data: pd.DataFrame):
     coll_ax.set_title("collisions (every run)")
     err_ax.set_ylabel("centroid to target, last third (m)")
     err_ax.set_yscale("log")
-    err_ax.set_title("tracking error (runs that kept a flock)")
+    err_ax.set_title("tracking error (runs whose formation held)")
     rate_ax.set_ylabel("error rate: % of the last third > R + d")
     rate_ax.set_ylim(-5, 105)
     rate_ax.set_title("error rate (runs whose formation held)")
@@ -288,9 +286,8 @@ def compare(data: pd.DataFrame, share: str, low: bool) -> dict[str, tuple[Estima
     broken = [int((~is_intact(p.status)).sum()) for p in (ours, theirs)]
     out["integrity"] = newcombe(broken[1], len(theirs), broken[0], len(ours))
     out["collisions"] = difference(theirs.events_per_drone, ours.events_per_drone)
-    flock = [p[is_flock(p.status)] for p in (ours, theirs)]
-    out["tracking error"] = difference(flock[1].tracking_error_m, flock[0].tracking_error_m)
     held = [p[is_intact(p.status)] for p in (ours, theirs)]
+    out["tracking error"] = difference(held[1].tracking_error_m, held[0].tracking_error_m)
     out["off target"] = difference(held[1].off_target_share, held[0].off_target_share)
     readings = {}
     for key, est in out.items():
@@ -315,12 +312,11 @@ def _level_text(data: pd.DataFrame, share: str, low: bool) -> tuple[str, dict[st
     sides = []
     for name, rows in part.groupby("scheme", sort=False):
         w = wilson(int((~is_intact(rows.status)).sum()), len(rows))
-        flock = rows[is_flock(rows.status)]
+        held = rows[is_intact(rows.status)]
         err = (
-            f"tracking error {flock.tracking_error_m.min():.0f}-"
-            f"{flock.tracking_error_m.max():.0f} m"
-            if len(flock)
-            else "no flock run"
+            f"tracking error {held.tracking_error_m.min():.0f}-{held.tracking_error_m.max():.0f} m"
+            if len(held)
+            else "no intact run"
         )
         sides.append(f"{name}: {tally(rows.status)}; formation lost in {100 * w.value:.0f} % "
                      f"(95 % CI {100 * w.lo:.0f}-{100 * w.hi:.0f} %); collision events "
@@ -363,9 +359,9 @@ def finding(data: pd.DataFrame, trial: pd.DataFrame) -> str:
         "traffic intensity. By design the proposed scheme stops pulling its centre estimate "
         "within R = 10 m of the target (the cut-off), so it trails a moving target by at least "
         "R, while the baseline's gamma-term pulls its centroid onto the target. Declared "
-        "criteria (module docstring and above): integrity, collision events per drone, "
-        "tracking error of the flock runs, off-target share of the intact runs; each a "
-        "difference proposed minus baseline with its 95 % interval. "
+        "criteria (module docstring, docs/model.md section 11b): integrity, collision events "
+        "per drone, tracking error and off-target share of the runs whose formation held; "
+        "each a difference proposed minus baseline with its 95 % interval. "
         + " ".join(_share_text(data, share) + "." for share in SHARES)
     )
 

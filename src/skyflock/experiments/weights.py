@@ -64,6 +64,7 @@ QUICK = {"budget": 6, "population": 2, "replicates": 1, "duration": 600.0, "fres
 KEEP = ("centroid_arrival_s", "collision_events_total", "n_clusters", "phi_vel",
         "link_success")  # fmt: skip
 FRESH_ROOT = 2020  # root of the fresh seeds (not the optimisation's replicate seeds)
+REACH_M = 500.0 - 34.0  # m from the start to the arrival circle R + d (FLIGHT's target)
 
 
 def problem(s: dict, search: str) -> Problem:
@@ -257,8 +258,9 @@ def _fresh_text(fresh: pd.DataFrame) -> str:
         parts.append(f"{label} (α = {rows.alpha.iloc[0]:.2f}, β = {rows.beta.iloc[0]:.2f}, "
                      f"v_max = {rows.v_max_m_s.iloc[0]:g} m/s): fitness {fit.text('{:.0f}', 's')}"
                      f", arrived {int(arrived.sum())}/{len(rows)} (median "
-                     f"{rows.arrival_s.median():.0f} s), {tally(rows.status)}, collision "
-                     f"events {int(rows.collision_events.max())} at most, clusters "
+                     f"{rows.arrival_s.median():.0f} s, the centroid at "
+                     f"{REACH_M / rows.arrival_s.median():.2f} m/s), {tally(rows.status)}, "
+                     f"collision events {int(rows.collision_events.max())} at most, clusters "
                      f"{rows.n_clusters.max():.2f} at most")  # fmt: skip
     return "; ".join(parts)
 
