@@ -191,8 +191,10 @@ def finding(energy: pd.DataFrame, lyap: pd.DataFrame, pair_rate: float) -> str:
     text = "Energy: " + "; ".join(parts) + "."
     merged = energy[energy.non_increasing & (energy.stacked_pairs_end > 0)]
     if len(merged):
-        text += (f" In {', '.join(merged.case.unique())} H never rises, yet agents end on top of "
-                 "each other: a non-increasing H does not make a lattice.")  # fmt: skip
+        cases = "; ".join(f"'{case}' ({len(rows)} of {int((energy.case == case).sum())} seeds)"
+                          for case, rows in merged.groupby("case", sort=False))  # fmt: skip
+        text += (f" In {cases} H never rises, yet agents end on top of each other: a "
+                 "non-increasing H does not make a lattice.")  # fmt: skip
     lines = []
     for case, row in lyap.iterrows():
         p_range = ("no unique P" if row.verdict == "marginal" else
