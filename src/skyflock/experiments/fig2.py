@@ -22,9 +22,13 @@ curves and the effects; the others are drawn as grey crosses and counted in the 
 Swarm sizes keep the initial density of N = 100 (the start square grows as sqrt(N)), so a
 larger swarm has more interferers, not closer ones. The SINR links use log-distance path loss
 and Rayleigh fading under TDMA (``comms.mac``) in two settings: 400 slots, a slot per drone up
-to N = 400, so nobody shares a slot and there is no interference (the SINR is the SNR); and 100
-slots, so from N = 200 on 2-4 drones share each slot and interfere, at thresholds 0 and 10 dB
-(the quick form: 25 slots, shared at N = 100).
+to N = 400, so nobody shares a slot and there is no interference (the SINR is the SNR); and 50
+slots, so from N = 100 on 2-4 drones share each slot and interfere, at thresholds 0 and 10 dB,
+for N up to 200 (the quick form: 25 slots, shared at N = 100). The paper's claims are about the
+proposed scheme, so only it flies every panel; ``olfati_saber`` flies the delay x noise panel
+(3 seeds; the quick form also the size panel), for comparison under the same conditions. (The
+full design with both algorithms on every panel, 450 runs of up to 400 drones with SINR links,
+did not fit the shared 2-core machine of 2026-12-20.)
 
 Each effect is a difference of arrival times between two points of a curve (the first and the
 last point that has at least ``MIN_FLOCK_RUNS`` flock runs: the range shown), with a 95 %
@@ -66,13 +70,17 @@ SINR = ("comms.link=sinr", "comms.path_loss=log_distance", 'comms.mac="tdma"')
 MIN_FLOCK_RUNS = 2  # a point of a curve is shown (enters an effect) with this many flock runs
 FULL = {"delays": (0.0, 0.25, 0.5, 1.0, 1.5, 2.0), "noises": (0.0, 0.5, 1.0),
         "counts": (25, 50, 100, 200, 400), "thresholds": ("0 dB", "10 dB"),
-        "replicates": {"noise": 5, "size": 3, "sinr": 3, "shared": 3},
-        "slots": {"sinr": 400, "shared": 100},  # TDMA slots: one per drone up to N = 400; shared
-        "duration": 600.0, "sinr_delay": 1.0}  # fmt: skip
+        # the panels each algorithm flies, with the seeds per point
+        "replicates": {"viragh_ctt": {"noise": 5, "size": 3, "sinr": 3, "shared": 3},
+                       "olfati_saber": {"noise": 3}},
+        "slots": {"sinr": 400, "shared": 50},  # TDMA slots: one per drone up to N = 400; shared
+        "shared_counts": (25, 50, 100, 200), "duration": 600.0, "sinr_delay": 1.0}  # fmt: skip
 QUICK = {"delays": (0.0, 2.0), "noises": (0.0, 1.0), "counts": (25, 100),
          "thresholds": ("0 dB", "10 dB"),
-         "replicates": {"noise": 2, "size": 1, "sinr": 1, "shared": 1},
-         "slots": {"sinr": 400, "shared": 25}, "duration": 500.0, "sinr_delay": 1.0}  # fmt: skip
+         "replicates": {"viragh_ctt": {"noise": 2, "size": 1, "sinr": 1, "shared": 1},
+                        "olfati_saber": {"noise": 2, "size": 1}},
+         "slots": {"sinr": 400, "shared": 25}, "shared_counts": (25, 100), "duration": 500.0,
+         "sinr_delay": 1.0}  # fmt: skip
 STYLE = {"viragh_ctt": ("-", "o"), "olfati_saber": ("--", "s")}
 
 
@@ -83,25 +91,27 @@ def sizes(counts) -> tuple[Axis, Axis]:
 
 
 def sweeps(name: str, s: dict) -> dict[str, Sweep]:
-    """The four sweeps of one algorithm: delay x noise (N = 100), delay x size (noise 1), size
-    under TDMA with a slot per drone (0 dB), size x threshold under TDMA with shared slots."""
+    """The sweeps of one algorithm, those of its panels in ``s["replicates"]``: delay x noise
+    (N = 100), delay x size (noise 1), size under TDMA with a slot per drone (0 dB), size x
+    threshold under TDMA with shared slots."""
     fixed = (*TARGET, *ALGORITHMS[name], f"run.duration={s['duration']}")
     delay = Axis("comms.delay", "grid", s["delays"])
-    reps = s["replicates"]
+    reps = s["replicates"][name]
     radio = (*fixed, *SINR, "noise.outer=1.0", f"comms.delay={s['sinr_delay']}")
     low = min(s["thresholds"], key=lambda t: float(t.split()[0]))
-    return {
-        "noise": Sweep("paper", fixed, (delay, Axis("noise.outer", "grid", s["noises"])),
-                       reps["noise"], 2),
-        "size": Sweep("paper", (*fixed, "noise.outer=1.0"), (delay, *sizes(s["counts"])),
-                      reps["size"], 2),
-        "sinr": Sweep("paper", (*radio, f"comms.slots={s['slots']['sinr']}",
-                                f"comms.sinr_threshold='{low}'"), sizes(s["counts"]),
-                      reps["sinr"], 2),
-        "shared": Sweep("paper", (*radio, f"comms.slots={s['slots']['shared']}"),
-                        (Axis("comms.sinr_threshold", "grid", s["thresholds"]),
-                         *sizes(s["counts"])), reps["shared"], 2),
+    every = {
+        "noise": lambda: Sweep("paper", fixed, (delay, Axis("noise.outer", "grid", s["noises"])),
+                               reps["noise"], 2),
+        "size": lambda: Sweep("paper", (*fixed, "noise.outer=1.0"), (delay, *sizes(s["counts"])),
+                              reps["size"], 2),
+        "sinr": lambda: Sweep("paper", (*radio, f"comms.slots={s['slots']['sinr']}",
+                                        f"comms.sinr_threshold='{low}'"), sizes(s["counts"]),
+                              reps["sinr"], 2),
+        "shared": lambda: Sweep("paper", (*radio, f"comms.slots={s['slots']['shared']}"),
+                                (Axis("comms.sinr_threshold", "grid", s["thresholds"]),
+                                 *sizes(s["shared_counts"])), reps["shared"], 2),
     }  # fmt: skip
+    return {panel: make() for panel, make in every.items() if panel in reps}
 
 
 KEEP = {"comms.delay": "delay_s", "noise.outer": "outer_noise", "swarm.count": "N",
@@ -355,6 +365,8 @@ def _size_claims(data: pd.DataFrame, name: str) -> list[str]:
     """N with disk links at the smallest and largest delay where both ends keep a flock, and
     the N x delay interaction."""
     part = _where(data, panel="size", algorithm=name)
+    if not len(part):  # not flown
+        return []
     claims = []
     delays = sorted(part.delay_s.unique())
     spans = {d: rise(part[part.delay_s == d], "N") for d in delays}
@@ -433,8 +445,9 @@ def _status_text(data: pd.DataFrame) -> str:
 
 def finding(data: pd.DataFrame) -> str:
     duration = float(data.duration_s.iloc[0])
-    reps = data.groupby("panel", sort=False).replicate.max() + 1
-    seeds = ", ".join(f"{panel} {int(n)}" for panel, n in reps.items())
+    reps = data.groupby(["algorithm", "panel"], sort=False).replicate.max() + 1
+    seeds = "; ".join(f"{name}: " + ", ".join(f"{panel} {int(n)}" for (_, panel), n in part.items())
+                      for name, part in reps.groupby(level=0, sort=False))  # fmt: skip
     text = (
         f"Seeds per point: {seeds}. Runs by status: {_status_text(data)}. Only flock runs "
         f"enter the effects; arrival is censored at {duration:g} s (Kaplan-Meier median where "
