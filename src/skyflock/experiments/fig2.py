@@ -391,8 +391,8 @@ def _size_claims(data: pd.DataFrame, name: str) -> list[str]:
 
 
 def _radio_claims(data: pd.DataFrame, name: str) -> list[str]:
-    """N under each radio condition, the interference (shared against own slots) and the
-    threshold at the largest size both shown, with the link success of each condition."""
+    """N under each radio condition with the link success of each, and the interference and
+    the threshold where slots are shared (``_interference_claims``)."""
     radio = _where(data[data.panel.isin(["sinr", "shared"])], algorithm=name)
     radio = radio.assign(condition=[condition(r) for r in radio.itertuples()])
     claims = []
@@ -407,25 +407,50 @@ def _radio_claims(data: pd.DataFrame, name: str) -> list[str]:
     free = radio[radio.panel == "sinr"]
     shared = radio[radio.panel == "shared"]
     if len(free) and len(shared):
-        low = free.sinr_threshold.iloc[0]
-        own = shown(free, "N")
-        same = [n for n in shown(shared[shared.sinr_threshold == low], "N") if n in own]
-        if same:
-            n = same[-1]
-            est = effect([_where(free, N=n), _where(shared, N=n, sinr_threshold=low)], [-1, 1])
-            claims.append(_claim(f"interference at N = {n:g}, θ = {low} (shared slots minus a "
-                                 "slot per drone):", est, None))  # fmt: skip
-        thresholds = sorted(shared.sinr_threshold.unique(), key=lambda t: float(t.split()[0]))
-        if len(thresholds) > 1:
-            t0, t1 = thresholds[0], thresholds[-1]
-            both = [n for n in shown(shared[shared.sinr_threshold == t0], "N")
-                    if n in shown(shared[shared.sinr_threshold == t1], "N")]  # fmt: skip
-            if both:
-                n = both[-1]
-                est = effect([_where(shared, N=n, sinr_threshold=t0),
-                              _where(shared, N=n, sinr_threshold=t1)], [-1, 1])  # fmt: skip
-                claims.append(_claim(f"threshold {t0} → {t1} with shared slots at N = {n:g}:",
-                                     est, None))  # fmt: skip
+        claims += _interference_claims(free, shared)
+    return claims
+
+
+def _interference_claims(free: pd.DataFrame, shared: pd.DataFrame) -> list[str]:
+    """Only sizes above the slot count share slots: there, the arrival time of shared slots
+    minus a slot per drone (threshold as in ``free``) and of the higher threshold minus the
+    lower, at the largest such size both shown; where no shared-slot size keeps a flock, what
+    became of the runs and their links instead."""
+    slots = int(shared.slots.iloc[0])
+    low = free.sinr_threshold.iloc[0]
+    crowded = shared[slots < shared.N]
+    thresholds = sorted(shared.sinr_threshold.unique(), key=lambda t: float(t.split()[0]))
+    claims = []
+    same = [n for n in shown(shared[shared.sinr_threshold == low], "N")
+            if n in shown(free, "N") and n > slots]  # fmt: skip
+    if same:
+        n = same[-1]
+        est = effect([_where(free, N=n), _where(shared, N=n, sinr_threshold=low)], [-1, 1])
+        claims.append(_claim(f"interference at N = {n:g}, θ = {low} (shared slots minus a slot "
+                             "per drone):", est, None))  # fmt: skip
+    t0, t1 = thresholds[0], thresholds[-1]
+    both = [n for n in shown(shared[shared.sinr_threshold == t0], "N")
+            if n in shown(shared[shared.sinr_threshold == t1], "N") and n > slots]  # fmt: skip
+    if len(thresholds) > 1 and both:
+        n = both[-1]
+        est = effect([_where(shared, N=n, sinr_threshold=t0),
+                      _where(shared, N=n, sinr_threshold=t1)], [-1, 1])  # fmt: skip
+        claims.append(_claim(f"threshold {t0} → {t1} with shared slots at N = {n:g}:", est,
+                             None))  # fmt: skip
+    if not same and len(crowded):
+        counts = ", ".join(f"{n:g}" for n in sorted(crowded.N.unique()))
+        fates = "; ".join(
+            f"θ = {t}: {tally(rows.status)}, links delivered {100 * rows.link_success.min():.1f}-"
+            f"{100 * rows.link_success.max():.1f} %"
+            for t, rows in crowded.groupby("sinr_threshold", sort=False)
+        )
+        mates = free[free.N.isin(crowded.N)]
+        claims.append(
+            f"interference (N = {counts}, more drones than the {slots} slots): not testable as "
+            f"an arrival time, because sharing the slots breaks the flock ({fates}; with a slot "
+            f"per drone at the same sizes: {tally(mates.status)}, links delivered "
+            f"{100 * mates.link_success.min():.1f}-{100 * mates.link_success.max():.1f} %)"
+        )
     return claims
 
 
