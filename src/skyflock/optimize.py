@@ -216,7 +216,9 @@ def optimize(problem: Problem, directory: str | Path, workers: int | None = None
     same = json.loads(json.dumps(problem.to_dict())) | {"budget": None}  # may be raised
     if spec_file.exists() and json.loads(spec_file.read_text()) | {"budget": None} != same:
         raise ConfigError("--out", str(directory), "a new directory, or --resume for this one")
-    spec_file.write_text(json.dumps(problem.to_dict(), indent=1))
+    spec = json.dumps(problem.to_dict(), indent=1)
+    if not spec_file.exists() or spec_file.read_text() != spec:  # a resume rewrites nothing
+        spec_file.write_text(spec)
     opt = _optimizer(problem)
     sweep = Sweep(problem.base, problem.overrides)
     seeds = [task_seed(problem.seed, f"replicate {r}") for r in range(problem.replicates)]

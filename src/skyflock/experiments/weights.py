@@ -207,6 +207,7 @@ def plot(evaluations: pd.DataFrame, fresh: pd.DataFrame):
         check.errorbar([est.value], [k], xerr=[[err], [err]], fmt="o", capsize=3, color="k")
     check.set_yticks(range(len(labels)), labels, fontsize=8)
     check.set_xlabel("fitness on fresh seeds (s; failed runs as 0), mean and 95 % CI")
+    check.set_ylabel("evaluated point")
     check.set_title(f"re-evaluated on {fresh.seed_index.nunique()} fresh seeds")
     for ax in axes.flat:
         ax.grid(alpha=0.3)
