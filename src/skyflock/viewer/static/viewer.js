@@ -29,6 +29,7 @@
   const TRAIL_RGB = [90, 110, 150], TRAIL_ALPHA = 0.3;
   const DENSITY_CELL = 2; // device px per cell of the density layer
   const DENSITY_KEEP = 0.35; // a cell of m drones lets 0.35^m of what is under it through
+  const DENSITY_ALPHA = Uint32Array.from({ length: 257 }, (_, m) => ((255 * (1 - DENSITY_KEEP ** m)) << 24) >>> 0);
   const BIG_RUN = 2000; // trails start switched off above this many drones
   const dpr = window.devicePixelRatio || 1;
 
@@ -43,6 +44,7 @@
   const VIRIDIS_LUT = lut(VIRIDIS), RDYLGN_LUT = lut(RDYLGN);
   const css = (c, a) => a === undefined ? "rgb(" + c.join(",") + ")" : "rgba(" + c.join(",") + "," + a + ")";
   const rgbaOf = (c, a) => SkyGL.rgba(c, a);
+  const LINK_COLS = [0, rgbaOf(LINK_RGB, LINK_ALPHA), rgbaOf(LINK_RGB, 1 - (1 - LINK_ALPHA) ** 2)]; // by weight
 
   // ---- decoding ---------------------------------------------------------------------------------
   const TYPES = { int16: Int16Array, uint16: Uint16Array, uint8: Uint8Array, int32: Int32Array,
@@ -108,7 +110,7 @@
     for (const a of r.faults.agents) if (a >= 0 && a < N) run.faulty[a] = 1;
     run.hasOff = run.status.some((s) => s !== 0);
     run.k = 0; run.f = 0; run.kNear = 0;
-    run.pairs = new Map(); run.clusters = new Map(); run.delivered = new Map();
+    run.pairs = new Map(); run.pending = new Set(); run.clusters = new Map(); run.delivered = new Map();
     run.end = r.time[run.T - 1];
     run.extent = extentOf(run);
     return run;
@@ -221,9 +223,20 @@
   }
 
   // ---- colours per drone ------------------------------------------------------------------------
+  // (the same colours as last frame are not written again: they change with the record,
+  // and by speed between records only up to BIG_RUN drones; above, a record's speeds colour
+  // the drones until the next record is the nearest)
   function colours(run) {
     const N = run.N, out = run.rgba, mode = state.colorBy;
-    if (mode === "speed") { // the speeds of the two records, interpolated
+    if (mode === "cluster" && state.playing && !run.clusterGiven) prefetchPairs(run, run.kNear + 1);
+    const key = [mode, run.kNear, mode === "fault" && state.t >= run.faults.start,
+      mode === "speed" && N <= BIG_RUN && run.between[2], mode === "speed" && N <= BIG_RUN && run.k].join("|");
+    if (run.rgbaKey === key) return;
+    run.rgbaKey = key;
+    if (mode === "speed" && N > BIG_RUN) { // the speeds of the nearest record
+      const sa = record(run, run.kNear).speed;
+      for (let i = 0; i < N; i++) out[i] = VIRIDIS_LUT[Math.min(255, Math.round(sa[i]))];
+    } else if (mode === "speed") { // the speeds of the two records, interpolated
       const [a, b, f] = run.between, sa = a.speed, sb = b.speed;
       for (let i = 0; i < N; i++) out[i] = VIRIDIS_LUT[Math.min(255, Math.round(sa[i] + f * (sb[i] - sa[i])))];
     } else if (mode === "battery") {
@@ -245,12 +258,11 @@
   // ---- links and clusters at a record -------------------------------------------------------------
   // pairs (i < j) of flying drones within comms range at record k, by a cell list over x-y
   // (distances in all axes; minimum image in the periodic box)
-  function pairsAt(run, k) {
-    let got = run.pairs.get(k);
-    if (got) return got;
-    const t0 = performance.now();
-    const N = run.N, pos = record(run, k).pos, status = run.status.subarray(k * N, (k + 1) * N);
-    const r = run.comms_range, r2 = r * r, P = run.period;
+  // pairs (i < j, flat) of flying drones (status 0) within r (m) of each other, by a cell list
+  // over x-y (distances in all axes; minimum image in a periodic box of side P, or 0); pos:
+  // N * 3. Self-contained: the worker below runs its source too
+  function findPairs(pos, status, r, P) {
+    const r2 = r * r, N = status.length;
     const live = [];
     for (let i = 0; i < N; i++) if (status[i] === 0) live.push(i);
     let lox = Infinity, loy = Infinity, hix = -Infinity, hiy = -Infinity;
@@ -302,11 +314,111 @@
         }
       }
     }
-    got = { pairs: out.slice(0, n), weight: null };
-    stage.pairs = (stage.pairs || 0) + performance.now() - t0;
+    return out.slice(0, n);
+  }
+
+  // very many links as pixels: the count per cell (gw x gh cells of `cell` device px; dpr
+  // device px per CSS px) of the lines between the drones at pos (N * 3, m) seen through the
+  // matrix m in a W x H CSS px panel (pairs: flat i < j; weight: 1 or 2 per pair, or null:
+  // 2 each; to the partner's nearest image in a periodic box of side P, or 0), and the
+  // number of pairs with an end on screen. Self-contained: the worker below runs its source
+  function countLinks(pairs, weight, pos, m, W, H, dpr, cell, gw, gh, P) {
+    const N = pos.length / 3, sx = new Float64Array(N), sy = new Float64Array(N), k = dpr / cell;
+    const counts = new Uint8ClampedArray(gw * gh);
+    for (let i = 0; i < N; i++) {
+      const s = projectPoint(m, W, H, pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
+      sx[i] = s ? s[0] : NaN; sy[i] = s ? s[1] : NaN;
+    }
+    const on = (i) => sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H;
+    let visible = 0;
+    for (let q = 0; q < pairs.length; q += 2) {
+      const i = pairs[q], j = pairs[q + 1], w = weight ? weight[q >> 1] : 2;
+      if (on(i) || on(j)) visible++;
+      let x1 = sx[j], y1 = sy[j];
+      if (P > 0) { // across the periodic box's edge: to the partner's nearest image
+        const dx = pos[3 * j] - pos[3 * i], dy = pos[3 * j + 1] - pos[3 * i + 1];
+        if (Math.abs(dx) > P / 2 || Math.abs(dy) > P / 2) {
+          const e = projectPoint(m, W, H, pos[3 * i] + dx - P * Math.round(dx / P), pos[3 * i + 1] + dy - P * Math.round(dy / P), pos[3 * j + 2]);
+          if (!e) continue;
+          [x1, y1] = e;
+        }
+      }
+      countSegment(counts, gw, gh, k, W, H, sx[i], sy[i], x1, y1, w);
+    }
+    return { counts, visible };
+  }
+
+  // the worker that, while playing, finds the next record's pairs and, for very many links
+  // as pixels, counts their lines (with the camera of now) while this record is shown
+  // (null: no worker)
+  const pairWorker = (() => {
+    try {
+      const src = [findPairs, projectPoint, countSegment, countLinks].map((f) => f.toString()).join("\n") + `
+        onmessage = (e) => {
+          const d = e.data, found = d.pairs ? null : findPairs(d.pos, d.status, d.r, d.P), pairs = d.pairs || found;
+          const c = d.count ? countLinks(pairs, d.weight, d.pos, d.mvp, d.W, d.H, d.dpr, d.cell, d.gw, d.gh, d.P) : null;
+          postMessage({ run: d.run, k: d.k, panel: d.panel, view: d.view, pairs: found, counts: c && c.counts, visible: c && c.visible, total: pairs.length / 2 },
+            [found, c && c.counts].filter((a) => a).map((a) => a.buffer));
+        };`;
+      const w = new Worker(URL.createObjectURL(new Blob([src], { type: "text/javascript" })));
+      w.onmessage = (e) => {
+        const d = e.data, run = runs[d.run];
+        run.pending.delete(d.k);
+        if (d.pairs && !run.pairs.has(d.k)) keepPairs(run, d.k, { pairs: d.pairs, weight: null, worker: true });
+        if (d.counts) {
+          const p = run.panels.find((q) => q.name === d.panel);
+          p.linkAhead = { k: d.k, view: d.view, counts: d.counts, visible: d.visible, total: d.total }; p.aheadPending = null;
+        }
+      };
+      return w;
+    } catch (err) {
+      return null;
+    }
+  })();
+
+  function keepPairs(run, k, got) {
     run.pairs.set(k, got);
     if (run.pairs.size > 4) run.pairs.delete(run.pairs.keys().next().value);
     return got;
+  }
+
+  function prefetchPairs(run, k) {
+    if (!pairWorker || k >= run.T || run.pairs.has(k) || run.pending.has(k)) return;
+    run.pending.add(k);
+    const N = run.N, pos = record(run, k).pos.slice(), status = run.status.slice(k * N, (k + 1) * N);
+    pairWorker.postMessage({ run: run.index, k, pos, status, r: run.comms_range, P: run.period }, [pos.buffer, status.buffer]);
+  }
+
+  // what a panel's link counts depend on besides the record: the links shown, the cell
+  // (device px), the panel's size and camera
+  function linkView(p, cell) {
+    return [state.links, cell, p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
+  }
+
+  // the worker counts the lines of record k's links (finding them too if not yet) with the
+  // view of now, as links() would count them at k; one count at a time per panel
+  function countAhead(run, p, k, cell) {
+    if (!pairWorker || p.aheadPending || k >= run.T) return;
+    const view = linkView(p, cell);
+    if (p.linkAhead && p.linkAhead.view === view && p.linkAhead.k === k) return;
+    const given = state.links === "delivered" && run.links ? deliveredAt(run, k) : run.pairs.get(k) || null;
+    if (!given && run.pending.has(k)) return; // its pairs are being found: count when they are
+    p.aheadPending = { k, view };
+    const N = run.N, pos = record(run, k).pos.slice(), status = run.status.slice(k * N, (k + 1) * N);
+    const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
+    if (!given) run.pending.add(k);
+    pairWorker.postMessage({ run: run.index, k, panel: p.name, view, count: true, pos, status, r: run.comms_range, P: run.period,
+      pairs: given && given.pairs.slice(), weight: given && given.weight && given.weight.slice(), mvp: Array.from(p.mvp),
+      W: p.w, H: p.h, dpr, cell, gw, gh }, [pos.buffer, status.buffer]);
+  }
+
+  function pairsAt(run, k) {
+    const got = run.pairs.get(k);
+    if (got) return got;
+    const t0 = performance.now(), N = run.N;
+    const pairs = findPairs(record(run, k).pos, run.status.subarray(k * N, (k + 1) * N), run.comms_range, run.period);
+    stage.pairs = (stage.pairs || 0) + performance.now() - t0;
+    return keepPairs(run, k, { pairs, weight: null });
   }
 
   // the links the link model delivered at the last refresh before record k (recorded with
@@ -517,11 +629,14 @@
   }
 
   // a world point (m) -> [x, y] in CSS px of the panel, or null behind the camera
-  function project(p, x, y, z) {
-    const m = p.mvp, w = m[3] * x + m[7] * y + m[11] * z + m[15];
+  function project(p, x, y, z) { return projectPoint(p.mvp, p.w, p.h, x, y, z); }
+
+  // the same through the matrix m (column-major 4 x 4) into a W x H CSS px panel
+  function projectPoint(m, W, H, x, y, z) {
+    const w = m[3] * x + m[7] * y + m[11] * z + m[15];
     if (w <= 1e-9) return null;
-    return [(m[0] * x + m[4] * y + m[8] * z + m[12]) / w * 0.5 * p.w + 0.5 * p.w,
-      0.5 * p.h - (m[1] * x + m[5] * y + m[9] * z + m[13]) / w * 0.5 * p.h];
+    return [(m[0] * x + m[4] * y + m[8] * z + m[12]) / w * 0.5 * W + 0.5 * W,
+      0.5 * H - (m[1] * x + m[5] * y + m[9] * z + m[13]) / w * 0.5 * H];
   }
 
   // every drone's screen position (CSS px) into p.sx, p.sy (NaN: behind the camera)
@@ -544,7 +659,7 @@
       if (X < xl) xl = X; if (X > xh) xh = X; if (Y < yl) yl = Y; if (Y > yh) yh = Y;
       if (X >= 0 && X < W && Y >= 0 && Y < H) visible++;
     }
-    p.flying = flying; p.visible = visible;
+    p.flying = flying; p.visible = visible; p.box = [xl, xh, yl, yh];
     // px between drones on screen: the flying drones' box shared among them
     p.spacing = flying < 2 ? 100 : Math.sqrt(Math.max(xh - xl, 1) * Math.max(yh - yl, 1) / flying);
   }
@@ -778,7 +893,11 @@
 
   // add w to the count of every cell on the segment (x0, y0)-(x1, y1) (CSS px)
   function countLine(p, counts, x0, y0, x1, y1, w) {
-    const W = p.w, H = p.h, gw = counts.gw, gh = counts.gh, k = dpr / counts.cell;
+    countSegment(counts, counts.gw, counts.gh, dpr / counts.cell, p.w, p.h, x0, y0, x1, y1, w);
+  }
+
+  // the same into gw x gh cells of 1 / k CSS px in a W x H CSS px panel
+  function countSegment(counts, gw, gh, k, W, H, x0, y0, x1, y1, w) {
     if (!(x0 === x0 && x1 === x1)) return; // behind the camera
     if ((x0 < 0 && x1 < 0) || (x0 >= W && x1 >= W) || (y0 < 0 && y1 < 0) || (y0 >= H && y1 >= H)) return;
     x0 *= k; y0 *= k; x1 *= k; y1 *= k;
@@ -802,20 +921,37 @@
     recs.push(run.cur);
     const near = (i) => p.sx[i] > -200 && p.sx[i] < p.w + 200 && p.sy[i] > -200 && p.sy[i] < p.h + 200;
     if (linesAsPixels(0)) { // their ends on screen, for rasterLayer
-      const out = p.trailLines;
-      let prev = null;
-      for (let q = 0; q < recs.length; q++) {
-        const pos = recs[q], pts = new Float32Array(2 * N);
+      // each record's points on screen kept while the view stays (the last: the drones now)
+      const view = [p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
+      if (p.trailView !== view) { p.trailView = view; p.trailPts = new Map(); }
+      const ptsOf = (k) => {
+        let pts = p.trailPts.get(k);
+        if (pts) return pts;
+        const pos = recs[k - k0], m = p.mvp;
+        pts = new Float32Array(2 * N);
+        for (let i = 0; i < N; i++) {
+          const s = projectPoint(m, p.w, p.h, pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
+          pts[2 * i] = s ? s[0] : NaN; pts[2 * i + 1] = s ? s[1] : NaN;
+        }
+        p.trailPts.set(k, pts);
+        if (p.trailPts.size > L + 3) p.trailPts.delete(p.trailPts.keys().next().value);
+        return pts;
+      };
+      const size = 4 * N * (recs.length - 1);
+      if (!p.trailBuf || p.trailBuf.length < size) p.trailBuf = new Float32Array(size);
+      const out = p.trailBuf;
+      let n = 0;
+      for (let q = 1; q < recs.length; q++) {
+        const a = ptsOf(k0 + q - 1), last = q === recs.length - 1, b = last ? null : ptsOf(k0 + q);
+        const pa = recs[q - 1], pb = recs[q];
         for (let i = 0; i < N; i++) {
           if (run.curStatus[i] !== 0 || !near(i)) continue;
-          const s = project(p, pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) || [NaN, NaN];
-          pts[2 * i] = s[0]; pts[2 * i + 1] = s[1];
-          if (prev && !(half > 0 && (Math.abs(pos[3 * i] - recs[q - 1][3 * i]) > half || Math.abs(pos[3 * i + 1] - recs[q - 1][3 * i + 1]) > half))) {
-            out.push(prev[2 * i], prev[2 * i + 1], pts[2 * i], pts[2 * i + 1]);
-          }
+          if (half > 0 && (Math.abs(pb[3 * i] - pa[3 * i]) > half || Math.abs(pb[3 * i + 1] - pa[3 * i + 1]) > half)) continue;
+          out[n++] = a[2 * i]; out[n++] = a[2 * i + 1];
+          out[n++] = last ? p.sx[i] : b[2 * i]; out[n++] = last ? p.sy[i] : b[2 * i + 1];
         }
-        prev = pts;
       }
+      p.trailLines = out.subarray(0, n);
       return;
     }
     for (let q = 1; q < recs.length; q++) {
@@ -829,54 +965,76 @@
     }
   }
 
+  // the counts c ({ k, view, counts, visible, total }) of a record's links become the panel's
+  function showCounts(p, c, cell, worker) {
+    const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
+    p.linkCounts = Object.assign(c.counts, { cell, gw, gh });
+    p.linkKey = c.k + "|" + c.view; // rasterLayer draws them again when it changes
+    p.linkShown = { k: c.k, view: c.view, cell, info: { total: c.total, visible: c.visible, pixels: true, worker } };
+  }
+
   // the links shown (disk graph or delivered, at the record nearest the time shown), drawn
   // between the drones' positions on screen
   function links(run, p) {
     p.linkInfo = null; p.linkImage = false; p.linkLines = [];
     if (state.links === "off") return;
-    const L = linksAt(run, run.kNear), pairs = L.pairs, weight = L.weight, cur = run.cur, P = run.period;
-    const sx = p.sx, sy = p.sy, W = p.w, H = p.h;
-    const on = (i) => sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H;
-    const pixels = linesAsPixels(pairs.length / 2);
-    // very many links as pixels: counted once per record, camera and size (between the
-    // drones' positions when counted; at most a record's motion from where they are drawn)
-    const key = [run.kNear, state.links, p.w, p.h, Array.prototype.join.call(p.mvp, ",")].join("|");
-    if (pixels && pairs.length / 2 > LINKS_CACHED && p.linkKey === key) { p.linkInfo = p.linkKeyInfo; p.linkImage = true; return; }
-    let visible = 0;
-    for (let q = 0; q < pairs.length; q += 2) if (on(pairs[q]) || on(pairs[q + 1])) visible++;
-    p.linkInfo = { total: pairs.length / 2, visible, pixels };
-    if (!pixels) {
-      const cols = [0, rgbaOf(LINK_RGB, LINK_ALPHA), rgbaOf(LINK_RGB, 1 - (1 - LINK_ALPHA) ** 2)];
-      for (let q = 0; q < pairs.length; q += 2) {
-        const i = pairs[q], j = pairs[q + 1];
-        if (!on(i) && !on(j)) continue;
-        let dx = cur[3 * j] - cur[3 * i], dy = cur[3 * j + 1] - cur[3 * i + 1];
-        if (P > 0) { dx -= P * Math.round(dx / P); dy -= P * Math.round(dy / P); }
-        linkSegs.add(cur[3 * i], cur[3 * i + 1], cur[3 * i + 2], cur[3 * i] + dx, cur[3 * i + 1] + dy, cur[3 * j + 2], dpr,
-          cols[weight ? weight[q >> 1] : 2]);
+    const k = run.kNear, shown = p.linkShown;
+    if (state.playing && shown && shown.view === linkView(p, shown.cell)) {
+      // very many links as pixels while playing, the view unchanged: the worker counts
+      // each record's links; until it has counted this one, the last ones counted stay
+      const a = p.linkAhead;
+      if (shown.k !== k && a && a.view === shown.view && a.k === k) {
+        if (a.total <= LINKS_CACHED) { p.linkShown = null; return links(run, p); } // few enough: drawn as lines
+        showCounts(p, a, shown.cell, true);
       }
+      if (p.linkShown.k !== k) countAhead(run, p, k, shown.cell);
+      else countAhead(run, p, k + 1, shown.cell);
+      p.linkInfo = p.linkShown.info; p.linkImage = true;
       return;
     }
-    // above LINKS_COARSE links the counts are per 2 x 2 device px: half the steps per line
-    const many = pairs.length / 2 > LINKS_CACHED;
-    const counts = many ? countBuffer(p, "linkCounts", pairs.length / 2 > LINKS_COARSE ? 2 : 1) : null;
+    const L = linksAt(run, k), pairs = L.pairs, weight = L.weight, cur = run.cur, P = run.period;
+    const pixels = linesAsPixels(pairs.length / 2);
+    if (pixels && pairs.length / 2 > LINKS_CACHED) {
+      // very many links as pixels: counted once per record and view (between the drones'
+      // positions at the record; at most a record's motion from where they are drawn);
+      // above LINKS_COARSE per 2 x 2 device px
+      const cell = pairs.length / 2 > LINKS_COARSE ? 2 : 1, view = linkView(p, cell), a = p.linkAhead;
+      if (shown && shown.k === k && shown.view === view) { /* counted already */ }
+      else if (a && a.view === view && a.k === k) showCounts(p, a, cell, true);
+      else {
+        const gw = Math.ceil(p.raster.width / cell), gh = Math.ceil(p.raster.height / cell);
+        const c = countLinks(pairs, weight, record(run, k).pos, p.mvp, p.w, p.h, dpr, cell, gw, gh, P);
+        showCounts(p, { k, view, counts: c.counts, visible: c.visible, total: pairs.length / 2 }, cell, false);
+      }
+      if (state.playing) countAhead(run, p, k + 1, cell);
+      p.linkInfo = p.linkShown.info; p.linkImage = true;
+      return;
+    }
+    p.linkShown = null;
+    if (state.links === "range" && state.playing) prefetchPairs(run, run.kNear + 1);
+    const sx = p.sx, sy = p.sy, W = p.w, H = p.h;
+    const on = (i) => sx[i] >= 0 && sx[i] < W && sy[i] >= 0 && sy[i] < H;
+    let visible = 0;
+    for (let q = 0; q < pairs.length; q += 2) if (on(pairs[q]) || on(pairs[q + 1])) visible++;
+    p.linkInfo = { total: pairs.length / 2, visible, pixels, worker: !!L.worker };
     for (let q = 0; q < pairs.length; q += 2) {
-      const i = pairs[q], j = pairs[q + 1], w = weight ? weight[q >> 1] : 2;
-      let x1 = sx[j], y1 = sy[j];
-      if (P > 0) { // across the periodic box's edge: to the partner's nearest image
-        const dx = cur[3 * j] - cur[3 * i], dy = cur[3 * j + 1] - cur[3 * i + 1];
-        if (Math.abs(dx) > P / 2 || Math.abs(dy) > P / 2) {
-          const e = project(p, cur[3 * i] + dx - P * Math.round(dx / P), cur[3 * i + 1] + dy - P * Math.round(dy / P), cur[3 * j + 2]);
+      const i = pairs[q], j = pairs[q + 1];
+      if (!on(i) && !on(j)) continue;
+      let dx = cur[3 * j] - cur[3 * i], dy = cur[3 * j + 1] - cur[3 * i + 1];
+      if (P > 0) { dx -= P * Math.round(dx / P); dy -= P * Math.round(dy / P); }
+      if (!pixels) {
+        linkSegs.add(cur[3 * i], cur[3 * i + 1], cur[3 * i + 2], cur[3 * i] + dx, cur[3 * i + 1] + dy, cur[3 * j + 2], dpr,
+          LINK_COLS[weight ? weight[q >> 1] : 2]);
+      } else { // a Canvas 2D path, to the partner's nearest image across a periodic box's edge
+        let x1 = sx[j], y1 = sy[j];
+        if (P > 0 && (Math.abs(cur[3 * j] - cur[3 * i]) > P / 2 || Math.abs(cur[3 * j + 1] - cur[3 * i + 1]) > P / 2)) {
+          const e = project(p, cur[3 * i] + dx, cur[3 * i + 1] + dy, cur[3 * j + 2]);
           if (!e) continue;
           [x1, y1] = e;
         }
+        p.linkLines.push(sx[i], sy[i], x1, y1, weight ? weight[q >> 1] : 2);
       }
-      if (many) countLine(p, counts, sx[i], sy[i], x1, y1, w);
-      else p.linkLines.push(sx[i], sy[i], x1, y1, w);
     }
-    if (!many) return;
-    p.linkImage = true;
-    p.linkKey = key; p.linkKeyInfo = p.linkInfo;
   }
 
   function droneSize(spacing) { return Math.min(11, Math.max(6, 0.75 * spacing)); }
@@ -906,20 +1064,28 @@
     }
   }
 
-  // the flying drones binned into cells of DENSITY_CELL device px (their count and summed
-  // colour), drawn by rasterLayer
+  // the flying drones binned into cells of DENSITY_CELL device px, two words per cell (the
+  // count + 65536 x the summed green, and the summed red + 65536 x the summed blue; a cell
+  // takes the colours of its first 256 drones), drawn by densityLayer; only the rows of cells
+  // between the flying drones' box on screen now and last frame are cleared and drawn (rows
+  // [d.r0, d.r1): last frame's box; d.drawn: the rows to draw now)
   function densityCells(run, p) {
     const c = DENSITY_CELL, gw = Math.ceil(p.raster.width / c), gh = Math.ceil(p.raster.height / c), n = gw * gh;
-    if (!p.dens || p.dens.n !== n) p.dens = { n, gw, gh, count: new Uint32Array(n), sum: new Uint32Array(3 * n) };
-    const d = p.dens, count = d.count, sum = d.sum, rgba = run.rgba, k = dpr / c;
-    count.fill(0); sum.fill(0);
-    for (let i = 0; i < run.N; i++) {
-      if (run.curStatus[i] !== 0) continue;
-      const x = p.sx[i] * k, y = p.sy[i] * k;
+    if (!p.dens || p.dens.n !== n) p.dens = { n, gw, gh, acc: new Uint32Array(2 * n), r0: 0, r1: gh };
+    const d = p.dens, acc = d.acc, rgba = run.rgba, k = dpr / c, status = run.curStatus;
+    const b = p.box, lo = Math.max(0, Math.min(gh, Math.floor(b[2] * k))), hi = Math.max(0, Math.min(gh, Math.floor(b[3] * k) + 1));
+    const r0 = Math.min(lo, d.r0), r1 = Math.max(hi, d.r1);
+    acc.fill(0, 2 * r0 * gw, 2 * r1 * gw);
+    d.drawn = [r0, r1]; d.r0 = lo < hi ? lo : gh; d.r1 = lo < hi ? hi : 0;
+    const sx = p.sx, sy = p.sy;
+    for (let i = 0, N = run.N; i < N; i++) {
+      if (status[i] !== 0) continue;
+      const x = sx[i] * k, y = sy[i] * k;
       if (!(x >= 0 && x < gw && y >= 0 && y < gh)) continue;
-      const o = (y | 0) * gw + (x | 0), col = rgba[i];
-      count[o]++;
-      sum[3 * o] += col & 255; sum[3 * o + 1] += (col >>> 8) & 255; sum[3 * o + 2] += (col >>> 16) & 255;
+      const o = 2 * ((y | 0) * gw + (x | 0)), col = rgba[i];
+      if ((acc[o] & 0xffff) >= 256) continue;
+      acc[o] += 1 + ((col & 0xff00) << 8);
+      acc[o + 1] += col & 0xff00ff;
     }
   }
 
@@ -975,12 +1141,13 @@
     const mean = crossed ? total / crossed : 1, alpha = Math.min(LINK_ALPHA, 1 - (1 - LINK_DENSE) ** (1 / mean));
     p.linkAlpha = alpha;
     const lut = alpha === LINK_ALPHA ? LINK_OVER_WHITE : overWhite(LINK_RGB, alpha);
+    const over = p.trailImage ? Float32Array.from({ length: 256 }, (_, c) => 1 - (1 - alpha) ** c) : null;
     for (let y = 0, o = 0; y < H; y++) {
       const row = Math.floor(y / cell) * gw;
       for (let x = 0; x < W; x++, o++) {
         const c = counts[row + (cell === 1 ? x : x >> 1)];
         if (!c) continue;
-        img[o] = p.trailImage ? blend(img[o], LINK_RGB, 1 - (1 - alpha) ** c) : lut[c];
+        img[o] = over ? blend(img[o], LINK_RGB, over[c]) : lut[c];
       }
     }
     ctx.putImageData(p.img, 0, 0);
@@ -999,14 +1166,14 @@
       c.style.width = d.gw * DENSITY_CELL / dpr + "px"; c.style.height = d.gh * DENSITY_CELL / dpr + "px";
       p.dimg = p.dctx.createImageData(d.gw, d.gh); p.dimg32 = new Uint32Array(p.dimg.data.buffer);
     }
-    const img = p.dimg32, count = d.count, sum = d.sum;
-    for (let q = 0; q < d.n; q++) {
-      const m = count[q];
+    const img = p.dimg32, acc = d.acc, [r0, r1] = d.drawn;
+    for (let q = r0 * d.gw, end = r1 * d.gw; q < end; q++) {
+      const a = acc[2 * q], m = a & 0xffff;
       if (m === 0) { img[q] = 0; continue; }
-      const f = 1 / m;
-      img[q] = (((255 * (1 - DENSITY_KEEP ** m)) << 24) | ((sum[3 * q + 2] * f) << 16) | ((sum[3 * q + 1] * f) << 8) | (sum[3 * q] * f)) >>> 0;
+      const f = 1 / m, rb = acc[2 * q + 1];
+      img[q] = (DENSITY_ALPHA[m] | (((rb >>> 16) * f) << 16) | (((a >>> 16) * f) << 8) | ((rb & 0xffff) * f)) >>> 0;
     }
-    p.dctx.putImageData(p.dimg, 0, 0);
+    if (r1 > r0) p.dctx.putImageData(p.dimg, 0, 0, 0, r0, d.gw, r1 - r0);
     c.hidden = false;
   }
 
@@ -1128,11 +1295,13 @@
         ctx.fillText(t.text, t.px, H - 11);
       }
       ctx.textAlign = "left";
+      ctx.textBaseline = "bottom"; // each y label just above its tick (beside it, the tick reads as a minus sign)
       for (const t of p.ticks) {
         if (t.screen !== "y" || t.px < 44 || t.px > H - 24) continue;
         ctx.beginPath(); ctx.moveTo(0, t.px); ctx.lineTo(5, t.px); ctx.stroke();
-        ctx.fillText(t.text, 7, t.px);
+        ctx.fillText(t.text, 2, t.px - 1);
       }
+      ctx.textBaseline = "middle";
       ctx.font = "600 11px system-ui, sans-serif";
       ctx.textAlign = "right";
       ctx.fillText("xyz"[p.ax[0]] + " (m)", W - 6, H - 24);
@@ -1223,7 +1392,7 @@
   }
   const sx0 = () => SERIES_LEFT, sx1 = () => seriesCanvas.cssW - SERIES_RIGHT;
   const tx = (t) => sx0() + (t - tMin) / tSpan * (sx1() - sx0());
-  const timeStep = () => niceStep(tSpan, Math.max(2, Math.floor((sx1() - sx0()) / 70)));
+  const timeStep = () => niceStep(tSpan, Math.max(2, Math.floor((sx1() - sx0()) / 50)));
 
   function drawSeriesBackground() {
     if (!seriesKeys.length) { seriesCanvas.parentElement.hidden = true; return; }
@@ -1276,7 +1445,11 @@
     ctx.fillStyle = "#666"; ctx.textAlign = "center";
     const yAxis = h - AXIS_H / 2;
     seriesTimeTicks = tticks.map((t) => ({ value: t, text: tickText(t, ts) + (t === tticks[tticks.length - 1] ? "" : ""), px: tx(t) }));
-    for (const t of seriesTimeTicks) ctx.fillText(t.text, t.px, yAxis);
+    for (const t of seriesTimeTicks) { // the last label kept inside
+      const right = t.px + ctx.measureText(t.text).width / 2 > w - 2;
+      ctx.textAlign = right ? "right" : "center";
+      ctx.fillText(t.text, right ? w - 2 : t.px, yAxis);
+    }
     ctx.textAlign = "right";
     ctx.fillText("t (s)", sx0() - 10, yAxis);
   }
