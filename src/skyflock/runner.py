@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from skyflock.config import Scenario, dump_toml
-from skyflock.errors import FileError
+from skyflock.errors import FileError, RunError
 
 CHECKPOINT_EVERY = 10.0  # s of wall-clock time between two parts (and checkpoints)
 CHECKPOINT_SHARE = 0.05  # checkpoints take at most this share of the wall-clock time
@@ -61,6 +61,7 @@ def run_and_save(
     """
     from skyflock.record import parts
     from skyflock.record.atomic import write_atomic
+    from skyflock.sim.controllers.registry import provenance
     from skyflock.sim.run import check_memory, records
 
     check_memory(sc)
@@ -68,8 +69,26 @@ def run_and_save(
     for name in OUTPUTS:  # an earlier run's results would be taken for this run's
         (out / name).unlink(missing_ok=True)
     write_atomic(out / "scenario.toml", dump_toml(sc))
-    parts.start(out / parts.PARTS, sc, records(sc))
+    controller = provenance(sc)
+    if controller:
+        keep_source(out, controller)
+    parts.start(out / parts.PARTS, sc, records(sc), controller)
     return _go(sc, out, None, progress, threads, checkpoint_every, report)
+
+
+def keep_source(out: Path, controller: dict) -> None:
+    """An outside controller's provenance in the run folder: ``controller.json`` (name,
+    module, sha256 of its source, parameters, capabilities) and a copy of the source file,
+    ``controller/<file name>``. Reading the run needs neither (the trajectory holds the
+    same record); they say what made it, and which code a resume must find again."""
+    from skyflock.record.atomic import write_atomic
+
+    source = Path(controller["file"])
+    copy = out / "controller" / source.name
+    copy.parent.mkdir(exist_ok=True)
+    write_atomic(copy, source.read_text(encoding="utf-8"))
+    record = controller | {"copy": str(copy.relative_to(out))}
+    write_atomic(out / "controller.json", json.dumps(record, indent=1))
 
 
 def resume_run(
@@ -95,13 +114,16 @@ def resume_run(
             raise FileError(out, "the run is complete: nothing to resume")
         raise FileError(out, "not the folder of an unfinished skyflock run (no trajectory.parts)")
     body = parts.manifest(folder)
+    if body.get("stopped"):
+        raise FileError(out, f"the run stopped ({body['stopped']}): fix that and rerun it")
     if body.get("skyflock_version") != __version__:
         raise FileError(out, f"the run was made by skyflock {body.get('skyflock_version')}, "
                         f"this is {__version__}: rerun it")  # fmt: skip
     try:
-        sc = parts.scenario(folder)
+        sc = parts.scenario(folder, code=True)  # a resume runs the controller's code
     except ValueError as exc:
         raise FileError(folder / parts.MANIFEST, f"its scenario is no longer valid: {exc}") from exc
+    check_same_controller(out, sc, body.get("controller"))
     toml = out / "scenario.toml"
     saved = toml.read_text() if toml.is_file() else None
     if saved != body["scenario"] or dump_toml(sc) != body["scenario"]:
@@ -111,6 +133,20 @@ def resume_run(
     start = None if arrays is None else checkpoint_from(sc, arrays)
     parts.drop_from(folder, 0 if start is None else int(arrays["records"]))
     return _go(sc, out, start, progress, threads, checkpoint_every, report)
+
+
+def check_same_controller(out: Path, sc: Scenario, recorded: dict | None) -> None:
+    """A resume goes on with the code the run started with: FileError if the outside
+    controller's source changed since (its sha256 differs from the recorded one)."""
+    from skyflock.sim.controllers.registry import provenance
+
+    now = provenance(sc)
+    if recorded and (now is None or now["sha256"] != recorded.get("sha256")):
+        where = now["file"] if now else recorded.get("file")
+        raise FileError(out, f"the controller's source {where} changed since the run started "
+                        f"(sha256 {recorded.get('sha256', '')[:12]}... then, "
+                        f"{(now or {}).get('sha256', '')[:12]}... now): rerun it, or "
+                        f"restore the file (a copy: {out / 'controller'})")  # fmt: skip
 
 
 def _go(sc: Scenario, out: Path, start, progress: bool, threads, checkpoint_every: float,
@@ -123,6 +159,7 @@ def _go(sc: Scenario, out: Path, start, progress: bool, threads, checkpoint_ever
 
     folder = out / parts.PARTS
     drawer = figure.take()  # imports matplotlib in a second process while this one simulates
+    stopped = None
     try:
         stream = _Stream(sc)
         for _, path in parts.blocks(folder):  # a resumed run: the records made before
@@ -130,20 +167,28 @@ def _go(sc: Scenario, out: Path, start, progress: bool, threads, checkpoint_ever
         if progress and not kernel_cache.is_warm():
             print("compiling the simulation kernels (first run only, about 20 s)...",
                   file=sys.stderr)  # fmt: skip
-        if progress:
-            _with_progress(
-                sc,
-                start,
-                lambda bar: _write_parts(
-                    sc, folder, start, bar, threads, checkpoint_every, stream.add
-                ),
-            )
-        else:
-            _write_parts(sc, folder, start, None, threads, checkpoint_every, stream.add)
-        return _results(sc, out, folder, stream, drawer, report)
+        try:
+            if progress:
+                _with_progress(
+                    sc,
+                    start,
+                    lambda bar: _write_parts(
+                        sc, folder, start, bar, threads, checkpoint_every, stream.add
+                    ),
+                )
+            else:
+                _write_parts(sc, folder, start, None, threads, checkpoint_every, stream.add)
+        except RunError as exc:  # the records so far stay, as an incomplete run
+            stopped = exc
+            parts.mark_stopped(folder, str(exc))
+        results = _results(sc, out, folder, stream, drawer, None if stopped else report,
+                           str(stopped or ""))  # fmt: skip
     finally:
         stream.pool.shutdown(cancel_futures=True)
         drawer.close()
+    if stopped is not None:
+        raise stopped
+    return results
 
 
 class _Stream:
@@ -195,6 +240,7 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
         build_model,
         checkpoint_arrays,
         new_recording,
+        record_bytes,
         record_into,
         records,
         snapshots,
@@ -203,8 +249,7 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
     model = build_model(sc)
     n_rec = records(sc)
     first = 0 if start is None else start.step // round(sc.run.record_interval / sc.run.dt) + 1
-    record_bytes = sc.swarm.count * (2 * sc.run.dims * 8 + 1 + 8 * (sc.run.dims + 2))
-    size = max(1, PART_BYTES // record_bytes)  # records held at most
+    size = max(1, PART_BYTES // record_bytes(sc, model))  # records held at most
     buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
     rows, last_part = 0, time.perf_counter()
     last_checkpoint, gap = last_part, checkpoint_every
@@ -222,9 +267,11 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
                 last_checkpoint = time.perf_counter()
                 gap = checkpoint_gap(checkpoint_every, last_checkpoint - last_part)
             buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, RunError) as exc:
         if rows:
             on_part(parts.write_part(folder, first, buf, rows))
+        if isinstance(exc, RunError):
+            raise
 
 
 def checkpoint_gap(checkpoint_every: float, cost: float) -> float:
@@ -234,10 +281,13 @@ def checkpoint_gap(checkpoint_every: float, cost: float) -> float:
     return 0.0 if checkpoint_every == 0 else max(checkpoint_every, cost / CHECKPOINT_SHARE)
 
 
-def _results(sc: Scenario, out: Path, folder: Path, stream: _Stream, drawer, report):
+def _results(sc: Scenario, out: Path, folder: Path, stream: _Stream, drawer, report,
+             stopped: str = ""):  # fmt: skip
     """metrics.json, overview.png and (when complete) trajectory.nc of a run whose records
     are in the parts ``folder``: the parts are read once for the figure (drawn by
-    ``drawer``), and once more, one at a time, into trajectory.nc."""
+    ``drawer``), and once more, one at a time, into trajectory.nc. ``stopped``: why the run
+    stopped early (``errors.RunError``), said in metrics.json."""
+    from skyflock.metrics.summary import fitness_note
     from skyflock.record import parts
     from skyflock.record.atomic import write_atomic
     from skyflock.record.variables import final_state
@@ -255,7 +305,7 @@ def _results(sc: Scenario, out: Path, folder: Path, stream: _Stream, drawer, rep
     recorded = blocks[-1][0] + last["times"].shape[0]
     metrics, bounds = stream.result(recorded)
     complete = recorded == metrics.times.shape[0]
-    if not complete:
+    if not complete and not stopped:
         print(f"interrupted at t = {metrics.times[recorded - 1]:g} s: the records so far are "
               f"in {folder}; go on with: skyflock run --resume {out}",
               file=sys.stderr)  # fmt: skip
@@ -271,10 +321,13 @@ def _results(sc: Scenario, out: Path, folder: Path, stream: _Stream, drawer, rep
     drawer.draw(figure.data(), paths["plot"])
     summ = metrics.summary()
     if complete:
+        provenance = parts.manifest(folder).get("controller")  # an outside controller's
         paths["trajectory"] = _write_netcdf(out / "trajectory.nc", metrics, stream.links, blocks,
-                                            read)  # fmt: skip
+                                            read, provenance)  # fmt: skip
         parts.remove(folder)
     record = {"summary": summ, "seed": sc.run.seed, "complete": complete}
+    notes = {"stopped": stopped, "fitness_note": fitness_note(sc)}
+    record |= {key: text for key, text in notes.items() if text}
     write_atomic(paths["metrics"], json.dumps(record, indent=2))
     if report is not None:
         report(paths, summ)
@@ -282,11 +335,13 @@ def _results(sc: Scenario, out: Path, folder: Path, stream: _Stream, drawer, rep
     return paths, summ
 
 
-def _write_netcdf(path: Path, metrics, n_links: int, blocks, read) -> Path:
+def _write_netcdf(path: Path, metrics, n_links: int, blocks, read,
+                  controller: dict | None = None) -> Path:  # fmt: skip
     """trajectory.nc of a complete run, the records copied part by part from the parts
     folder's ``blocks`` (read by ``read``), the series from ``metrics`` and, with
     ``run.record_links = "lists"``, the ``n_links`` senders part by part too; the file
-    ``save_trajectory(add_time_series(load_trajectory(folder)))`` would write."""
+    ``save_trajectory(add_time_series(load_trajectory(folder)))`` would write (with an
+    outside controller's provenance ``controller`` among its attributes)."""
     from skyflock.metrics.series import SERIES
     from skyflock.record import netcdf
     from skyflock.record.atomic import atomic_path
@@ -311,7 +366,10 @@ def _write_netcdf(path: Path, metrics, n_links: int, blocks, read) -> Path:
     netcdf.check_space(path.parent, netcdf.nbytes(variables))
     names = {"pos": "pos", "vel": "vel", "active": "active", "battery": "battery",
              "estimate": "fault_estimate", "links_heard": "links_heard"}  # fmt: skip
-    with atomic_path(path) as tmp, netcdf.Writer(tmp, variables, global_attrs(sc, True)) as out:
+    with (
+        atomic_path(path) as tmp,
+        netcdf.Writer(tmp, variables, global_attrs(sc, True, controller=controller)) as out,
+    ):
         filled = 0
         for start, part_path in blocks:
             part = read(part_path)

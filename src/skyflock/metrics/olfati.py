@@ -15,7 +15,7 @@ from skyflock.geometry.neighbors import pairs_within
 from skyflock.metrics.graph import _snapshots
 from skyflock.sim.controllers.implicit_leaders import informed_agents
 from skyflock.sim.controllers.olfati_saber import action, pack
-from skyflock.sim.init import informed_flags
+from skyflock.sim.mission import informed_flags
 
 if TYPE_CHECKING:
     import xarray as xr

@@ -26,9 +26,8 @@ from skyflock.metrics.mission import (
 )
 from skyflock.metrics.order import clearance_of
 from skyflock.metrics.series import SERIES, series
-from skyflock.record.recording import ACC_COLL_STEPS
+from skyflock.record.recording import ACC_COLL_STEPS, BATTERY, CRASH
 from skyflock.record.variables import COUNTER_SERIES, counter_series
-from skyflock.sim.energy import BATTERY, CRASH
 
 if TYPE_CHECKING:
     from skyflock.config import Scenario
@@ -260,7 +259,8 @@ class RunMetrics:
     def fitness(self, fraction: float = STEADY_FRACTION) -> dict[str, float]:
         """See :func:`fitness`."""
         w = self._window(fraction)
-        v_flock = getattr(self.sc.controller, "v_flock", float("nan"))
+        speed = self.sc.controller.preferred_speed  # a capability of the parameter model
+        v_flock = float("nan") if speed is None else speed
         fifth = self.sc.swarm.count / 5
         mean = {k: float(np.nan_to_num(_mean(self.column(k)[w]))) for k in
                 ("phi_vel", "phi_coll", "n_disconnected", "phi_wall", "min_cluster_size",
@@ -301,12 +301,24 @@ def fitness(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, fl
     """Vásárhelyi et al. 2018 fitness over the steady window, with its partial factors.
 
     F = F_speed F_coll F_disc F_wall F_cluster F_corr, from time averages over the window:
-    F_speed = F1(phi_vel, v_flock, v_tol); F_coll = F3(phi_coll, a_tol);
+    F_speed = F1(phi_vel, v_flock, v_tol) with v_flock the controller's preferred_speed (NaN,
+    and so the fitness, without one: ``fitness_note``); F_coll = F3(phi_coll, a_tol);
     F_disc = F3(mean disconnected agents, N/5); F_wall = exp(-phi_wall^2 / r_tol^2);
     F_cluster = F1(mean minimum cluster size, N/5, N/5); F_corr = max(phi_corr_cluster, 0).
     See docs/model.md for how this was read from the paper.
     """
     return RunMetrics.of(traj).fitness(fraction)
+
+
+def fitness_note(sc) -> str | None:
+    """Why the Vásárhelyi fitness of a scenario's runs is not defined (NaN), in one line;
+    None when it is."""
+    if sc.controller.preferred_speed is None:
+        return (
+            f"fitness: not defined: controller {sc.controller.name} declares no preferred "
+            "speed (the preferred_speed of its parameter model; docs/controllers.md)"
+        )
+    return None
 
 
 def summary(traj: Trajectory, fraction: float = STEADY_FRACTION) -> dict[str, float]:

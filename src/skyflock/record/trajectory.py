@@ -9,6 +9,7 @@ file says how it was made.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +46,7 @@ def to_trajectory(rec: Recording) -> Trajectory:
                                  rec.estimate, rec.links_heard,
                                  None if rec.links_from is None
                                  else np.concatenate(rec.links_from))  # fmt: skip
-    return dataset(variables, global_attrs(rec.scenario, complete))
+    return dataset(variables, global_attrs(rec.scenario, complete, rec.stopped, rec.controller))
 
 
 def dataset(variables: list[netcdf.Variable], attrs: dict) -> Trajectory:
@@ -62,10 +63,12 @@ def dataset(variables: list[netcdf.Variable], attrs: dict) -> Trajectory:
 
 
 def scenario_of(traj: Trajectory) -> Scenario:
-    """The scenario a trajectory was made from (from its attributes)."""
+    """The scenario a trajectory was made from (from its attributes), read without importing
+    an outside controller's code (``config.validate`` with ``code=False``)."""
     import tomllib
 
-    return validate(tomllib.loads(traj.attrs["scenario"]))
+    recorded = json.loads(traj.attrs["controller"]) if "controller" in traj.attrs else None
+    return validate(tomllib.loads(traj.attrs["scenario"]), code=False, recorded=recorded)
 
 
 def save_trajectory(traj: Trajectory, path: str | Path) -> Path:

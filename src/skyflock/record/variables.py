@@ -10,6 +10,7 @@ writer then creates it empty and fills it block by block.
 
 from __future__ import annotations
 
+import json
 from typing import NamedTuple
 
 import numpy as np
@@ -163,16 +164,24 @@ def final_state(times: np.ndarray, off_time: np.ndarray, off_cause: np.ndarray):
     return np.where(seen, off_time, np.nan), np.where(seen, off_cause, 0)
 
 
-def global_attrs(sc: Scenario, complete: bool) -> dict:
+def global_attrs(sc: Scenario, complete: bool, stopped: str = "",
+                 controller: dict | None = None) -> dict:  # fmt: skip
     """A trajectory's attributes: the full scenario as TOML, the root seed, the skyflock
-    version, the steps per record and whether every record was made."""
-    return {
+    version, the steps per record and whether every record was made; why the run stopped
+    early (``errors.RunError``) if it did, and an outside controller's provenance (JSON:
+    what reading the run needs without its code, ``registry.provenance``)."""
+    out = {
         "scenario": dump_toml(sc),
         "seed": sc.run.seed,
         "skyflock_version": __version__,
         "steps_per_record": round(sc.run.record_interval / sc.run.dt),
         "complete": int(complete),
     }
+    if stopped:
+        out["stopped"] = stopped
+    if controller:
+        out["controller"] = json.dumps(controller)
+    return out
 
 
 def for_file(variables: list[Variable]) -> list[Variable]:

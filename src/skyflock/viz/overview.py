@@ -65,9 +65,12 @@ def draw_overview(data: OverviewData, path: str | Path | None = None):
     ax_dist.legend(loc="upper right", ncols=2, fontsize=9)
     ax_dist.grid(alpha=0.3)
     _fleet(fig.add_subplot(grid[2, 1], sharex=ax_order), data)
+    every = round(sc.run.record_interval / sc.run.dt)  # sc may be plain data (viz.drawer)
+    complete = data.times.shape[0] == round(sc.run.duration / sc.run.dt) // every + 1
+    part = "" if complete else f" (incomplete: to t = {float(data.times[-1]):g} s)"
     fig.suptitle(
         f"skyflock: {count_text(sc.swarm.count)} drones, {sc.controller.name}, "
-        f"delay {sc.comms.delay:g} s, range {sc.comms.range:g} m, seed {sc.run.seed}"
+        f"delay {sc.comms.delay:g} s, range {sc.comms.range:g} m, seed {sc.run.seed}{part}"
     )
     if path is not None:
         fig.savefig(path, dpi=110)
