@@ -241,7 +241,14 @@ def optimize(
     fitness: Annotated[
         str, typer.Option(help="'vasarhelyi' or an expression over summary metrics, maximised.")
     ] = "vasarhelyi",
-    optimizer: Annotated[str, typer.Option(help="pso or cma.")] = "cma",
+    optimizer: Annotated[str, typer.Option(help="pso, cma or random (search).")] = "cma",
+    population: Annotated[
+        int | None,
+        typer.Option(
+            help="PSO particles / CMA-ES offspring per generation (default: "
+            "nevergrad's, 40 for PSO); the budget must hold 3 generations."
+        ),
+    ] = None,
     budget: Annotated[
         int | None,
         typer.Option(help="Number of evaluations (default 20; with --resume: raise it)."),
@@ -256,7 +263,7 @@ def optimize(
         str | None, typer.Option(help="tcp://HOST:PORT of a Dask scheduler.")
     ] = None,
 ) -> None:
-    """Tune controller parameters with PSO or CMA-ES (nevergrad); resumable."""
+    """Tune controller parameters with PSO, CMA-ES or random search (nevergrad); resumable."""
     from skyflock import optimize as opt
 
     def show(done: int, total: int, best: float) -> None:
@@ -272,7 +279,7 @@ def optimize(
         params = [opt.parse_param(p) for p in param or []]
         params += [opt.parse_param(p, log=True) for p in log_param or []]
         problem = opt.Problem(scenario, tuple(set_ or []), tuple(params), fitness, optimizer,
-                              budget or 20, replicates, seed, parallel)  # fmt: skip
+                              budget or 20, replicates, seed, parallel, population)  # fmt: skip
         best = opt.optimize(problem, out, workers, scheduler, show)
         directory = out
     typer.echo(f"best: {best['params']} fitness {best['fitness']:.6g}")
@@ -328,6 +335,30 @@ def experiment_run(
         typer.echo(f"{r.name}: {r.finding}")
         for path in [*r.data.values(), *r.figures]:
             typer.echo(f"  {path}")
+
+
+@experiment_app.command("report")
+@_user_errors
+def experiment_report(
+    directory: Annotated[Path, typer.Argument(help="Folder of the experiments' CSV tables.")],
+    quick: Annotated[bool, typer.Option(help="The tables are of the quick sizes.")] = False,
+    page: Annotated[
+        Path | None,
+        typer.Option(
+            help="Page to write (default: docs/results.md for docs/results, else DIR/results.md)."
+        ),
+    ] = None,
+) -> None:
+    """Rebuild the results page from the CSV tables in DIR alone (no simulation)."""
+    from skyflock.experiments.report import report_all
+
+    if not directory.is_dir():
+        raise ConfigError("experiment report", str(directory), "a folder of experiment tables")
+    if page is None:
+        page = directory.parent / "results.md" if directory == Path("docs/results") else (
+            directory / "results.md")  # fmt: skip
+    report_all(directory, quick, page)
+    typer.echo(f"results: {page}")
 
 
 @app.command()
@@ -437,6 +468,7 @@ def _print_summary(summary: dict[str, float], note: str | None = None) -> None:
         rows += [
             ("drones landed (battery)", "landed", "{:d}"),
             ("energy used per drone (J)", "energy_used_mean_J", "{:.4g}"),
+            ("energy left above the reserve per drone (J)", "energy_left_mean_J", "{:.4g}"),
             ("first landing (s; nan: none)", "first_landing_s", "{:.1f}"),
             ("last landing (s; nan: none)", "last_landing_s", "{:.1f}"),
         ]
@@ -451,7 +483,8 @@ def _print_summary(summary: dict[str, float], note: str | None = None) -> None:
                      "{:.2f}"))  # fmt: skip
     if "time_to_target_s" in summary:
         rows += [
-            ("time to target (s; nan: not reached)", "time_to_target_s", "{:.1f}"),
+            ("arrival: centroid within R + d (s; nan: never)", "centroid_arrival_s", "{:.1f}"),
+            ("90 % of drones within R + d (s; nan: never)", "time_to_target_s", "{:.1f}"),
             ("centroid to target at the end (m)", "centroid_distance_end_m", "{:.1f}"),
             ("mean path length (m)", "path_length_mean_m", "{:.0f}"),
         ]

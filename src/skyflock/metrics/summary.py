@@ -277,7 +277,8 @@ class RunMetrics:
         return parts
 
     def fleet(self) -> dict[str, float]:
-        """Drones left at the end, who landed or crashed and when, and the energy used (J)."""
+        """Drones left at the end, who landed or crashed and when, the energy used and the usable
+        energy left above the landing reserve (J, mean over all drones)."""
         n = self.sc.swarm.count
         cause = np.zeros(n, np.int64) if self.off_cause is None else self.off_cause
         when = np.full(n, np.nan) if self.off_time is None else self.off_time
@@ -288,6 +289,8 @@ class RunMetrics:
         }
         if self.battery is not None:
             out["energy_used_mean_J"] = float((self.battery[0] - self.battery[1]).mean())
+            left = np.maximum(self.battery[1] - self.sc.vehicle.battery_reserve, 0.0)
+            out["energy_left_mean_J"] = float(left.mean())  # above the reserve: 0 once landed
             landed = when[cause == BATTERY]
             out["first_landing_s"] = float(landed.min()) if landed.size else float("nan")
             out["last_landing_s"] = float(landed.max()) if landed.size else float("nan")
