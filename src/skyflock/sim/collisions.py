@@ -49,11 +49,10 @@ def params(sc: Scenario) -> Collisions:
     )
 
 
-@kernel
+@kernel(inline="always")
 def collision_candidates(p, st):
     """The Verlet list (ii, jj) of active pairs within r_coll + skin now; st.built_pos (N, D)
-    keeps the positions it was built at. Not inlined: inlined in ``loop.motion`` (numba
-    0.68) its write to st.built_pos was lost, so the list was rebuilt at every step."""
+    keeps the positions it was built at."""
     ii, jj, _ = pairs_within(st.pos, st.active, p.distance + p.skin, p.period)
     n, dim = st.pos.shape
     for i in range(n):
