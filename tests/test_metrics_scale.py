@@ -187,7 +187,7 @@ def test_metrics_equal_the_recorded_values(name):
         bad = [t for t, (a, b) in enumerate(zip(got["series"][k], values, strict=True))
                if not close(a, b)]  # fmt: skip
         assert not bad, f"{k} differs at records {bad[:5]}"
-    assert sorted(got["summary"]) == sorted(want["summary"])
+    assert set(want["summary"]) <= set(got["summary"])  # later metrics may be added
     bad = {k: (got["summary"][k], v) for k, v in want["summary"].items()
            if not close(got["summary"][k], v)}  # fmt: skip
     assert not bad, bad

@@ -168,6 +168,7 @@ def test_head_on_pass_is_one_collision_event():
     from skyflock.sim import controllers
     from skyflock.sim.collisions import collision_candidates
     from skyflock.sim.init import arena_array, mission_array
+    from skyflock.sim.loop import Loop
 
     sc = quiet_single(["swarm.count=2", "comms.range=0.001", 'swarm.placement="grid"',
                        "swarm.extent=40", "run.duration=10"])  # fmt: skip
@@ -181,9 +182,9 @@ def test_head_on_pass_is_one_collision_event():
     ii, jj = collision_candidates(m.collisions, st)
     params = controllers.agent_params(sc)
     n_steps = 1000
-    entry = controllers.get(sc.controller.name).advance
-    entry(m, st, None, 0, n_steps, params, arena_array(sc), mission_array(sc),
-          np.empty((0, 2, 2)), np.zeros((50, 2, 2, 2)), ii, jj, acc, 0, False)  # fmt: skip
+    loop = Loop(controllers.get(sc.controller.name), m, params, arena_array(sc))
+    loop.steps(st, None, 0, n_steps, mission_array(sc), np.empty((0, 2, 2)),
+               np.zeros((50, 2, 2, 2)), ii, jj, acc)  # fmt: skip
     # relative x after k steps: 40 - 8 * 0.01 * k; in contact while sqrt(dx^2 + 0.3^2) < 3
     k = np.arange(1, n_steps + 1)
     dx = 40.0 - 8.0 * sc.run.dt * k
