@@ -192,3 +192,77 @@ def test_head_on_pass_is_one_collision_event():
     assert acc[ACC_COLL_EVENTS] == 1
     assert acc[ACC_COLL_STEPS] == expected
     assert expected > 50
+
+
+def _crash_scene(n: int):
+    """n drones at rest, crash mode, no interactions; (scenario, model, state)."""
+    sc = quiet_single([f"swarm.count={n}", "comms.range=0.001", 'swarm.placement="grid"',
+                       "swarm.extent=40", 'vehicle.collisions="crash"'])  # fmt: skip
+    m = build_model(sc)
+    return sc, m, initial_state(sc, m)
+
+
+@settings(max_examples=40, deadline=None)
+@given(xy=st.lists(st.tuples(st.floats(0, 8), st.floats(0, 8)), min_size=3, max_size=8),
+       order=st.randoms(use_true_random=False))  # fmt: skip
+def test_crashes_do_not_depend_on_the_order_of_the_candidate_list(xy, order):
+    """Crash mode: every active drone within r_coll of another active drone leaves the flock
+    (a brute-force check over all pairs), whatever order the Verlet list is visited in."""
+    from skyflock.record.recording import ACC_COLL_EVENTS, ACC_COLL_STEPS, ACC_SIZE
+    from skyflock.sim.collisions import collision_candidates, count_collisions
+    from skyflock.sim.energy import CRASH
+
+    sc, m, st0 = _crash_scene(len(xy))
+    st0.pos[:] = xy
+    st0.prev_pos[:] = [[100.0 * i, 0.0] for i in range(len(xy))]  # every contact is new
+    ii, jj = collision_candidates(m.collisions, st0)
+    perm = list(range(ii.size))
+    order.shuffle(perm)
+    d = np.linalg.norm(st0.pos[:, None] - st0.pos[None], axis=-1)
+    touching = d < sc.vehicle.collision_distance
+    np.fill_diagonal(touching, False)
+    for rows in (np.arange(ii.size), np.array(perm, np.int64)):
+        st1 = st0._replace(**{f: getattr(st0, f).copy() for f in ("active", "off_time",
+                                                                    "off_cause", "vel",
+                                                                    "new_vel")})  # fmt: skip
+        acc = np.zeros(ACC_SIZE, np.int64)
+        count_collisions(m.collisions, st1, ii[rows], jj[rows], acc, 1.0)
+        assert acc[ACC_COLL_STEPS] == acc[ACC_COLL_EVENTS] == touching.sum() // 2
+        np.testing.assert_array_equal(~st1.active, touching.any(axis=1))
+        assert (st1.off_cause[~st1.active] == CRASH).all()
+
+
+def test_the_collision_list_is_kept_while_the_swarm_moves_as_a_whole():
+    """A list rebuilt inside the loop is kept while the swarm then translates rigidly: after
+    99 more steps (further than skin / 2) the list and its build positions are those of the
+    rebuild. (Inlined into the loop, numba 0.68 lost the write of the build positions, and
+    the list was rebuilt at every step: 10x the cost of the collision stage.)"""
+    from skyflock.record.recording import ACC_SIZE
+    from skyflock.sim import controllers
+    from skyflock.sim.collisions import collision_candidates
+    from skyflock.sim.init import arena_array, mission_array
+    from skyflock.sim.loop import Loop
+
+    sc, m, state = _crash_scene(9)
+    state.pos[:] = 6.0 * np.stack(np.meshgrid(np.arange(3), np.arange(3)), -1).reshape(9, 2)
+    state.prev_pos[:] = state.pos
+    state.hist_pos[:] = state.pos
+    state.vel[:] = [4.0, 0.0]
+    state.command[:] = state.vel
+    state.hist_vel[:] = state.vel
+    ii, jj = collision_candidates(m.collisions, state)
+    state.built_pos[0] -= 10.0  # as if drone 0 had moved 10 m: the first step rebuilds
+    loop = Loop(controllers.get(sc.controller.name), m, controllers.agent_params(sc),
+                arena_array(sc))  # fmt: skip
+    args = (mission_array(sc), np.empty((0, 9, 2)), np.zeros((50, 2, 9, 2)))
+    acc = np.zeros(ACC_SIZE, np.int64)
+    ii, jj, _ = loop.steps(state, None, 0, 1, *args, ii, jj, acc)
+    assert ii.size == 20  # 6 m apart, within r_coll + skin = 9 m: sides and diagonals
+    built = state.pos.copy()
+    np.testing.assert_array_equal(state.built_pos, built)  # rebuilt at step 0
+    got_ii, got_jj, _ = loop.steps(state, None, 1, 99, *args, ii, jj, acc)
+    moved = state.pos - built
+    np.testing.assert_allclose(moved, moved[[0] * 9], atol=1e-9)  # rigidly,
+    assert np.linalg.norm(moved[0]) > 0.5 * m.collisions.skin  # further than skin / 2
+    np.testing.assert_array_equal(state.built_pos, built)
+    assert np.shares_memory(got_ii, ii) and np.shares_memory(got_jj, jj)

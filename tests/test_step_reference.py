@@ -290,6 +290,7 @@ def reference_run(sc, n_steps, noise, gps):
                     leave(i, (k + 1) * dt, BATTERY)
                     new_v[i] = 0.0
         vel = new_v
+        hit = set()
         for i in range(n):
             for j in range(i + 1, n):
                 if not (active[i] and active[j]):
@@ -298,10 +299,11 @@ def reference_run(sc, n_steps, noise, gps):
                     coll_steps += 1
                     coll_events += (np.linalg.norm(image(prev[i] - prev[j], L))
                                     >= veh.collision_distance)  # fmt: skip
-                    if veh.collisions == "crash":
-                        for c in (i, j):
-                            leave(c, (k + 1) * dt, CRASH)
-                            vel[c] = 0.0
+                    hit |= {i, j}
+        if veh.collisions == "crash":  # every drone in contact, after all pairs were tested
+            for c in sorted(hit):
+                leave(c, (k + 1) * dt, CRASH)
+                vel[c] = 0.0
     est = estimator.est if estimator is not None else np.full((n, dim + 1), np.nan)
     return {"pos": pos, "vel": vel, "command": cmd, "collision_steps": coll_steps,
             "collision_events": coll_events, "active": active, "battery": battery,

@@ -49,10 +49,11 @@ def params(sc: Scenario) -> Collisions:
     )
 
 
-@kernel(inline="always")
+@kernel
 def collision_candidates(p, st):
     """The Verlet list (ii, jj) of active pairs within r_coll + skin now; st.built_pos (N, D)
-    keeps the positions it was built at."""
+    keeps the positions it was built at. Not inlined: inlined in ``loop.motion`` (numba
+    0.68) its write to st.built_pos was lost, so the list was rebuilt at every step."""
     ii, jj, _ = pairs_within(st.pos, st.active, p.distance + p.skin, p.period)
     n, dim = st.pos.shape
     for i in range(n):
@@ -107,9 +108,12 @@ def needs_rebuild(p, st):
 def count_collisions(p, st, ii, jj, acc, t_end):
     """Add colliding pairs (pair-steps) and new contacts (events) to ``acc``.
 
-    In crash mode both drones of a colliding pair leave the flock at ``t_end`` (s).
+    In crash mode every drone in contact with another active drone leaves the flock at
+    ``t_end`` (s), after all pairs were tested: a drone touching two others takes both out
+    whatever the order of the list (three in contact: three crash).
     """
     rc2 = p.distance**2
+    hit = np.zeros(0, np.bool_)  # allocated at the first contact in crash mode
     for t in range(ii.shape[0]):
         i, j = ii[t], jj[t]
         if st.active[i] and st.active[j] and separation2(st.pos[i], st.pos[j], p.period) < rc2:
@@ -117,8 +121,13 @@ def count_collisions(p, st, ii, jj, acc, t_end):
             if separation2(st.prev_pos[i], st.prev_pos[j], p.period) >= rc2:
                 acc[state.ACC_COLL_EVENTS] += 1
             if p.crash:
-                deactivate(st, i, t_end, CRASH)
-                deactivate(st, j, t_end, CRASH)
+                if hit.shape[0] == 0:
+                    hit = np.zeros(st.active.shape[0], np.bool_)
+                hit[i] = True
+                hit[j] = True
+    for i in range(hit.shape[0]):
+        if hit[i]:
+            deactivate(st, i, t_end, CRASH)
 
 
 @kernel(inline="always")
