@@ -448,6 +448,27 @@ def test_thread_count_does_not_change_the_numbers():
         assert np.array_equal(a.neighbors_heard.values[1:], b.neighbors_heard.values[1:])
 
 
+def test_a_dense_swarm_threads_its_refresh_by_work(monkeypatch):
+    """1000 drones in the default arena (~130 neighbours each): below PARALLEL_MIN_AGENTS,
+    but the pairs in range thread every refresh after the first; same numbers as serial."""
+    sc = load_scenario("default", ["swarm.count=1000", "swarm.extent=460", "run.duration=1"])
+    assert sc.swarm.count < loop.PARALLEL_MIN_AGENTS
+    threaded = []
+    close = loop.Loop.close
+    monkeypatch.setattr(loop.Loop, "close", lambda self: (threaded.append(
+        self.threaded_refreshes), close(self))[1])  # fmt: skip
+    a = simulate(sc, metrics=False, threads=1)
+    b = simulate(sc, metrics=False, threads=2)
+    assert threaded == [0, 4]  # refreshes at steps 0, 20, .., 80: the first one serial
+    assert np.array_equal(a.pos.values, b.pos.values)
+    assert np.array_equal(a.vel.values, b.vel.values)
+    assert np.array_equal(a.neighbors_heard.values[1:], b.neighbors_heard.values[1:])
+    sparse = load_scenario("default", ["swarm.count=1000", "arena.size=4600",
+                                       "swarm.extent=4000", "run.duration=1"])  # fmt: skip
+    simulate(sparse, metrics=False, threads=2)
+    assert threaded[-1] == 0  # ~2 neighbours each: never worth a thread hand-off
+
+
 def test_interrupted_run_keeps_what_was_recorded(monkeypatch):
     """Ctrl-C (KeyboardInterrupt) with keep_partial: the records so far, marked incomplete."""
     calls = {"n": 0}

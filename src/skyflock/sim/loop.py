@@ -38,6 +38,7 @@ from skyflock.sim.comms import SINR, schedule_frame, with_capacity
 from skyflock.sim.energy import drain
 from skyflock.sim.faults import actuate, estimate
 from skyflock.sim.mission import track_target
+from skyflock.sim.state import ACC_PAIRS_IN_RANGE
 from skyflock.sim.vehicle import vehicle_step
 from skyflock.sim.wind import apply_wind
 
@@ -240,26 +241,41 @@ def advance(ident, model, st, link_state, k0, n_steps, params, arena, mission, n
     return ii, jj
 
 
-PARALLEL_MIN_AGENTS = 2000  # below this a thread hand-off per refresh costs more than it saves
+# The refresh is threaded by its work, the neighbour pairs in range: a thread hand-off costs
+# ~0.1-0.4 ms of Python per refresh (the State's dispatch, the blocks), a pair ~20-40 ns.
+PARALLEL_MIN_AGENTS = 2000  # from this many drones every refresh is threaded
+PARALLEL_MIN_PAIRS = 30_000  # from MIN_BY_WORK drones: threaded when the last refresh had these
+PARALLEL_MIN_BY_WORK = 500  # below this a refresh has too little work to split (N (N-1) pairs)
 
 
 class Loop:
     """The time loop of one swarm with one controller (``controllers.registry.Controller``).
 
-    ``steps`` runs a chunk; a refresh that stopped is grown and redone here (``refresh``),
-    over ``threads`` threads (4 blocks each) when the swarm has at least PARALLEL_MIN_AGENTS
-    drones: every agent's command depends only on its own view, so the numbers are
-    identical whatever the thread count. ``threaded``: every refresh is done here, on the
-    threads, so a chunk must start at each refresh (``sim.run.chunk_plan``).
+    ``steps`` runs a chunk; a refresh that stopped is grown and redone here (``refresh``).
+    With ``threads`` > 1 the refresh is split over the threads (4 blocks each) when it has
+    enough work: always from PARALLEL_MIN_AGENTS drones, and from PARALLEL_MIN_BY_WORK
+    drones when the previous refresh counted at least PARALLEL_MIN_PAIRS pairs in range (a
+    dense swarm; the first refresh is serial). Every agent's command depends only on its own
+    view, so the numbers are identical whatever the thread count and whichever refreshes
+    were threaded. ``threaded``: refreshes may be done here, on the threads, so a chunk must
+    start at each refresh (``sim.run.chunk_plan``); ``threaded_refreshes`` counts them.
     """
 
     def __init__(self, spec, model, params: np.ndarray, arena: np.ndarray, threads: int = 1):
         self.spec, self.model, self.params, self.arena = spec, model, params, arena
         self.threads = max(1, threads)
         n = params.shape[0]
-        self.threaded = self.threads > 1 and n >= PARALLEL_MIN_AGENTS
+        self.threaded = self.threads > 1 and n >= min(PARALLEL_MIN_AGENTS, PARALLEL_MIN_BY_WORK)
+        self.last_pairs = -1 if n < PARALLEL_MIN_AGENTS else PARALLEL_MIN_PAIRS  # -1: unknown
+        self.threaded_refreshes = 0
         self.status = np.zeros(STATUS_SIZE, np.int64)
         self._pool = None
+
+    def _split(self, k: int) -> bool:
+        """Refresh step k on the threads (enough work last time, or a large swarm)."""
+        if not self.threaded or k % self.model.core.refresh_steps != 0:
+            return False
+        return self.params.shape[0] >= PARALLEL_MIN_AGENTS or self.last_pairs >= PARALLEL_MIN_PAIRS
 
     def close(self) -> None:
         if self._pool is not None:
@@ -278,16 +294,19 @@ class Loop:
         status, core = self.status, self.model.core
         status[:] = 0
         done = 0
-        if self.threaded and not sensed and n_steps > 0 and k % core.refresh_steps == 0:
+        if not sensed and n_steps > 0 and self._split(k):
             status[STATUS_USED] = self._call(start, self.model, st, k, gps, 0, mission)
-            link_state = self.refresh(st, link_state, k, mission, acc)
+            link_state = self.refresh(st, link_state, k, mission, acc, split=True)
             sensed = True
+        pairs = int(acc[ACC_PAIRS_IN_RANGE])
         while True:
             ii, jj = self._call(self.spec.advance, self.model, st, link_state, k + done,
                                 n_steps - done, self.params, self.arena, mission, noise[done:],
                                 gps, ii, jj, acc, status, sensed, finish, timer,
                                 at=k + done, chunk=True)  # fmt: skip
             if status[STATUS_STOP] == GO:
+                if self.threaded and not (sensed or finish) and k % core.refresh_steps == 0:
+                    self.last_pairs = int(acc[ACC_PAIRS_IN_RANGE]) - pairs  # its one refresh
                 return ii, jj, link_state
             done += int(status[STATUS_AT])
             if status[STATUS_STOP] != TABLE_FULL:
@@ -297,11 +316,12 @@ class Loop:
             link_state = self.refresh(st, link_state, k + done, mission, acc)
             sensed = True
 
-    def refresh(self, st, link_state, k: int, mission, acc):
+    def refresh(self, st, link_state, k: int, mission, acc, split: bool | None = None):
         """Stages 4-5 of step k (after ``start``) in blocks of agents, on the threads when
-        ``threaded`` (the kernels release the GIL); a full neighbour table grows and the
-        refresh is redone (receivers that fitted get the same result again). Returns the link
-        state (a new one if the table grew); RunError on a non-finite state or command."""
+        ``split`` (default: when there is enough work; the kernels release the GIL); a full
+        neighbour table grows and the refresh is redone (receivers that fitted get the same
+        result again). Returns the link state (a new one if the table grew); RunError on a
+        non-finite state or command."""
         core, links, status = self.model.core, self.model.links, self.status
         bad = first_nonfinite(st)
         if bad >= 0:
@@ -311,7 +331,8 @@ class Loop:
         sent_pos, sent_vel, grid = step.refresh_view(core, st, r)
         if links is not None and links.link == SINR:
             schedule_frame(core, links, link_state, st, r)
-        blocks = 4 * self.threads if self.threaded else 1
+        split = self._split(k) if split is None else split
+        blocks = 4 * self.threads if split else 1
         bounds = np.linspace(0, st.pos.shape[0], blocks + 1).astype(np.int64)
         need = int(status[STATUS_NEED]) if status[STATUS_STOP] == TABLE_FULL else 0
         while True:
@@ -332,6 +353,8 @@ class Loop:
                 raise RuntimeError(f"neighbour table of {need} entries reported full")
         total = counts.sum(axis=0)
         step.count_links(acc, total[0], total[1], total[2], total[3])
+        self.last_pairs = int(total[0])
+        self.threaded_refreshes += split
         status[STATUS_STOP] = GO
         return link_state
 

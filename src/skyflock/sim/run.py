@@ -117,9 +117,9 @@ def run(
     With ``keep_partial``, Ctrl-C ends the run early and returns the records made so far
     (``Recording.complete`` is then False) instead of raising KeyboardInterrupt.
 
-    Swarms of at least PARALLEL_MIN_AGENTS agents split each refresh over ``threads``
-    threads; every agent's command depends only on its own view, so the numbers are
-    identical whatever the thread count.
+    Large or dense swarms split each refresh over ``threads`` threads (``loop.Loop``: by
+    the drones and the neighbour pairs in range); every agent's command depends only on its
+    own view, so the numbers are identical whatever the thread count.
     """
     check_memory(sc)
     model = build_model(sc)
