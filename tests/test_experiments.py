@@ -485,6 +485,42 @@ def test_results_page_lists_command_figure_data_finding_and_small_tables(tmp_pat
     assert "| a\\|b | 5.731 |" in page  # the small table inline, pipes escaped
     assert "| 39 |" not in page  # the big one only linked
     assert page.rstrip().endswith("It matches.")
+    assert "Tables made before this metadata existed" in page
+
+
+def test_a_run_records_its_commit_dates_command_and_reused_sweep_runs(tmp_path):
+    import re
+
+    from skyflock.experiments import Result
+    from skyflock.experiments.framework import read_provenance, recorded, sweep_table
+    from skyflock.experiments.report import made
+    from skyflock.sweep import Sweep
+    from skyflock.sweep.spec import Axis
+
+    tiny = Sweep("tiny", ("run.duration=2",), (Axis("run.seed", "grid", (1, 2)),))
+
+    def demo(out, quick=False, workers=None, scheduler=None):
+        sweep_table(out, "demo", tiny, quick)
+        return Result("demo")
+
+    first = recorded("demo", demo)(tmp_path, quick=True)
+    assert (first.made.simulated, first.made.reused) == (2, 0)
+    again = recorded("demo", demo)(tmp_path, quick=True, workers=1)
+    assert (again.made.simulated, again.made.reused) == (0, 2)
+    assert read_provenance(tmp_path, "demo") == again.made
+    command = f"skyflock experiment run demo --quick --out {tmp_path} --workers 1"
+    assert again.made.command == command
+    assert re.fullmatch(r"[0-9a-f]{40}( \+ uncommitted changes)?|unknown.*", again.made.commit)
+    assert first.made.finished <= again.made.started <= again.made.finished
+    assert made(again).startswith(f"Tables made by `{again.made.command}` at commit")
+    assert "2 sweep runs 0 were simulated by it and 2 reused" in made(again)
+
+    def broken(out, quick=False, workers=None, scheduler=None):
+        raise RuntimeError("interrupted")
+
+    with pytest.raises(RuntimeError):
+        recorded("demo", broken)(tmp_path, quick=True)
+    assert read_provenance(tmp_path, "demo") is None  # an interrupted run's tables have none
 
 
 @pytest.mark.slow
@@ -550,6 +586,7 @@ def test_experiment_report_cli_rebuilds_a_page_and_names_a_missing_table(tmp_pat
     assert done.exit_code == 0, done.output
     text = (data / "results.md").read_text()
     assert text.count("## ") == len(REGISTRY) and "Made by `skyflock experiment run all`" in text
+    assert text.count("Tables made ") == len(REGISTRY)  # each experiment's provenance
     (data / "fig2_runs.csv").unlink()
     failed = runner.invoke(app, ["experiment", "report", str(data)])
     assert failed.exit_code == 2 and "fig2_runs.csv" in failed.output

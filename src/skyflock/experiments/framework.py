@@ -7,14 +7,19 @@ function.
 An experiment is two functions: ``run`` simulates and writes its CSV tables and figures, then
 returns ``report(out, quick)``; ``report`` reads only those CSV tables and states the finding
 (no simulation), so ``skyflock experiment report DIR`` rebuilds docs/results.md from the data
-alone, and the page cannot say what its tables do not.
+alone, and the page cannot say what its tables do not. Each run also writes
+``NAME_provenance.json`` (``Provenance``: the commit, the UTC times and the command that made
+the tables), which the page cites.
 """
 
 from __future__ import annotations
 
+import functools
 import json
+import subprocess
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 
 import pandas as pd
@@ -30,6 +35,89 @@ class Result:
     data: dict[str, Path] = field(default_factory=dict)
     figures: list[Path] = field(default_factory=list)
     finding: str = ""
+    made: Provenance | None = None  # None: made before this metadata existed
+
+
+@dataclass
+class Provenance:
+    """What made an experiment's tables: ``commit`` (the git HEAD of the source skyflock ran
+    from, with " + uncommitted changes" if its tracked sources differed), ``started`` and
+    ``finished`` (UTC, ISO 8601 to the second), ``command`` (the CLI equivalent of the run),
+    and of the sweep runs behind the tables how many were ``simulated`` by this run and how
+    many ``reused`` from the sweep store of an earlier one."""
+
+    commit: str
+    started: str
+    finished: str
+    command: str
+    simulated: int = 0
+    reused: int = 0
+
+    def sentence(self) -> str:
+        runs = self.simulated + self.reused
+        store = ""
+        if runs:
+            store = (f"; of its {runs} sweep runs {self.simulated} were simulated by it and "
+                     f"{self.reused} reused from an earlier run's sweep store")  # fmt: skip
+        return (f"Tables made by `{self.command}` at commit {self.commit}, "
+                f"{self.started} to {self.finished} UTC{store}.")  # fmt: skip
+
+
+def provenance_path(out: Path, name: str) -> Path:
+    return Path(out) / f"{name}_provenance.json"
+
+
+def read_provenance(out: Path, name: str) -> Provenance | None:
+    """The provenance of experiment ``name``'s tables in ``out``; None if there is none."""
+    path = provenance_path(out, name)
+    return Provenance(**json.loads(path.read_text())) if path.is_file() else None
+
+
+def source_commit() -> str:
+    """The git HEAD of the checkout this skyflock runs from ("unknown" outside one), with
+    " + uncommitted changes" if its tracked files under src/ differ from it."""
+    root = Path(__file__).resolve().parents[3]
+
+    def git(*args: str) -> str:
+        done = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
+                              check=True, timeout=30)  # fmt: skip
+        return done.stdout.strip()
+
+    try:
+        head = git("rev-parse", "HEAD")
+        dirty = git("status", "--porcelain", "--untracked-files=no", "--", "src")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (not a git checkout)"
+    return head + (" + uncommitted changes" if dirty else "")
+
+
+_SWEEP_RUNS = {"simulated": 0, "reused": 0}  # counted by sweep_table during one run
+
+
+def now_utc() -> str:
+    return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S")
+
+
+def recorded(name: str, func: Callable[..., Result]) -> Callable[..., Result]:
+    """``func`` writing ``NAME_provenance.json`` beside its tables once they are all written
+    (the old record is removed first: tables of an interrupted run have none)."""
+
+    @functools.wraps(func)
+    def run(out, quick: bool = False, workers=None, scheduler=None) -> Result:
+        path = provenance_path(out, name)
+        path.unlink(missing_ok=True)
+        commit, started = source_commit(), now_utc()
+        _SWEEP_RUNS.update(simulated=0, reused=0)
+        result = func(out, quick=quick, workers=workers, scheduler=scheduler)
+        command = " ".join([f"skyflock experiment run {name}", *(["--quick"] if quick else []),
+                            f"--out {out}", *([f"--workers {workers}"] if workers else []),
+                            *([f"--scheduler {scheduler}"] if scheduler else [])])  # fmt: skip
+        made = Provenance(commit, started, now_utc(), command, **_SWEEP_RUNS)
+        path.write_text(json.dumps(asdict(made), indent=1) + "\n")
+        result.made = made
+        return result
+
+    return run
 
 
 @dataclass
@@ -47,7 +135,7 @@ def experiment(name: str, description: str):
     """Register ``func(out, quick=False, workers=None, scheduler=None) -> Result``."""
 
     def wrap(func: Callable[..., Result]) -> Callable[..., Result]:
-        func = styled(func)
+        func = recorded(name, styled(func))
         REGISTRY[name] = Experiment(name, description, func)
         return func
 
@@ -93,7 +181,7 @@ def read_tables(out: Path, name: str, keys: tuple[str, ...],
     A missing table is a one-line error naming it."""
     from skyflock.errors import ConfigError
 
-    result, tables = Result(name), {}
+    result, tables = Result(name, made=read_provenance(out, name)), {}
     for key in keys:
         path = table_path(out, name, key)
         if not path.is_file():
@@ -129,7 +217,10 @@ def sweep_table(out: Path, key: str, sweep, quick: bool, workers=None,
         old, tasks = store.load(directory)
         if old != sweep or tasks != expand(sweep):
             shutil.rmtree(directory)
+    reused = store.status(directory)["done"] if (directory / store.MANIFEST).exists() else 0
     counts = run_sweep(sweep, directory, workers=workers, scheduler=scheduler)
+    _SWEEP_RUNS["reused"] += reused
+    _SWEEP_RUNS["simulated"] += counts["done"] - reused
     if counts["failed"]:
         first = json.loads(next((directory / "failed").glob("*.json")).read_text())
         raise RuntimeError(

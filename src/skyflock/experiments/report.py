@@ -49,11 +49,11 @@ def page(results: list[Result], path: Path, quick: bool) -> str:
     (links relative to where the page will be, ``path``)."""
     flag = " --quick" if quick else ""
     intro = (
-        f"Made by `skyflock experiment run all{flag}`; every figure comes from the runs "
-        "listed with it. Regenerate one experiment with the command under its title; "
-        f"`skyflock experiment report DIR{flag}`, with DIR the folder of the data, rebuilds "
-        "this page from the CSV tables alone (no simulation; for docs/results this is tested "
-        "to give the page byte for byte)."
+        f"Made by `skyflock experiment run all{flag}`, or by `skyflock experiment report "
+        f"DIR{flag}` from the CSV tables in DIR alone (no simulation; for docs/results this "
+        "is tested to give the page byte for byte); every figure comes from the runs listed "
+        "with it. Regenerate one experiment with the command under its title; the line under "
+        "its data says which command, commit and dates made the tables shown."
     )
     lines = ["# Results", "", intro, ""]
     for r in results:
@@ -64,13 +64,20 @@ def page(results: list[Result], path: Path, quick: bool) -> str:
         lines += [f"![{r.name}]({os.path.relpath(f, path.parent)})" for f in pngs]
         lines += [""] if pngs else []
         data = ", ".join(f"[{k}]({os.path.relpath(p, path.parent)})" for k, p in r.data.items())
-        lines += [f"Data: {data}.", ""]
+        lines += [f"Data: {data}.", "", made(r), ""]
         for p in r.data.values():
             table = pd.read_csv(p, nrows=INLINE_ROWS + 1)  # enough to tell a small table
             if len(table) <= INLINE_ROWS and table.shape[1] <= INLINE_COLUMNS:
                 lines += [markdown_table(table), ""]
         lines += [r.finding, ""]
     return "\n".join(lines)
+
+
+def made(result: Result) -> str:
+    """The sentence on what made the tables (``Result.made``)."""
+    if result.made is None:
+        return "Tables made before this metadata existed (their history is in git)."
+    return result.made.sentence()
 
 
 INLINE_ROWS, INLINE_COLUMNS = 12, 8  # data tables this small are also shown on the page
