@@ -301,3 +301,14 @@ def test_a_pso_budget_below_three_generations_is_refused(tmp_path):
     assert_user_error([*base, "--budget", "40"], "--budget", "3 generations of 40")
     assert_user_error([*base, "--budget", "20", "--population", "1"], "--population", ">= 2")
     assert not (tmp_path / "opt").exists()
+
+
+def test_debug_and_plugin_options_leave_the_process_environment_as_it_was(tmp_path):
+    """--debug and --plugin reach child processes through the environment; a command run
+    in-process restores both variables when it ends (set or not before)."""
+    plugin = tmp_path / "nothing.py"
+    plugin.write_text("")
+    before = {k: os.environ.get(k) for k in ("SKYFLOCK_DEBUG", "SKYFLOCK_PLUGINS")}
+    result = runner.invoke(app, ["--debug", "--plugin", str(plugin), "run", "no-such-preset"])
+    assert result.exit_code == 2
+    assert {k: os.environ.get(k) for k in before} == before

@@ -78,3 +78,19 @@ def test_a_run_that_cannot_fit_in_memory_is_a_config_error():
     assert info.value.field == "run.record_interval"
     assert "GiB" in str(info.value)
     check_memory(load_scenario("default"))  # the default run fits
+
+
+def test_the_memory_estimate_counts_the_recorded_links():
+    """run.record_links adds 4 bytes per drone and record (counts), and for lists the senders
+    at the neighbour table's initial capacity (an estimate: the real size is the links'
+    count)."""
+    from skyflock.sim.comms.table import INITIAL_CAPACITY
+    from skyflock.sim.run import memory_needed, records
+
+    lossy = ['comms.link="lossy"', "comms.max_age=0.6"]
+    sc = {kind: load_scenario("default", [*lossy, f'run.record_links="{kind}"'])
+          for kind in ("none", "counts", "lists")}  # fmt: skip
+    n, rows = sc["none"].swarm.count, records(sc["none"])
+    assert memory_needed(sc["counts"]) - memory_needed(sc["none"]) == 4 * n * rows
+    assert (memory_needed(sc["lists"]) - memory_needed(sc["counts"])
+            == 4 * INITIAL_CAPACITY * n * rows)  # fmt: skip

@@ -472,3 +472,25 @@ def test_indexed_receptions_equal_the_full_scan_bit_for_bit(n, side, seed, mac, 
             assert np.array_equal(work_full[4][: got[1]], work_fast[4][: got[1]])
             for a, b in zip(out[0], out[1], strict=True):
                 assert np.array_equal(a[: got[2]], b[: got[2]])
+
+
+@pytest.mark.parametrize("mac", [['comms.mac="tdma"', "comms.slots=3"],
+                                 ['comms.mac="csma"', "comms.slots=3", 'comms.fading="rayleigh"'],
+                                 ['comms.mac="aloha"', "comms.tx_probability=0.7",
+                                  'comms.fading="rician"']])  # fmt: skip
+def test_the_medium_and_the_receivers_end_on_non_finite_positions(mac):
+    """The time loop stops before a refresh with a non-finite state, but the link layer must
+    not depend on it: fed NaN and inf positions directly, scheduling and every reception end,
+    and the finite drones' counts stay whole numbers within their bounds."""
+    pos = scatter(10, 300, 2)
+    pos[3] = np.nan
+    pos[6, 0] = np.inf
+    pos[8, 1] = -np.inf
+    radio = Radio(pos, [*SINR, *mac, "comms.range=400"])
+    radio.st.hist_pos[:] = radio.st.pos
+    for q in range(3):
+        radio.schedule(q)
+        for i in range(10):
+            counts, heard, _, _ = radio.receive(q, i)
+            in_range, n_heard = counts[0], counts[1]
+            assert 0 <= n_heard <= in_range <= 9 and len(heard) == n_heard

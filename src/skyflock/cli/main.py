@@ -28,6 +28,7 @@ app = typer.Typer(
 
 @app.callback()
 def options(
+    ctx: typer.Context,
     plugin: Annotated[
         list[str] | None,
         typer.Option(
@@ -41,7 +42,14 @@ def options(
         typer.Option(help="Show the traceback of user errors and numba's own errors from plugins."),
     ] = False,
 ) -> None:
-    """Options for every command: which outside controllers may be imported."""
+    """Options for every command: which outside controllers may be imported.
+
+    --debug and --plugin reach the command's child processes (workers, the figure) through
+    the environment (SKYFLOCK_DEBUG, SKYFLOCK_PLUGINS); both are restored when the command
+    ends, so a command run inside a Python process leaves that process as it was.
+    """
+    saved = {k: os.environ.get(k) for k in ("SKYFLOCK_DEBUG", "SKYFLOCK_PLUGINS")}
+    ctx.call_on_close(lambda: _restore_environment(saved))
     if debug:
         os.environ["SKYFLOCK_DEBUG"] = "1"
     if plugin:
@@ -51,6 +59,14 @@ def options(
             plugins.allow(*plugin)
         except ConfigError as exc:
             _fail(exc)
+
+
+def _restore_environment(saved: dict[str, str | None]) -> None:
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
 
 
 SetOption = Annotated[

@@ -27,6 +27,7 @@ from skyflock.record.recording import ACC_SIZE, Recording
 from skyflock.sim import controllers
 from skyflock.sim.collisions import collision_candidates
 from skyflock.sim.comms import LinkState, new_link_state
+from skyflock.sim.comms.table import INITIAL_CAPACITY
 from skyflock.sim.init import arena_array, initial_state, mission_array
 from skyflock.sim.loop import (
     BAD_STATE,
@@ -45,14 +46,18 @@ NOISE_BUDGET = 2_000_000  # float64 numbers of pre-drawn outer noise per chunk
 def memory_needed(sc: Scenario) -> int:
     """Bytes of the recording (every recorded array, per record) and of the state."""
     z, model = sizes(sc), build_model(sc)
-    per_record = sum(var.nbytes(z) for var in recorded(STATE_VARS, model))
-    return records(sc) * per_record + sum(var.nbytes(z) for var in STATE_VARS)
+    return records(sc) * record_bytes(sc, model) + sum(var.nbytes(z) for var in STATE_VARS)
 
 
 def record_bytes(sc: Scenario, model: Model) -> int:
-    """Bytes of one record (its recorded arrays)."""
+    """Bytes of one record: its recorded arrays, and with ``run.record_links`` the links
+    heard (int32 per drone) and, for "lists", their senders, estimated at the neighbour
+    table's initial capacity per drone (the real count is that of the links delivered)."""
     z = sizes(sc)
-    return sum(var.nbytes(z) for var in recorded(STATE_VARS, model))
+    links = {"none": 0, "counts": 4, "lists": 4 + 4 * min(max(z.N - 1, 1), INITIAL_CAPACITY)}
+    return (
+        sum(var.nbytes(z) for var in recorded(STATE_VARS, model)) + links[sc.run.record_links] * z.N
+    )
 
 
 def check_memory(sc: Scenario, fraction: float = 0.8) -> None:
