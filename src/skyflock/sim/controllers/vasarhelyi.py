@@ -40,19 +40,21 @@ def pack(cfg: Vasarhelyi) -> np.ndarray:
 
 
 @kernel(inline="always")
-def _friction(v_own, v_other, r, r0, c, slack, p, a, out):
-    """Add c*(|dv| - v_allowed)(v_other - v_own)/|dv| where |dv| exceeds v_allowed."""
+def _friction(v_own, nb_vel, j, r, r0, c, slack, p, a, out):
+    """Add c*(|dv| - v_allowed)(v_j - v_own)/|dv| where |dv| exceeds v_allowed; v_j is
+    row j of nb_vel, read by index (a row view per neighbour costs its reference counting:
+    ~14 of 43 ns per neighbour at N = 1000)."""
     dim = v_own.shape[0]
     dv2 = 0.0
     for k in range(dim):
-        d = v_own[k] - v_other[k]
+        d = v_own[k] - nb_vel[j, k]
         dv2 += d * d
     allowed = max(slack, braking_curve(r - r0, a, p))
     if dv2 > allowed * allowed:
         dv = np.sqrt(dv2)
         f = c * (dv - allowed) / dv
         for k in range(dim):
-            out[k] += f * (v_other[k] - v_own[k])
+            out[k] += f * (nb_vel[j, k] - v_own[k])
 
 
 @kernel(inline="always")
@@ -105,7 +107,7 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, missi
             push = min(prm[P_REP] * (prm[R0_REP] - r), prm[V_REP_MAX]) / r
             for k in range(dim):
                 out[k] += push * (own_pos[k] - nb_pos[j, k])
-        _friction(own_vel, nb_vel[j], r, prm[R0_FRICT], prm[C_FRICT], prm[V_FRICT],
+        _friction(own_vel, nb_vel, j, r, prm[R0_FRICT], prm[C_FRICT], prm[V_FRICT],
                   prm[P_FRICT], prm[A_FRICT], out)  # fmt: skip
     _walls(own_pos, own_vel, prm, arena, out)
     speed = 0.0
