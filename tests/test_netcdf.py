@@ -87,15 +87,19 @@ def test_the_command_gives_the_library_summary(files):
 
 def test_the_command_loads_neither_xarray_nor_matplotlib(tmp_path):
     """`skyflock run` writes its files without xarray, pandas or dask (and draws the figure in
-    a second process); ``import skyflock`` loads none of them either."""
+    a second process), nor scipy.linalg (numba's BLAS check); ``import skyflock`` loads none
+    of them either."""
     code = (
         "import sys, skyflock\n"
-        "heavy = ('xarray', 'pandas', 'dask', 'matplotlib')\n"
+        "heavy = ('xarray', 'pandas', 'dask', 'matplotlib', 'scipy.linalg')\n"
         "assert not [m for m in heavy if m in sys.modules]\n"
         "from skyflock.cli import app\n"
         f"try:\n    app(['run', 'tiny', '--quiet', '--out', {str(tmp_path)!r}])\n"
         "except SystemExit as e:\n    assert e.code in (0, None), e.code\n"
         "print('heavy:' + ','.join(m for m in heavy if m in sys.modules))\n"
+        "import numba, numpy\n"  # numba's BLAS check deferred (kernel_cache), not lost
+        "assert numba.njit(lambda a: numpy.dot(a, a))(numpy.ones(3)) == 3.0\n"
+        "assert 'scipy.linalg' in sys.modules\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=600)  # fmt: skip

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+from contextlib import suppress
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
@@ -36,7 +37,9 @@ def _cache_dirs() -> list[Path]:
 
 
 def ensure_fresh() -> None:
-    """Drop stale numba cache files of skyflock (cheap: one hash of ~20 files)."""
+    """Drop stale numba cache files of skyflock (cheap: one hash of ~20 files); and
+    ``defer_blas_check``, before any kernel is loaded."""
+    defer_blas_check()
     digest = _source_hash()
     stamp = PACKAGE / "sim" / "__pycache__" / "skyflock-kernels.sha256"
     if os.environ.get("NUMBA_CACHE_DIR"):
@@ -53,6 +56,40 @@ def ensure_fresh() -> None:
         stamp.write_text(digest)
     except OSError:  # read-only install: numba then uses its own user cache folder
         pass
+
+
+def defer_blas_check() -> None:
+    """Spare every run the import of all of scipy.linalg (0.15 s of CPU idle, ~1.3 s of wall
+    on a loaded machine) that numba's CPU target does when it first loads a kernel: importing
+    ``numba.np.arraymath`` checks for a BLAS by importing ``scipy.linalg.cython_blas``,
+    though no skyflock kernel calls BLAS. The check is answered yes while that module is
+    imported (scipy is a dependency); a kernel that does use ``np.dot`` still runs numba's
+    own check when it is compiled. Left alone if numba's internals are not as expected."""
+    try:
+        from numba.core import cpu
+    except ImportError:
+        return
+    load = getattr(cpu.CPUContext, "load_additional_registries", None)
+    if load is None or getattr(load, "skyflock_deferred", False):
+        return
+
+    def load_additional_registries(self):
+        linalg = None
+        with suppress(ImportError):
+            from numba.np import linalg
+        real = getattr(linalg, "ensure_blas", None)
+        if real is None:
+            return load(self)
+        linalg.ensure_blas = lambda: None
+        try:
+            from numba.np import arraymath  # its _HAVE_BLAS is computed now
+        finally:
+            linalg.ensure_blas = real
+        arraymath.ensure_blas = real  # it imported the stand-in by name
+        return load(self)
+
+    load_additional_registries.skyflock_deferred = True
+    cpu.CPUContext.load_additional_registries = load_additional_registries
 
 
 def _module_names() -> set[str]:
