@@ -95,20 +95,24 @@ def desired_velocity(own_pos, own_vel, nb_pos, nb_vel, nb_age, prm, arena, missi
     """Desired velocity (D,) in m/s of one agent; see the module docstring."""
     dim = own_pos.shape[0]
     preferred = self_propulsion(own_pos, own_vel, prm[V_FLOCK], mission, out)
-    r0_rep2 = prm[R0_REP] * prm[R0_REP]
-    r0_frict2 = prm[R0_FRICT] * prm[R0_FRICT]
+    # the parameters read once: out may alias prm for the compiler, which would reload them
+    # after every store to out (same values, same arithmetic)
+    r0_rep, p_rep, v_rep_max = prm[R0_REP], prm[P_REP], prm[V_REP_MAX]
+    r0_frict, c_frict, v_frict, p_frict, a_frict = (prm[R0_FRICT], prm[C_FRICT], prm[V_FRICT],
+                                                    prm[P_FRICT], prm[A_FRICT])  # fmt: skip
+    r0_rep2 = r0_rep * r0_rep
+    r0_frict2 = r0_frict * r0_frict
     for j in range(nb_pos.shape[0]):
         r2 = 0.0
         for k in range(dim):
             r2 += (own_pos[k] - nb_pos[j, k]) ** 2
         # r is needed only for repulsion and beyond r0_frict (where D > 0): skip the sqrt
-        r = np.sqrt(r2) if (r2 < r0_rep2 or r2 > r0_frict2) else prm[R0_FRICT]
+        r = np.sqrt(r2) if (r2 < r0_rep2 or r2 > r0_frict2) else r0_frict
         if 0.0 < r2 < r0_rep2:
-            push = min(prm[P_REP] * (prm[R0_REP] - r), prm[V_REP_MAX]) / r
+            push = min(p_rep * (r0_rep - r), v_rep_max) / r
             for k in range(dim):
                 out[k] += push * (own_pos[k] - nb_pos[j, k])
-        _friction(own_vel, nb_vel, j, r, prm[R0_FRICT], prm[C_FRICT], prm[V_FRICT],
-                  prm[P_FRICT], prm[A_FRICT], out)  # fmt: skip
+        _friction(own_vel, nb_vel, j, r, r0_frict, c_frict, v_frict, p_frict, a_frict, out)
     _walls(own_pos, own_vel, prm, arena, out)
     speed = 0.0
     for k in range(dim):
