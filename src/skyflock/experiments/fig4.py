@@ -185,7 +185,7 @@ def plot(runs: dict, data: pd.DataFrame):
     """Top: the trajectories of one seed. Bottom, against traffic intensity: the share of runs
     whose formation did not hold (Wilson intervals), collision events per drone, and the
     tracking error and error rate of the runs whose formation held (a point only where
-    there is one). Legends name only what is drawn."""
+    there is one). Legends name only what is drawn, below the panels of the bottom row."""
     fig, axes = figure(18.0, 9.5, 2, 4)
     for ax, (name, traj) in zip(axes[0], runs.items(), strict=True):
         pos, target = traj.pos.values, target_positions(traj)
@@ -237,8 +237,9 @@ def plot(runs: dict, data: pd.DataFrame):
         ax.set_xlabel("traffic intensity N c_r² / A")
         ax.set_xscale("log")
         ax.axvline(LOW_TRAFFIC, color="0.7", lw=1, ls=":")
-        if ax.lines:
-            ax.legend(fontsize=6)
+        if ax.lines:  # below the axes, never over the data
+            ax.legend(fontsize=6, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.17),
+                      frameon=False)  # fmt: skip
     for ax in axes.flat:
         ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
