@@ -307,6 +307,16 @@ def test_fig3_judges_the_difference_by_the_declared_rule():
     assert judge(Estimate(-4, np.nan, np.nan, 2, "none")) == "not testable"
 
 
+def test_fig3_tells_two_drone_contacts_from_a_drone_touching_two():
+    from skyflock.experiments.fig3 import _contacts
+
+    pairs = pd.DataFrame({"crashed": [4, 0, 2], "collision_events": [2, 0, 1]})
+    assert _contacts(pairs).startswith("All 6 crashes come from 3 contacts of two drones")
+    three = pd.DataFrame({"crashed": [3, 2], "collision_events": [2, 1]})  # i-j and j-k at once
+    assert _contacts(three).startswith("1 of 2 runs had a drone touching two others")
+    assert _contacts(pairs.assign(crashed=0, collision_events=0)) == "No drone crashed"
+
+
 @pytest.mark.slow
 def test_fig2_counts_only_flocks_and_reads_arrival_as_censored(tmp_path):
     from skyflock.metrics.quality import STATUSES, is_flock

@@ -243,6 +243,25 @@ def _reading_text(runs: pd.DataFrame, reading: str) -> str:
     return f"{reading} reading ({part.replicate.max() + 1} seeds per point): " + "; ".join(texts)
 
 
+def _contacts(runs: pd.DataFrame) -> str:
+    """Whether the crashes came from contacts of two drones only: each collision event is a
+    new contact of one pair, so disjoint pairs crash 2 drones per event, and a drone touching
+    two others in one step makes crashed < 2 x events."""
+    total = int(runs.crashed.sum())
+    if not total:
+        return "No drone crashed"
+    events, pairs = int(runs.collision_events.sum()), runs.crashed == 2 * runs.collision_events
+    if pairs.all():
+        return (
+            f"All {total} crashes come from {events} contacts of two drones (crashed = 2 x "
+            "collision events in every run): no drone touched two others in one step"
+        )
+    return (
+        f"{int((~pairs).sum())} of {len(runs)} runs had a drone touching two others in one "
+        f"step (crashed is not 2 x collision events); {total} crashes, {events} contacts"
+    )
+
+
 def finding(runs: pd.DataFrame) -> str:
     return (
         "The paper: the number of drones in flocking flight drastically decreases as d "
@@ -252,7 +271,7 @@ def finding(runs: pd.DataFrame) -> str:
         "transition-width reading d only changes how sharply the flock brakes at the edge of "
         "the target area, so we expected no effect; under the spacing reading the drones fly "
         "d apart with the paper's noise. "
-        + ". ".join(_reading_text(runs, reading) for reading in READINGS)
+        + ". ".join([*(_reading_text(runs, reading) for reading in READINGS), _contacts(runs)])
         + "."
     )
 
