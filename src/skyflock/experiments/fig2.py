@@ -24,10 +24,17 @@ larger swarm has more interferers, not closer ones. The SINR links use log-dista
 and Rayleigh fading under TDMA (``comms.mac``) in two settings: 400 slots, a slot per drone up
 to N = 400, so nobody shares a slot and there is no interference (the SINR is the SNR); and 50
 slots, so from N = 100 on 2-4 drones share each slot and interfere, at thresholds 0 and 10 dB,
-for N up to 200 (the quick form: 25 slots, shared at N = 100). The paper's claims are about the
-proposed scheme, so only it flies every panel; ``olfati_saber`` flies the delay x noise panel
-(3 seeds; the quick form also the size panel), for comparison under the same conditions. (The
-full design with both algorithms on every panel, 450 runs of up to 400 drones with SINR links,
+for N up to 200 (the quick form: 25 slots, shared at N = 100). Sharing slots breaks the flock:
+drones that share a slot never hear each other, and they collide when they meet (a pilot at N =
+75 with 50-70 TDMA slots, 2 seeds each: 6 of 10 runs had 43-80 collision events, and they
+arrived at 328-340 s against 336-338 s with a slot per drone). So a third setting (panel
+``csma``) looks for interference that only slows the flock: carrier sense (CSMA) at N = 100
+with 25, 50 and 200 slots per frame (200: almost no contention), at 0 dB (chosen from a 2-seed pilot
+in which 50 slots arrived at 374-376 s against 356-364 s with 200), on 10 seeds from a root seed
+other than the pilot's. The paper's claims are about the proposed scheme, so only it
+flies every panel; ``olfati_saber`` flies the delay x noise panel (6 seeds; the quick form also
+the size panel), for comparison under the same conditions. (The full design with both
+algorithms on every panel, 450 runs of up to 400 drones with SINR links,
 did not fit the shared 2-core machine of 2026-12-20.)
 
 Each effect is a difference of arrival times between two points of a curve (the first and the
@@ -68,19 +75,24 @@ ALGORITHMS = {"viragh_ctt": (), "olfati_saber": (OLFATI,)}  # name -> overrides 
 EXTENT = 200.0  # m, the paper preset's start square of 100 drones
 SINR = ("comms.link=sinr", "comms.path_loss=log_distance", 'comms.mac="tdma"')
 MIN_FLOCK_RUNS = 2  # a point of a curve is shown (enters an effect) with this many flock runs
+CSMA_SEEDS = 10  # seeds per slot count of the csma panel
+CSMA_ROOT = 12  # its root seed, not the pilot's 2: the runs that chose the condition are left out
 FULL = {"delays": (0.0, 0.25, 0.5, 1.0, 1.5, 2.0), "noises": (0.0, 0.5, 1.0),
         "counts": (25, 50, 100, 200, 400), "thresholds": ("0 dB", "10 dB"),
         # the panels each algorithm flies, with the seeds per point
-        "replicates": {"viragh_ctt": {"noise": 5, "size": 3, "sinr": 3, "shared": 3},
-                       "olfati_saber": {"noise": 3}},
+        "replicates": {"viragh_ctt": {"noise": 5, "size": 3, "sinr": 3, "shared": 3,
+                                      "csma": CSMA_SEEDS},
+                       "olfati_saber": {"noise": 6}},
         "slots": {"sinr": 400, "shared": 50},  # TDMA slots: one per drone up to N = 400; shared
-        "shared_counts": (25, 50, 100, 200), "duration": 600.0, "sinr_delay": 1.0}  # fmt: skip
+        "shared_counts": (25, 50, 100, 200), "duration": 600.0, "sinr_delay": 1.0,
+        "csma": (100, (25, 50, 200))}  # fmt: skip
 QUICK = {"delays": (0.0, 2.0), "noises": (0.0, 1.0), "counts": (25, 100),
          "thresholds": ("0 dB", "10 dB"),
-         "replicates": {"viragh_ctt": {"noise": 2, "size": 1, "sinr": 1, "shared": 1},
+         "replicates": {"viragh_ctt": {"noise": 2, "size": 1, "sinr": 1, "shared": 1,
+                                       "csma": 2},
                         "olfati_saber": {"noise": 2, "size": 1}},
          "slots": {"sinr": 400, "shared": 25}, "shared_counts": (25, 100), "duration": 500.0,
-         "sinr_delay": 1.0}  # fmt: skip
+         "sinr_delay": 1.0, "csma": (25, (8, 50))}  # fmt: skip
 STYLE = {"viragh_ctt": ("-", "o"), "olfati_saber": ("--", "s")}
 
 
@@ -93,7 +105,8 @@ def sizes(counts) -> tuple[Axis, Axis]:
 def sweeps(name: str, s: dict) -> dict[str, Sweep]:
     """The sweeps of one algorithm, those of its panels in ``s["replicates"]``: delay x noise
     (N = 100), delay x size (noise 1), size under TDMA with a slot per drone (0 dB), size x
-    threshold under TDMA with shared slots."""
+    threshold under TDMA with shared slots, and CSMA slots per frame at one size (0 dB,
+    ``s["csma"]``: N and the slot counts)."""
     fixed = (*TARGET, *ALGORITHMS[name], f"run.duration={s['duration']}")
     delay = Axis("comms.delay", "grid", s["delays"])
     reps = s["replicates"][name]
@@ -110,6 +123,10 @@ def sweeps(name: str, s: dict) -> dict[str, Sweep]:
         "shared": lambda: Sweep("paper", (*radio, f"comms.slots={s['slots']['shared']}"),
                                 (Axis("comms.sinr_threshold", "grid", s["thresholds"]),
                                  *sizes(s["shared_counts"])), reps["shared"], 2),
+        "csma": lambda: Sweep("paper", (*radio, f"comms.sinr_threshold='{low}'",
+                                        'comms.mac="csma"'),
+                              (*sizes((s["csma"][0],)), Axis("comms.slots", "grid", s["csma"][1])),
+                              reps["csma"], CSMA_ROOT),
     }  # fmt: skip
     return {panel: make() for panel, make in every.items() if panel in reps}
 
@@ -118,7 +135,8 @@ KEEP = {"comms.delay": "delay_s", "noise.outer": "outer_noise", "swarm.count": "
         "comms.sinr_threshold": "sinr_threshold", "replicate": "replicate",
         "centroid_arrival_s": "arrival_s", "link_success": "link_success",
         "link_age_mean_s": "link_age_s", "collision_events_total": "collision_events",
-        "n_clusters": "n_clusters", "min_distance_run": "min_distance_m"}  # fmt: skip
+        "n_clusters": "n_clusters", "min_distance_run": "min_distance_m",
+        "comms.slots": "slots"}  # fmt: skip
 
 
 def collect(out: Path, quick: bool, workers, scheduler) -> pd.DataFrame:
@@ -132,13 +150,14 @@ def collect(out: Path, quick: bool, workers, scheduler) -> pd.DataFrame:
             rows = sweep_table(out, f"fig2_{name}_{panel}", sweep, quick, workers, scheduler)
             rows = rows.rename(columns=KEEP)
             rows = rows[[c for c in KEEP.values() if c in rows]]
-            radio = panel in ("sinr", "shared")
-            slots = s["slots"][panel] if radio else np.nan
-            parts.append(rows.assign(algorithm=name, panel=panel,
-                                     mac="tdma" if radio else "disk", slots=slots))  # fmt: skip
+            radio = panel in RADIO
+            if "slots" not in rows:  # the csma panel's slots are an axis
+                rows = rows.assign(slots=s["slots"][panel] if radio else np.nan)
+            mac = "csma" if panel == "csma" else "tdma" if radio else "disk"
+            parts.append(rows.assign(algorithm=name, panel=panel, mac=mac))
     data = pd.concat(parts, ignore_index=True)
     low = min(s["thresholds"], key=lambda t: float(t.split()[0]))
-    data.loc[data.panel == "sinr", "sinr_threshold"] = low
+    data.loc[data.panel.isin(["sinr", "csma"]), "sinr_threshold"] = low
     defaults = {"delay_s": s["sinr_delay"], "outer_noise": 1.0, "N": 100}
     data = data.fillna({k: v for k, v in defaults.items() if k in data})
     data["sinr_threshold"] = data["sinr_threshold"].fillna("disk")
@@ -151,8 +170,13 @@ def collect(out: Path, quick: bool, workers, scheduler) -> pd.DataFrame:
     return add_status(data[columns], data["N"].astype(int))
 
 
+RADIO = ("sinr", "shared", "csma")  # the panels with SINR links
+
+
 def condition(row) -> str:
     """The radio condition of a SINR run, as a label."""
+    if row.panel == "csma":
+        return f"CSMA at N = {int(row.N)}, {int(row.slots)} slots, θ = {row.sinr_threshold}"
     shared = "shared from N > slots" if row.panel == "shared" else "a slot per drone"
     return f"TDMA, {int(row.slots)} slots ({shared}), θ = {row.sinr_threshold}"
 
@@ -264,7 +288,7 @@ def plot(data: pd.DataFrame):
         ax.set_xlabel("time delay t_del (s)")
         ax.set_title("N = 100" if panel == "noise" else "σ_out = 1 m²/s³, constant density")
         _legend(ax, part)
-    radio = data[data.panel.isin(["sinr", "shared"])]
+    radio = data[data.panel.isin(RADIO)]
     radio = radio.assign(condition=[condition(r) for r in radio.itertuples()])
     kinds = sorted(radio.condition.unique())
     for (name, kind), part in radio.groupby(["algorithm", "condition"]):
@@ -393,10 +417,11 @@ def _size_claims(data: pd.DataFrame, name: str) -> list[str]:
 def _radio_claims(data: pd.DataFrame, name: str) -> list[str]:
     """N under each radio condition with the link success of each, and the interference and
     the threshold where slots are shared (``_interference_claims``)."""
-    radio = _where(data[data.panel.isin(["sinr", "shared"])], algorithm=name)
+    radio = _where(data[data.panel.isin(RADIO)], algorithm=name)
     radio = radio.assign(condition=[condition(r) for r in radio.itertuples()])
     claims = []
-    for kind, part in radio.groupby("condition", sort=False):
+    curves = radio[radio.panel != "csma"]
+    for kind, part in curves.groupby("condition", sort=False):
         est, span, _ = rise(part, "N")
         links = (f"links delivered {100 * part.link_success.min():.1f}-"
                  f"{100 * part.link_success.max():.1f} %")  # fmt: skip
@@ -408,6 +433,34 @@ def _radio_claims(data: pd.DataFrame, name: str) -> list[str]:
     shared = radio[radio.panel == "shared"]
     if len(free) and len(shared):
         claims += _interference_claims(free, shared)
+    csma = radio[radio.panel == "csma"]
+    if len(csma):
+        claims += _csma_claims(csma)
+    return claims
+
+
+def _csma_claims(part: pd.DataFrame) -> list[str]:
+    """The csma panel: every column of each slot count (statuses, links delivered, collision
+    events, clusters), then the arrival time of each smaller count minus the largest (the
+    least contention) among the flock runs, where both keep ``MIN_FLOCK_RUNS``."""
+    counts = sorted(part.slots.unique())
+    at = {k: part[part.slots == k] for k in counts}
+
+    def columns(rows: pd.DataFrame) -> str:
+        return (f"{rows.condition.iloc[0]} ({rows.replicate.nunique()} seeds): "
+                f"{tally(rows.status)}, links delivered {100 * rows.link_success.min():.1f}-"
+                f"{100 * rows.link_success.max():.1f} %, {int(rows.collision_events.min())}-"
+                f"{int(rows.collision_events.max())} collision events, "
+                f"{rows.n_clusters.max():.2f} clusters at most")  # fmt: skip
+
+    claims = ["interference without shared slots: " + "; ".join(columns(at[k]) for k in counts)]
+    ref = at[counts[-1]]
+    for k in counts[:-1]:
+        text = f"CSMA {k:g} slots minus {counts[-1]:g} slots:"
+        if min(is_flock(at[k].status).sum(), is_flock(ref.status).sum()) < MIN_FLOCK_RUNS:
+            claims.append(f"{text} not testable (too few flock runs)")
+        else:
+            claims.append(_claim(text, effect([ref, at[k]], [-1.0, 1.0]), None))
     return claims
 
 
