@@ -319,6 +319,7 @@ def test_fig3_tells_two_drone_contacts_from_a_drone_touching_two():
 
 @pytest.mark.slow
 def test_fig2_counts_only_flocks_and_reads_arrival_as_censored(tmp_path):
+    from skyflock.experiments import fig2
     from skyflock.metrics.quality import STATUSES, is_flock
 
     result = REGISTRY["fig2"].run(tmp_path, quick=True, workers=WORKERS)
@@ -342,6 +343,12 @@ def test_fig2_counts_only_flocks_and_reads_arrival_as_censored(tmp_path):
     assert shared.link_success.max() < free.link_success.min() - 0.2  # shared slots interfere
     tdma = free[free.algorithm == "viragh_ctt"]
     assert is_flock(tdma.status).all() and (tdma.n_clusters == 1).all()
+    csma = data[data.panel == "csma"]  # carrier sense: contention without shared slots
+    assert set(csma.mac) == {"csma"} and set(csma.slots) == set(fig2.QUICK["csma"][1])
+    crowded, roomy = (csma[csma.slots == k] for k in (csma.slots.min(), csma.slots.max()))
+    assert crowded.link_success.max() < roomy.link_success.min()  # fewer slots, more contention
+    assert f"CSMA {crowded.slots.iloc[0]:g} slots minus {roomy.slots.iloc[0]:g} slots:" in (
+        result.finding)  # fmt: skip
     for text in ("noise x delay interaction", "95 % CI"):
         assert text in result.finding
     again = REGISTRY["fig2"].run(tmp_path, quick=True, workers=WORKERS)  # resumes, runs nothing new

@@ -48,6 +48,9 @@ scheme is better on a criterion if the interval lies below 0, worse if above, no
 shown if it includes 0, not testable if a side has fewer than two runs. The paper's claim
 ("similar trends" at low traffic, the proposed scheme "better flocking behaviour" as traffic
 grows) holds on a criterion if it shows no difference at low traffic and is better at high.
+
+Seeds: 5 per scheme and N, and at low traffic 10 more (root seed ``LOW_ROOT``, other seeds than
+the first 5; added after 5 left the 10 % integrity interval across 0), so 15 per N there.
 """
 
 from __future__ import annotations
@@ -87,9 +90,10 @@ STIFFNESS = (0.1, 0.2, 0.5, 1.0, 5.0)  # m/s^2, the baseline's a = b candidates
 SHARES = {"10 %": 0.1, "all": 1.0}
 LOW_TRAFFIC = 0.15
 FULL = {"counts": (25, 50, 100, 200, 400), "replicates": 5, "duration": 600.0,
-        "stiffness": STIFFNESS, "trial_seeds": 3}  # fmt: skip
+        "stiffness": STIFFNESS, "trial_seeds": 3, "low_extra": 10}  # fmt: skip
 QUICK = {"counts": (25, 200), "replicates": 2, "duration": 300.0, "stiffness": (0.2, 5.0),
-         "trial_seeds": 2}  # fmt: skip
+         "trial_seeds": 2, "low_extra": 1}  # fmt: skip
+LOW_ROOT = 40  # root seed of the extra low-traffic seeds (not the main sweep's 4)
 EXTENT = 200.0  # m, the paper preset's start square of 100 drones
 CRITERIA = ("integrity", "collisions", "tracking error", "off target")
 
@@ -159,12 +163,16 @@ def choose_stiffness(trial: pd.DataFrame) -> dict[str, float]:
     return chosen
 
 
-def sweep(overrides: tuple[str, ...], s: dict) -> Sweep:
+def sweep(overrides: tuple[str, ...], s: dict, low: bool = False) -> Sweep:
+    """One scheme at every N on ``replicates`` seeds; with ``low``, at the low-traffic N only
+    on ``low_extra`` more seeds (root ``LOW_ROOT``: other seeds than the main sweep's)."""
     counts = s["counts"]
+    if low:
+        counts = tuple(n for n in counts if traffic_intensity(n) < LOW_TRAFFIC)
     extents = tuple(EXTENT * math.sqrt(n / 100) for n in counts)
     axes = (Axis("swarm.count", "list", counts), Axis("swarm.extent", "list", extents))
     return Sweep("paper", (*COMMON, *overrides, f"run.duration={s['duration']}"), axes,
-                 s["replicates"], 4)  # fmt: skip
+                 s["low_extra"] if low else s["replicates"], LOW_ROOT if low else 4)  # fmt: skip
 
 
 def trajectories(s: dict, stiffness: dict[str, float]) -> dict:
@@ -255,6 +263,11 @@ def run(out: Path, quick: bool = False, workers=None, scheduler=None) -> Result:
     parts = []
     for k, (name, extra) in enumerate(schemes(stiffness).items()):
         rows = sweep_table(out, f"fig4_{k}", sweep(extra, s), quick, workers, scheduler)
+        if s["low_extra"]:  # replicates numbered on from the main sweep's
+            more = sweep_table(out, f"fig4_{k}_low", sweep(extra, s, low=True), quick, workers,
+                               scheduler)  # fmt: skip
+            more = more.assign(replicate=more.replicate + s["replicates"])
+            rows = pd.concat([rows, more], ignore_index=True)
         parts.append(pd.DataFrame({
             "scheme": name, "share": share_of(name), "N": rows["swarm.count"],
             "replicate": rows["replicate"],
@@ -353,11 +366,14 @@ def finding(data: pd.DataFrame, trial: pd.DataFrame) -> str:
     for share, part in trial.groupby("share", sort=False):
         per = "; ".join(f"a = {a:g}: {tally(rows.status)}" for a, rows in part.groupby("a_m_s2"))
         trial_text.append(f"{share}: a = b = {chosen[share]:g} m/s² ({per})")
-    seeds = data.groupby("scheme").replicate.nunique().min()
+    per_n = data.groupby(["N", "scheme"]).replicate.nunique().groupby(level=0).min()
+    by_seeds = per_n.groupby(per_n).groups  # seeds -> the N with that many
+    seeds = "; ".join(f"{k} at N = {', '.join(f'{n:g}' for n in sorted(ns))}"
+                      for k, ns in sorted(by_seeds.items(), reverse=True))  # fmt: skip
     return (
         f"Baseline stiffness by the stated rule on {trial.seed_index.nunique()} seeds per "
-        f"value and share (N = 100): {'; '.join(trial_text)}. {seeds} seeds per scheme and "
-        "traffic intensity. By design the proposed scheme stops pulling its centre estimate "
+        f"value and share (N = 100): {'; '.join(trial_text)}. Seeds per scheme and N: "
+        f"{seeds}. By design the proposed scheme stops pulling its centre estimate "
         "within R = 10 m of the target (the cut-off), so it trails a moving target by at least "
         "R, while the baseline's gamma-term pulls its centroid onto the target. Declared "
         "criteria (module docstring, docs/model.md section 11b): integrity, collision events "
