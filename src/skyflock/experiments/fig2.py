@@ -94,6 +94,7 @@ QUICK = {"delays": (0.0, 2.0), "noises": (0.0, 1.0), "counts": (25, 100),
          "slots": {"sinr": 400, "shared": 25}, "shared_counts": (25, 100), "duration": 500.0,
          "sinr_delay": 1.0, "csma": (25, (8, 50))}  # fmt: skip
 STYLE = {"viragh_ctt": ("-", "o"), "olfati_saber": ("--", "s")}
+CSMA_COLORS = ("C4", "C5", "C9")  # the csma panel's slot counts, fewest first
 
 
 def sizes(counts) -> tuple[Axis, Axis]:
@@ -290,14 +291,21 @@ def plot(data: pd.DataFrame):
         _legend(ax, part)
     radio = data[data.panel.isin(RADIO)]
     radio = radio.assign(condition=[condition(r) for r in radio.itertuples()])
-    kinds = sorted(radio.condition.unique())
+    tdma = sorted(radio[radio.panel != "csma"].condition.unique())
+    csma = radio[radio.panel == "csma"].sort_values("slots").condition.unique().tolist()
     for (name, kind), part in radio.groupby(["algorithm", "condition"]):
-        color = f"C{kinds.index(kind) + 6}"
-        _draw(axes[1][0], part, "N", duration, f"{name}, {kind}", STYLE[name], color)
+        label, style = f"{name}, {kind}", STYLE[name]
+        if kind in csma:  # single points at one N: diamonds, spread a little along x
+            j = csma.index(kind)
+            color, style = CSMA_COLORS[j % len(CSMA_COLORS)], (":", "D")
+            part = part.assign(N=part.N * (1 + 0.07 * (j - (len(csma) - 1) / 2)))
+            label += " (spread in x)"
+        else:
+            color = f"C{tdma.index(kind) + 6}"
+        _draw(axes[1][0], part, "N", duration, label, style, color)
         share = part.groupby("N")["link_success"].mean()
-        line, marker = STYLE[name]
-        axes[1][1].semilogy(share.index, share.values, linestyle=line, marker=marker,
-                            color=color, label=f"{name}, {kind}")  # fmt: skip
+        axes[1][1].semilogy(share.index, share.values, linestyle=style[0], marker=style[1],
+                            color=color, label=label)  # fmt: skip
     delay = float(radio.delay_s.iloc[0]) if len(radio) else 1.0
     sized = data[data.panel == "size"]
     near = min(sized.delay_s.unique(), key=lambda d: abs(d - delay))
