@@ -36,6 +36,10 @@ def test_wilson_interval_matches_the_closed_form_and_stays_in_0_1():
     assert zero.lo == 0 and 0.4 < zero.hi < 0.45  # 0/5 is not "never"
     assert full.hi == pytest.approx(1.0) and full.lo < 0.6
     assert math.isnan(wilson(0, 0).value)
+    for n in range(1, 61):  # the interval holds the share exactly (error bars never negative)
+        for k in (0, n):
+            est = wilson(k, n)
+            assert est.lo <= est.value <= est.hi
 
 
 def test_welch_contrast_matches_scipy():

@@ -56,7 +56,8 @@ class Estimate:
 
 
 def wilson(k: int, n: int, level: float = LEVEL) -> Estimate:
-    """The share k/n with its Wilson score interval (NaN for n = 0)."""
+    """The share k/n with its Wilson score interval (NaN for n = 0); the interval holds k/n
+    exactly (at k = 0 or n the formula misses it by an ulp)."""
     if n == 0:
         return Estimate(math.nan, math.nan, math.nan, 0, "wilson")
     from scipy.stats import norm
@@ -65,7 +66,8 @@ def wilson(k: int, n: int, level: float = LEVEL) -> Estimate:
     p = k / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return Estimate(p, max(0.0, centre - half), min(1.0, centre + half), n, "wilson")
+    lo, hi = max(0.0, centre - half), min(1.0, centre + half)
+    return Estimate(p, min(lo, p), max(hi, p), n, "wilson")
 
 
 def contrast(groups: Sequence[Sequence[float]], weights: Sequence[float],
