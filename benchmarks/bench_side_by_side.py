@@ -6,7 +6,9 @@ figure), timed from outside. The other commit is checked out into a temporary gi
 its numba cache stays warm) and run with this interpreter and its own numba cache
 (``PYTHONPATH`` puts its ``src`` first), so both trees see the same installed packages.
 Rounds alternate (base, this tree, base, ... in each round, the order swapped every round)
-so that a loaded machine slows both sides alike; the load average is recorded at each round.
+so that a loaded machine slows both sides alike; the load average is recorded at each round,
+and the cores usable before and after the runs (``usable_cores``: ~1 when another session's
+jobs hold a core; the threaded dense refresh can only show its gain at ~2).
 
 Cases (the issue's table; the short runs give marginal costs T(long) - T(short), so the
 start-up cancels out):
@@ -169,6 +171,30 @@ def table(result: dict, cases: list[str]) -> str:
     return "\n".join(lines)
 
 
+def _spin(_: int) -> float:
+    t0 = time.perf_counter()
+    x = 0
+    for i in range(3_000_000):
+        x += i & 7
+    return time.perf_counter() - t0
+
+
+def usable_cores() -> float:
+    """About how many cores this process can use now: the work of two busy processes over
+    the time they take, in units of one alone (2.0 on two idle cores; ~1 when another
+    session's jobs hold a core, whatever their nice value if they are in another cgroup).
+    The threaded refresh of dense swarms can only show its gain when this is ~2."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(2) as pool:
+        list(pool.map(_spin, range(2)))  # start both workers
+        one = min(pool.submit(_spin, 0).result() for _ in range(3))
+        t0 = time.perf_counter()
+        list(pool.map(_spin, range(2)))
+        two = time.perf_counter() - t0
+    return round(2 * one / two, 2)
+
+
 def git(*args: str) -> str:
     return subprocess.run(["git", "-C", str(ROOT), *args], check=True, capture_output=True,
                           text=True).stdout.strip()  # fmt: skip
@@ -190,15 +216,19 @@ def main() -> None:
     if args.clean:
         git("worktree", "remove", "--force", str(base))
         return
+    cores = [usable_cores()]
     with tempfile.TemporaryDirectory(prefix="skyflock-side-") as tmp:
         result = measure({"base": base, "head": ROOT}, cases, args.rounds, Path(tmp))
     rev = rev[:7]
     result["info"] = {"base": rev, "head": head, "machine": platform.machine(),
                       "cpus": os.cpu_count(), "python": platform.python_version(),
-                      "date": time.strftime("%Y-%m-%d %H:%M"), "rounds": args.rounds}  # fmt: skip
+                      "date": time.strftime("%Y-%m-%d %H:%M"), "rounds": args.rounds,
+                      "usable_cores": [*cores, usable_cores()]}  # fmt: skip
     info = result["info"]
+    usable = " / ".join(map(str, info["usable_cores"]))
     print(f"base {rev}, this tree {head} (with its uncommitted changes), {args.rounds} rounds, "
-          f"{info['date']}, {info['cpus']} cores\n")  # fmt: skip
+          f"{info['date']}, {info['cpus']} cores (usable before / after the runs: {usable}; "
+          "two busy processes against one)\n")  # fmt: skip
     print(table(result, cases))
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(result, indent=1))
