@@ -366,6 +366,10 @@ def test_json_of_the_page_has_no_nan(doc):
     json.dumps(doc, allow_nan=False)  # null for NaN: the browser's JSON.parse accepts it
 
 
+def default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_run_view_writes_the_page_and_serves_it(tmp_path):
     """``skyflock run --view``: after the run, view.html is written and served on 127.0.0.1
     until Ctrl-C (no display here, so no browser is opened)."""
@@ -373,8 +377,11 @@ def test_run_view_writes_the_page_and_serves_it(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     cmd = [sys.executable, "-m", "skyflock.cli", "run", "tiny", "--set", "run.duration=2",
            "--out", str(out), "--quiet", "--view"]  # fmt: skip
+    # Ctrl-C reaches the child even when pytest itself was started with SIGINT ignored (a
+    # background job of a non-interactive shell): the ignore would be inherited
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env=env | {"PYTHONUNBUFFERED": "1"})  # fmt: skip
+                            env=env | {"PYTHONUNBUFFERED": "1"},
+                            preexec_fn=default_sigint)  # fmt: skip
     lines: queue.Queue = queue.Queue()
     threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout], daemon=True).start()
     try:
