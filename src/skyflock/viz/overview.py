@@ -25,6 +25,14 @@ from skyflock.viz.style import styled
 if TYPE_CHECKING:
     from skyflock.record import Trajectory
 
+# the panels' places in the figure (fractions of its 13 x 8.5 in), room left for every tick
+# label, axis label and title of a 6-digit axis (matplotlib writes larger ones as x 10^k)
+MARGINS = {"left": 0.075, "right": 0.945, "bottom": 0.07, "top": 0.92, "wspace": 0.28,
+           "hspace": 0.35}  # fmt: skip
+# a colour bar's width and its gap to what is left of it, of the trajectories' panel's width;
+# the density bar (above MAX_TRAJECTORIES) is made first, so the time bar goes in its gap
+COLORBAR, DENSITY_BAR = {"fraction": 0.07, "pad": 0.03}, {"fraction": 0.07, "pad": 0.15}
+
 
 def overview(traj: Trajectory, path: str | Path | None = None):
     """Draw the overview of a trajectory; save it to ``path`` when given. Returns the
@@ -36,8 +44,8 @@ def overview(traj: Trajectory, path: str | Path | None = None):
 def draw_overview(data: OverviewData, path: str | Path | None = None):
     """Draw the overview from its data; save it to ``path`` when given. Returns the figure."""
     sc = data.sc
-    fig = plt.figure(figsize=(13, 8.5), layout="constrained")
-    grid = fig.add_gridspec(3, 2, width_ratios=[1.15, 1])
+    fig = plt.figure(figsize=(13, 8.5))  # a fixed layout: a layout engine doubled the cost
+    grid = fig.add_gridspec(3, 2, width_ratios=[1.15, 1], **MARGINS)
     ax_xy = fig.add_subplot(grid[:, 0])
     _trajectories(ax_xy, data, sc)
     ax_order = fig.add_subplot(grid[0, 1])
@@ -143,7 +151,8 @@ def _trajectories(ax, data: OverviewData, sc) -> None:
     ax.set_ylabel("y (m)")
     ax.set_title("Trajectories (colour: time)")
     ax.legend(loc="upper right", fontsize=9)
-    plt.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, label="time (s)")
+    plt.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, label="time (s)",
+                 **COLORBAR)  # fmt: skip
     note = sample_note(data.agents, data.shown, "trajectories and final velocities")
     if note:
         caption(ax, note)
@@ -168,5 +177,5 @@ def _density(ax, counts: np.ndarray, lo: np.ndarray, hi: np.ndarray, records: in
     with its colour bar."""
     image = density_image(ax, counts, lo, hi)
     side = (hi - lo) / DENSITY_BINS
-    plt.colorbar(image, ax=ax, label=f"drones per {side[0]:.3g} m x {side[1]:.3g} m bin, "
-                 f"summed over {records} records")  # fmt: skip
+    plt.colorbar(image, ax=ax, **DENSITY_BAR, label=f"drones per {side[0]:.3g} m x {side[1]:.3g} "
+                 f"m bin, summed over {records} records")  # fmt: skip
