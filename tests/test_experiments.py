@@ -376,6 +376,22 @@ def test_fig2_effects_leave_out_runs_without_a_flock_and_never_average_a_cap():
     assert shown(data.assign(status="collapsed"), "delay_s") == []
 
 
+def test_fig2_radio_claim_quotes_the_links_of_the_range_its_effect_spans():
+    """The links delivered beside an N effect are those of the N it spans, not of the whole
+    panel (the larger N, where shared slots break the flock, deliver far fewer)."""
+    from skyflock.experiments.fig2 import _radio_claims
+
+    n = [25, 25, 50, 50, 100, 100]
+    data = pd.DataFrame({"N": n, "panel": "shared", "algorithm": "a", "slots": 50,
+                         "sinr_threshold": "10 dB", "duration_s": 600.0,
+                         "arrival_s": [200.0, 210.0, 240.0, 250.0, np.nan, np.nan],
+                         "status": ["ok"] * 4 + ["collapsed"] * 2,
+                         "link_success": [0.99, 0.98, 0.97, 0.96, 0.05, 0.06]})  # fmt: skip
+    data["arrived"] = data.arrival_s.notna()
+    (claim,) = _radio_claims(data, "a")
+    assert claim.startswith("N = 25 → 50 under TDMA") and "links delivered 96.0-99.0 %" in claim
+
+
 @pytest.mark.slow
 def test_fig4_compares_the_schemes_under_the_same_conditions(tmp_path):
     from skyflock.experiments import fig4

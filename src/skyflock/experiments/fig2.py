@@ -431,8 +431,9 @@ def _radio_claims(data: pd.DataFrame, name: str) -> list[str]:
     curves = radio[radio.panel != "csma"]
     for kind, part in curves.groupby("condition", sort=False):
         est, span, _ = rise(part, "N")
-        links = (f"links delivered {100 * part.link_success.min():.1f}-"
-                 f"{100 * part.link_success.max():.1f} %")  # fmt: skip
+        inside = part[part.N.between(*span)] if len(span) == 2 else part  # the effect's rows
+        links = (f"links delivered {100 * inside.link_success.min():.1f}-"
+                 f"{100 * inside.link_success.max():.1f} %")  # fmt: skip
         if len(span) < 2:
             claims.append(f"N under {kind} ({links}): not testable")
         else:
