@@ -28,7 +28,7 @@ run: $(STAMP)
 # file on one worker (module fixtures computed once); JOBS=1 for a single worker
 JOBS ?= 2
 test: $(DEVSTAMP)
-	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadfile
+	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadfile --durations=30
 
 # the everyday fast target: lint, then every test not marked slow (a few minutes with the
 # numba cache warm; the first run on a fresh checkout compiles the kernels)
