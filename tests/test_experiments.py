@@ -525,7 +525,7 @@ def test_a_run_records_its_commit_dates_command_and_reused_sweep_runs(tmp_path):
     import re
 
     from skyflock.experiments import Result
-    from skyflock.experiments.framework import read_provenance, recorded, sweep_table
+    from skyflock.experiments.framework import RERUN_STALE, read_provenance, recorded, sweep_table
     from skyflock.experiments.report import made
     from skyflock.sweep import Sweep
     from skyflock.sweep.spec import Axis
@@ -547,6 +547,20 @@ def test_a_run_records_its_commit_dates_command_and_reused_sweep_runs(tmp_path):
     assert first.made.finished <= again.made.started <= again.made.finished
     assert made(again).startswith(f"Tables made by `{again.made.command}` at commit")
     assert "2 sweep runs 0 were simulated by it and 2 reused" in made(again)
+    assert again.made.other_code == 0 and "other code" not in made(again)
+    results = tmp_path / "sweeps" / "demo_quick" / "results"
+    older = sorted(results.glob("*.parquet"))[0]  # a row as other sources left it
+    pd.read_parquet(older).assign(code="skyflock 0.1.0, sources 0").to_parquet(older, index=False)
+    stale = recorded("demo", demo)(tmp_path, quick=True)
+    assert (stale.made.simulated, stale.made.reused, stale.made.other_code) == (0, 2, 1)
+    assert "2 reused from an earlier run's sweep store, 1 of them computed by other code" in (
+        made(stale))  # fmt: skip
+    RERUN_STALE["on"] = True
+    try:
+        fresh = recorded("demo", demo)(tmp_path, quick=True)
+    finally:
+        RERUN_STALE["on"] = False
+    assert (fresh.made.simulated, fresh.made.reused, fresh.made.other_code) == (1, 1, 0)
 
     def broken(out, quick=False, workers=None, scheduler=None):
         raise RuntimeError("interrupted")

@@ -24,7 +24,7 @@ def _sweep(*axes: str, replicates: int = 2, seed: int = 5) -> Sweep:
 
 
 def _rows(directory: Path) -> pd.DataFrame:
-    return store.table(directory).drop(columns=["wall_s"])
+    return store.table(directory).drop(columns=["wall_s", "code"])
 
 
 def test_seeds_come_from_the_task_identity_not_the_order():
@@ -79,7 +79,7 @@ def reference(tmp_path_factory):
     """An uninterrupted two-worker run of the sweep the kill tests interrupt."""
     out = tmp_path_factory.mktemp("reference")
     counts = run_sweep(_sweep("comms.delay=0,0.5", "swarm.speed=1,2"), out, workers=2, batch=1)
-    assert counts == {"tasks": 8, "done": 8, "failed": 0, "pending": 0}
+    assert counts == {"tasks": 8, "done": 8, "failed": 0, "pending": 0, "stale": 0}
     return _rows(out)
 
 
@@ -102,7 +102,7 @@ def test_a_finished_sweep_leaves_no_worker_processes(tmp_path):
 
 def test_a_failing_task_is_recorded_and_the_others_finish(tmp_path):
     counts = run_sweep(_sweep("swarm.min_separation=1,900", replicates=1), tmp_path, workers=2)
-    assert counts == {"tasks": 2, "done": 1, "failed": 1, "pending": 0}
+    assert counts == {"tasks": 2, "done": 1, "failed": 1, "pending": 0, "stale": 0}
     (fail,) = store.failures(tmp_path)
     assert fail["params"] == {"swarm.min_separation": 900} and "ConfigError" in fail["error"]
 
@@ -131,6 +131,32 @@ def test_killed_client_resumes_without_duplicates(tmp_path, reference):
     pd.testing.assert_frame_equal(_rows(out), reference)
 
 
+def test_a_resume_counts_results_of_other_code_and_can_run_them_again(tmp_path):
+    """Rows record the code that computed them: a resume after the code changed keeps and
+    counts the others' rows (the CLI says so in one line), and --rerun-stale runs them again."""
+    from typer.testing import CliRunner
+
+    from skyflock.cli.main import app
+    from skyflock.record.code import fingerprint
+
+    counts = run_sweep(_sweep("swarm.speed=1,2", replicates=1), tmp_path, workers=1)
+    assert counts["stale"] == 0 and set(store.table(tmp_path).code) == {fingerprint()}
+    before = _rows(tmp_path)
+    older, oldest = sorted((tmp_path / "results").glob("*.parquet"))
+    other = "skyflock 0.1.0, sources 000000000000"  # as other sources left it, changed numbers
+    pd.read_parquet(older).assign(code=other, phi_corr=-1.0).to_parquet(older, index=False)
+    pd.read_parquet(oldest).drop(columns="code").to_parquet(oldest, index=False)  # before codes
+    assert store.status(tmp_path, code=fingerprint())["stale"] == 2
+    shown = CliRunner().invoke(app, ["sweep", "status", str(tmp_path)])
+    assert shown.exit_code == 0 and "stale 2" in shown.output
+    assert "2 of the 2 finished runs were computed by other code" in shown.output
+    kept = resume(tmp_path, workers=1)
+    assert kept["stale"] == 2 and (store.table(tmp_path).phi_corr == -1.0).sum() == 1
+    again = resume(tmp_path, workers=1, rerun_stale=True)
+    assert again == {"tasks": 2, "done": 2, "failed": 0, "pending": 0, "stale": 0}
+    pd.testing.assert_frame_equal(_rows(tmp_path), before)
+
+
 def test_killed_worker_is_survived(tmp_path, reference):
     from dask.distributed import Client, LocalCluster
 
@@ -149,7 +175,7 @@ def test_killed_worker_is_survived(tmp_path, reference):
                   scheduler=cluster.scheduler_address, batch=1, progress=kill_one)  # fmt: skip
     assert killed
     counts = resume(tmp_path, workers=1)  # anything the dead worker lost
-    assert counts == {"tasks": 8, "done": 8, "failed": 0, "pending": 0}
+    assert counts == {"tasks": 8, "done": 8, "failed": 0, "pending": 0, "stale": 0}
     pd.testing.assert_frame_equal(_rows(tmp_path), reference)
 
 

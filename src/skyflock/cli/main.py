@@ -230,6 +230,13 @@ def sweep(
     ] = None,
     batch: Annotated[int | None, typer.Option(help="Tasks per batch (default: automatic).")] = None,
     trajectories: Annotated[bool, typer.Option(help="Also keep each run's NetCDF.")] = False,
+    rerun_stale: Annotated[
+        bool,
+        typer.Option(
+            help="Run again the finished runs computed by other code than this one "
+            "(kept and counted as stale by default)."
+        ),
+    ] = False,
     x: Annotated[str | None, typer.Option("--x", help="plot: the axis.")] = None,
     y: Annotated[str | None, typer.Option("--y", help="plot: the metric.")] = None,
 ) -> None:
@@ -239,7 +246,7 @@ def sweep(
     main(what, directory, sets=set_ or [], grids=grid or [], lists=values or [],
          randoms=random or [], lhs=lhs or [], samples=samples, replicates=replicates, seed=seed,
          out=out, resume=resume, workers=workers, scheduler=scheduler, batch=batch,
-         trajectories=trajectories, x=x, y=y, task=task)  # fmt: skip
+         trajectories=trajectories, rerun_stale=rerun_stale, x=x, y=y, task=task)  # fmt: skip
 
 
 @app.command()
@@ -329,9 +336,26 @@ def experiment_run(
     scheduler: Annotated[
         str | None, typer.Option(help="tcp://HOST:PORT of a Dask scheduler.")
     ] = None,
+    rerun_stale: Annotated[
+        bool,
+        typer.Option(
+            help="Run again the sweep runs kept from other code than this one "
+            "(reused, and counted in the provenance, by default)."
+        ),
+    ] = False,
 ) -> None:
     """Run one experiment (or all, which also writes results.md): data as CSV, figures as
     PNG and SVG."""
+    from skyflock.experiments.framework import RERUN_STALE
+
+    RERUN_STALE["on"] = rerun_stale
+    try:
+        _experiment_run(name, quick, out, workers, scheduler)
+    finally:
+        RERUN_STALE["on"] = False
+
+
+def _experiment_run(name: str, quick: bool, out: Path, workers, scheduler) -> None:
     from skyflock.experiments import REGISTRY
     from skyflock.experiments.report import run_all
 

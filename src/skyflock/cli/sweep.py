@@ -9,6 +9,7 @@ import typer
 
 from skyflock.cli.files import read_manifest
 from skyflock.errors import ConfigError
+from skyflock.record.code import fingerprint
 
 ACTIONS = ("status", "table", "plot", "view")
 
@@ -75,8 +76,9 @@ def main(what: str | None, directory: Path | None, **options) -> None:
             raise ConfigError(f"sweep {what}", None, "a sweep directory")
         sweep_folder(directory)
         if what == "status":
-            counts = store.status(directory)
+            counts = store.status(directory, code=fingerprint())
             typer.echo("  ".join(f"{k} {v}" for k, v in counts.items()))
+            _say_stale(counts)
             for fail in store.failures(directory):
                 typer.echo(f"failed {fail['task_id']} {fail['params']}: {fail['error']}")
         elif what == "table":
@@ -90,7 +92,7 @@ def main(what: str | None, directory: Path | None, **options) -> None:
                 raise ConfigError("sweep plot", (x, y), "--x AXIS and --y METRIC")
             typer.echo(f"plot: {aggregate.plot(directory, x, y)}")
         return
-    run_opts = {k: options[k] for k in ("workers", "scheduler", "batch")}
+    run_opts = {k: options[k] for k in ("workers", "scheduler", "batch", "rerun_stale")}
     bar, update = progress_bar()
     with bar:
         if options["resume"] is not None:
@@ -113,8 +115,17 @@ def main(what: str | None, directory: Path | None, **options) -> None:
             )
             counts = run_sweep(sweep, options["out"], progress=update, **run_opts)
     typer.echo("  ".join(f"{k} {v}" for k, v in counts.items()))
+    _say_stale(counts)
     if counts["failed"]:
         raise typer.Exit(code=1)
+
+
+def _say_stale(counts: dict[str, int]) -> None:
+    """One line when finished results were computed by other code than this one."""
+    if counts.get("stale"):
+        typer.echo(f"{counts['stale']} of the {counts['done']} finished runs were computed by "
+                   f"other code than this ({fingerprint()}): kept; --rerun-stale runs them "
+                   "again")  # fmt: skip
 
 
 def view_task(directory: Path, task_id: str | None) -> None:

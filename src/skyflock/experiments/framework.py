@@ -44,7 +44,9 @@ class Provenance:
     from, with " + uncommitted changes" if its tracked sources differed), ``started`` and
     ``finished`` (UTC, ISO 8601 to the second), ``command`` (the CLI equivalent of the run),
     and of the sweep runs behind the tables how many were ``simulated`` by this run and how
-    many ``reused`` from the sweep store of an earlier one."""
+    many ``reused`` from the sweep store of an earlier one, and of those how many were
+    computed by ``other_code`` than this run's (``record.code.fingerprint``; None: not
+    checked, a record from before rows kept their code)."""
 
     commit: str
     started: str
@@ -52,6 +54,7 @@ class Provenance:
     command: str
     simulated: int = 0
     reused: int = 0
+    other_code: int | None = None
 
     def sentence(self) -> str:
         runs = self.simulated + self.reused
@@ -59,6 +62,8 @@ class Provenance:
         if runs:
             store = (f"; of its {runs} sweep runs {self.simulated} were simulated by it and "
                      f"{self.reused} reused from an earlier run's sweep store")  # fmt: skip
+            if self.other_code:
+                store += f", {self.other_code} of them computed by other code than this run's"
         return (f"Tables made by `{self.command}` at commit {self.commit}, "
                 f"{self.started} to {self.finished} UTC{store}.")  # fmt: skip
 
@@ -91,7 +96,8 @@ def source_commit() -> str:
     return head + (" + uncommitted changes" if dirty else "")
 
 
-_SWEEP_RUNS = {"simulated": 0, "reused": 0}  # counted by sweep_table during one run
+_SWEEP_RUNS = {"simulated": 0, "reused": 0, "other_code": 0}  # counted by sweep_table in a run
+RERUN_STALE = {"on": False}  # `experiment run --rerun-stale`: runs by other code run again
 
 
 def now_utc() -> str:
@@ -107,7 +113,7 @@ def recorded(name: str, func: Callable[..., Result]) -> Callable[..., Result]:
         path = provenance_path(out, name)
         path.unlink(missing_ok=True)
         commit, started = source_commit(), now_utc()
-        _SWEEP_RUNS.update(simulated=0, reused=0)
+        _SWEEP_RUNS.update(simulated=0, reused=0, other_code=0)
         result = func(out, quick=quick, workers=workers, scheduler=scheduler)
         command = " ".join([f"skyflock experiment run {name}", *(["--quick"] if quick else []),
                             f"--out {out}", *([f"--workers {workers}"] if workers else []),
@@ -210,6 +216,7 @@ def sweep_table(out: Path, key: str, sweep, quick: bool, workers=None,
     """
     import shutil
 
+    from skyflock.record.code import fingerprint
     from skyflock.sweep import expand, run_sweep, store
 
     directory = sweep_dir(out, key, quick)
@@ -217,10 +224,14 @@ def sweep_table(out: Path, key: str, sweep, quick: bool, workers=None,
         old, tasks = store.load(directory)
         if old != sweep or tasks != expand(sweep):
             shutil.rmtree(directory)
+    rerun = RERUN_STALE["on"]
+    if rerun and (directory / store.MANIFEST).exists():
+        store.forget(directory, store.stale_ids(directory, fingerprint()))
     reused = store.status(directory)["done"] if (directory / store.MANIFEST).exists() else 0
     counts = run_sweep(sweep, directory, workers=workers, scheduler=scheduler)
     _SWEEP_RUNS["reused"] += reused
     _SWEEP_RUNS["simulated"] += counts["done"] - reused
+    _SWEEP_RUNS["other_code"] += counts["stale"]
     if counts["failed"]:
         first = json.loads(next((directory / "failed").glob("*.json")).read_text())
         raise RuntimeError(

@@ -32,6 +32,7 @@ def run_task(sweep: Sweep, task: Task) -> dict[str, Any]:
     from skyflock.api import simulate
     from skyflock.config import load_scenario
     from skyflock.metrics import summary
+    from skyflock.record.code import fingerprint
 
     start = time.perf_counter()
     try:
@@ -40,6 +41,7 @@ def run_task(sweep: Sweep, task: Task) -> dict[str, Any]:
         row = {"task_id": task.task_id, "replicate": task.replicate, "seed": task.seed,
                **task.params, **summary(traj)}  # fmt: skip
         row["wall_s"] = time.perf_counter() - start
+        row["code"] = fingerprint()  # which code computed the row (a resume checks it)
         out: dict[str, Any] = {"row": row}
         if sweep.trajectories:
             from skyflock.record import save_trajectory

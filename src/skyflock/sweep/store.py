@@ -50,17 +50,39 @@ def done_ids(directory: Path) -> set[str]:
     return {p.stem for p in (Path(directory) / "results").glob("*.parquet")}
 
 
+def stale_ids(directory: Path, code: str) -> set[str]:
+    """The finished tasks whose row was computed by other code than ``code`` (a
+    ``record.code.fingerprint``), or by code from before rows recorded theirs."""
+    stale = set()
+    for path in sorted((Path(directory) / "results").glob("*.parquet")):
+        row = pd.read_parquet(path)
+        if "code" not in row.columns or row["code"].iloc[0] != code:
+            stale.add(path.stem)
+    return stale
+
+
+def forget(directory: Path, task_ids: set[str]) -> None:
+    """Remove the results (and kept trajectories) of ``task_ids``: they run again."""
+    for task_id in task_ids:
+        (Path(directory) / "results" / f"{task_id}.parquet").unlink(missing_ok=True)
+        (Path(directory) / "trajectories" / f"{task_id}.nc").unlink(missing_ok=True)
+
+
 def failed_ids(directory: Path) -> set[str]:
     return {p.stem for p in (Path(directory) / "failed").glob("*.json")} - done_ids(directory)
 
 
-def status(directory: Path) -> dict[str, int]:
-    """Counts of done, failed and pending tasks."""
+def status(directory: Path, code: str | None = None) -> dict[str, int]:
+    """Counts of done, failed and pending tasks; with ``code`` also ``stale``: the done ones
+    computed by other code (``stale_ids``)."""
     _, tasks = load(directory)
     done, failed = done_ids(directory), failed_ids(directory)
     ids = {t.task_id for t in tasks}
-    return {"tasks": len(ids), "done": len(done & ids), "failed": len(failed & ids),
-            "pending": len(ids - done - failed)}  # fmt: skip
+    counts = {"tasks": len(ids), "done": len(done & ids), "failed": len(failed & ids),
+              "pending": len(ids - done - failed)}  # fmt: skip
+    if code is not None:
+        counts["stale"] = len(stale_ids(directory, code) & ids)
+    return counts
 
 
 def write_result(directory: Path, row: dict[str, Any], trajectory: bytes | None = None) -> None:
