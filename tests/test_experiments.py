@@ -376,6 +376,22 @@ def test_fig2_effects_leave_out_runs_without_a_flock_and_never_average_a_cap():
     assert shown(data.assign(status="collapsed"), "delay_s") == []
 
 
+def test_fig2_radio_claim_quotes_the_links_of_the_range_its_effect_spans():
+    """The links delivered beside an N effect are those of the N it spans, not of the whole
+    panel (the larger N, where shared slots break the flock, deliver far fewer)."""
+    from skyflock.experiments.fig2 import _radio_claims
+
+    n = [25, 25, 50, 50, 100, 100]
+    data = pd.DataFrame({"N": n, "panel": "shared", "algorithm": "a", "slots": 50,
+                         "sinr_threshold": "10 dB", "duration_s": 600.0,
+                         "arrival_s": [200.0, 210.0, 240.0, 250.0, np.nan, np.nan],
+                         "status": ["ok"] * 4 + ["collapsed"] * 2,
+                         "link_success": [0.99, 0.98, 0.97, 0.96, 0.05, 0.06]})  # fmt: skip
+    data["arrived"] = data.arrival_s.notna()
+    (claim,) = _radio_claims(data, "a")
+    assert claim.startswith("N = 25 → 50 under TDMA") and "links delivered 96.0-99.0 %" in claim
+
+
 @pytest.mark.slow
 def test_fig4_compares_the_schemes_under_the_same_conditions(tmp_path):
     from skyflock.experiments import fig4
@@ -509,7 +525,7 @@ def test_a_run_records_its_commit_dates_command_and_reused_sweep_runs(tmp_path):
     import re
 
     from skyflock.experiments import Result
-    from skyflock.experiments.framework import read_provenance, recorded, sweep_table
+    from skyflock.experiments.framework import RERUN_STALE, read_provenance, recorded, sweep_table
     from skyflock.experiments.report import made
     from skyflock.sweep import Sweep
     from skyflock.sweep.spec import Axis
@@ -531,6 +547,20 @@ def test_a_run_records_its_commit_dates_command_and_reused_sweep_runs(tmp_path):
     assert first.made.finished <= again.made.started <= again.made.finished
     assert made(again).startswith(f"Tables made by `{again.made.command}` at commit")
     assert "2 sweep runs 0 were simulated by it and 2 reused" in made(again)
+    assert again.made.other_code == 0 and "other code" not in made(again)
+    results = tmp_path / "sweeps" / "demo_quick" / "results"
+    older = sorted(results.glob("*.parquet"))[0]  # a row as other sources left it
+    pd.read_parquet(older).assign(code="skyflock 0.1.0, sources 0").to_parquet(older, index=False)
+    stale = recorded("demo", demo)(tmp_path, quick=True)
+    assert (stale.made.simulated, stale.made.reused, stale.made.other_code) == (0, 2, 1)
+    assert "2 reused from an earlier run's sweep store, 1 of them computed by other code" in (
+        made(stale))  # fmt: skip
+    RERUN_STALE["on"] = True
+    try:
+        fresh = recorded("demo", demo)(tmp_path, quick=True)
+    finally:
+        RERUN_STALE["on"] = False
+    assert (fresh.made.simulated, fresh.made.reused, fresh.made.other_code) == (1, 1, 0)
 
     def broken(out, quick=False, workers=None, scheduler=None):
         raise RuntimeError("interrupted")
