@@ -60,14 +60,17 @@ def texts(fig) -> list[str]:
 
 def trajectories(ax, n_records: int) -> np.ndarray:
     """The drawn trajectories (drones, segments, 2, 2) in m, from the one time-coloured
-    line collection of the overview's first axes (drone after drone)."""
+    line collection of the overview's first axes (a path per interval between two drawn
+    records: every drone's segment there, each two points and a NaN row)."""
     (lines,) = [
         c for c in ax.collections if isinstance(c, LineCollection) and c.get_array() is not None
     ]
-    seg = np.asarray(lines.get_segments())
+    seg = np.asarray([p.vertices for p in lines.get_paths()])  # (intervals, 3 drones, 2)
     through = min(n_records, TRAJECTORY_RECORDS)
-    assert len(seg) % (through - 1) == 0
-    return seg.reshape(-1, through - 1, 2, 2)
+    assert seg.shape[0] == through - 1 == lines.get_array().shape[0]
+    rows = seg.reshape(through - 1, -1, 3, 2)
+    assert np.isnan(rows[:, :, 2]).all() and np.isfinite(rows[:, :, :2]).all()
+    return rows[:, :, :2].transpose(1, 0, 2, 3)
 
 
 def test_the_sample_is_every_drone_up_to_the_threshold_then_evenly_spaced():

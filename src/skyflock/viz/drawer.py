@@ -3,9 +3,11 @@ matplotlib (about a second of imports and drawing) on its own core.
 
 ``Drawer()`` starts ``python -m skyflock.viz.drawer`` at once (``skyflock run`` starts it first
 thing, :func:`prestart`, and its runner takes it, :func:`take`). The child imports matplotlib
-and the figure code while the run goes, then reads one pickled ``(OverviewData, path)`` from
-its stdin, draws it (``viz.overview.draw_overview``), writes the PNG atomically and exits;
-on an empty stdin (the command failed) it exits without drawing.
+and the figure code while the run goes (and, if nothing has arrived yet, does the first
+drawing's one-off work: ``viz.overview.warm_up``), then reads one pickled
+``(OverviewData, path)`` from its stdin, draws it (``viz.overview.draw_overview``), writes
+the PNG atomically and exits; on an empty stdin (the command failed) it exits without
+drawing.
 The scenario travels as plain data (``scene``): the figure reads only a few of its fields,
 and an outside controller's parameter model need not be importable in the child.
 """
@@ -15,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import select
 import subprocess
 import sys
 import threading
@@ -115,9 +118,12 @@ def main() -> None:  # pragma: no cover (run in the child process)
     import matplotlib
 
     from skyflock.record.atomic import atomic_path
-    from skyflock.viz.overview import draw_overview
+    from skyflock.viz.overview import draw_overview, warm_up
     from skyflock.viz.style import FONTS
 
+    if not select.select([sys.stdin], [], [], 0)[0]:  # the run goes on: time to spare
+        with matplotlib.rc_context(FONTS):
+            warm_up()
     payload = sys.stdin.buffer.read()
     if not payload:
         return

@@ -32,6 +32,10 @@ MARGINS = {"left": 0.075, "right": 0.945, "bottom": 0.07, "top": 0.92, "wspace":
 # a colour bar's width and its gap to what is left of it, of the trajectories' panel's width;
 # the density bar (above MAX_TRAJECTORIES) is made first, so the time bar goes in its gap
 COLORBAR, DENSITY_BAR = {"fraction": 0.07, "pad": 0.03}, {"fraction": 0.07, "pad": 0.15}
+DPI = 110  # of overview.png
+# the order parameters' legend entries and axis labels (the figure's only mathtext)
+LEGEND = (r"$\varphi_{corr}$ (velocity correlation)", r"$\varphi_{vel}$ (mean speed)")
+LABELS = (r"$\varphi_{corr}$", r"$\varphi_{vel}$ (m/s)")
 
 
 def overview(traj: Trajectory, path: str | Path | None = None):
@@ -50,11 +54,11 @@ def draw_overview(data: OverviewData, path: str | Path | None = None):
     _trajectories(ax_xy, data, sc)
     ax_order = fig.add_subplot(grid[0, 1])
     t = data.times
-    ax_order.plot(t, data.phi_corr, label=r"$\varphi_{corr}$ (velocity correlation)")
-    ax_order.set_ylabel(r"$\varphi_{corr}$")
+    ax_order.plot(t, data.phi_corr, label=LEGEND[0])
+    ax_order.set_ylabel(LABELS[0])
     ax_speed = ax_order.twinx()
-    ax_speed.plot(t, data.phi_vel, color="tab:orange", label=r"$\varphi_{vel}$ (mean speed)")
-    ax_speed.set_ylabel(r"$\varphi_{vel}$ (m/s)")
+    ax_speed.plot(t, data.phi_vel, color="tab:orange", label=LEGEND[1])
+    ax_speed.set_ylabel(LABELS[1])
     lines = ax_order.get_lines() + ax_speed.get_lines()
     ax_speed.set_ylim(0, 1.35 * max(float(np.nanmax(data.phi_vel)), 1e-9))
     ax_order.set_ylim(-0.05, 1.35)
@@ -81,7 +85,7 @@ def draw_overview(data: OverviewData, path: str | Path | None = None):
         f"delay {sc.comms.delay:g} s, range {sc.comms.range:g} m, seed {sc.run.seed}{part}"
     )
     if path is not None:
-        fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=DPI)
         plt.close(fig)
     return fig
 
@@ -103,6 +107,28 @@ def _fleet(ax, data: OverviewData) -> None:
     ax.legend(lines, [ln.get_label() for ln in lines], loc="lower left", fontsize=9)
     ax.set_title("Fleet")
     ax.grid(alpha=0.3)
+
+
+def warm_up() -> None:
+    """Do what the first overview of a process does once, before its data are known: build
+    the mathtext parser and lay out the figure's mathtext (cached by text, font and dpi),
+    load its fonts and the PNG writer (a drawing process, ``viz.drawer``, calls this while
+    the run goes). Call it under the figure's rc settings (``viz.style.FONTS``)."""
+    from io import BytesIO
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(3, 2), dpi=DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for label in LEGEND:
+        ax.plot([0, 1], label=label)
+    ax.legend(fontsize=9)
+    ax.set_ylabel(LABELS[0])
+    ax.set_xlabel(LABELS[1])
+    ax.set_title("t")
+    fig.savefig(BytesIO(), format="png", dpi=DPI)
 
 
 def draw_environment(ax, sc) -> None:
@@ -129,10 +155,14 @@ def _trajectories(ax, data: OverviewData, sc) -> None:
     if data.density is not None:
         _density(ax, *data.density)
     pos = data.paths  # straight segments between these records
-    # one collection, drone after drone: the same drawing as one per drone, at a third the cost
-    seg = np.stack([pos[:-1], pos[1:]], axis=2).transpose(1, 0, 2, 3).reshape(-1, 2, 2)
-    lc = LineCollection(seg, cmap="viridis", norm=norm, linewidths=0.5, alpha=0.5)
-    lc.set_array(np.tile(data.path_times[1:], pos.shape[1]))
+    # one path per interval between two of these records, holding that interval's segment of
+    # every drone (NaN rows part them; they share its colour): (R - 1) paths, not (R - 1) K
+    n_r, n_k = pos.shape[:2]
+    gap = np.full((n_r - 1, n_k, 1, 2), np.nan)
+    seg = np.concatenate([pos[:-1, :, None], pos[1:, :, None], gap], axis=2)
+    lc = LineCollection(seg.reshape(n_r - 1, 3 * n_k, 2), cmap="viridis", norm=norm,
+                        linewidths=0.5, alpha=0.5)  # fmt: skip
+    lc.set_array(data.path_times[1:])
     ax.add_collection(lc)
     last, vel = data.last_pos, data.last_vel
     ax.quiver(last[:, 0], last[:, 1], vel[:, 0], vel[:, 1], color="black", zorder=3,
