@@ -122,6 +122,21 @@ def test_full_disk_while_writing(tmp_path, monkeypatch):
     assert (out / "metrics.json").is_file()
 
 
+def test_full_disk_while_writing_a_part(tmp_path, monkeypatch):
+    """ENOSPC while a part of the records is written (on the runner's writer thread, while the
+    time loop goes on) ends the command with the same one line."""
+    from skyflock.record import parts
+
+    def full(path, arrays):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(parts, "_write_npz", full)
+    out = tmp_path / "out"
+    assert_user_error(["run", "tiny", "--quiet", "--out", str(out), "--checkpoint-every", "0"],
+                      str(out), "No space left on device")  # fmt: skip
+    assert not (out / "trajectory.nc").exists()
+
+
 def test_no_room_for_the_trajectory(tmp_path, monkeypatch):
     """Too little free space for trajectory.nc is refused before HDF5 starts the file (HDF5
     cannot clean up after a failed write: h5py then crashes at exit), and no half file is left."""

@@ -119,15 +119,15 @@ def test_ctrl_c_writes_the_records_and_resumes(tmp_path, monkeypatch):
 
     whole, stopped = tmp_path / "whole", tmp_path / "stopped"
     assert run_cli("run", "tiny", "--out", str(whole), "--quiet").exit_code == 0
-    real, calls = parts.write_checkpoint, []
+    real, calls = runner._Writer.checkpoint, []
 
-    def interrupt_at_the_fourth(folder, arrays):
+    def interrupt_at_the_fourth(writer, arrays):  # in the time loop's thread, as Ctrl-C is
         calls.append(int(arrays["records"]))
         if len(calls) == 4:
             raise KeyboardInterrupt
-        return real(folder, arrays)
+        return real(writer, arrays)
 
-    monkeypatch.setattr(parts, "write_checkpoint", interrupt_at_the_fourth)
+    monkeypatch.setattr(runner._Writer, "checkpoint", interrupt_at_the_fourth)
     result = run_cli("run", "tiny", "--out", str(stopped), "--quiet", "--checkpoint-every", "0")
     assert result.exit_code == 0, result.output
     monkeypatch.undo()

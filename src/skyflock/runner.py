@@ -234,8 +234,8 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
     """Run the time loop, writing the records held as a part every ``checkpoint_every`` s of
     wall-clock time (and when PART_BYTES of them are held, and at the end) and, with a part,
     a checkpoint when :func:`checkpoint_gap` has passed since the last one; ``on_part``
-    gets each part's arrays. Ctrl-C writes the records made so far as a part."""
-    from skyflock.record import parts
+    gets each part's arrays once it is written. Ctrl-C writes the records made so far as a
+    part. The files are written by a :class:`_Writer` thread while the loop goes on."""
     from skyflock.sim.run import (
         build_model,
         checkpoint_arrays,
@@ -253,25 +253,88 @@ def _write_parts(sc: Scenario, folder: Path, start, progress, threads, checkpoin
     buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
     rows, last_part = 0, time.perf_counter()
     last_checkpoint, gap = last_part, checkpoint_every
+    writer = _Writer(folder, on_part)
     try:
         for snap in snapshots(sc, model, progress, threads, start):
             record_into(buf, rows, snap)
             buf.final, rows = snap.checkpoint.state, rows + 1
             if rows < buf.times.shape[0] and time.perf_counter() - last_part < checkpoint_every:
                 continue
-            on_part(parts.write_part(folder, first, buf, rows))
+            writer.part(first, buf, rows)
             first, rows, last_part = snap.record + 1, 0, time.perf_counter()
             if last_part - last_checkpoint >= gap and snap.record < n_rec - 1:
-                cp = checkpoint_arrays(snap.checkpoint) | {"records": snap.record + 1}
-                parts.write_checkpoint(folder, cp)
-                last_checkpoint = time.perf_counter()
-                gap = checkpoint_gap(checkpoint_every, last_checkpoint - last_part)
+                cost = writer.checkpoint_done()  # s the last one took to write (0: none yet)
+                gap = checkpoint_gap(checkpoint_every, cost) if cost else gap
+                if last_part - last_checkpoint >= gap:
+                    cp = checkpoint_arrays(snap.checkpoint) | {"records": snap.record + 1}
+                    writer.checkpoint(cp)
+                    last_checkpoint = time.perf_counter()
             buf = new_recording(sc, model, first, max(0, min(size, n_rec - first)))
     except (KeyboardInterrupt, RunError) as exc:
         if rows:
-            on_part(parts.write_part(folder, first, buf, rows))
+            writer.part(first, buf, rows)
+        writer.finish()
         if isinstance(exc, RunError):
             raise
+    finally:
+        writer.finish()
+
+
+class _Writer:
+    """Writes a run's parts and checkpoints on a thread, in the order they are handed over,
+    so the time loop does not wait for the disk (a checkpoint of 10^6 drones is ~580 MB, 2-4 s
+    of writing and fsync). A part is written from its buffer (the loop takes a new one); a
+    checkpoint from a copy of the state (the loop goes on changing it), one at a time, so at
+    most one copy is held. An error of the thread (a full disk) is raised in the loop at the
+    next hand-over, or by :meth:`finish`."""
+
+    def __init__(self, folder: Path, on_part: Callable[[dict], None]):
+        self.folder, self.on_part = folder, on_part
+        self.pool = ThreadPoolExecutor(max_workers=1)
+        self.parts: list = []
+        self.last_checkpoint = None  # its future: the seconds it took to write
+
+    def part(self, first: int, buf, rows: int) -> None:
+        """Write records first .. first + rows - 1, rows 0 .. rows - 1 of ``buf`` (whose
+        ``final`` is the state at the last of them), then hand them to ``on_part``."""
+        from skyflock.record import parts
+
+        st = buf.final  # off_time and off_cause go into the part: copied, the loop goes on
+        buf.final = parts.Final(st.off_time.copy(), st.off_cause.copy())
+        self.parts.append(self.pool.submit(self._part, first, buf, rows))
+        while len(self.parts) > 2 or (self.parts and self.parts[0].done()):
+            self.parts.pop(0).result()  # at most two buffers held; errors raised here
+
+    def _part(self, first: int, buf, rows: int) -> None:
+        from skyflock.record import parts
+
+        self.on_part(parts.write_part(self.folder, first, buf, rows))
+
+    def checkpoint_done(self) -> float:
+        """Wait for the last checkpoint to be written; the seconds it took (0: none yet)."""
+        done, self.last_checkpoint = self.last_checkpoint, None
+        return 0.0 if done is None else done.result()
+
+    def checkpoint(self, arrays: dict[str, np.ndarray]) -> None:
+        """Write a checkpoint (``sim.run.checkpoint_arrays``) after the parts handed over."""
+        self.checkpoint_done()
+        copy = {name: np.array(value) for name, value in arrays.items()}
+        self.last_checkpoint = self.pool.submit(self._checkpoint, copy)
+
+    def _checkpoint(self, arrays: dict[str, np.ndarray]) -> float:
+        from skyflock.record import parts
+
+        t0 = time.perf_counter()
+        parts.write_checkpoint(self.folder, arrays)
+        return time.perf_counter() - t0
+
+    def finish(self) -> None:
+        """Wait for every file handed over (raises the thread's error, if any)."""
+        self.pool.shutdown(wait=True)
+        jobs = [*self.parts, *filter(None, [self.last_checkpoint])]
+        self.parts, self.last_checkpoint = [], None
+        for job in jobs:
+            job.result()
 
 
 def checkpoint_gap(checkpoint_every: float, cost: float) -> float:
