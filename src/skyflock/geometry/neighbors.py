@@ -133,20 +133,40 @@ def candidate_slots(p, exclude, grid, out):
 
 
 @kernel(inline="always")
-def _scan(p, exclude, grid, out, slots):
-    """The block of cells around ``p``, x-major, then y, then z, each cell in agent order;
-    writes agents (or their positions in ``order`` when ``slots``) into ``out``."""
-    lo, size, dims, start, order, reach, period = grid
+def block(p, grid):
+    """The block of cells scanned around point ``p`` (D,): (x_lo, x_hi, y_lo, y_hi, z_lo,
+    z_hi) inclusive, x and y unwrapped (taken modulo the cells per axis in a periodic box;
+    z_lo = z_hi = 0 in 2-D), and the cell coordinates (u_x, u_y, u_z) of p before
+    rounding, in cell sides."""
+    lo, size, dims, reach, period = grid[0], grid[1], grid[2], grid[5], grid[6]
     dim = p.shape[0]
     wrap = period > 0.0
     cx = cell_coord(p[0], lo, size, dims, 0)
     cy = cell_coord(p[1], lo, size, dims, 1)
     cz = cell_coord(p[2], lo, size, dims, 2) if dim == 3 else 0
     nz = dims[2] if dim == 3 else 1
-    z_lo = max(cz - reach, 0)
-    z_hi = min(cz + reach, nz - 1)
     x_lo, x_hi = scan_range(cx, reach, dims[0], wrap)
     y_lo, y_hi = scan_range(cy, reach, dims[1], wrap)
+    u_x = (p[0] - lo[0]) / size
+    u_y = (p[1] - lo[1]) / size
+    u_z = (p[2] - lo[2]) / size if dim == 3 else 0.0
+    return (x_lo, x_hi, y_lo, y_hi, max(cz - reach, 0), min(cz + reach, nz - 1), u_x, u_y,
+            u_z)  # fmt: skip
+
+
+@kernel(inline="always")
+def gap(u, c):
+    """Distance in cell sides from coordinate u (cell sides) to cell c (0 inside it)."""
+    return max(0.0, c - u, u - (c + 1))
+
+
+@kernel(inline="always")
+def _scan(p, exclude, grid, out, slots):
+    """The block of cells around ``p``, x-major, then y, then z, each cell in agent order;
+    writes agents (or their positions in ``order`` when ``slots``) into ``out``."""
+    dims, start, order = grid[2], grid[3], grid[4]
+    x_lo, x_hi, y_lo, y_hi, z_lo, z_hi, _, _, _ = block(p, grid)
+    nz = dims[2] if p.shape[0] == 3 else 1
     count = 0
     for xr in range(x_lo, x_hi + 1):
         x = xr % dims[0]

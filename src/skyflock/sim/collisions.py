@@ -63,9 +63,10 @@ def collision_candidates(p, st):
 
 
 @kernel(inline="always")
-def needs_rebuild(p, st):
+def needs_rebuild(p, st, far2):
     """True when two active drones may have come closer by more than the skin since the
-    list was built.
+    list was built; far2 (m^2): the largest squared distance of a drone from st.built_pos
+    (``step.integrate`` gives it with the positions).
 
     Some drone has moved more than skin / 2, and some drone's displacement d_i differs from
     the mean displacement c of the active drones by more than skin / 2: a pair's distance
@@ -74,17 +75,9 @@ def needs_rebuild(p, st):
     periodic box has a large d_i: the list is rebuilt.)
     """
     half2 = (0.5 * p.skin) ** 2
-    n, dim = st.pos.shape
-    moved = False
-    for i in range(n):
-        d2 = 0.0
-        for a in range(dim):
-            d2 += (st.pos[i, a] - st.built_pos[i, a]) ** 2
-        if d2 > half2:
-            moved = True
-            break
-    if not moved:
+    if not far2 > half2:
         return False
+    n, dim = st.pos.shape
     mean = np.zeros(dim)
     count = 0
     for i in range(n):
@@ -131,10 +124,11 @@ def count_collisions(p, st, ii, jj, acc, t_end):
 
 
 @kernel(inline="always")
-def collide(p, st, k, ii, jj, acc):
+def collide(p, st, k, ii, jj, acc, far2):
     """Stage of step k, after the positions moved: count the contacts (and crash the drones
-    in crash mode) into ``acc``; returns the candidate list (ii, jj), rebuilt if needed."""
-    if needs_rebuild(p, st):
+    in crash mode) into ``acc``; returns the candidate list (ii, jj), rebuilt if needed
+    (far2: see ``needs_rebuild``)."""
+    if needs_rebuild(p, st, far2):
         ii, jj = collision_candidates(p, st)
     count_collisions(p, st, ii, jj, acc, (k + 1) * p.dt)
     return ii, jj

@@ -184,19 +184,23 @@ def motion(core, vehicle, faults, wind, estimator, power, collisions, st, noise,
     if wind is not None:
         apply_wind(wind, st, k)
     t = lap(timer, T_WIND, t)
-    if noise.shape[0] > 0:
-        step.outer_noise(core, st, noise[s])
-    t = lap(timer, T_NOISE, t)
-    if estimator is not None:
-        estimate(estimator, st, k)
-    t = lap(timer, T_ESTIMATE, t)
-    step.move_positions(core, st)
-    t = lap(timer, T_POSITIONS, t)
-    if power is not None:
-        drain(power, st, k)
-    step.copy_into(st.vel, st.new_vel)
-    t = lap(timer, T_BATTERY, t)
-    ii, jj = collide(collisions, st, k, ii, jj, acc)
+    noisy = noise.shape[0] > 0
+    if estimator is None and power is None:  # one pass: noise, positions, velocities
+        far2 = step.integrate(core, st, noise, s, noisy, True, True)
+        t = lap(timer, T_POSITIONS, t)
+    else:
+        step.integrate(core, st, noise, s, noisy, False, False)
+        t = lap(timer, T_NOISE, t)
+        if estimator is not None:
+            estimate(estimator, st, k)
+        t = lap(timer, T_ESTIMATE, t)
+        far2 = step.integrate(core, st, noise, s, False, True, False)
+        t = lap(timer, T_POSITIONS, t)
+        if power is not None:
+            drain(power, st, k)
+        step.integrate(core, st, noise, s, False, False, True)
+        t = lap(timer, T_BATTERY, t)
+    ii, jj = collide(collisions, st, k, ii, jj, acc, far2)
     lap(timer, T_COLLISIONS, t)
     return ii, jj
 

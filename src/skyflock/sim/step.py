@@ -18,10 +18,10 @@ step  stage                      kernel                          parameters (``M
 6     vehicle: inertia, limits   ``vehicle.vehicle_step``        ``vehicle.Vehicle`` (vehicle)
 7     actuator faults            ``faults.actuate``              ``faults.Faults`` (faults)
 8     wind                       ``wind.apply_wind``             ``wind.Wind`` (wind)
-9     outer noise                ``step.outer_noise``            core
+9     outer noise                ``step.integrate``              core
 10    fault estimation           ``faults.estimate``             ``faults.Estimator``
                                                                  (estimator)
-11    position: x += v_old dt    ``step.move_positions``         core
+11    position: x += v_old dt    ``step.integrate``              core
 12    battery drain, landing     ``energy.drain``                ``energy.Power`` (power)
 13    collisions (crash mode)    ``collisions.collide``          ``collisions.Collisions``
                                                                  (collisions)
@@ -51,9 +51,10 @@ from skyflock import rng
 from skyflock.config.schema import Scenario
 from skyflock.geometry.jit import kernel
 from skyflock.geometry.neighbors import (
+    block,
     build_grid,
-    candidate_slots,
     candidates,
+    gap,
     slot_span,
     wrap_delta,
 )
@@ -193,15 +194,6 @@ def sizes(sc: Scenario) -> state.Sizes:
                        R=n if f.estimator == "rls" else 0)  # fmt: skip
 
 
-@kernel
-def copy_into(dst, src):
-    """dst[...] = src for two (N, D) arrays, as a plain loop (cheap to compile)."""
-    n, dim = src.shape
-    for i in range(n):
-        for a in range(dim):
-            dst[i, a] = src[i, a]
-
-
 @kernel(inline="always")
 def broadcast(core, st, k):
     """Stage 2 of step k: if a refresh reads this step's messages t_del later, store every
@@ -292,6 +284,11 @@ def refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid,
         index = sinr_index(core, links, link_state, st, grid, indexed)
     else:  # the candidates' true positions and broadcasts, in cell order
         s_lo, s_hi = slot_span(pos, grid, first, last)
+        size, dims, start, nz = grid[1], grid[2], grid[3], grid[2][2] if dim == 3 else 1
+        # cells whose nearest point is beyond the range are skipped (they can hold no
+        # neighbour; the margin covers the rounding of the cell coordinates); not in a box,
+        # whose scanned block wraps around
+        cull = range2 / (size * size) * (1.0 + 1e-6) if period == 0.0 else np.inf
         c_pos = np.empty((s_hi - s_lo, dim))
         c_sent = np.empty((s_hi - s_lo, dim))
         c_vel = np.empty((s_hi - s_lo, dim))
@@ -308,22 +305,38 @@ def refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid,
         for a in range(dim):
             own_pos[a] = pos[i, a] + own_err[i, a]
             own_vel[a] = vel[i, a] + own_rate[i, a]
-        if links is None:
-            c = candidate_slots(pos[i], i, grid, cand)
+        if links is None:  # the candidate_slots scan, its cells read in place
+            x_lo, x_hi, y_lo, y_hi, z_lo, z_hi, u_x, u_y, u_z = block(pos[i], grid)
             k = 0
-            for t in range(c):
-                u = cand[t] - s_lo
-                r2 = 0.0
-                for a in range(dim):  # scalar loop: no row views in the hottest loop
-                    r2 += wrap_delta(pos[i, a] - c_pos[u, a], a, period) ** 2
-                if r2 <= range2:
-                    in_range += 1
-                    for a in range(dim):  # in a box: the image nearest the agent
-                        nb_pos[k, a] = own_pos[a] + wrap_delta(c_sent[u, a] - own_pos[a], a,
-                                                               period)  # fmt: skip
-                        nb_vel[k, a] = c_vel[u, a]
-                    nb_age[k] = fresh_age
-                    k += 1
+            for xr in range(x_lo, x_hi + 1):
+                x = xr % dims[0]
+                g_x = gap(u_x, xr) ** 2
+                if g_x > cull:
+                    continue
+                for yr in range(y_lo, y_hi + 1):
+                    y = yr % dims[1]
+                    g_xy = g_x + gap(u_y, yr) ** 2
+                    if g_xy > cull:
+                        continue
+                    for z in range(z_lo, z_hi + 1):
+                        if dim == 3 and g_xy + gap(u_z, z) ** 2 > cull:
+                            continue
+                        c = (x * dims[1] + y) * nz + z
+                        for t in range(start[c], start[c + 1]):
+                            if t == slot:
+                                continue
+                            u = t - s_lo
+                            r2 = 0.0
+                            for a in range(dim):  # scalar loop: no row views here
+                                r2 += wrap_delta(pos[i, a] - c_pos[u, a], a, period) ** 2
+                            if r2 <= range2:
+                                for a in range(dim):  # in a box: the image nearest the agent
+                                    nb_pos[k, a] = own_pos[a] + wrap_delta(
+                                        c_sent[u, a] - own_pos[a], a, period)  # fmt: skip
+                                    nb_vel[k, a] = c_vel[u, a]
+                                nb_age[k] = fresh_age
+                                k += 1
+            in_range += k
             heard += k
             views += k
             age += k * core.delay_steps
@@ -374,32 +387,43 @@ def count_links(acc, in_range, heard, views, age_steps):
 
 
 @kernel
-def outer_noise(core, st, xi):
-    """Stage 9: st.new_vel += sqrt(2 sigma_out dt) xi (m/s) for every active agent; xi:
-    (N, D) standard normals."""
-    vel, gain = st.new_vel, core.outer_gain
-    n, dim = vel.shape
-    for i in range(n):
-        if st.active[i]:
-            for a in range(dim):
-                vel[i, a] += gain * xi[i, a]
+def integrate(core, st, noise, s, noisy, move, land):
+    """Stages 9 and 11 and the step's end, each part when asked, in one pass over the agents
+    (every agent's part reads and writes only its own rows, so one pass gives the numbers
+    of one pass per part).
 
-
-@kernel
-def move_positions(core, st):
-    """Stage 11: x <- x + v_old dt (m) for active agents; keeps the old positions in
-    st.prev_pos.
-
-    In a periodic box of side L = ``core.period`` (> 0) x and y are wrapped into [-L/2, L/2).
+    ``noisy``: stage 9, st.new_vel += sqrt(2 sigma_out dt) xi (m/s) for every active agent,
+    xi = noise[s] (N, D) standard normals. ``move``: stage 11, x <- x + v_old dt (m) for
+    active agents, the old positions kept in st.prev_pos; in a periodic box of side L =
+    ``core.period`` (> 0) x and y are wrapped into [-L/2, L/2). ``land``: st.vel <-
+    st.new_vel, the step's velocities become the current ones. Returns, with ``move``, the
+    largest squared distance (m^2) of a drone from where it was when the collision list was
+    built (st.built_pos; NaN distances ignored), else 0.
     """
-    pos, prev, vel, dt, period = st.pos, st.prev_pos, st.vel, core.dt, core.period
+    pos, prev, vel, new = st.pos, st.prev_pos, st.vel, st.new_vel
+    built, active = st.built_pos, st.active
+    gain, dt, period = core.outer_gain, core.dt, core.period
     n, dim = pos.shape
+    far2 = 0.0
     for i in range(n):
-        for a in range(dim):
-            prev[i, a] = pos[i, a]
-        if st.active[i]:
+        if noisy and active[i]:
             for a in range(dim):
-                pos[i, a] += vel[i, a] * dt
-            if period > 0.0:
-                for a in range(2):
-                    pos[i, a] -= period * np.floor(pos[i, a] / period + 0.5)
+                new[i, a] += gain * noise[s, i, a]
+        if move:
+            for a in range(dim):
+                prev[i, a] = pos[i, a]
+            if active[i]:
+                for a in range(dim):
+                    pos[i, a] += vel[i, a] * dt
+                if period > 0.0:
+                    for a in range(2):
+                        pos[i, a] -= period * np.floor(pos[i, a] / period + 0.5)
+            d2 = 0.0
+            for a in range(dim):
+                d2 += (pos[i, a] - built[i, a]) ** 2
+            if d2 > far2:
+                far2 = d2
+        if land:
+            for a in range(dim):
+                vel[i, a] = new[i, a]
+    return far2

@@ -46,15 +46,11 @@ def params(sc: Scenario) -> Vehicle:
 
 
 @kernel(inline="always")
-def clamp_norm(vec, i, limit):
-    """Scale row i of ``vec`` down to length ``limit`` if it is longer."""
-    s2 = 0.0
-    for a in range(vec.shape[1]):
-        s2 += vec[i, a] * vec[i, a]
-    if s2 > limit * limit:
-        shrink = limit / np.sqrt(s2)
-        for a in range(vec.shape[1]):
-            vec[i, a] *= shrink
+def shrink(s2, limit):
+    """The factor that scales a vector of squared length s2 down to length ``limit`` (1.0
+    when it is not longer). Scalars only: an inlined helper that takes arrays costs their
+    reference counting at every agent."""
+    return limit / np.sqrt(s2) if s2 > limit * limit else 1.0
 
 
 @kernel
@@ -71,14 +67,25 @@ def vehicle_step(p, st):
     for i in range(n):
         if not st.active[i]:
             continue
+        s2 = 0.0
         for a in range(dim):
             err = command[i, a] - vel[i, a] - rate[i, a]
             out[i, a] = err / p.tau + integ[i, a]  # acceleration, m/s^2
+            s2 += out[i, a] * out[i, a]
             if p.k_i > 0.0:
                 integ[i, a] += p.k_i * err * p.dt
-        clamp_norm(out, i, p.a_max)
+        f = shrink(s2, p.a_max)
         if p.k_i > 0.0:
-            clamp_norm(integ, i, p.a_max)
+            s2 = 0.0
+            for a in range(dim):
+                s2 += integ[i, a] * integ[i, a]
+            g = shrink(s2, p.a_max)
+            for a in range(dim):
+                integ[i, a] *= g
+        s2 = 0.0
         for a in range(dim):
-            out[i, a] = vel[i, a] + out[i, a] * p.dt
-        clamp_norm(out, i, p.v_max)
+            out[i, a] = vel[i, a] + (out[i, a] * f) * p.dt
+            s2 += out[i, a] * out[i, a]
+        f = shrink(s2, p.v_max)
+        for a in range(dim):
+            out[i, a] *= f
