@@ -25,6 +25,7 @@ from typer.testing import CliRunner
 from skyflock.cli import app
 from skyflock.record import load_trajectory, parts
 from skyflock.record.atomic import atomic_path, write_atomic
+from skyflock.record.code import fingerprint
 
 cli = CliRunner()
 
@@ -175,6 +176,12 @@ def test_resume_refuses_what_cannot_resume(tmp_path):
     body = json.loads(manifest.read_text())
     manifest.write_text(json.dumps(body | {"skyflock_version": "0.0.1"}))
     cases[other] = "made by skyflock 0.0.1"
+    edited = tmp_path / "other_code"  # same version, other sources (the code was edited)
+    os.system(f"cp -r {killed} {edited}")
+    manifest = edited / parts.PARTS / parts.MANIFEST
+    assert body["code"] == fingerprint()
+    manifest.write_text(json.dumps(body | {"code": "skyflock 0.1.0, sources 000000000000"}))
+    cases[edited] = "started by other code (skyflock 0.1.0, sources 000000000000"
     for folder, cause in cases.items():
         result = run_cli("run", "--resume", str(folder), "--quiet")
         assert result.exit_code == 2, (folder, result.output)

@@ -105,6 +105,7 @@ def resume_run(
     """
     from skyflock import __version__
     from skyflock.record import parts
+    from skyflock.record.code import fingerprint
     from skyflock.sim.run import check_memory, checkpoint_from
 
     out = Path(out)
@@ -119,6 +120,10 @@ def resume_run(
     if body.get("skyflock_version") != __version__:
         raise FileError(out, f"the run was made by skyflock {body.get('skyflock_version')}, "
                         f"this is {__version__}: rerun it")  # fmt: skip
+    if body.get("code", fingerprint()) != fingerprint():  # runs from before kept no code
+        raise FileError(out, f"the run was started by other code ({body['code']}; this is "
+                        f"{fingerprint()}): its rest would not continue the same run, rerun "
+                        "it")  # fmt: skip
     try:
         sc = parts.scenario(folder, code=True)  # a resume runs the controller's code
     except ValueError as exc:

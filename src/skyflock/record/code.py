@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 from pathlib import Path
 
 RESULT_SUFFIXES = (".py", ".toml")  # the files that decide a result (not the viewer's)
@@ -23,10 +24,12 @@ def fingerprint() -> str:
     from skyflock import __version__
 
     root = Path(__file__).resolve().parents[1]
+    files = []
+    for folder, subs, names in os.walk(root):
+        subs[:] = [s for s in subs if s != "__pycache__"]
+        files += [Path(folder, n) for n in names if n.endswith(RESULT_SUFFIXES)]
     digest = hashlib.sha256()
-    files = sorted(p for p in root.rglob("*") if p.suffix in RESULT_SUFFIXES
-                   and "__pycache__" not in p.parts)  # fmt: skip
-    for path in files:
+    for path in sorted(files):
         digest.update(path.relative_to(root).as_posix().encode() + b"\0")
         digest.update(path.read_bytes() + b"\0")
     return f"skyflock {__version__}, sources {digest.hexdigest()[:12]}"

@@ -28,6 +28,7 @@ from skyflock.config import Scenario, dump_toml, validate
 from skyflock.errors import FileError
 from skyflock.record import links
 from skyflock.record.atomic import atomic_path, write_atomic
+from skyflock.record.code import fingerprint
 from skyflock.record.recording import Recording
 
 PARTS = "trajectory.parts"  # the folder's name inside a run folder
@@ -50,7 +51,8 @@ def start(folder: Path, sc: Scenario, records: int, controller: dict | None = No
     an outside controller's provenance (``registry.provenance``)."""
     remove(folder)
     folder.mkdir(parents=True)
-    body = {"scenario": dump_toml(sc), "skyflock_version": __version__, "records": records}
+    body = {"scenario": dump_toml(sc), "skyflock_version": __version__, "code": fingerprint(),
+            "records": records}  # fmt: skip
     if controller:
         body["controller"] = controller
     write_atomic(folder / MANIFEST, json.dumps(body, indent=1))
