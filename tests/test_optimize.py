@@ -16,6 +16,7 @@ from skyflock.optimize import (
     parse_param,
     population,
     resume,
+    stale_evaluations,
 )
 
 SPEED = "-(phi_vel - 3)**2"  # best: a mean speed of 3 m/s
@@ -75,6 +76,14 @@ def test_resume_continues_without_re_evaluating(tmp_path):
     assert len(after) == 10 and all(after[k] == v for k, v in stamps.items())
     optimize(_problem("cma", 10), full, workers=2)
     assert _fitness(short) == _fitness(full)  # the same run as without the interruption
+    assert stale_evaluations(short) == 0  # every evaluation names this code
+    first, second = sorted((short / "evaluations").iterdir())[:2]
+    older = json.loads(first.read_text()) | {"codes": ["skyflock 0.1.0, sources 0"]}
+    first.write_text(json.dumps(older))
+    before_codes = json.loads(second.read_text())
+    del before_codes["codes"]  # as evaluations were recorded before they kept their code
+    second.write_text(json.dumps(before_codes))
+    assert stale_evaluations(short) == 2
 
 
 @pytest.mark.parametrize(

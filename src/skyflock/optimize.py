@@ -14,7 +14,8 @@ Vásárhelyi 2018 fitness) or an expression over the summary's metrics, e.g.
 ``"phi_corr - 10 * phi_coll"``, averaged over the replicates.
 
     DIR/optimize.json            the problem
-    DIR/evaluations/<k>.json     evaluation k: parameters, fitness, per-replicate values
+    DIR/evaluations/<k>.json     evaluation k: parameters, fitness, per-replicate values,
+                                 the code that computed them (``codes``)
     DIR/best.toml                the best parameters as a ready-to-use scenario
     DIR/convergence.png          fitness per evaluation and the best so far
 
@@ -281,6 +282,7 @@ def _evaluate(problem, directory, sweep, seeds, fresh, client, records) -> None:
         rec = pending[index]
         if "row" in outcome:
             rec["values"][task.replicate] = score(problem.fitness, outcome["row"])
+            rec["codes"] = sorted({*rec.get("codes", ()), outcome["row"]["code"]})
         else:
             rec["errors"].append(outcome["error"])
             rec["values"][task.replicate] = FAILED
@@ -292,6 +294,16 @@ def _evaluate(problem, directory, sweep, seeds, fresh, client, records) -> None:
 
     if tasks:
         execute(sweep, tasks, client, on_result, batch=1)
+
+
+def stale_evaluations(directory: str | Path) -> int:
+    """How many recorded evaluations were computed (in part) by other code than this one
+    (``record.code.fingerprint``), or before evaluations kept their code."""
+    from skyflock.record.code import fingerprint
+
+    paths = sorted((Path(directory) / "evaluations").glob("*.json"))
+    codes = [json.loads(p.read_text()).get("codes") for p in paths]
+    return sum(c != [fingerprint()] for c in codes)
 
 
 def _find(records: list[dict[str, Any]], index: int) -> dict[str, Any]:

@@ -307,6 +307,9 @@ def optimize(
         directory = out
     typer.echo(f"best: {best['params']} fitness {best['fitness']:.6g}")
     typer.echo(f"scenario: {Path(directory) / 'best.toml'}")
+    if stale := opt.stale_evaluations(directory):
+        typer.echo(f"{stale} of the evaluations were computed by other code than this one "
+                   "(resumed from an earlier skyflock): the search mixes both")  # fmt: skip
 
 
 experiment_app = typer.Typer(help="The paper's experiments and the theory checks.")
