@@ -24,7 +24,10 @@ times are the issue's fixed reference values (ROBOTSIM) and the ratios against i
     .venv/bin/python benchmarks/bench_side_by_side.py --base 80e5893 --rounds 5 [--big]
 
 prints a Markdown table (medians; ratio = this tree / base) for docs/performance.md and
-writes every run to ``--json``.
+writes every run to ``--json``. ``--bytecode`` lets the commands use Python's bytecode cache
+when the environment sets PYTHONDONTWRITEBYTECODE (this machine's sessions do: each command
+then compiles every skyflock module from source, in both of its processes); the table's
+header says which.
 """
 
 from __future__ import annotations
@@ -57,12 +60,14 @@ ROBOTSIM = {"n100": 4.4, "dense": 27.0, "default": 4.59}
 GOALS = {"tiny": 1.0, "n100": 0.1, "dense": 0.02, "default": 0.5, "big": 100.0}
 
 
-def command(tree: Path, preset: str, overrides: list[str], out: Path) -> dict:
-    """Run one `skyflock run` of ``tree`` and return its wall time, CPU time and peak RSS."""
+def command(tree: Path, preset: str, overrides: list[str], out: Path,
+            bytecode: bool = False) -> dict:  # fmt: skip
+    """Run one `skyflock run` of ``tree`` and return its wall time, CPU time and peak RSS;
+    ``bytecode``: with Python's bytecode cache (see :func:`environment`)."""
     sets = [x for o in overrides for x in ("--set", o)]
     cmd = [sys.executable, "-m", "skyflock.cli", "run", preset, "--quiet", "--out", str(out),
            *sets]  # fmt: skip
-    env = {**os.environ, "PYTHONPATH": str(tree / "src")}
+    env = environment(tree, bytecode)
     t0 = time.perf_counter()
     with tempfile.TemporaryFile() as err_file:
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=err_file, text=True)
@@ -83,6 +88,17 @@ def command(tree: Path, preset: str, overrides: list[str], out: Path) -> dict:
             "peak_rss_mib": usage.ru_maxrss / 1024}  # fmt: skip
 
 
+def environment(tree: Path, bytecode: bool) -> dict[str, str]:
+    """The commands' environment: ``tree``'s sources first on the path; with ``bytecode``
+    without PYTHONDONTWRITEBYTECODE, so that the warm-up runs write the .pyc files and the
+    timed runs read them, as on a user's machine (with it set, every skyflock module is
+    compiled from source in each of a command's two processes at every command)."""
+    env = {**os.environ, "PYTHONPATH": str(tree / "src")}
+    if bytecode:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
 def base_tree(rev: str) -> Path:
     """A detached git worktree of commit ``rev`` (a full hash), kept between runs of this
     script in the temporary folder so that its numba cache (in its own ``src``) stays warm;
@@ -95,7 +111,8 @@ def base_tree(rev: str) -> Path:
     return path
 
 
-def measure(trees: dict[str, Path], cases: list[str], rounds: int, work: Path) -> dict:
+def measure(trees: dict[str, Path], cases: list[str], rounds: int, work: Path,
+            bytecode: bool = False) -> dict:  # fmt: skip
     """runs[side][case] = list of results, rounds alternated; loads = load average per round."""
     runs = {side: {c: [] for c in cases} for side in trees}
     loads = []
@@ -104,7 +121,7 @@ def measure(trees: dict[str, Path], cases: list[str], rounds: int, work: Path) -
             preset, overrides = CASES[case]
             if case == "big":  # the threaded refresh of large swarms, small and short
                 overrides = ["swarm.count=2500", "arena.size=2300", "swarm.extent=1000"]
-            command(tree, preset, [*overrides, "run.duration=1"], work / "warm")
+            command(tree, preset, [*overrides, "run.duration=1"], work / "warm", bytecode)
         print(f"warmed {side}", file=sys.stderr, flush=True)
     order = list(trees)
     for r in range(rounds):
@@ -112,7 +129,8 @@ def measure(trees: dict[str, Path], cases: list[str], rounds: int, work: Path) -
         for case in cases:
             for side in order if r % 2 == 0 else order[::-1]:
                 preset, overrides = CASES[case]
-                runs[side][case].append(command(trees[side], preset, overrides, work / "out"))
+                runs[side][case].append(command(trees[side], preset, overrides, work / "out",
+                                                bytecode))  # fmt: skip
         print(f"round {r + 1}/{rounds} done (load {loads[-1]:.1f})", file=sys.stderr,
               flush=True)  # fmt: skip
     return {"runs": runs, "loads": loads}
@@ -208,6 +226,9 @@ def main() -> None:
     ap.add_argument("--big", action="store_true", help="also the 10^6-drone case")
     ap.add_argument("--json", default="benchmarks/results/side_by_side.json")
     ap.add_argument("--clean", action="store_true", help="remove the kept base worktree")
+    ap.add_argument("--bytecode", action="store_true",
+                    help="let the commands write and read .pyc files even if "
+                    "PYTHONDONTWRITEBYTECODE is set (as a user's machine does)")  # fmt: skip
     args = ap.parse_args()
     cases = args.cases.split(",") + (["big"] if args.big else [])
     rev = git("rev-parse", args.base)
@@ -218,17 +239,21 @@ def main() -> None:
         return
     cores = [usable_cores()]
     with tempfile.TemporaryDirectory(prefix="skyflock-side-") as tmp:
-        result = measure({"base": base, "head": ROOT}, cases, args.rounds, Path(tmp))
+        result = measure({"base": base, "head": ROOT}, cases, args.rounds, Path(tmp),
+                         args.bytecode)  # fmt: skip
     rev = rev[:7]
     result["info"] = {"base": rev, "head": head, "machine": platform.machine(),
                       "cpus": os.cpu_count(), "python": platform.python_version(),
                       "date": time.strftime("%Y-%m-%d %H:%M"), "rounds": args.rounds,
-                      "usable_cores": [*cores, usable_cores()]}  # fmt: skip
+                      "usable_cores": [*cores, usable_cores()],
+                      "bytecode_cache": args.bytecode or not os.environ.get(
+                          "PYTHONDONTWRITEBYTECODE")}  # fmt: skip
     info = result["info"]
     usable = " / ".join(map(str, info["usable_cores"]))
     print(f"base {rev}, this tree {head} (with its uncommitted changes), {args.rounds} rounds, "
           f"{info['date']}, {info['cpus']} cores (usable before / after the runs: {usable}; "
-          "two busy processes against one)\n")  # fmt: skip
+          "two busy processes against one); Python bytecode cache: "
+          f"{'used' if info['bytecode_cache'] else 'off (PYTHONDONTWRITEBYTECODE)'}\n")  # fmt: skip
     print(table(result, cases))
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(result, indent=1))
