@@ -289,15 +289,16 @@ class _Writer:
     """Writes a run's parts and checkpoints on a thread, in the order they are handed over,
     so the time loop does not wait for the disk (a checkpoint of 10^6 drones is ~580 MB, 2-4 s
     of writing and fsync). A part is written from its buffer (the loop takes a new one); a
-    checkpoint from a copy of the state (the loop goes on changing it), one at a time, so at
-    most one copy is held. An error of the thread (a full disk) is raised in the loop at the
-    next hand-over, or by :meth:`finish`."""
+    checkpoint from a copy of the state (the loop goes on changing it), one at a time into
+    the same arrays, so one copy is held. An error of the thread (a full disk) is raised in
+    the loop at the next hand-over, or by :meth:`finish`."""
 
     def __init__(self, folder: Path, on_part: Callable[[dict], None]):
         self.folder, self.on_part = folder, on_part
         self.pool = ThreadPoolExecutor(max_workers=1)
         self.parts: list = []
         self.last_checkpoint = None  # its future: the seconds it took to write
+        self.copy: dict[str, np.ndarray] = {}  # the checkpoint's arrays as handed over
 
     def part(self, first: int, buf, rows: int) -> None:
         """Write records first .. first + rows - 1, rows 0 .. rows - 1 of ``buf`` (whose
@@ -322,9 +323,14 @@ class _Writer:
 
     def checkpoint(self, arrays: dict[str, np.ndarray]) -> None:
         """Write a checkpoint (``sim.run.checkpoint_arrays``) after the parts handed over."""
-        self.checkpoint_done()
-        copy = {name: np.array(value) for name, value in arrays.items()}
-        self.last_checkpoint = self.pool.submit(self._checkpoint, copy)
+        self.checkpoint_done()  # so the last copy is free: it is reused when it fits
+        for name, value in arrays.items():
+            value, kept = np.asarray(value), self.copy.get(name)
+            if kept is None or kept.shape != value.shape or kept.dtype != value.dtype:
+                self.copy[name] = np.array(value)  # a first copy page-faults: ~1 CPU s at 10^6
+            else:
+                np.copyto(kept, value)
+        self.last_checkpoint = self.pool.submit(self._checkpoint, dict(self.copy))
 
     def _checkpoint(self, arrays: dict[str, np.ndarray]) -> float:
         from skyflock.record import parts
