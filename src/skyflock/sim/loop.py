@@ -39,7 +39,7 @@ from skyflock.sim.energy import drain
 from skyflock.sim.faults import actuate, estimate
 from skyflock.sim.mission import track_target
 from skyflock.sim.state import ACC_PAIRS_IN_RANGE
-from skyflock.sim.vehicle import vehicle_step
+from skyflock.sim.vehicle import accelerate
 from skyflock.sim.wind import apply_wind
 
 # status (int64 (STATUS_SIZE,)): why a chunk stopped, where, and what it needs
@@ -176,7 +176,7 @@ def motion(core, vehicle, faults, wind, estimator, power, collisions, st, noise,
     for each combination of stages).
     """
     t = clock(timer)
-    vehicle_step(vehicle, st)
+    accelerate(vehicle, st.active, st.vel, st.own_rate, st.command, st.integ, st.new_vel)
     t = lap(timer, T_VEHICLE, t)
     if faults is not None:
         actuate(faults, st, k)
@@ -185,20 +185,21 @@ def motion(core, vehicle, faults, wind, estimator, power, collisions, st, noise,
         apply_wind(wind, st, k)
     t = lap(timer, T_WIND, t)
     noisy = noise.shape[0] > 0
+    rows = (st.active, st.pos, st.prev_pos, st.vel, st.new_vel, st.built_pos)
     if estimator is None and power is None:  # one pass: noise, positions, velocities
-        far2 = step.integrate(core, st, noise, s, noisy, True, True)
+        far2 = step.integrate(core, *rows, noise, s, noisy, True, True)
         t = lap(timer, T_POSITIONS, t)
     else:
-        step.integrate(core, st, noise, s, noisy, False, False)
+        step.integrate(core, *rows, noise, s, noisy, False, False)
         t = lap(timer, T_NOISE, t)
         if estimator is not None:
             estimate(estimator, st, k)
         t = lap(timer, T_ESTIMATE, t)
-        far2 = step.integrate(core, st, noise, s, False, True, False)
+        far2 = step.integrate(core, *rows, noise, s, False, True, False)
         t = lap(timer, T_POSITIONS, t)
         if power is not None:
             drain(power, st, k)
-        step.integrate(core, st, noise, s, False, False, True)
+        step.integrate(core, *rows, noise, s, False, False, True)
         t = lap(timer, T_BATTERY, t)
     ii, jj = collide(collisions, st, k, ii, jj, acc, far2)
     lap(timer, T_COLLISIONS, t)
@@ -230,7 +231,11 @@ def advance(ident, model, st, link_state, k0, n_steps, params, arena, mission, n
         k = k0 + s
         if s > 0 or not sensed:
             t = clock(timer)
-            status[STATUS_USED] = start(model, st, k, gps_noise, status[STATUS_USED], mission)
+            if k % core.refresh_steps == 0 or (k + core.delay_steps) % core.refresh_steps == 0:
+                # (stages 1-3 have nothing to do on the other steps: a call of ``start``,
+                # which passes the whole State, costs ~0.3 us)
+                status[STATUS_USED] = start(model, st, k, gps_noise, status[STATUS_USED],
+                                            mission)  # fmt: skip
             lap(timer, T_SENSE, t)
             status[STATUS_AT] = s  # where an exception in the controller came from
             if k % core.refresh_steps == 0 and not refresh(ident, core, model.links, link_state,

@@ -387,21 +387,21 @@ def count_links(acc, in_range, heard, views, age_steps):
 
 
 @kernel
-def integrate(core, st, noise, s, noisy, move, land):
+def integrate(core, active, pos, prev, vel, new, built, noise, s, noisy, move, land):
     """Stages 9 and 11 and the step's end, each part when asked, in one pass over the agents
     (every agent's part reads and writes only its own rows, so one pass gives the numbers
-    of one pass per part).
+    of one pass per part). The arrays are the State's ``active``, ``pos``, ``prev_pos``,
+    ``vel``, ``new_vel`` and ``built_pos`` (passed one by one: a call that passes the whole
+    State costs ~0.3 us).
 
-    ``noisy``: stage 9, st.new_vel += sqrt(2 sigma_out dt) xi (m/s) for every active agent,
+    ``noisy``: stage 9, new_vel += sqrt(2 sigma_out dt) xi (m/s) for every active agent,
     xi = noise[s] (N, D) standard normals. ``move``: stage 11, x <- x + v_old dt (m) for
-    active agents, the old positions kept in st.prev_pos; in a periodic box of side L =
-    ``core.period`` (> 0) x and y are wrapped into [-L/2, L/2). ``land``: st.vel <-
-    st.new_vel, the step's velocities become the current ones. Returns, with ``move``, the
-    largest squared distance (m^2) of a drone from where it was when the collision list was
-    built (st.built_pos; NaN distances ignored), else 0.
+    active agents, the old positions kept in prev_pos; in a periodic box of side L =
+    ``core.period`` (> 0) x and y are wrapped into [-L/2, L/2). ``land``: vel <- new_vel,
+    the step's velocities become the current ones. Returns, with ``move``, the largest
+    squared distance (m^2) of a drone from where it was when the collision list was built
+    (built_pos; NaN distances ignored), else 0.
     """
-    pos, prev, vel, new = st.pos, st.prev_pos, st.vel, st.new_vel
-    built, active = st.built_pos, st.active
     gain, dt, period = core.outer_gain, core.dt, core.period
     n, dim = pos.shape
     far2 = 0.0

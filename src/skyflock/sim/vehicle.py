@@ -62,10 +62,16 @@ def vehicle_step(p, st):
     m/s; writes st.new_vel (N, D) in m/s and updates the integral st.integ (N, D) in m/s^2.
     ``p``: :class:`Vehicle`.
     """
-    vel, rate, command, integ, out = st.vel, st.own_rate, st.command, st.integ, st.new_vel
+    accelerate(p, st.active, st.vel, st.own_rate, st.command, st.integ, st.new_vel)
+
+
+@kernel
+def accelerate(p, active, vel, rate, command, integ, out):
+    """:func:`vehicle_step` on the arrays it reads and writes (what the time loop calls: a
+    call that passes the whole State costs ~0.3 us, numba passes each of its ~30 arrays)."""
     n, dim = vel.shape
     for i in range(n):
-        if not st.active[i]:
+        if not active[i]:
             continue
         s2 = 0.0
         for a in range(dim):
