@@ -129,6 +129,9 @@ class Core(NamedTuple):
     accel_output: bool  # the controller returns an acceleration u: v_d = v_meas + tau u
     tau: float  # s, the vehicle's time constant in that conversion (Vehicle.tau)
     controller_key: int  # the controller's random stream key (the kernel context's ctx[2])
+    axes: np.ndarray  # (0,) * D, empty: its ndim is D as a compile-time constant, so the
+    # refresh's loops over the axes have a fixed length (~2.5x faster than a loop over a
+    # length known at run time)
 
 
 def params(sc: Scenario) -> Core:
@@ -146,6 +149,7 @@ def params(sc: Scenario) -> Core:
         accel_output=sc.controller.output == "acceleration",
         tau=vehicle_params(sc).tau,
         controller_key=rng.stream_key(sc.run.seed, sc.controller.name) % 2**52,
+        axes=np.empty((0,) * sc.run.dims),
     )
 
 
@@ -253,7 +257,7 @@ def refresh_agents(ident, core, links, link_state, st, sent_pos, sent_vel, grid,
     schedule this refresh's ``schedule_frame`` has filled.
     """
     ident = literally(ident)
-    n, dim = st.pos.shape
+    n, dim = st.pos.shape[0], core.axes.ndim  # D = st.pos.shape[1], known when compiled
     pos, vel, active, own_err, own_rate = st.pos, st.vel, st.active, st.own_err, st.own_rate
     order = grid[4]
     last = min(last, order.shape[0])
