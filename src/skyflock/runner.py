@@ -9,7 +9,8 @@ A run folder while the run goes (``record.parts``)::
 and when it ends: ``trajectory.nc`` (the parts assembled, ``complete = 1``), ``metrics.json``
 and ``overview.png``; the parts folder is removed. Every file is replaced atomically.
 
-The metrics of each part are computed on a thread as the part is written
+The parts and checkpoints are written by a thread while the time loop goes on
+(:class:`_Writer`), and the metrics of each part on another once it is written
 (``metrics.summary.RunMetrics``); at the end the parts are read once for the figure's data,
 which a second process draws (``viz.drawer``) while this one writes trajectory.nc with
 h5netcdf part by part (``record.netcdf``): the command loads neither xarray nor matplotlib,
