@@ -141,6 +141,34 @@ def test_ctrl_c_writes_the_records_and_resumes(tmp_path, monkeypatch):
     assert_same_run(stopped, whole)
 
 
+def test_checkpoints_are_the_same_copied_or_not(tmp_path, monkeypatch):
+    """The writer thread writes each checkpoint from a copy of the state made at its hand-over
+    (reused from one to the next), or, above runner.COPY_SHARE of the RAM, from the state
+    itself while the loop waits: the checkpoints written, and the run, are the same."""
+    from skyflock import runner
+
+    real, written = parts.write_checkpoint, []
+
+    def keep(folder, arrays):
+        written[-1].append({name: np.array(value) for name, value in arrays.items()})
+        return real(folder, arrays)
+
+    monkeypatch.setattr(parts, "write_checkpoint", keep)
+    for share in (runner.COPY_SHARE, 0.0):
+        monkeypatch.setattr(runner, "COPY_SHARE", share)
+        written.append([])
+        out = tmp_path / str(share)
+        result = run_cli("run", "tiny", "--out", str(out), "--quiet", "--checkpoint-every", "0")
+        assert result.exit_code == 0, result.output
+    copied, direct = written
+    assert len(copied) == len(direct) == 20  # one after each record but the last
+    for a, b in zip(copied, direct, strict=True):
+        assert a.keys() == b.keys()
+        assert all(np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f") for k in a)
+    assert [int(c["records"]) for c in copied] == list(range(1, 21))
+    assert_same_run(tmp_path / str(runner.COPY_SHARE), tmp_path / "0.0")
+
+
 def test_a_killed_run_reads_from_every_path(tmp_path):
     """load_trajectory takes the run folder, RUN/trajectory.nc and the parts folder alike, so
     does `skyflock plot`, and a part missing in the middle ends the records there."""

@@ -20,6 +20,7 @@ and never holds the whole trajectory.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -34,6 +35,7 @@ from skyflock.errors import FileError, RunError
 CHECKPOINT_EVERY = 10.0  # s of wall-clock time between two parts (and checkpoints)
 CHECKPOINT_SHARE = 0.05  # checkpoints take at most this share of the wall-clock time
 PART_BYTES = 256 * 2**20  # at most this many bytes of records are held before a part is written
+COPY_SHARE = 0.25  # a checkpoint is copied (and written beside the loop) up to this share of RAM
 OUTPUTS = ("trajectory.nc", "metrics.json", "overview.png")
 
 
@@ -291,8 +293,9 @@ class _Writer:
     so the time loop does not wait for the disk (a checkpoint of 10^6 drones is ~580 MB, 2-4 s
     of writing and fsync). A part is written from its buffer (the loop takes a new one); a
     checkpoint from a copy of the state (the loop goes on changing it), one at a time into
-    the same arrays, so one copy is held. An error of the thread (a full disk) is raised in
-    the loop at the next hand-over, or by :meth:`finish`."""
+    the same arrays, so one copy is held (a state above COPY_SHARE of the RAM is written
+    from the state itself, the loop waiting). An error of the thread (a full disk) is raised
+    in the loop at the next hand-over, or by :meth:`finish`."""
 
     def __init__(self, folder: Path, on_part: Callable[[dict], None]):
         self.folder, self.on_part = folder, on_part
@@ -325,6 +328,12 @@ class _Writer:
     def checkpoint(self, arrays: dict[str, np.ndarray]) -> None:
         """Write a checkpoint (``sim.run.checkpoint_arrays``) after the parts handed over."""
         self.checkpoint_done()  # so the last copy is free: it is reused when it fits
+        if not self.copy and sum(np.asarray(v).nbytes for v in arrays.values()) > (
+                COPY_SHARE * _physical_memory()):  # fmt: skip
+            # too large to hold twice: written from the state, the loop waits for it
+            self.last_checkpoint = self.pool.submit(self._checkpoint, arrays)
+            self.last_checkpoint.result()
+            return
         for name, value in arrays.items():
             value, kept = np.asarray(value), self.copy.get(name)
             if kept is None or kept.shape != value.shape or kept.dtype != value.dtype:
@@ -347,6 +356,14 @@ class _Writer:
         self.parts, self.last_checkpoint = [], None
         for job in jobs:
             job.result()
+
+
+def _physical_memory() -> float:
+    """Bytes of RAM (inf when the system does not say)."""
+    try:
+        return float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return float("inf")
 
 
 def checkpoint_gap(checkpoint_every: float, cost: float) -> float:
