@@ -20,7 +20,6 @@ and never holds the whole trajectory.
 from __future__ import annotations
 
 import json
-import os
 import sys
 import time
 from collections.abc import Callable
@@ -327,9 +326,11 @@ class _Writer:
 
     def checkpoint(self, arrays: dict[str, np.ndarray]) -> None:
         """Write a checkpoint (``sim.run.checkpoint_arrays``) after the parts handed over."""
+        from skyflock.sim.run import physical_memory
+
         self.checkpoint_done()  # so the last copy is free: it is reused when it fits
         if not self.copy and sum(np.asarray(v).nbytes for v in arrays.values()) > (
-                COPY_SHARE * _physical_memory()):  # fmt: skip
+                COPY_SHARE * physical_memory()):  # fmt: skip
             # too large to hold twice: written from the state, the loop waits for it
             self.last_checkpoint = self.pool.submit(self._checkpoint, arrays)
             self.last_checkpoint.result()
@@ -356,14 +357,6 @@ class _Writer:
         self.parts, self.last_checkpoint = [], None
         for job in jobs:
             job.result()
-
-
-def _physical_memory() -> float:
-    """Bytes of RAM (inf when the system does not say)."""
-    try:
-        return float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
-    except (ValueError, OSError, AttributeError):
-        return float("inf")
 
 
 def checkpoint_gap(checkpoint_every: float, cost: float) -> float:

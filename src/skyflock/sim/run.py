@@ -60,12 +60,18 @@ def record_bytes(sc: Scenario, model: Model) -> int:
     )
 
 
-def check_memory(sc: Scenario, fraction: float = 0.8) -> None:
-    """Raise a ConfigError, before allocating, when a run cannot fit in memory."""
+def physical_memory() -> float:
+    """Bytes of RAM (inf when the system does not say)."""
     try:
-        total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):  # not available: no check
-        return
+        return float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return float("inf")
+
+
+def check_memory(sc: Scenario, fraction: float = 0.8) -> None:
+    """Raise a ConfigError, before allocating, when a run cannot fit in memory (no check
+    when the system does not say how much it has)."""
+    total = physical_memory()
     need = memory_needed(sc)
     if need > fraction * total:
         raise ConfigError(
